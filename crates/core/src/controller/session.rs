@@ -1,0 +1,444 @@
+//! The mechanics every strategy shares: sending commands, waiting for the fingers to
+//! settle, closing step by step, holding with slip handling, and the final verdict.
+
+use serde::{Deserialize, Serialize};
+
+use super::stiffness;
+use super::{AbortReason, ControllerConfig, GraspReport, Outcome, Timings};
+use crate::gripper::{Gripper, GripperCommand, GripperError, GripperState, LiftProfile};
+use crate::limits::GripperLimits;
+
+/// How far short of its goal a finger pair must stop to count as stalled, mm.
+const STALL_TOLERANCE_MM: f64 = 0.25;
+
+/// Weight of the newest sample in the smoothed contact force used for slip detection.
+const SLIP_SMOOTHING: f64 = 0.5;
+
+/// Which part of a grasp a command or sample belongs to.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Phase {
+    /// The first move to where closing starts.
+    Approach,
+    /// Stepping closed until the contact force is reached.
+    Close,
+    /// Lifting and holding.
+    Hold,
+    /// A correction after slip was detected.
+    SlipResponse,
+    /// Opening again (after a check, or after a guard fired).
+    Release,
+}
+
+/// One controller step: a command and the state it settled to.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct StepRecord {
+    /// Step number within the grasp, from 0.
+    pub index: u32,
+    /// Which part of the grasp.
+    pub phase: Phase,
+    /// Gripper clock when the step settled, s.
+    pub t_s: f64,
+    /// Commanded aperture, mm.
+    pub command_aperture_mm: f64,
+    /// Commanded force limit, N.
+    pub force_limit_n: f64,
+    /// Measured aperture after settling, mm.
+    pub aperture_mm: f64,
+    /// Sensed contact force after settling, N.
+    pub contact_force_n: f64,
+}
+
+/// Receives everything a controller does, as it happens (for logs and live output).
+pub trait Observer {
+    /// A command was sent at gripper time `t_s`.
+    fn command(&mut self, _phase: Phase, _command: &GripperCommand, _t_s: f64) {}
+    /// A sensor sample was read.
+    fn sample(&mut self, _phase: Phase, _state: &GripperState) {}
+    /// A step completed.
+    fn step(&mut self, _step: &StepRecord) {}
+}
+
+/// An observer that ignores everything.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct NoObserver;
+
+impl Observer for NoObserver {}
+
+/// How to close: where from, in what steps, until what force.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Closing {
+    pub start_aperture_mm: f64,
+    pub dx_mm: f64,
+    pub initial_force_n: f64,
+    pub df_n: f64,
+    pub target_force_n: f64,
+    /// Stop when the force is strictly above the target (Algorithm 1) rather than at it.
+    pub strictly_above: bool,
+    pub limits: GripperLimits,
+}
+
+/// Where closing ended.
+#[derive(Debug, Clone)]
+pub(crate) struct ClosingEnd {
+    pub guard: Option<AbortReason>,
+    pub aperture_mm: f64,
+    pub force_limit_n: f64,
+    pub state: GripperState,
+    pub stiffness: Option<stiffness::Stiffness>,
+}
+
+/// What to do when a held object slips.
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum SlipResponse {
+    /// Nothing.
+    None,
+    /// Close `dx` and add `dF`, at most `max_responses` times (DeliGrasp).
+    Step {
+        dx_mm: f64,
+        df_n: f64,
+        max_responses: u32,
+    },
+    /// Raise force and close in proportion to the force drop, every sample (In-Motion).
+    Proportional {
+        kp_force: f64,
+        kp_aperture_mm_per_n: f64,
+        initial_force_n: f64,
+        deadband_n: f64,
+    },
+}
+
+/// One grasp in progress on one gripper.
+pub(crate) struct Session<'a, G: Gripper> {
+    gripper: &'a mut G,
+    config: &'a ControllerConfig,
+    observer: &'a mut dyn Observer,
+    steps: Vec<StepRecord>,
+    started_s: f64,
+    closed_s: f64,
+    last_command: GripperCommand,
+    last_state: Option<GripperState>,
+    slip_events: u32,
+}
+
+impl<'a, G: Gripper> Session<'a, G> {
+    pub fn new(
+        gripper: &'a mut G,
+        config: &'a ControllerConfig,
+        observer: &'a mut dyn Observer,
+    ) -> Self {
+        let started_s = gripper.now_s();
+        Self {
+            gripper,
+            config,
+            observer,
+            steps: Vec::new(),
+            started_s,
+            closed_s: started_s,
+            last_command: GripperCommand {
+                aperture_mm: f64::NAN,
+                force_limit_n: 0.0,
+            },
+            last_state: None,
+            slip_events: 0,
+        }
+    }
+
+    fn elapsed_s(&self) -> f64 {
+        self.gripper.now_s() - self.started_s
+    }
+
+    pub fn send(&mut self, phase: Phase, command: GripperCommand) -> Result<(), GripperError> {
+        self.gripper.command(command)?;
+        self.last_command = command;
+        self.observer.command(phase, &command, self.gripper.now_s());
+        Ok(())
+    }
+
+    pub fn read(&mut self, phase: Phase) -> Result<GripperState, GripperError> {
+        let state = self.gripper.read_state()?;
+        self.observer.sample(phase, &state);
+        self.last_state = Some(state);
+        Ok(state)
+    }
+
+    /// Sends a command and polls until the fingers have stopped (two still readings in a
+    /// row) or the settle timeout passes, then records the step.
+    pub fn settle(
+        &mut self,
+        phase: Phase,
+        command: GripperCommand,
+    ) -> Result<GripperState, GripperError> {
+        self.send(phase, command)?;
+        let deadline = self.gripper.now_s() + self.config.settle_timeout_s;
+        let mut still = 0;
+        let mut state = self.read(phase)?;
+        loop {
+            still = if state.moving { 0 } else { still + 1 };
+            if still >= 2 || self.gripper.now_s() >= deadline {
+                break;
+            }
+            state = self.read(phase)?;
+        }
+        let step = StepRecord {
+            index: self.steps.len() as u32,
+            phase,
+            t_s: state.t_s,
+            command_aperture_mm: command.aperture_mm,
+            force_limit_n: command.force_limit_n,
+            aperture_mm: state.aperture_mm,
+            contact_force_n: state.contact_force_n,
+        };
+        self.observer.step(&step);
+        self.steps.push(step);
+        Ok(state)
+    }
+
+    /// Marks the end of the closing phase for the timings.
+    pub fn mark_closed(&mut self) {
+        self.closed_s = self.gripper.now_s();
+    }
+
+    /// Closes step by step until the contact force reaches the target or a guard fires.
+    pub fn close(&mut self, c: &Closing) -> Result<ClosingEnd, GripperError> {
+        let limits = &c.limits;
+        let mut x = limits.clamp_aperture_mm(c.start_aperture_mm);
+        let mut force = limits.clamp_force_n(c.initial_force_n);
+        let mut state = self.settle(
+            Phase::Approach,
+            GripperCommand {
+                aperture_mm: x,
+                force_limit_n: force,
+            },
+        )?;
+        let mut contact_at_mm: Option<f64> = None;
+        let mut samples = Vec::new();
+        let mut closing_steps = 0u32;
+        let reached = |f: f64| {
+            if c.strictly_above {
+                f > c.target_force_n
+            } else {
+                f >= c.target_force_n
+            }
+        };
+        let guard = loop {
+            if contact_at_mm.is_none() && state.contact_force_n > self.config.contact_threshold_n {
+                contact_at_mm = Some(state.aperture_mm);
+            }
+            if let Some(at_mm) = contact_at_mm {
+                samples.push((at_mm - state.aperture_mm, state.contact_force_n));
+            }
+            if reached(state.contact_force_n) {
+                break None;
+            }
+            // At the maximum force and stalled short of the goal: closing cannot add force.
+            if force >= limits.max_force_n
+                && closing_steps > 0
+                && state.aperture_mm > x + STALL_TOLERANCE_MM
+            {
+                break Some(AbortReason::MaxForce);
+            }
+            if closing_steps >= self.config.max_steps {
+                break Some(AbortReason::MaxSteps);
+            }
+            if self.elapsed_s() > self.config.time_limit_s {
+                break Some(AbortReason::TimeLimit);
+            }
+            let next_x = x - c.dx_mm;
+            if next_x < limits.min_aperture_mm {
+                break Some(AbortReason::MinAperture);
+            }
+            x = next_x;
+            force = (force + c.df_n).min(limits.max_force_n);
+            closing_steps += 1;
+            state = self.settle(
+                Phase::Close,
+                GripperCommand {
+                    aperture_mm: x,
+                    force_limit_n: force,
+                },
+            )?;
+        };
+        self.closed_s = self.gripper.now_s();
+        Ok(ClosingEnd {
+            guard,
+            aperture_mm: x,
+            force_limit_n: force,
+            state,
+            stiffness: stiffness::fit(&samples),
+        })
+    }
+
+    /// Lifts (if an arm is attached) and holds for the lift plus `hold_s`, watching the
+    /// contact force for slip and answering it as `response` says.
+    pub fn hold(
+        &mut self,
+        end: &ClosingEnd,
+        response: SlipResponse,
+        limits: &GripperLimits,
+        lift: &LiftProfile,
+        hold_s: f64,
+    ) -> Result<(), GripperError> {
+        let mut x = end.aperture_mm;
+        let mut force = end.force_limit_n;
+        let lifted = self.gripper.begin_lift(lift)?;
+        let duration_s = if lifted { lift.duration_s() } else { 0.0 } + hold_s;
+        let period_s = 1.0 / self.config.sample_hz;
+        let start_s = self.gripper.now_s();
+        let initial_n = end.state.contact_force_n;
+        let mut reference_n = initial_n;
+        let mut smoothed_n = initial_n;
+        let mut rebaseline = false;
+        let mut responses = 0u32;
+        let mut lost = 0u32;
+        let mut tick = 0u64;
+        while self.gripper.now_s() - start_s < duration_s {
+            tick += 1;
+            let due_s = start_s + tick as f64 * period_s;
+            let now_s = self.gripper.now_s();
+            if due_s > now_s {
+                self.gripper.wait(due_s - now_s);
+            }
+            let state = self.read(Phase::Hold)?;
+            if rebaseline {
+                reference_n = state.contact_force_n;
+                smoothed_n = reference_n;
+                rebaseline = false;
+                continue;
+            }
+            // Smoothing keeps load-register noise from reading as slip; the reference
+            // follows the force up so a later drop is measured from the highest level.
+            smoothed_n += SLIP_SMOOTHING * (state.contact_force_n - smoothed_n);
+            reference_n = reference_n.max(smoothed_n);
+            // Contact gone for a few samples in a row: the object has left the fingers.
+            lost = if state.contact_force_n < self.config.contact_threshold_n {
+                lost + 1
+            } else {
+                0
+            };
+            if lost >= 3 {
+                break;
+            }
+            // In-Motion reacts to every reading against the force it started holding with.
+            let drop_n = initial_n - state.contact_force_n;
+            let next = match response {
+                SlipResponse::None => None,
+                SlipResponse::Step {
+                    dx_mm,
+                    df_n,
+                    max_responses,
+                } => {
+                    let threshold = self
+                        .config
+                        .slip_drop_n
+                        .max(self.config.slip_drop_fraction * reference_n);
+                    if reference_n - smoothed_n > threshold {
+                        self.slip_events += 1;
+                        (responses < max_responses).then(|| {
+                            responses += 1;
+                            rebaseline = true;
+                            (x - dx_mm, force + df_n)
+                        })
+                    } else {
+                        None
+                    }
+                }
+                SlipResponse::Proportional {
+                    kp_force,
+                    kp_aperture_mm_per_n,
+                    initial_force_n,
+                    deadband_n,
+                } => {
+                    let slip_n = if drop_n > deadband_n { drop_n } else { 0.0 };
+                    let error = slip_n.max(initial_force_n / 2.0 - state.contact_force_n);
+                    if drop_n > deadband_n {
+                        self.slip_events += 1;
+                    }
+                    (error > 0.0).then(|| (x - kp_aperture_mm_per_n * error, force + kp_force * error))
+                }
+            };
+            if let Some((next_x, next_force)) = next {
+                x = next_x.max(limits.min_aperture_mm);
+                force = next_force.min(limits.max_force_n);
+                self.settle_quick(
+                    Phase::SlipResponse,
+                    GripperCommand {
+                        aperture_mm: x,
+                        force_limit_n: force,
+                    },
+                )?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Sends a correction while holding without waiting to settle (the hold loop keeps
+    /// sampling), and records it as a step.
+    fn settle_quick(&mut self, phase: Phase, command: GripperCommand) -> Result<(), GripperError> {
+        self.send(phase, command)?;
+        let (aperture_mm, contact_force_n) = self
+            .last_state
+            .map_or((f64::NAN, f64::NAN), |s| (s.aperture_mm, s.contact_force_n));
+        let step = StepRecord {
+            index: self.steps.len() as u32,
+            phase,
+            t_s: self.gripper.now_s(),
+            command_aperture_mm: command.aperture_mm,
+            force_limit_n: command.force_limit_n,
+            aperture_mm,
+            contact_force_n,
+        };
+        self.observer.step(&step);
+        self.steps.push(step);
+        Ok(())
+    }
+
+    /// Opens to `aperture_mm` at `force_limit_n` and waits for the fingers to stop.
+    pub fn release(&mut self, aperture_mm: f64, force_limit_n: f64) -> Result<(), GripperError> {
+        self.settle(
+            Phase::Release,
+            GripperCommand {
+                aperture_mm,
+                force_limit_n,
+            },
+        )?;
+        Ok(())
+    }
+
+    /// The verdict and the report. `planned` is what the controller believes happened;
+    /// the simulator's ground truth (damage, slip) overrides it, and on hardware a hold
+    /// that ended without contact counts as slipped.
+    pub fn finish(self, strategy: &str, planned: Outcome, end: &ClosingEnd) -> GraspReport {
+        let truth = self.gripper.ground_truth();
+        let last = self.last_state.unwrap_or(end.state);
+        let contact_lost = last.contact_force_n < self.config.contact_threshold_n;
+        let outcome = match (planned, truth) {
+            (_, Some(t)) if t.damaged => Outcome::Damaged,
+            (Outcome::Held, Some(t))
+                if t.dropped || t.slip_mm > self.config.slip_tolerance_mm =>
+            {
+                Outcome::Slipped
+            }
+            (Outcome::Held, None) if contact_lost => Outcome::Slipped,
+            (o, _) => o,
+        };
+        let now_s = self.gripper.now_s();
+        GraspReport {
+            strategy: strategy.to_string(),
+            outcome,
+            final_aperture_mm: last.aperture_mm,
+            applied_force_n: self.last_command.force_limit_n,
+            contact_force_n: end.state.contact_force_n,
+            final_contact_force_n: last.contact_force_n,
+            stiffness: end.stiffness,
+            steps: self.steps,
+            slip_events: self.slip_events,
+            timings: Timings {
+                closing_s: self.closed_s - self.started_s,
+                hold_s: now_s - self.closed_s,
+                total_s: now_s - self.started_s,
+            },
+            ground_truth: truth,
+        }
+    }
+}

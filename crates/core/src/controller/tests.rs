@@ -1,0 +1,199 @@
+use super::*;
+use crate::catalog;
+use crate::gripper::GripperCommand;
+use crate::params::{Estimates, PlanConstants};
+use crate::sim::{SimConfig, SimGripper, SimObject};
+use crate::GripperLimits;
+
+fn plan(e: &Estimates) -> GraspParams {
+    GraspParams::from_estimates(e, &GripperLimits::magpie(), &PlanConstants::default()).unwrap()
+}
+
+fn sim(object: SimObject) -> SimGripper {
+    SimGripper::new(object, SimConfig::default(), 5)
+}
+
+#[derive(Default)]
+struct Commands(Vec<(Phase, GripperCommand)>);
+
+impl Observer for Commands {
+    fn command(&mut self, phase: Phase, command: &GripperCommand, _t_s: f64) {
+        self.0.push((phase, *command));
+    }
+}
+
+#[test]
+fn holds_the_raspberry_with_the_papers_estimates() {
+    let raspberry = catalog::find("raspberry").unwrap();
+    // The paper's DG row 4: 5 g, mu 0.8, k 50 N/m, dx 1 mm.
+    let p = plan(&Estimates::new(5.0, 0.8, 50.0, raspberry.width_mm, 1.0));
+    let mut g = sim(raspberry.sim_object());
+    let r = run_adaptive(&mut g, &p, &ControllerConfig::default()).unwrap();
+    assert_eq!(r.outcome, Outcome::Held, "{r:#?}");
+    assert!(r.contact_force_n > p.target_force_n);
+    assert!(r.applied_force_n < 0.6, "gentle: {}", r.applied_force_n);
+    let k = r.measured_k_n_per_m().unwrap();
+    // The simulated raspberry is 60.96 N/m; sensing is quantised and noisy.
+    assert!((k - 60.96).abs() < 20.0, "measured k {k}");
+}
+
+#[test]
+fn infeasible_plans_never_move() {
+    let rice = catalog::find("bag of rice").unwrap();
+    let p = plan(&Estimates::new(1000.0, 0.5, 200.0, rice.width_mm, 5.0));
+    let mut g = sim(rice.sim_object());
+    let mut seen = Commands::default();
+    let r = run_adaptive_observed(&mut g, &p, &ControllerConfig::default(), &mut seen, "dg")
+        .unwrap();
+    assert!(matches!(r.outcome, Outcome::Infeasible { required_force_n, max_force_n }
+        if (required_force_n - 19.62).abs() < 1e-9 && max_force_n == 16.0));
+    assert!(seen.0.is_empty());
+    assert_eq!(g.now_s(), 0.0);
+}
+
+#[test]
+fn min_aperture_guard_fires_without_an_object() {
+    let p = plan(&Estimates::new(10.0, 0.5, 100.0, 10.0, 2.0));
+    // A 0.5 mm object: the fingers never touch it above the 1 mm minimum.
+    let mut g = sim(SimObject::new("speck", 0.5, 10.0, 100.0, 0.5));
+    let mut seen = Commands::default();
+    let r = run_adaptive_observed(&mut g, &p, &ControllerConfig::default(), &mut seen, "dg")
+        .unwrap();
+    assert_eq!(
+        r.outcome,
+        Outcome::Aborted {
+            reason: AbortReason::MinAperture
+        }
+    );
+    assert!(seen.0.iter().all(|(_, c)| c.aperture_mm >= 1.0));
+    // Released afterwards.
+    assert_eq!(seen.0.last().unwrap().0, Phase::Release);
+}
+
+#[test]
+fn max_steps_and_time_limit_guards_fire() {
+    let p = plan(&Estimates::new(50.0, 0.5, 100.0, 60.0, 1.0));
+    let object = SimObject::new("soft", 40.0, 50.0, 100.0, 0.5);
+    let config = ControllerConfig {
+        max_steps: 3,
+        ..Default::default()
+    };
+    let r = run_adaptive(&mut sim(object.clone()), &p, &config).unwrap();
+    assert_eq!(
+        r.outcome,
+        Outcome::Aborted {
+            reason: AbortReason::MaxSteps
+        }
+    );
+    assert_eq!(r.steps.iter().filter(|s| s.phase == Phase::Close).count(), 3);
+    let config = ControllerConfig {
+        time_limit_s: 0.05,
+        ..Default::default()
+    };
+    let r = run_adaptive(&mut sim(object), &p, &config).unwrap();
+    assert_eq!(
+        r.outcome,
+        Outcome::Aborted {
+            reason: AbortReason::TimeLimit
+        }
+    );
+}
+
+/// A sensor that reads low by a fixed factor (a miscalibrated force curve).
+struct ReadsLow(SimGripper, f64);
+
+impl Gripper for ReadsLow {
+    fn command(&mut self, command: GripperCommand) -> Result<(), GripperError> {
+        self.0.command(command)
+    }
+    fn read_state(&mut self) -> Result<crate::GripperState, GripperError> {
+        let mut s = self.0.read_state()?;
+        s.contact_force_n *= self.1;
+        Ok(s)
+    }
+    fn now_s(&self) -> f64 {
+        self.0.now_s()
+    }
+    fn wait(&mut self, duration_s: f64) {
+        self.0.wait(duration_s)
+    }
+    fn name(&self) -> String {
+        "reads-low".into()
+    }
+}
+
+#[test]
+fn max_force_guard_fires_when_the_sensor_never_reaches_the_target() {
+    let p = plan(&Estimates::new(700.0, 0.5, 100_000.0, 40.0, 1.0));
+    assert!(p.feasible && p.target_force_n > 13.0);
+    let object = SimObject::new("brick", 40.0, 700.0, 100_000.0, 0.5);
+    let mut g = ReadsLow(sim(object), 0.8);
+    let r = run_adaptive(&mut g, &p, &ControllerConfig::default()).unwrap();
+    assert_eq!(
+        r.outcome,
+        Outcome::Aborted {
+            reason: AbortReason::MaxForce
+        }
+    );
+    assert!(r.steps.iter().all(|s| s.force_limit_n <= 16.0));
+}
+
+#[test]
+fn a_check_opens_again() {
+    let avocado = catalog::find("avocado").unwrap();
+    let mut e = Estimates::new(200.0, 0.5, 500.0, avocado.width_mm, 0.5);
+    e.complete_grasp = false;
+    e.target_force_override_n = Some(0.5);
+    let p = plan(&e);
+    let mut g = sim(avocado.sim_object());
+    let r = run_adaptive(&mut g, &p, &ControllerConfig::default()).unwrap();
+    assert_eq!(r.outcome, Outcome::Checked);
+    assert!((g.true_aperture_mm() - p.start_aperture_mm).abs() < 1e-6);
+    assert!(r.stiffness.is_some());
+}
+
+#[test]
+fn slip_during_the_lift_is_answered_and_the_object_held() {
+    // The estimate overrates friction: F_min falls short once the lift accelerates.
+    let mut object = SimObject::new("ball", 50.0, 100.0, 500.0, 0.5);
+    object.taper = 0.1;
+    object.grip_length_mm = 15.0;
+    // k estimated at 2000 N/m: each response adds 0.4 N.
+    let p = plan(&Estimates::new(100.0, 0.55, 2000.0, 50.0, 2.0));
+    // Detection takes a few samples; what matters here is that the ball stays in hand.
+    let catch = ControllerConfig {
+        slip_tolerance_mm: 10.0,
+        ..Default::default()
+    };
+    let r = run_adaptive(&mut sim(object.clone()), &p, &catch).unwrap();
+    assert!(r.slip_events >= 1, "{r:#?}");
+    assert!(r.steps.iter().any(|s| s.phase == Phase::SlipResponse));
+    assert_eq!(r.outcome, Outcome::Held, "{:?}", r.ground_truth);
+    // Without the response the same grasp drops it.
+    let config = ControllerConfig {
+        respond_to_slip: false,
+        ..catch
+    };
+    let r = run_adaptive(&mut sim(object), &p, &config).unwrap();
+    assert_eq!(r.outcome, Outcome::Slipped);
+}
+
+#[test]
+fn same_seed_same_report() {
+    let o = catalog::find("hard taco").unwrap();
+    let p = plan(&Estimates::new(50.0, 0.5, 1000.0, o.width_mm, 2.0));
+    let run = |seed| {
+        let mut g = SimGripper::new(o.sim_object(), SimConfig::default(), seed);
+        run_adaptive(&mut g, &p, &ControllerConfig::default()).unwrap()
+    };
+    assert_eq!(run(9), run(9));
+}
+
+#[test]
+fn reports_serialise_with_snake_case_outcomes() {
+    let json = serde_json::to_string(&Outcome::Aborted {
+        reason: AbortReason::MinAperture,
+    })
+    .unwrap();
+    assert_eq!(json, r#"{"kind":"aborted","reason":"min_aperture"}"#);
+}

@@ -1,0 +1,229 @@
+//! The seam between control and hardware: [`Gripper`].
+//!
+//! A controller written against this trait runs unchanged on the simulated MAGPIE, on
+//! the real one over a serial bus, and on anything else that can set an aperture and a
+//! force limit and report a contact force.
+
+use serde::{Deserialize, Serialize};
+
+/// One command: where the fingers should go and how hard they may push getting there.
+///
+/// Both travel together because on the MAGPIE they are one bus write for both motors.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct GripperCommand {
+    /// Goal distance between the fingers, mm.
+    pub aperture_mm: f64,
+    /// Total force limit of both fingers together, N (each finger gets half).
+    pub force_limit_n: f64,
+}
+
+/// What the gripper senses at one instant.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct GripperState {
+    /// Time on the gripper's clock, s since it was created.
+    pub t_s: f64,
+    /// Measured distance between the fingers, mm.
+    pub aperture_mm: f64,
+    /// Contact force each finger senses (left, right), N.
+    pub finger_force_n: [f64; 2],
+    /// Total contact force, the sum of both fingers, N.
+    pub contact_force_n: f64,
+    /// Force limit in effect, N.
+    pub force_limit_n: f64,
+    /// Whether the fingers are still moving.
+    pub moving: bool,
+}
+
+/// How the arm lifts the grasped object: accelerate, travel, stop.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LiftProfile {
+    /// Upward acceleration (and deceleration) of the arm, m/s².
+    pub accel_m_per_s2: f64,
+    /// Cruise speed, mm/s.
+    pub speed_mm_per_s: f64,
+    /// Total lift height, mm.
+    pub height_mm: f64,
+}
+
+impl Default for LiftProfile {
+    fn default() -> Self {
+        Self {
+            accel_m_per_s2: 1.0,
+            speed_mm_per_s: 100.0,
+            height_mm: 50.0,
+        }
+    }
+}
+
+impl LiftProfile {
+    /// Time from the start of the lift until the arm is at rest again, s.
+    pub fn duration_s(&self) -> f64 {
+        let v = self.speed_mm_per_s / 1000.0;
+        let h = self.height_mm / 1000.0;
+        if self.accel_m_per_s2 <= 0.0 || v <= 0.0 || h <= 0.0 {
+            return 0.0;
+        }
+        let ramp_s = v / self.accel_m_per_s2;
+        let ramp_m = v * ramp_s; // accelerate + decelerate together
+        if ramp_m >= h {
+            2.0 * (h / self.accel_m_per_s2).sqrt()
+        } else {
+            2.0 * ramp_s + (h - ramp_m) / v
+        }
+    }
+
+    /// The arm's upward acceleration `t_s` seconds into the lift, m/s².
+    pub fn accel_at(&self, t_s: f64) -> f64 {
+        let total_s = self.duration_s();
+        if t_s < 0.0 || t_s >= total_s {
+            return 0.0;
+        }
+        let v = self.speed_mm_per_s / 1000.0;
+        let ramp_s = (v / self.accel_m_per_s2).min(total_s / 2.0);
+        if t_s < ramp_s {
+            self.accel_m_per_s2
+        } else if t_s >= total_s - ramp_s {
+            -self.accel_m_per_s2
+        } else {
+            0.0
+        }
+    }
+}
+
+/// What only a simulator knows: whether the object was really damaged or dropped.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct GroundTruth {
+    /// The contact force passed the object's damage threshold at some point.
+    pub damaged: bool,
+    /// The object has left the fingers.
+    pub dropped: bool,
+    /// How far the object slid down through the fingers in total, mm.
+    pub slip_mm: f64,
+    /// Largest contact force the object felt, N.
+    pub peak_contact_force_n: f64,
+}
+
+/// A fault the gripper reported; the caller must leave the gripper safe.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum GripperError {
+    /// The gripper did not answer in time.
+    #[error("{device}: no reply ({detail})")]
+    Timeout {
+        /// Which device (motor or port).
+        device: String,
+        /// What was being attempted.
+        detail: String,
+    },
+    /// A servo reported an error condition (overload, overheating, voltage, ...).
+    #[error("{device}: servo fault: {detail}")]
+    Servo {
+        /// Which motor.
+        device: String,
+        /// The decoded error flags.
+        detail: String,
+    },
+    /// The connection to the gripper was lost or could not be opened.
+    #[error("{device}: connection failed: {detail}")]
+    Connection {
+        /// Which port.
+        device: String,
+        /// The operating system's message.
+        detail: String,
+    },
+    /// The user interrupted the grasp (Ctrl-C).
+    #[error("interrupted")]
+    Interrupted,
+    /// The gripper refused a command it cannot execute.
+    #[error("invalid command: {0}")]
+    InvalidCommand(String),
+}
+
+/// A two-finger gripper with a position goal and a force limit.
+///
+/// Implementations own their clock: [`Gripper::now_s`] advances with real time on
+/// hardware and with simulated (bus-timed) time in simulation, so controllers measure
+/// durations the same way on both.
+pub trait Gripper {
+    /// Sends a goal aperture and force limit (one bus transaction on the MAGPIE).
+    fn command(&mut self, command: GripperCommand) -> Result<(), GripperError>;
+
+    /// Reads the current state.
+    fn read_state(&mut self) -> Result<GripperState, GripperError>;
+
+    /// Seconds since the gripper was created, on its own clock.
+    fn now_s(&self) -> f64;
+
+    /// Waits `duration_s` without talking to the gripper.
+    fn wait(&mut self, duration_s: f64);
+
+    /// Asks the arm carrying the gripper to lift. A gripper without an arm holds in place
+    /// and returns `Ok(false)`.
+    fn begin_lift(&mut self, _profile: &LiftProfile) -> Result<bool, GripperError> {
+        Ok(false)
+    }
+
+    /// The simulator's knowledge of the object; `None` on real hardware.
+    fn ground_truth(&self) -> Option<GroundTruth> {
+        None
+    }
+
+    /// A short name for messages and logs (`sim`, `magpie:/dev/ttyUSB0`).
+    fn name(&self) -> String;
+}
+
+impl<G: Gripper + ?Sized> Gripper for &mut G {
+    fn command(&mut self, command: GripperCommand) -> Result<(), GripperError> {
+        (**self).command(command)
+    }
+    fn read_state(&mut self) -> Result<GripperState, GripperError> {
+        (**self).read_state()
+    }
+    fn now_s(&self) -> f64 {
+        (**self).now_s()
+    }
+    fn wait(&mut self, duration_s: f64) {
+        (**self).wait(duration_s)
+    }
+    fn begin_lift(&mut self, profile: &LiftProfile) -> Result<bool, GripperError> {
+        (**self).begin_lift(profile)
+    }
+    fn ground_truth(&self) -> Option<GroundTruth> {
+        (**self).ground_truth()
+    }
+    fn name(&self) -> String {
+        (**self).name()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lift_profile_timing() {
+        let lift = LiftProfile {
+            accel_m_per_s2: 1.0,
+            speed_mm_per_s: 100.0,
+            height_mm: 50.0,
+        };
+        // 0.1 s up to speed (5 mm), 0.1 s down (5 mm), 40 mm at 100 mm/s = 0.4 s.
+        assert!((lift.duration_s() - 0.6).abs() < 1e-12);
+        assert_eq!(lift.accel_at(0.05), 1.0);
+        assert_eq!(lift.accel_at(0.3), 0.0);
+        assert_eq!(lift.accel_at(0.55), -1.0);
+        assert_eq!(lift.accel_at(0.7), 0.0);
+    }
+
+    #[test]
+    fn short_lift_is_triangular() {
+        let lift = LiftProfile {
+            accel_m_per_s2: 1.0,
+            speed_mm_per_s: 1000.0,
+            height_mm: 10.0,
+        };
+        assert!((lift.duration_s() - 2.0 * 0.01f64.sqrt()).abs() < 1e-12);
+        assert_eq!(lift.accel_at(0.05), 1.0);
+        assert_eq!(lift.accel_at(0.15), -1.0);
+    }
+}

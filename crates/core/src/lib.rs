@@ -1,0 +1,41 @@
+//! # deligrasp-core
+//!
+//! The physics of a delicate grasp, the adaptive force controller of the DeliGrasp paper
+//! (Algorithm 1), the classical baselines it was compared against, the [`Gripper`] trait
+//! that separates control from hardware, and a time-stepped simulation of the MAGPIE
+//! gripper holding one object.
+//!
+//! This crate knows nothing of LLMs, files or serial ports: estimates come in as numbers,
+//! and a [`GraspReport`] comes out.
+//!
+//! ```
+//! use deligrasp_core::{
+//!     catalog, controller::{run_adaptive, ControllerConfig},
+//!     params::{Estimates, GraspParams}, sim::{SimConfig, SimGripper}, GripperLimits,
+//! };
+//!
+//! let limits = GripperLimits::magpie();
+//! let raspberry = catalog::find("raspberry").expect("in the catalog");
+//! // What an LLM might say about a raspberry: 5 g, mu 0.8, k 50 N/m, 1 mm steps.
+//! let estimates = Estimates::new(5.0, 0.8, 50.0, 20.0, 1.0);
+//! let plan = GraspParams::from_estimates(&estimates, &limits, &Default::default()).unwrap();
+//! let mut gripper = SimGripper::new(raspberry.sim_object(), SimConfig::default(), 7);
+//! let report = run_adaptive(&mut gripper, &plan, &ControllerConfig::default()).unwrap();
+//! assert!(report.outcome.is_success(), "{:?}", report.outcome);
+//! ```
+
+pub mod baselines;
+pub mod catalog;
+pub mod controller;
+pub mod error;
+pub mod gripper;
+pub mod limits;
+pub mod magpie;
+pub mod params;
+pub mod physics;
+pub mod sim;
+
+pub use controller::{GraspReport, Outcome};
+pub use error::InputError;
+pub use gripper::{Gripper, GripperCommand, GripperError, GripperState};
+pub use limits::GripperLimits;

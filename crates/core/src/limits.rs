@@ -1,0 +1,83 @@
+//! What a gripper can do: its force and aperture range. Configuration, not literals.
+
+use serde::{Deserialize, Serialize};
+
+/// The force and aperture range of a two-finger gripper.
+///
+/// Forces are the total of both fingers, in N; apertures the distance between the
+/// fingers, in mm.
+///
+/// ```
+/// use deligrasp_core::GripperLimits;
+/// let magpie = GripperLimits::magpie();
+/// assert_eq!((magpie.min_force_n, magpie.max_force_n), (0.15, 16.0));
+/// assert_eq!((magpie.min_aperture_mm, magpie.max_aperture_mm), (1.0, 105.0));
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct GripperLimits {
+    /// Smallest force the gripper can set and sense, N.
+    pub min_force_n: f64,
+    /// Largest force the gripper can apply, N.
+    pub max_force_n: f64,
+    /// Smallest aperture the controller may command, mm.
+    pub min_aperture_mm: f64,
+    /// Largest aperture, fully open, mm.
+    pub max_aperture_mm: f64,
+    /// Force limit used when nothing else is asked for (the MAGPIE's default), N.
+    pub default_force_n: f64,
+}
+
+impl GripperLimits {
+    /// The MAGPIE gripper's published range: 0.15..16 N, 1..105 mm, 4 N default.
+    pub const fn magpie() -> Self {
+        Self {
+            min_force_n: 0.15,
+            max_force_n: 16.0,
+            min_aperture_mm: 1.0,
+            max_aperture_mm: 105.0,
+            default_force_n: 4.0,
+        }
+    }
+
+    /// Clamps a force into `min_force_n..=max_force_n`.
+    pub fn clamp_force_n(&self, force_n: f64) -> f64 {
+        force_n.clamp(self.min_force_n, self.max_force_n)
+    }
+
+    /// Clamps an aperture into `min_aperture_mm..=max_aperture_mm`.
+    pub fn clamp_aperture_mm(&self, aperture_mm: f64) -> f64 {
+        aperture_mm.clamp(self.min_aperture_mm, self.max_aperture_mm)
+    }
+
+    /// Checks that the limits themselves make sense (positive, ordered, finite).
+    pub fn validate(&self) -> Result<(), crate::InputError> {
+        use crate::error::check_range;
+        check_range("min_force_n", self.min_force_n, 0.0, true, 1e3, " N")?;
+        check_range("max_force_n", self.max_force_n, self.min_force_n, false, 1e3, " N")?;
+        check_range("min_aperture_mm", self.min_aperture_mm, 0.0, false, 1e3, " mm")?;
+        check_range(
+            "max_aperture_mm",
+            self.max_aperture_mm,
+            self.min_aperture_mm,
+            true,
+            1e3,
+            " mm",
+        )?;
+        check_range(
+            "default_force_n",
+            self.default_force_n,
+            self.min_force_n,
+            false,
+            self.max_force_n,
+            " N",
+        )?;
+        Ok(())
+    }
+}
+
+impl Default for GripperLimits {
+    fn default() -> Self {
+        Self::magpie()
+    }
+}

@@ -1,0 +1,134 @@
+//! Force <-> servo load register, per finger, through the MAGPIE's fitted curve.
+
+use serde::{Deserialize, Serialize};
+
+/// The fitted relation between an AX-12A load register value `L` (0..1023) and one
+/// finger's force in N.
+///
+/// Above `switch_load` it is the quadratic `high[0] L² + high[1] L + high[2]`; below it
+/// `low[0] L² + low[1] L`. The defaults are the MAGPIE's calibration.
+///
+/// ```
+/// use deligrasp_core::magpie::ForceCurve;
+/// let curve = ForceCurve::default();
+/// assert_eq!(curve.load_for_force_n(1.0).round(), 122.0);
+/// assert!((curve.force_n_for_load(122.0) - 1.0).abs() < 0.01);
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ForceCurve {
+    /// Coefficients (L², L, 1) of the curve at and above `switch_load`.
+    pub high: [f64; 3],
+    /// Coefficients (L², L) of the curve below `switch_load`.
+    pub low: [f64; 2],
+    /// Load register value where the two pieces meet.
+    pub switch_load: f64,
+    /// Force below which the inverse uses the low piece, N.
+    pub switch_force_n: f64,
+    /// Smallest force per finger the curve is used for, N.
+    pub min_finger_force_n: f64,
+}
+
+impl Default for ForceCurve {
+    fn default() -> Self {
+        Self {
+            high: [-1.889e-5, 0.038399, -3.4073],
+            low: [-7e-7, 0.0025],
+            switch_load: 100.0,
+            switch_force_n: 0.25,
+            min_finger_force_n: 0.15 / 2.0,
+        }
+    }
+}
+
+impl ForceCurve {
+    /// One finger's force for a load register magnitude, N (never negative).
+    pub fn force_n_for_load(&self, load: f64) -> f64 {
+        let load = load.clamp(0.0, self.peak_load());
+        let n = if load >= self.switch_load {
+            (self.high[0] * load + self.high[1]) * load + self.high[2]
+        } else {
+            (self.low[0] * load + self.low[1]) * load
+        };
+        n.max(0.0)
+    }
+
+    /// The load register value (fractional) that corresponds to one finger's force.
+    /// Forces beyond the curve's peak give the peak's load.
+    pub fn load_for_force_n(&self, force_n: f64) -> f64 {
+        if !force_n.is_finite() || force_n <= 0.0 {
+            return 0.0;
+        }
+        let (a, b, c) = if force_n < self.switch_force_n {
+            (self.low[0], self.low[1], -force_n)
+        } else {
+            (self.high[0], self.high[1], self.high[2] - force_n)
+        };
+        let disc = b * b - 4.0 * a * c;
+        if disc <= 0.0 {
+            return self.peak_load();
+        }
+        // The smaller root: the rising side of a downward-opening parabola.
+        ((-b + disc.sqrt()) / (2.0 * a)).clamp(0.0, self.peak_load())
+    }
+
+    /// The load register value where the curve peaks (about 1016).
+    pub fn peak_load(&self) -> f64 {
+        if self.high[0] < 0.0 {
+            (-self.high[1] / (2.0 * self.high[0])).min(1023.0)
+        } else {
+            1023.0
+        }
+    }
+
+    /// The largest force one finger can produce, N (about 16.1).
+    pub fn peak_force_n(&self) -> f64 {
+        self.force_n_for_load(self.peak_load())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn published_inverse_values() {
+        let curve = ForceCurve::default();
+        for (force_n, load) in [
+            (0.15, 61.0),
+            (1.0, 122.0),
+            (2.0, 152.0),
+            (4.0, 216.0),
+            (8.0, 361.0),
+            (16.0, 941.0),
+        ] {
+            assert_eq!(curve.load_for_force_n(force_n).round(), load, "{force_n} N");
+        }
+    }
+
+    #[test]
+    fn peak_is_about_16_1_n_near_1016() {
+        let curve = ForceCurve::default();
+        assert!((curve.peak_load() - 1016.4).abs() < 0.1);
+        assert!((curve.peak_force_n() - 16.107).abs() < 0.01);
+        assert_eq!(curve.load_for_force_n(20.0), curve.peak_load());
+    }
+
+    #[test]
+    fn inverse_round_trips() {
+        let curve = ForceCurve::default();
+        for i in 1..160 {
+            let f = i as f64 * 0.1;
+            let back = curve.force_n_for_load(curve.load_for_force_n(f));
+            assert!((back - f).abs() < 0.01, "{f} -> {back}");
+        }
+    }
+
+    #[test]
+    fn bad_inputs_do_not_panic() {
+        let curve = ForceCurve::default();
+        assert_eq!(curve.load_for_force_n(f64::NAN), 0.0);
+        assert_eq!(curve.load_for_force_n(-1.0), 0.0);
+        assert_eq!(curve.force_n_for_load(-5.0), 0.0);
+    }
+}

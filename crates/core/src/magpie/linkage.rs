@@ -1,0 +1,133 @@
+//! Aperture <-> servo position through the MAGPIE's four-bar linkage.
+
+use serde::{Deserialize, Serialize};
+
+/// Ticks per degree of an AX-12A: 1023 ticks over 300 degrees.
+const TICKS_PER_DEG: f64 = 1023.0 / 300.0;
+
+/// One finger's servo: its position at crank angle 0 and its rotation sense.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FingerServo {
+    /// Servo angle at which the crank angle is zero, degrees.
+    pub zero_deg: f64,
+    /// +1 or -1: the fingers close in opposite rotation directions.
+    pub sign: f64,
+}
+
+/// Geometry of the parallel linkage of both fingers.
+///
+/// ```
+/// use deligrasp_core::magpie::Linkage;
+/// let linkage = Linkage::default();
+/// let [left, right] = linkage.ticks_for_aperture_mm(50.0).unwrap();
+/// assert!((left - 461.82).abs() < 0.01 && (right - 578.23).abs() < 0.01);
+/// assert!((linkage.aperture_mm_for_ticks([left, right]) - 50.0).abs() < 1e-9);
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Linkage {
+    /// Crank length, mm.
+    pub crank_mm: f64,
+    /// Finger length, mm.
+    pub finger_mm: f64,
+    /// Servo axis x offset from the gripper centre, mm.
+    pub servo_x_offset_mm: f64,
+    /// Finger pad x offset from the crank tip, mm.
+    pub finger_x_offset_mm: f64,
+    /// Servo axis y offset, mm.
+    pub servo_y_offset_mm: f64,
+    /// Finger pad y offset, mm.
+    pub finger_y_offset_mm: f64,
+    /// Left finger (first motor) and right finger (second motor).
+    pub fingers: [FingerServo; 2],
+}
+
+impl Default for Linkage {
+    fn default() -> Self {
+        Self {
+            crank_mm: 45.0,
+            finger_mm: 80.0,
+            servo_x_offset_mm: 38.0,
+            finger_x_offset_mm: -24.32,
+            servo_y_offset_mm: -21.0,
+            finger_y_offset_mm: 1.32,
+            fingers: [
+                FingerServo {
+                    zero_deg: 150.0,
+                    sign: -1.0,
+                },
+                FingerServo {
+                    zero_deg: 155.0,
+                    sign: 1.0,
+                },
+            ],
+        }
+    }
+}
+
+impl Linkage {
+    /// Crank angle for one finger's half-aperture, degrees; `None` outside the linkage's reach.
+    pub fn crank_deg_for_half_aperture_mm(&self, half_mm: f64) -> Option<f64> {
+        let s = (half_mm - self.finger_x_offset_mm - self.servo_x_offset_mm) / self.crank_mm;
+        (s.is_finite() && (-1.0..=1.0).contains(&s)).then(|| s.asin().to_degrees())
+    }
+
+    /// Half-aperture one finger gives at a crank angle, mm.
+    pub fn half_aperture_mm_for_crank_deg(&self, theta_deg: f64) -> f64 {
+        self.crank_mm * theta_deg.to_radians().sin()
+            + self.servo_x_offset_mm
+            + self.finger_x_offset_mm
+    }
+
+    /// Servo positions (fractional ticks, left and right) for a total aperture, mm;
+    /// `None` when the linkage cannot reach it.
+    pub fn ticks_for_aperture_mm(&self, aperture_mm: f64) -> Option<[f64; 2]> {
+        let theta = self.crank_deg_for_half_aperture_mm(aperture_mm / 2.0)?;
+        Some(
+            self.fingers
+                .map(|f| (f.zero_deg + f.sign * theta) * TICKS_PER_DEG),
+        )
+    }
+
+    /// Total aperture for measured servo positions (left, right), mm.
+    pub fn aperture_mm_for_ticks(&self, ticks: [f64; 2]) -> f64 {
+        self.fingers
+            .iter()
+            .zip(ticks)
+            .map(|(f, t)| {
+                let theta = (t / TICKS_PER_DEG - f.zero_deg) * f.sign;
+                self.half_aperture_mm_for_crank_deg(theta)
+            })
+            .sum()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn worked_values_from_the_calibration() {
+        let l = Linkage::default();
+        for (aperture, left, right, theta) in [
+            (0.0, 571.85, 468.20, -17.70),
+            (50.0, 461.82, 578.23, 14.57),
+            (106.0, 303.83, 736.22, 60.90),
+        ] {
+            let [tl, tr] = l.ticks_for_aperture_mm(aperture).unwrap();
+            assert!((tl - left).abs() < 0.01, "{aperture}: left {tl}");
+            assert!((tr - right).abs() < 0.01, "{aperture}: right {tr}");
+            let th = l.crank_deg_for_half_aperture_mm(aperture / 2.0).unwrap();
+            assert!((th - theta).abs() < 0.01);
+            assert!((l.aperture_mm_for_ticks([tl, tr]) - aperture).abs() < 1e-9);
+        }
+    }
+
+    #[test]
+    fn out_of_reach_is_none() {
+        let l = Linkage::default();
+        assert!(l.ticks_for_aperture_mm(200.0).is_none());
+        assert!(l.ticks_for_aperture_mm(f64::NAN).is_none());
+    }
+}

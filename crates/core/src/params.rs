@@ -1,0 +1,414 @@
+//! From estimates to what the controller executes: [`GraspParams`], built through one
+//! function that validates, clamps to the gripper's limits and reports every clamp.
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{check_range, InputError};
+use crate::limits::GripperLimits;
+use crate::physics;
+
+/// Largest mass a plan may claim, g (100 kg: far beyond any gripper, still physical).
+pub const MAX_MASS_G: f64 = 100_000.0;
+/// Largest friction coefficient accepted: rubber on rubber is about 1-2.
+pub const MAX_FRICTION_COEFFICIENT: f64 = 2.0;
+/// Largest spring constant accepted, N/m.
+pub const MAX_SPRING_CONSTANT_N_PER_M: f64 = 1e6;
+
+/// An object's physical properties as estimated (by an LLM, a cache or a user), and the
+/// grasp geometry they come with.
+///
+/// ```
+/// use deligrasp_core::params::Estimates;
+/// let cup = Estimates::new(10.0, 0.4, 50.0, 75.0, 5.0);
+/// assert!(cup.validate(&Default::default()).is_ok());
+/// ```
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Estimates {
+    /// Estimated mass, g.
+    pub mass_g: f64,
+    /// Estimated Coulomb friction coefficient between fingers and object.
+    pub friction_coefficient: f64,
+    /// Estimated spring constant of the object between the fingers, N/m.
+    pub spring_constant_n_per_m: f64,
+    /// Perceived object width, where closing starts from, mm.
+    pub width_mm: f64,
+    /// Closing step (and slip closure), mm.
+    pub dx_mm: f64,
+    /// `true` for a grasp that lifts and holds; `false` for a check that opens again.
+    pub complete_grasp: bool,
+    /// A force to use instead of `m g / mu` (a deviation the planner justified, or a
+    /// ripeness check's gentle force), N.
+    pub target_force_override_n: Option<f64>,
+}
+
+impl Estimates {
+    /// A complete grasp from mass (g), mu, k (N/m), width (mm) and closing step (mm).
+    pub fn new(mass_g: f64, mu: f64, k_n_per_m: f64, width_mm: f64, dx_mm: f64) -> Self {
+        Self {
+            mass_g,
+            friction_coefficient: mu,
+            spring_constant_n_per_m: k_n_per_m,
+            width_mm,
+            dx_mm,
+            complete_grasp: true,
+            target_force_override_n: None,
+        }
+    }
+
+    /// Rejects values that cannot describe a real object or grasp, naming the field.
+    pub fn validate(&self, limits: &GripperLimits) -> Result<(), InputError> {
+        check_range("mass_g", self.mass_g, 0.0, true, MAX_MASS_G, " g")?;
+        check_range(
+            "friction_coefficient",
+            self.friction_coefficient,
+            0.0,
+            true,
+            MAX_FRICTION_COEFFICIENT,
+            "",
+        )?;
+        check_range(
+            "spring_constant_n_per_m",
+            self.spring_constant_n_per_m,
+            0.0,
+            true,
+            MAX_SPRING_CONSTANT_N_PER_M,
+            " N/m",
+        )?;
+        validate_geometry(self.width_mm, self.dx_mm, limits)?;
+        if let Some(force_n) = self.target_force_override_n {
+            check_range("target_force_n", force_n, 0.0, true, 1e4, " N")?;
+        }
+        Ok(())
+    }
+}
+
+/// Controller inputs given directly rather than derived from physics: the paper's
+/// DeliGrasp-Direct ablation (the LLM states `F_min`, `dF` and `dx` itself).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DirectEstimates {
+    /// Minimum grip force to reach, N.
+    pub min_force_n: f64,
+    /// Force increment per closing step, N.
+    pub force_step_n: f64,
+    /// Closing step, mm.
+    pub dx_mm: f64,
+    /// Perceived object width, mm.
+    pub width_mm: f64,
+    /// `true` for a grasp that lifts and holds.
+    pub complete_grasp: bool,
+}
+
+/// Constants of the derivation from physics to controller inputs.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PlanConstants {
+    /// Damping constant `c` in `dF = c k dx` (the paper: 0.1).
+    pub damping: f64,
+    /// Smallest force step, N (the paper sets smaller steps to 0.01 N).
+    pub min_force_step_n: f64,
+    /// Lift acceleration that `F_min` must also hold against, m/s² (the paper: 0).
+    pub lift_accel_m_per_s2: f64,
+}
+
+impl Default for PlanConstants {
+    fn default() -> Self {
+        Self {
+            damping: 0.1,
+            min_force_step_n: 0.01,
+            lift_accel_m_per_s2: 0.0,
+        }
+    }
+}
+
+impl PlanConstants {
+    /// Checks the constants themselves.
+    pub fn validate(&self) -> Result<(), InputError> {
+        check_range("damping", self.damping, 0.0, true, 10.0, "")?;
+        check_range("min_force_step_n", self.min_force_step_n, 0.0, true, 10.0, " N")?;
+        check_range(
+            "lift_accel_m_per_s2",
+            self.lift_accel_m_per_s2,
+            0.0,
+            false,
+            100.0,
+            " m/s²",
+        )?;
+        Ok(())
+    }
+}
+
+/// One value the derivation changed to fit the gripper, reported to the user.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Clamp {
+    /// Which value was changed (`target_force_n`, `force_step_n`, `start_aperture_mm`).
+    pub field: String,
+    /// The value before clamping.
+    pub from: f64,
+    /// The value used.
+    pub to: f64,
+    /// Why, in a few words.
+    pub reason: String,
+}
+
+/// What the adaptive controller executes: validated, clamped, with feasibility decided.
+///
+/// ```
+/// use deligrasp_core::params::{Estimates, GraspParams};
+/// // The paper's bag of rice: 1000 g at mu 0.5 needs 19.6 N; the MAGPIE has 16 N.
+/// let rice = Estimates::new(1000.0, 0.5, 200.0, 80.0, 5.0);
+/// let p = GraspParams::from_estimates(&rice, &Default::default(), &Default::default()).unwrap();
+/// assert!(!p.feasible);
+/// assert!((p.required_force_n - 19.62).abs() < 1e-9);
+/// ```
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct GraspParams {
+    /// Perceived width `w`: the aperture where the object is expected, mm.
+    pub goal_aperture_mm: f64,
+    /// Where closing starts: `w + 2 dx`, clamped to the gripper, mm.
+    pub start_aperture_mm: f64,
+    /// The force the physics asks for before clamping (`F_min`, or the override), N.
+    pub required_force_n: f64,
+    /// The contact force the controller closes until it exceeds, N.
+    pub target_force_n: f64,
+    /// Closing step per iteration, mm.
+    pub dx_mm: f64,
+    /// Force-limit increment per iteration, N.
+    pub df_n: f64,
+    /// Lift and hold (`true`) or check and open again (`false`).
+    pub complete_grasp: bool,
+    /// The gripper limits the plan was clamped to.
+    pub limits: GripperLimits,
+    /// `false` when the required force exceeds the gripper's maximum: nothing may move.
+    pub feasible: bool,
+    /// Every value changed to fit the gripper.
+    pub clamps: Vec<Clamp>,
+}
+
+impl GraspParams {
+    /// Derives the controller's inputs from physical estimates:
+    /// `F_min = m (g + a_lift) / mu` (or the override) and `dF = max(floor, c k dx)`.
+    pub fn from_estimates(
+        estimates: &Estimates,
+        limits: &GripperLimits,
+        constants: &PlanConstants,
+    ) -> Result<Self, InputError> {
+        limits.validate()?;
+        constants.validate()?;
+        estimates.validate(limits)?;
+        let required_force_n = estimates.target_force_override_n.unwrap_or_else(|| {
+            physics::min_force_n(
+                estimates.mass_g,
+                estimates.friction_coefficient,
+                constants.lift_accel_m_per_s2,
+            )
+        });
+        let raw_df_n = physics::force_step_n(
+            constants.damping,
+            estimates.spring_constant_n_per_m,
+            estimates.dx_mm,
+        );
+        Ok(Self::finish(
+            required_force_n,
+            raw_df_n,
+            estimates.dx_mm,
+            estimates.width_mm,
+            estimates.complete_grasp,
+            limits,
+            constants,
+        ))
+    }
+
+    /// Takes `F_min`, `dF` and `dx` as given (the DeliGrasp-Direct ablation), with the same
+    /// validation, clamping and feasibility as [`GraspParams::from_estimates`].
+    pub fn from_direct(
+        direct: &DirectEstimates,
+        limits: &GripperLimits,
+        constants: &PlanConstants,
+    ) -> Result<Self, InputError> {
+        limits.validate()?;
+        constants.validate()?;
+        check_range("min_force_n", direct.min_force_n, 0.0, true, 1e4, " N")?;
+        check_range("force_step_n", direct.force_step_n, 0.0, false, 1e3, " N")?;
+        validate_geometry(direct.width_mm, direct.dx_mm, limits)?;
+        Ok(Self::finish(
+            direct.min_force_n,
+            direct.force_step_n,
+            direct.dx_mm,
+            direct.width_mm,
+            direct.complete_grasp,
+            limits,
+            constants,
+        ))
+    }
+
+    /// The one place where forces and apertures are fitted to the gripper.
+    fn finish(
+        required_force_n: f64,
+        raw_df_n: f64,
+        dx_mm: f64,
+        width_mm: f64,
+        complete_grasp: bool,
+        limits: &GripperLimits,
+        constants: &PlanConstants,
+    ) -> Self {
+        let mut clamps = Vec::new();
+        let mut clamp = |field: &str, from: f64, to: f64, reason: &str| {
+            if from != to {
+                clamps.push(Clamp {
+                    field: field.to_string(),
+                    from,
+                    to,
+                    reason: reason.to_string(),
+                });
+            }
+            to
+        };
+        let feasible = required_force_n <= limits.max_force_n;
+        let target_force_n = if required_force_n < limits.min_force_n {
+            clamp(
+                "target_force_n",
+                required_force_n,
+                limits.min_force_n,
+                "below the gripper's smallest sensable force",
+            )
+        } else if !feasible {
+            clamp(
+                "target_force_n",
+                required_force_n,
+                limits.max_force_n,
+                "above the gripper's maximum force: plan infeasible",
+            )
+        } else {
+            required_force_n
+        };
+        let df_n = if raw_df_n < constants.min_force_step_n {
+            clamp(
+                "force_step_n",
+                raw_df_n,
+                constants.min_force_step_n,
+                "below the smallest force step",
+            )
+        } else {
+            raw_df_n
+        };
+        let wanted_start_mm = width_mm + 2.0 * dx_mm;
+        let start_aperture_mm = clamp(
+            "start_aperture_mm",
+            wanted_start_mm,
+            wanted_start_mm.min(limits.max_aperture_mm),
+            "wider than the gripper opens",
+        );
+        Self {
+            goal_aperture_mm: width_mm,
+            start_aperture_mm,
+            required_force_n,
+            target_force_n,
+            dx_mm,
+            df_n,
+            complete_grasp,
+            limits: *limits,
+            feasible,
+            clamps,
+        }
+    }
+}
+
+fn validate_geometry(width_mm: f64, dx_mm: f64, limits: &GripperLimits) -> Result<(), InputError> {
+    check_range(
+        "width_mm",
+        width_mm,
+        limits.min_aperture_mm,
+        false,
+        limits.max_aperture_mm,
+        " mm (the gripper's aperture)",
+    )?;
+    check_range("dx_mm", dx_mm, 0.0, true, limits.max_aperture_mm, " mm")?;
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn params(mass_g: f64, mu: f64, k: f64, dx_mm: f64) -> GraspParams {
+        let e = Estimates::new(mass_g, mu, k, 50.0, dx_mm);
+        GraspParams::from_estimates(&e, &GripperLimits::magpie(), &PlanConstants::default())
+            .unwrap()
+    }
+
+    #[test]
+    fn small_forces_are_clamped_and_reported() {
+        let p = params(5.0, 0.5, 20.0, 2.0);
+        assert!((p.required_force_n - 0.0981).abs() < 1e-9);
+        assert_eq!(p.target_force_n, 0.15);
+        assert_eq!(p.df_n, 0.01);
+        let fields: Vec<_> = p.clamps.iter().map(|c| c.field.as_str()).collect();
+        assert_eq!(fields, ["target_force_n", "force_step_n"]);
+        assert!(p.feasible);
+    }
+
+    #[test]
+    fn unclamped_values_pass_through() {
+        let p = params(150.0, 0.8, 500.0, 2.0);
+        assert!((p.target_force_n - 1.839375).abs() < 1e-9);
+        assert!((p.df_n - 0.1).abs() < 1e-12);
+        assert!(p.clamps.is_empty());
+        assert_eq!(p.start_aperture_mm, 54.0);
+    }
+
+    #[test]
+    fn lift_acceleration_raises_the_minimum_force() {
+        let e = Estimates::new(100.0, 0.5, 100.0, 50.0, 2.0);
+        let constants = PlanConstants {
+            lift_accel_m_per_s2: 1.0,
+            ..Default::default()
+        };
+        let p = GraspParams::from_estimates(&e, &GripperLimits::magpie(), &constants).unwrap();
+        assert!((p.required_force_n - 0.1 * 10.81 / 0.5).abs() < 1e-9);
+    }
+
+    #[test]
+    fn start_aperture_is_clamped_to_the_gripper() {
+        let e = Estimates::new(10.0, 0.5, 100.0, 104.0, 2.0);
+        let p = GraspParams::from_estimates(&e, &GripperLimits::magpie(), &Default::default())
+            .unwrap();
+        assert_eq!(p.start_aperture_mm, 105.0);
+        assert_eq!(p.clamps[0].field, "start_aperture_mm");
+    }
+
+    #[test]
+    fn bad_values_name_their_field() {
+        let limits = GripperLimits::magpie();
+        let cases = [
+            (Estimates::new(0.0, 0.5, 100.0, 20.0, 2.0), "mass_g"),
+            (Estimates::new(f64::NAN, 0.5, 100.0, 20.0, 2.0), "mass_g"),
+            (Estimates::new(5.0, 0.0, 100.0, 20.0, 2.0), "friction_coefficient"),
+            (Estimates::new(5.0, 2.5, 100.0, 20.0, 2.0), "friction_coefficient"),
+            (Estimates::new(5.0, 0.5, -1.0, 20.0, 2.0), "spring_constant_n_per_m"),
+            (Estimates::new(5.0, 0.5, 100.0, 120.0, 2.0), "width_mm"),
+            (Estimates::new(5.0, 0.5, 100.0, 0.5, 2.0), "width_mm"),
+            (Estimates::new(5.0, 0.5, 100.0, 20.0, 0.0), "dx_mm"),
+            (Estimates::new(5.0, 0.5, 100.0, 20.0, f64::INFINITY), "dx_mm"),
+        ];
+        for (e, field) in cases {
+            let err = GraspParams::from_estimates(&e, &limits, &Default::default()).unwrap_err();
+            assert_eq!(err.field, field, "{e:?}");
+            assert!(err.to_string().contains(field));
+        }
+    }
+
+    #[test]
+    fn direct_plans_use_the_same_clamps() {
+        let d = DirectEstimates {
+            min_force_n: 0.1,
+            force_step_n: 0.005,
+            dx_mm: 1.0,
+            width_mm: 20.0,
+            complete_grasp: true,
+        };
+        let p = GraspParams::from_direct(&d, &GripperLimits::magpie(), &Default::default())
+            .unwrap();
+        assert_eq!((p.target_force_n, p.df_n), (0.15, 0.01));
+        assert_eq!(p.clamps.len(), 2);
+    }
+}

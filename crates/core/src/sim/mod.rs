@@ -1,0 +1,543 @@
+//! A simulated MAGPIE gripper holding one object, time-stepped at 1 kHz.
+//!
+//! The physics: fingers travel at the closing speed until they reach the goal or the
+//! object pushes back with the force limit (the servos stall); the object is a linear
+//! spring (`F_c = k * compression`); once the arm lifts, Coulomb friction `mu F_c` holds
+//! the weight `m (g + a)` or the object slides, narrowing where it is tapered; the object
+//! is damaged when `F_c` passes its threshold. Sensing goes through the servos' load
+//! register: the force curve, integer quantisation and noise. Every bus transaction
+//! advances the clock by what it would cost on the wire, so simulated grasps take real
+//! time. A seeded RNG makes every run reproducible.
+
+mod object;
+mod timing;
+
+pub use object::SimObject;
+pub use timing::BusTiming;
+
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, Normal};
+use serde::{Deserialize, Serialize};
+
+use crate::error::{check_range, InputError};
+use crate::gripper::{
+    Gripper, GripperCommand, GripperError, GripperState, GroundTruth, LiftProfile,
+};
+use crate::magpie::ForceCurve;
+use crate::physics::GRAVITY_M_PER_S2;
+
+/// Simulator settings.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SimConfig {
+    /// Physics steps per second.
+    pub tick_hz: f64,
+    /// How fast the aperture changes while the fingers move freely, mm/s.
+    pub closing_speed_mm_per_s: f64,
+    /// Widest the fingers physically open, mm.
+    pub mechanical_max_aperture_mm: f64,
+    /// Standard deviation of the load register noise, in register units.
+    pub load_noise: f64,
+    /// Standard deviation of the position reading noise, mm.
+    pub aperture_noise_mm: f64,
+    /// Bus timing that every command and read costs.
+    pub bus: BusTiming,
+    /// The servos' load <-> force calibration, per finger.
+    pub force_curve: ForceCurve,
+    /// Pace the simulation at wall-clock speed.
+    pub realtime: bool,
+}
+
+impl Default for SimConfig {
+    fn default() -> Self {
+        Self {
+            tick_hz: 1000.0,
+            closing_speed_mm_per_s: 100.0,
+            mechanical_max_aperture_mm: 106.0,
+            load_noise: 1.0,
+            aperture_noise_mm: 0.0,
+            bus: BusTiming::default(),
+            force_curve: ForceCurve::default(),
+            realtime: false,
+        }
+    }
+}
+
+impl SimConfig {
+    /// Checks the settings, naming the field at fault.
+    pub fn validate(&self) -> Result<(), InputError> {
+        check_range("tick_hz", self.tick_hz, 10.0, false, 1e6, " Hz")?;
+        check_range(
+            "closing_speed_mm_per_s",
+            self.closing_speed_mm_per_s,
+            0.0,
+            true,
+            1e4,
+            " mm/s",
+        )?;
+        check_range(
+            "mechanical_max_aperture_mm",
+            self.mechanical_max_aperture_mm,
+            0.0,
+            true,
+            1e3,
+            " mm",
+        )?;
+        check_range("load_noise", self.load_noise, 0.0, false, 100.0, " ticks")?;
+        check_range("aperture_noise_mm", self.aperture_noise_mm, 0.0, false, 10.0, " mm")?;
+        check_range("baud", f64::from(self.bus.baud), 1200.0, false, 1e7, " baud")?;
+        check_range("return_delay_us", self.bus.return_delay_us, 0.0, false, 1e4, " us")?;
+        check_range("usb_latency_ms", self.bus.usb_latency_ms, 0.0, false, 1e3, " ms")?;
+        Ok(())
+    }
+}
+
+/// The object's state in the simulation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct ObjectState {
+    /// How far it slid down through the fingers, mm.
+    slip_mm: f64,
+    /// Its downward speed relative to the fingers, m/s.
+    slip_speed_m_per_s: f64,
+    damaged: bool,
+    dropped: bool,
+    peak_contact_force_n: f64,
+}
+
+/// The simulated gripper. See the [module documentation](self) for the physics.
+///
+/// ```
+/// use deligrasp_core::{Gripper, GripperCommand, sim::{SimConfig, SimGripper, SimObject}};
+/// let object = SimObject::new("box", 40.0, 50.0, 1000.0, 0.5);
+/// let mut sim = SimGripper::new(object, SimConfig::default(), 1);
+/// sim.command(GripperCommand { aperture_mm: 30.0, force_limit_n: 2.0 }).unwrap();
+/// sim.wait(1.0);
+/// let state = sim.read_state().unwrap();
+/// // 1000 N/m stalls at 2 N after 2 mm of compression.
+/// assert!((state.aperture_mm - 38.0).abs() < 0.05);
+/// assert!((state.contact_force_n - 2.0).abs() < 0.05);
+/// ```
+#[derive(Debug, Clone)]
+pub struct SimGripper {
+    object: SimObject,
+    config: SimConfig,
+    rng: ChaCha8Rng,
+    load_noise: Option<Normal<f64>>,
+    aperture_noise: Option<Normal<f64>>,
+    /// Simulated time, s.
+    t_s: f64,
+    /// Time not yet simulated because it is less than a tick, s.
+    pending_s: f64,
+    aperture_mm: f64,
+    goal_mm: f64,
+    force_limit_n: f64,
+    moving: bool,
+    lift: Option<(LiftProfile, f64)>,
+    state: ObjectState,
+    wall_start: std::time::Instant,
+}
+
+impl SimGripper {
+    /// A gripper fully open at the default force, the object centred between the fingers.
+    /// `seed` fixes the sensor noise.
+    pub fn new(object: SimObject, config: SimConfig, seed: u64) -> Self {
+        let open = config.mechanical_max_aperture_mm;
+        let normal = |sd: f64| (sd > 0.0).then(|| Normal::new(0.0, sd).ok()).flatten();
+        Self {
+            load_noise: normal(config.load_noise),
+            aperture_noise: normal(config.aperture_noise_mm),
+            object,
+            config,
+            rng: ChaCha8Rng::seed_from_u64(seed),
+            t_s: 0.0,
+            pending_s: 0.0,
+            aperture_mm: open,
+            goal_mm: open,
+            force_limit_n: 4.0,
+            moving: false,
+            lift: None,
+            state: ObjectState {
+                slip_mm: 0.0,
+                slip_speed_m_per_s: 0.0,
+                damaged: false,
+                dropped: false,
+                peak_contact_force_n: 0.0,
+            },
+            wall_start: std::time::Instant::now(),
+        }
+    }
+
+    /// The simulated object.
+    pub fn object(&self) -> &SimObject {
+        &self.object
+    }
+
+    /// The simulator's settings.
+    pub fn config(&self) -> &SimConfig {
+        &self.config
+    }
+
+    /// The true contact force now (no sensor effects), N.
+    pub fn true_contact_force_n(&self) -> f64 {
+        self.contact_force_at(self.aperture_mm)
+    }
+
+    /// The true aperture now, mm.
+    pub fn true_aperture_mm(&self) -> f64 {
+        self.aperture_mm
+    }
+
+    /// Advances the simulation by `dt_s`, in whole ticks (the remainder carries over).
+    pub fn advance(&mut self, dt_s: f64) {
+        if !(dt_s > 0.0) {
+            return;
+        }
+        let tick_s = 1.0 / self.config.tick_hz;
+        self.pending_s += dt_s;
+        // The bound keeps a huge wait from looping forever on a tiny tick.
+        let ticks = (self.pending_s / tick_s).floor().min(1e9) as u64;
+        for _ in 0..ticks {
+            self.step(tick_s);
+        }
+        self.pending_s -= ticks as f64 * tick_s;
+        if self.config.realtime {
+            let due = std::time::Duration::from_secs_f64(self.t_s.max(0.0));
+            if let Some(rest) = due.checked_sub(self.wall_start.elapsed()) {
+                std::thread::sleep(rest);
+            }
+        }
+    }
+
+    /// Width of the object where the fingers touch it, mm (narrower once it has slid).
+    fn effective_width_mm(&self) -> f64 {
+        if self.state.dropped {
+            return 0.0;
+        }
+        (self.object.width_mm - self.object.taper * self.state.slip_mm).max(0.0)
+    }
+
+    fn contact_force_at(&self, aperture_mm: f64) -> f64 {
+        let compression_mm = (self.effective_width_mm() - aperture_mm).max(0.0);
+        self.object.spring_constant_n_per_m * compression_mm / 1000.0
+    }
+
+    /// One physics tick.
+    fn step(&mut self, dt_s: f64) {
+        self.t_s += dt_s;
+        self.move_fingers(dt_s);
+        let contact_n = self.true_contact_force_n();
+        self.state.peak_contact_force_n = self.state.peak_contact_force_n.max(contact_n);
+        if contact_n > self.object.damage_force_n {
+            self.state.damaged = true;
+        }
+        self.step_object(dt_s, contact_n);
+    }
+
+    fn move_fingers(&mut self, dt_s: f64) {
+        let travel = self.config.closing_speed_mm_per_s * dt_s;
+        let before = self.aperture_mm;
+        let mut next = if self.goal_mm < before {
+            (before - travel).max(self.goal_mm)
+        } else {
+            (before + travel).min(self.goal_mm)
+        };
+        // The servos stall where the object pushes back with the force limit, and are
+        // pushed open if the limit drops below the force already applied.
+        let k_n_per_mm = self.object.spring_constant_n_per_m / 1000.0;
+        let width = self.effective_width_mm();
+        if width > 0.0 && k_n_per_mm > 0.0 {
+            let stall_mm = width - self.force_limit_n / k_n_per_mm;
+            next = next.max(stall_mm);
+        }
+        self.aperture_mm = next.clamp(0.0, self.config.mechanical_max_aperture_mm);
+        self.moving = (self.aperture_mm - before).abs() > 1e-9;
+    }
+
+    fn step_object(&mut self, dt_s: f64, contact_n: f64) {
+        let Some((profile, started_s)) = self.lift else {
+            return; // resting on the table: nothing to hold
+        };
+        if self.state.dropped {
+            return;
+        }
+        let accel = profile.accel_at(self.t_s - started_s);
+        let mass_kg = self.object.mass_g / 1000.0;
+        let needed_n = mass_kg * (GRAVITY_M_PER_S2 + accel);
+        let friction_n = self.object.friction_coefficient * contact_n;
+        let st = &mut self.state;
+        if st.slip_speed_m_per_s <= 0.0 && !slips(friction_n, needed_n) {
+            st.slip_speed_m_per_s = 0.0;
+        } else {
+            let rel_accel = (needed_n - friction_n) / mass_kg;
+            st.slip_speed_m_per_s = (st.slip_speed_m_per_s + rel_accel * dt_s).max(0.0);
+            st.slip_mm += st.slip_speed_m_per_s * dt_s * 1000.0;
+        }
+        if contact_n <= 0.0 || st.slip_mm >= self.object.grip_length_mm {
+            st.dropped = true;
+        }
+    }
+
+    /// The sensed force of one finger carrying `true_n`, through the load register.
+    fn sense_finger(&mut self, true_n: f64) -> f64 {
+        let curve = self.config.force_curve;
+        let mut load = curve.load_for_force_n(true_n);
+        if let Some(noise) = self.load_noise {
+            load += noise.sample(&mut self.rng);
+        }
+        // The register holds an integer magnitude; its direction bit is not a force.
+        let load = load.abs().round().min(1023.0);
+        curve.force_n_for_load(load)
+    }
+
+    /// The weight the fingers carry now (what the servos feel through the lever arm), N.
+    fn carried_load_n(&self) -> f64 {
+        match self.lift {
+            Some((profile, started_s)) if !self.state.dropped => {
+                let accel = profile.accel_at(self.t_s - started_s);
+                let held = self.object.mass_g / 1000.0 * (GRAVITY_M_PER_S2 + accel);
+                let friction = self.object.friction_coefficient * self.true_contact_force_n();
+                held.min(friction).max(0.0)
+            }
+            _ => 0.0,
+        }
+    }
+}
+
+/// The slip condition: friction cannot carry the load.
+///
+/// ```
+/// use deligrasp_core::sim::slips;
+/// assert!(slips(0.49, 0.5));
+/// assert!(!slips(0.5, 0.5));
+/// ```
+pub fn slips(friction_capacity_n: f64, needed_n: f64) -> bool {
+    friction_capacity_n < needed_n
+}
+
+impl Gripper for SimGripper {
+    fn command(&mut self, command: GripperCommand) -> Result<(), GripperError> {
+        if !command.aperture_mm.is_finite() || !command.force_limit_n.is_finite() {
+            return Err(GripperError::InvalidCommand(format!(
+                "aperture {} mm, force limit {} N",
+                command.aperture_mm, command.force_limit_n
+            )));
+        }
+        self.advance(self.config.bus.command_s());
+        self.goal_mm = command
+            .aperture_mm
+            .clamp(0.0, self.config.mechanical_max_aperture_mm);
+        let max_n = 2.0 * self.config.force_curve.peak_force_n();
+        self.force_limit_n = command.force_limit_n.clamp(0.0, max_n);
+        Ok(())
+    }
+
+    fn read_state(&mut self) -> Result<GripperState, GripperError> {
+        self.advance(self.config.bus.read_state_s());
+        let normal_n = self.true_contact_force_n() / 2.0;
+        let shear_n = self.object.load_coupling * self.carried_load_n() / 2.0;
+        let finger_force_n = [
+            self.sense_finger(normal_n + shear_n),
+            self.sense_finger(normal_n + shear_n),
+        ];
+        let mut aperture_mm = self.aperture_mm;
+        if let Some(noise) = self.aperture_noise {
+            aperture_mm += noise.sample(&mut self.rng);
+        }
+        Ok(GripperState {
+            t_s: self.t_s,
+            aperture_mm,
+            finger_force_n,
+            contact_force_n: finger_force_n[0] + finger_force_n[1],
+            force_limit_n: self.force_limit_n,
+            moving: self.moving,
+        })
+    }
+
+    fn now_s(&self) -> f64 {
+        self.t_s
+    }
+
+    fn wait(&mut self, duration_s: f64) {
+        self.advance(duration_s);
+    }
+
+    fn begin_lift(&mut self, profile: &LiftProfile) -> Result<bool, GripperError> {
+        self.lift = Some((*profile, self.t_s));
+        Ok(true)
+    }
+
+    fn ground_truth(&self) -> Option<GroundTruth> {
+        Some(GroundTruth {
+            damaged: self.state.damaged,
+            dropped: self.state.dropped,
+            slip_mm: self.state.slip_mm,
+            peak_contact_force_n: self.state.peak_contact_force_n,
+        })
+    }
+
+    fn name(&self) -> String {
+        "sim".to_string()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn quiet() -> SimConfig {
+        SimConfig {
+            load_noise: 0.0,
+            ..Default::default()
+        }
+    }
+
+    fn settle(sim: &mut SimGripper, aperture_mm: f64, force_limit_n: f64) -> GripperState {
+        sim.command(GripperCommand {
+            aperture_mm,
+            force_limit_n,
+        })
+        .unwrap();
+        sim.wait(1.5);
+        sim.read_state().unwrap()
+    }
+
+    #[test]
+    fn fingers_move_at_the_closing_speed() {
+        let mut sim = SimGripper::new(SimObject::new("o", 20.0, 10.0, 100.0, 0.5), quiet(), 0);
+        sim.command(GripperCommand {
+            aperture_mm: 50.0,
+            force_limit_n: 4.0,
+        })
+        .unwrap();
+        let t0 = sim.now_s();
+        sim.wait(0.2);
+        let s = sim.read_state().unwrap();
+        let elapsed = s.t_s - t0;
+        assert!(s.moving);
+        assert!((106.0 - sim.true_aperture_mm() - 100.0 * elapsed).abs() < 0.2);
+    }
+
+    #[test]
+    fn stalls_at_the_force_limit() {
+        let mut sim = SimGripper::new(SimObject::new("o", 40.0, 10.0, 2000.0, 0.5), quiet(), 0);
+        let s = settle(&mut sim, 10.0, 3.0);
+        assert!(!s.moving);
+        assert!((sim.true_contact_force_n() - 3.0).abs() < 1e-9);
+        assert!((sim.true_aperture_mm() - 38.5).abs() < 1e-9);
+        // Sensing goes through the quantised load register: close, not exact.
+        assert!((s.contact_force_n - 3.0).abs() < 0.05, "{}", s.contact_force_n);
+        // Lowering the limit lets the object push the fingers open.
+        settle(&mut sim, 10.0, 1.0);
+        assert!((sim.true_contact_force_n() - 1.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn reaches_the_goal_below_the_limit() {
+        let mut sim = SimGripper::new(SimObject::new("o", 40.0, 10.0, 1000.0, 0.5), quiet(), 0);
+        settle(&mut sim, 39.0, 4.0);
+        assert!((sim.true_aperture_mm() - 39.0).abs() < 1e-9);
+        assert!((sim.true_contact_force_n() - 1.0).abs() < 1e-9);
+    }
+
+    /// Holds `mass_g` at exactly the force where friction equals `m (g + a)` (plus `margin`).
+    fn lift_with_margin(margin_n: f64) -> GroundTruth {
+        let mass_g = 100.0;
+        let mu = 0.5;
+        let lift = LiftProfile::default();
+        let needed = mass_g / 1000.0 * (GRAVITY_M_PER_S2 + lift.accel_m_per_s2) / mu;
+        let mut sim = SimGripper::new(SimObject::new("o", 50.0, mass_g, 1000.0, mu), quiet(), 0);
+        settle(&mut sim, 0.0, needed + margin_n);
+        sim.begin_lift(&lift).unwrap();
+        sim.wait(1.0);
+        sim.ground_truth().unwrap()
+    }
+
+    #[test]
+    fn slips_exactly_when_friction_is_short_of_the_load() {
+        let held = lift_with_margin(1e-6);
+        assert_eq!(held.slip_mm, 0.0);
+        assert!(!held.dropped);
+        let slipped = lift_with_margin(-1e-3);
+        assert!(slipped.slip_mm > 0.0);
+        assert!(slips(0.5 * 1.0, 0.1 * (GRAVITY_M_PER_S2 + 1.0)));
+    }
+
+    #[test]
+    fn far_too_little_force_drops_the_object() {
+        let mut sim = SimGripper::new(SimObject::new("o", 50.0, 200.0, 1000.0, 0.5), quiet(), 0);
+        settle(&mut sim, 0.0, 0.5);
+        sim.begin_lift(&LiftProfile::default()).unwrap();
+        sim.wait(2.0);
+        assert!(sim.ground_truth().unwrap().dropped);
+    }
+
+    #[test]
+    fn no_contact_at_lift_leaves_the_object_behind() {
+        let mut sim = SimGripper::new(SimObject::new("o", 50.0, 20.0, 1000.0, 0.5), quiet(), 0);
+        settle(&mut sim, 60.0, 4.0);
+        sim.begin_lift(&LiftProfile::default()).unwrap();
+        sim.wait(0.1);
+        assert!(sim.ground_truth().unwrap().dropped);
+    }
+
+    #[test]
+    fn damage_past_the_threshold_only() {
+        let mut object = SimObject::new("berry", 20.0, 6.0, 60.0, 0.6);
+        object.damage_force_n = 0.6;
+        let mut sim = SimGripper::new(object.clone(), quiet(), 0);
+        settle(&mut sim, 0.0, 0.55);
+        assert!(!sim.ground_truth().unwrap().damaged);
+        settle(&mut sim, 0.0, 0.65);
+        let truth = sim.ground_truth().unwrap();
+        assert!(truth.damaged);
+        assert!((truth.peak_contact_force_n - 0.65).abs() < 1e-9);
+    }
+
+    #[test]
+    fn same_seed_same_readings() {
+        let object = SimObject::new("o", 40.0, 10.0, 500.0, 0.5);
+        let run = |seed| {
+            let mut sim = SimGripper::new(object.clone(), SimConfig::default(), seed);
+            (0..50)
+                .map(|i| {
+                    sim.command(GripperCommand {
+                        aperture_mm: 40.0 - i as f64 * 0.2,
+                        force_limit_n: 3.0,
+                    })
+                    .unwrap();
+                    sim.read_state().unwrap()
+                })
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(run(3), run(3));
+        assert_ne!(run(3), run(4));
+    }
+
+    #[test]
+    fn bus_time_is_charged_per_transaction() {
+        let mut sim = SimGripper::new(SimObject::new("o", 40.0, 10.0, 500.0, 0.5), quiet(), 0);
+        let bus = sim.config().bus;
+        sim.read_state().unwrap();
+        sim.command(GripperCommand {
+            aperture_mm: 50.0,
+            force_limit_n: 1.0,
+        })
+        .unwrap();
+        let expected = bus.read_state_s() + bus.command_s();
+        // Time advances in whole ticks; the remainder carries over.
+        assert!((sim.now_s() - expected).abs() <= 1e-3 + 1e-12);
+    }
+
+    #[test]
+    fn bad_commands_are_refused() {
+        let mut sim = SimGripper::new(SimObject::new("o", 40.0, 10.0, 500.0, 0.5), quiet(), 0);
+        let err = sim
+            .command(GripperCommand {
+                aperture_mm: f64::NAN,
+                force_limit_n: 1.0,
+            })
+            .unwrap_err();
+        assert!(matches!(err, GripperError::InvalidCommand(_)));
+    }
+}

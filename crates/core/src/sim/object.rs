@@ -1,0 +1,81 @@
+//! The simulated object: what the simulator knows and the controller must not.
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{check_range, InputError};
+
+/// A simulated object held between two fingers: a linear spring with Coulomb friction.
+///
+/// ```
+/// use deligrasp_core::sim::SimObject;
+/// let ball = SimObject::new("ball", 40.0, 50.0, 500.0, 0.6);
+/// assert!(ball.validate().is_ok());
+/// ```
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SimObject {
+    /// Name, for messages.
+    pub name: String,
+    /// Width across the closing axis, mm.
+    pub width_mm: f64,
+    /// True mass, g.
+    pub mass_g: f64,
+    /// True spring constant between the fingers (total force over total compression), N/m.
+    pub spring_constant_n_per_m: f64,
+    /// True Coulomb friction coefficient between fingers and object.
+    pub friction_coefficient: f64,
+    /// Contact force beyond which the object counts as damaged, N (infinite: never).
+    pub damage_force_n: f64,
+    /// Width lost per mm the object slides down through the fingers (0 for a box,
+    /// about 0.3 for a sphere held near its equator), mm/mm.
+    pub taper: f64,
+    /// How far the object can slide before it leaves the fingers, mm.
+    pub grip_length_mm: f64,
+    /// Share of the carried weight that reaches the servos' load sensing through the
+    /// finger's lever arm (0: none).
+    pub load_coupling: f64,
+}
+
+impl SimObject {
+    /// An object with the given width (mm), mass (g), k (N/m) and mu, never damaged,
+    /// straight-sided, with a 10 mm grip.
+    pub fn new(name: &str, width_mm: f64, mass_g: f64, k_n_per_m: f64, mu: f64) -> Self {
+        Self {
+            name: name.to_string(),
+            width_mm,
+            mass_g,
+            spring_constant_n_per_m: k_n_per_m,
+            friction_coefficient: mu,
+            damage_force_n: f64::INFINITY,
+            taper: 0.0,
+            grip_length_mm: 10.0,
+            load_coupling: 0.0,
+        }
+    }
+
+    /// Rejects objects that cannot exist, naming the field.
+    pub fn validate(&self) -> Result<(), InputError> {
+        check_range("width_mm", self.width_mm, 0.0, true, 1000.0, " mm")?;
+        check_range("mass_g", self.mass_g, 0.0, true, 1e6, " g")?;
+        check_range(
+            "spring_constant_n_per_m",
+            self.spring_constant_n_per_m,
+            0.0,
+            true,
+            1e7,
+            " N/m",
+        )?;
+        check_range("friction_coefficient", self.friction_coefficient, 0.0, true, 10.0, "")?;
+        if self.damage_force_n.is_nan() || self.damage_force_n <= 0.0 {
+            return Err(InputError::new(
+                "damage_force_n",
+                self.damage_force_n,
+                "a positive force in N, or inf",
+            ));
+        }
+        check_range("taper", self.taper, 0.0, false, 10.0, " mm/mm")?;
+        check_range("grip_length_mm", self.grip_length_mm, 0.0, true, 1000.0, " mm")?;
+        check_range("load_coupling", self.load_coupling, 0.0, false, 1.0, "")?;
+        Ok(())
+    }
+}
