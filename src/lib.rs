@@ -1,1 +1,25 @@
+//! # deligrasp
+//!
+//! The runtime of deligrasp: configuration, the grasp pipeline (plan -> grasp) and the
+//! command-line interface, on top of [`deligrasp_core`]. The CLI is a thin layer over
+//! this library, so everything `deligrasp grasp` does is available to Rust programs.
+//!
+//! ```
+//! use deligrasp::{config::Config, pipeline::{GraspRequest, plan, run_sim}};
+//!
+//! let config = Config::default();
+//! let request = GraspRequest::new("raspberry");
+//! let planned = plan(&request, &config).unwrap();
+//! let report = run_sim(&planned, &config, 0, &mut deligrasp_core::controller::NoObserver).unwrap();
+//! assert!(report.outcome.is_success());
+//! ```
 
+pub mod cli;
+pub mod config;
+pub mod error;
+pub mod pipeline;
+pub mod reference;
+pub mod strategy;
+
+pub use deligrasp_core as core;
+pub use error::Error;

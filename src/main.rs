@@ -1,1 +1,7 @@
-fn main(){}
+//! `deligrasp`: LLM-parameterised delicate grasping from the command line.
+
+use std::process::ExitCode;
+
+fn main() -> ExitCode {
+    deligrasp::cli::main()
+}

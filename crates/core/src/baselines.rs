@@ -134,7 +134,12 @@ impl Baseline {
                 threshold_n,
                 step_mm,
             } => {
-                let end = session.close(&closing_to(threshold_n, step_mm, perceived_width_mm, limits))?;
+                let end = session.close(&closing_to(
+                    threshold_n,
+                    step_mm,
+                    perceived_width_mm,
+                    limits,
+                ))?;
                 (end, SlipResponse::None, config.lift, config.hold_s)
             }
             Self::InMotion {
@@ -165,11 +170,21 @@ impl Baseline {
                 (end, response, slow_lift, 0.0)
             }
             Self::Visual => {
-                let end = close_once(&mut session, perceived_width_mm, limits.default_force_n, limits)?;
+                let end = close_once(
+                    &mut session,
+                    perceived_width_mm,
+                    limits.default_force_n,
+                    limits,
+                )?;
                 (end, SlipResponse::None, config.lift, config.hold_s)
             }
             Self::ForceLimited => {
-                let end = close_once(&mut session, limits.min_aperture_mm, limits.max_force_n, limits)?;
+                let end = close_once(
+                    &mut session,
+                    limits.min_aperture_mm,
+                    limits.max_force_n,
+                    limits,
+                )?;
                 (end, SlipResponse::None, config.lift, config.hold_s)
             }
         };
@@ -224,7 +239,12 @@ mod tests {
         let o = catalog::find(object).unwrap();
         let mut sim = SimGripper::new(o.sim_object(), SimConfig::default(), 11);
         baseline
-            .run(&mut sim, o.width_mm, &GripperLimits::magpie(), &ControllerConfig::default())
+            .run(
+                &mut sim,
+                o.width_mm,
+                &GripperLimits::magpie(),
+                &ControllerConfig::default(),
+            )
             .unwrap()
     }
 
@@ -261,7 +281,12 @@ mod tests {
         let o = catalog::find("stuffed toy").unwrap();
         let mut sim = SimGripper::new(o.sim_object(), SimConfig::default(), 3);
         let r = Baseline::Visual
-            .run(&mut sim, o.width_mm + 3.0, &GripperLimits::magpie(), &Default::default())
+            .run(
+                &mut sim,
+                o.width_mm + 3.0,
+                &GripperLimits::magpie(),
+                &Default::default(),
+            )
             .unwrap();
         assert_eq!(r.outcome, Outcome::Slipped);
     }
@@ -269,7 +294,11 @@ mod tests {
     #[test]
     fn in_motion_lifts_slowly_for_about_five_seconds() {
         let r = run(Baseline::IN_MOTION_1_5N, "mandarin");
-        assert!(r.timings.hold_s > 4.9 && r.timings.hold_s < 5.5, "{:?}", r.timings);
+        assert!(
+            r.timings.hold_s > 4.9 && r.timings.hold_s < 5.5,
+            "{:?}",
+            r.timings
+        );
         assert!(r.outcome.is_success(), "{:?}", r.outcome);
     }
 }

@@ -56,7 +56,9 @@ impl CatalogObject {
 
     /// The paper's description of the object for the LLM (its first alias).
     pub fn description(&self) -> &str {
-        self.aliases.first().map_or(self.name.as_str(), String::as_str)
+        self.aliases
+            .first()
+            .map_or(self.name.as_str(), String::as_str)
     }
 }
 
@@ -87,19 +89,27 @@ pub fn normalize(description: &str) -> String {
 pub fn find(description: &str) -> Option<&'static CatalogObject> {
     let wanted = normalize(description);
     all().iter().find(|o| {
-        normalize(&o.name) == wanted || o.aliases.iter().any(|a| *a == wanted) || o.id.to_string() == wanted
+        normalize(&o.name) == wanted || o.aliases.contains(&wanted) || o.id.to_string() == wanted
     })
 }
 
 fn parse(csv: &str) -> Result<Vec<CatalogObject>, String> {
-    let mut lines = csv.lines().enumerate().filter(|(_, l)| !l.trim().is_empty());
+    let mut lines = csv
+        .lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty());
     let (_, header) = lines.next().ok_or("empty catalog")?;
     let columns: Vec<&str> = header.split(',').collect();
     let mut objects = Vec::new();
     for (index, line) in lines {
         let cells: Vec<&str> = line.split(',').collect();
         if cells.len() != columns.len() {
-            return Err(format!("line {}: {} cells, expected {}", index + 1, cells.len(), columns.len()));
+            return Err(format!(
+                "line {}: {} cells, expected {}",
+                index + 1,
+                cells.len(),
+                columns.len()
+            ));
         }
         let cell = |name: &str| -> Result<&str, String> {
             columns
@@ -116,7 +126,11 @@ fn parse(csv: &str) -> Result<Vec<CatalogObject>, String> {
         objects.push(CatalogObject {
             id: num("id")? as u32,
             name: cell("name")?.trim().to_string(),
-            aliases: cell("aliases")?.split(';').map(normalize).filter(|a| !a.is_empty()).collect(),
+            aliases: cell("aliases")?
+                .split(';')
+                .map(normalize)
+                .filter(|a| !a.is_empty())
+                .collect(),
             width_mm: num("width_mm")?,
             mass_g: num("mass_g")?,
             measured_k_n_per_m: num("measured_k_n_per_m")?,
@@ -160,6 +174,9 @@ mod tests {
     fn matches_the_paper_table() {
         // Widths and masses from the paper's Table 1.
         let o = find("avocado").unwrap();
-        assert_eq!((o.width_mm, o.mass_g, o.measured_k_n_per_m), (60.0, 204.0, 298.66));
+        assert_eq!(
+            (o.width_mm, o.mass_g, o.measured_k_n_per_m),
+            (60.0, 204.0, 298.66)
+        );
     }
 }

@@ -54,8 +54,22 @@ impl GripperLimits {
     pub fn validate(&self) -> Result<(), crate::InputError> {
         use crate::error::check_range;
         check_range("min_force_n", self.min_force_n, 0.0, true, 1e3, " N")?;
-        check_range("max_force_n", self.max_force_n, self.min_force_n, false, 1e3, " N")?;
-        check_range("min_aperture_mm", self.min_aperture_mm, 0.0, false, 1e3, " mm")?;
+        check_range(
+            "max_force_n",
+            self.max_force_n,
+            self.min_force_n,
+            false,
+            1e3,
+            " N",
+        )?;
+        check_range(
+            "min_aperture_mm",
+            self.min_aperture_mm,
+            0.0,
+            false,
+            1e3,
+            " mm",
+        )?;
         check_range(
             "max_aperture_mm",
             self.max_aperture_mm,

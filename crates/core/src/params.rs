@@ -124,7 +124,14 @@ impl PlanConstants {
     /// Checks the constants themselves.
     pub fn validate(&self) -> Result<(), InputError> {
         check_range("damping", self.damping, 0.0, true, 10.0, "")?;
-        check_range("min_force_step_n", self.min_force_step_n, 0.0, true, 10.0, " N")?;
+        check_range(
+            "min_force_step_n",
+            self.min_force_step_n,
+            0.0,
+            true,
+            10.0,
+            " N",
+        )?;
         check_range(
             "lift_accel_m_per_s2",
             self.lift_accel_m_per_s2,
@@ -370,8 +377,8 @@ mod tests {
     #[test]
     fn start_aperture_is_clamped_to_the_gripper() {
         let e = Estimates::new(10.0, 0.5, 100.0, 104.0, 2.0);
-        let p = GraspParams::from_estimates(&e, &GripperLimits::magpie(), &Default::default())
-            .unwrap();
+        let p =
+            GraspParams::from_estimates(&e, &GripperLimits::magpie(), &Default::default()).unwrap();
         assert_eq!(p.start_aperture_mm, 105.0);
         assert_eq!(p.clamps[0].field, "start_aperture_mm");
     }
@@ -382,13 +389,25 @@ mod tests {
         let cases = [
             (Estimates::new(0.0, 0.5, 100.0, 20.0, 2.0), "mass_g"),
             (Estimates::new(f64::NAN, 0.5, 100.0, 20.0, 2.0), "mass_g"),
-            (Estimates::new(5.0, 0.0, 100.0, 20.0, 2.0), "friction_coefficient"),
-            (Estimates::new(5.0, 2.5, 100.0, 20.0, 2.0), "friction_coefficient"),
-            (Estimates::new(5.0, 0.5, -1.0, 20.0, 2.0), "spring_constant_n_per_m"),
+            (
+                Estimates::new(5.0, 0.0, 100.0, 20.0, 2.0),
+                "friction_coefficient",
+            ),
+            (
+                Estimates::new(5.0, 2.5, 100.0, 20.0, 2.0),
+                "friction_coefficient",
+            ),
+            (
+                Estimates::new(5.0, 0.5, -1.0, 20.0, 2.0),
+                "spring_constant_n_per_m",
+            ),
             (Estimates::new(5.0, 0.5, 100.0, 120.0, 2.0), "width_mm"),
             (Estimates::new(5.0, 0.5, 100.0, 0.5, 2.0), "width_mm"),
             (Estimates::new(5.0, 0.5, 100.0, 20.0, 0.0), "dx_mm"),
-            (Estimates::new(5.0, 0.5, 100.0, 20.0, f64::INFINITY), "dx_mm"),
+            (
+                Estimates::new(5.0, 0.5, 100.0, 20.0, f64::INFINITY),
+                "dx_mm",
+            ),
         ];
         for (e, field) in cases {
             let err = GraspParams::from_estimates(&e, &limits, &Default::default()).unwrap_err();
@@ -406,8 +425,8 @@ mod tests {
             width_mm: 20.0,
             complete_grasp: true,
         };
-        let p = GraspParams::from_direct(&d, &GripperLimits::magpie(), &Default::default())
-            .unwrap();
+        let p =
+            GraspParams::from_direct(&d, &GripperLimits::magpie(), &Default::default()).unwrap();
         assert_eq!((p.target_force_n, p.df_n), (0.15, 0.01));
         assert_eq!(p.clamps.len(), 2);
     }

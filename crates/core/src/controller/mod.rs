@@ -10,8 +10,8 @@
 mod session;
 pub mod stiffness;
 
-pub use session::{NoObserver, Observer, Phase, StepRecord};
 pub(crate) use session::{Closing, ClosingEnd, Session, SlipResponse};
+pub use session::{NoObserver, Observer, Phase, StepRecord};
 
 use serde::{Deserialize, Serialize};
 
@@ -61,8 +61,8 @@ impl Default for ControllerConfig {
             hold_s: 1.0,
             lift: LiftProfile::default(),
             sample_hz: 80.0,
-            slip_drop_n: 0.1,
-            slip_drop_fraction: 0.05,
+            slip_drop_n: 0.02,
+            slip_drop_fraction: 0.1,
             respond_to_slip: true,
             max_slip_responses: 5,
             slip_tolerance_mm: 5.0,
@@ -75,16 +75,58 @@ impl ControllerConfig {
     pub fn validate(&self) -> Result<(), InputError> {
         check_range("max_steps", f64::from(self.max_steps), 1.0, false, 1e6, "")?;
         check_range("time_limit_s", self.time_limit_s, 0.0, true, 3600.0, " s")?;
-        check_range("settle_timeout_s", self.settle_timeout_s, 0.0, true, 60.0, " s")?;
-        check_range("contact_threshold_n", self.contact_threshold_n, 0.0, true, 100.0, " N")?;
+        check_range(
+            "settle_timeout_s",
+            self.settle_timeout_s,
+            0.0,
+            true,
+            60.0,
+            " s",
+        )?;
+        check_range(
+            "contact_threshold_n",
+            self.contact_threshold_n,
+            0.0,
+            true,
+            100.0,
+            " N",
+        )?;
         check_range("hold_s", self.hold_s, 0.0, false, 3600.0, " s")?;
-        check_range("accel_m_per_s2", self.lift.accel_m_per_s2, 0.0, true, 100.0, " m/s²")?;
-        check_range("speed_mm_per_s", self.lift.speed_mm_per_s, 0.0, true, 1e4, " mm/s")?;
+        check_range(
+            "accel_m_per_s2",
+            self.lift.accel_m_per_s2,
+            0.0,
+            true,
+            100.0,
+            " m/s²",
+        )?;
+        check_range(
+            "speed_mm_per_s",
+            self.lift.speed_mm_per_s,
+            0.0,
+            true,
+            1e4,
+            " mm/s",
+        )?;
         check_range("height_mm", self.lift.height_mm, 0.0, false, 2000.0, " mm")?;
         check_range("sample_hz", self.sample_hz, 1.0, false, 1e4, " Hz")?;
         check_range("slip_drop_n", self.slip_drop_n, 0.0, false, 100.0, " N")?;
-        check_range("slip_drop_fraction", self.slip_drop_fraction, 0.0, false, 1.0, "")?;
-        check_range("slip_tolerance_mm", self.slip_tolerance_mm, 0.0, false, 1000.0, " mm")?;
+        check_range(
+            "slip_drop_fraction",
+            self.slip_drop_fraction,
+            0.0,
+            false,
+            1.0,
+            "",
+        )?;
+        check_range(
+            "slip_tolerance_mm",
+            self.slip_tolerance_mm,
+            0.0,
+            false,
+            1000.0,
+            " mm",
+        )?;
         Ok(())
     }
 }

@@ -12,7 +12,9 @@ use crate::limits::GripperLimits;
 const STALL_TOLERANCE_MM: f64 = 0.25;
 
 /// Weight of the newest sample in the smoothed contact force used for slip detection.
-const SLIP_SMOOTHING: f64 = 0.5;
+const SLIP_SMOOTHING: f64 = 0.3;
+/// Samples averaged into the slip reference at the start of a hold and after a correction.
+const REFERENCE_SAMPLES: usize = 4;
 
 /// Which part of a grasp a command or sample belongs to.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -288,7 +290,7 @@ impl<'a, G: Gripper> Session<'a, G> {
         let initial_n = end.state.contact_force_n;
         let mut reference_n = initial_n;
         let mut smoothed_n = initial_n;
-        let mut rebaseline = false;
+        let mut window: Vec<f64> = Vec::with_capacity(REFERENCE_SAMPLES);
         let mut responses = 0u32;
         let mut lost = 0u32;
         let mut tick = 0u64;
@@ -300,16 +302,15 @@ impl<'a, G: Gripper> Session<'a, G> {
                 self.gripper.wait(due_s - now_s);
             }
             let state = self.read(Phase::Hold)?;
-            if rebaseline {
-                reference_n = state.contact_force_n;
+            // The reference is the mean of the first samples of the hold (or after a
+            // correction); smoothing keeps load-register noise from reading as slip.
+            if window.len() < REFERENCE_SAMPLES {
+                window.push(state.contact_force_n);
+                reference_n = window.iter().sum::<f64>() / window.len() as f64;
                 smoothed_n = reference_n;
-                rebaseline = false;
                 continue;
             }
-            // Smoothing keeps load-register noise from reading as slip; the reference
-            // follows the force up so a later drop is measured from the highest level.
             smoothed_n += SLIP_SMOOTHING * (state.contact_force_n - smoothed_n);
-            reference_n = reference_n.max(smoothed_n);
             // Contact gone for a few samples in a row: the object has left the fingers.
             lost = if state.contact_force_n < self.config.contact_threshold_n {
                 lost + 1
@@ -336,7 +337,7 @@ impl<'a, G: Gripper> Session<'a, G> {
                         self.slip_events += 1;
                         (responses < max_responses).then(|| {
                             responses += 1;
-                            rebaseline = true;
+                            window.clear();
                             (x - dx_mm, force + df_n)
                         })
                     } else {
@@ -354,7 +355,8 @@ impl<'a, G: Gripper> Session<'a, G> {
                     if drop_n > deadband_n {
                         self.slip_events += 1;
                     }
-                    (error > 0.0).then(|| (x - kp_aperture_mm_per_n * error, force + kp_force * error))
+                    (error > 0.0)
+                        .then_some((x - kp_aperture_mm_per_n * error, force + kp_force * error))
                 }
             };
             if let Some((next_x, next_force)) = next {
@@ -414,9 +416,7 @@ impl<'a, G: Gripper> Session<'a, G> {
         let contact_lost = last.contact_force_n < self.config.contact_threshold_n;
         let outcome = match (planned, truth) {
             (_, Some(t)) if t.damaged => Outcome::Damaged,
-            (Outcome::Held, Some(t))
-                if t.dropped || t.slip_mm > self.config.slip_tolerance_mm =>
-            {
+            (Outcome::Held, Some(t)) if t.dropped || t.slip_mm > self.config.slip_tolerance_mm => {
                 Outcome::Slipped
             }
             (Outcome::Held, None) if contact_lost => Outcome::Slipped,

@@ -43,10 +43,12 @@ fn infeasible_plans_never_move() {
     let p = plan(&Estimates::new(1000.0, 0.5, 200.0, rice.width_mm, 5.0));
     let mut g = sim(rice.sim_object());
     let mut seen = Commands::default();
-    let r = run_adaptive_observed(&mut g, &p, &ControllerConfig::default(), &mut seen, "dg")
-        .unwrap();
-    assert!(matches!(r.outcome, Outcome::Infeasible { required_force_n, max_force_n }
-        if (required_force_n - 19.62).abs() < 1e-9 && max_force_n == 16.0));
+    let r =
+        run_adaptive_observed(&mut g, &p, &ControllerConfig::default(), &mut seen, "dg").unwrap();
+    assert!(
+        matches!(r.outcome, Outcome::Infeasible { required_force_n, max_force_n }
+        if (required_force_n - 19.62).abs() < 1e-9 && max_force_n == 16.0)
+    );
     assert!(seen.0.is_empty());
     assert_eq!(g.now_s(), 0.0);
 }
@@ -57,8 +59,8 @@ fn min_aperture_guard_fires_without_an_object() {
     // A 0.5 mm object: the fingers never touch it above the 1 mm minimum.
     let mut g = sim(SimObject::new("speck", 0.5, 10.0, 100.0, 0.5));
     let mut seen = Commands::default();
-    let r = run_adaptive_observed(&mut g, &p, &ControllerConfig::default(), &mut seen, "dg")
-        .unwrap();
+    let r =
+        run_adaptive_observed(&mut g, &p, &ControllerConfig::default(), &mut seen, "dg").unwrap();
     assert_eq!(
         r.outcome,
         Outcome::Aborted {
@@ -85,7 +87,10 @@ fn max_steps_and_time_limit_guards_fire() {
             reason: AbortReason::MaxSteps
         }
     );
-    assert_eq!(r.steps.iter().filter(|s| s.phase == Phase::Close).count(), 3);
+    assert_eq!(
+        r.steps.iter().filter(|s| s.phase == Phase::Close).count(),
+        3
+    );
     let config = ControllerConfig {
         time_limit_s: 0.05,
         ..Default::default()
@@ -155,11 +160,11 @@ fn a_check_opens_again() {
 #[test]
 fn slip_during_the_lift_is_answered_and_the_object_held() {
     // The estimate overrates friction: F_min falls short once the lift accelerates.
-    let mut object = SimObject::new("ball", 50.0, 100.0, 500.0, 0.5);
-    object.taper = 0.1;
+    let mut object = SimObject::new("ball", 50.0, 95.0, 500.0, 0.5);
+    object.taper = 0.2;
     object.grip_length_mm = 15.0;
     // k estimated at 2000 N/m: each response adds 0.4 N.
-    let p = plan(&Estimates::new(100.0, 0.55, 2000.0, 50.0, 2.0));
+    let p = plan(&Estimates::new(95.0, 0.55, 2000.0, 50.0, 2.0));
     // Detection takes a few samples; what matters here is that the ball stays in hand.
     let catch = ControllerConfig {
         slip_tolerance_mm: 10.0,

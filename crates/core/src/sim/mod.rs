@@ -85,10 +85,38 @@ impl SimConfig {
             " mm",
         )?;
         check_range("load_noise", self.load_noise, 0.0, false, 100.0, " ticks")?;
-        check_range("aperture_noise_mm", self.aperture_noise_mm, 0.0, false, 10.0, " mm")?;
-        check_range("baud", f64::from(self.bus.baud), 1200.0, false, 1e7, " baud")?;
-        check_range("return_delay_us", self.bus.return_delay_us, 0.0, false, 1e4, " us")?;
-        check_range("usb_latency_ms", self.bus.usb_latency_ms, 0.0, false, 1e3, " ms")?;
+        check_range(
+            "aperture_noise_mm",
+            self.aperture_noise_mm,
+            0.0,
+            false,
+            10.0,
+            " mm",
+        )?;
+        check_range(
+            "baud",
+            f64::from(self.bus.baud),
+            1200.0,
+            false,
+            1e7,
+            " baud",
+        )?;
+        check_range(
+            "return_delay_us",
+            self.bus.return_delay_us,
+            0.0,
+            false,
+            1e4,
+            " us",
+        )?;
+        check_range(
+            "usb_latency_ms",
+            self.bus.usb_latency_ms,
+            0.0,
+            false,
+            1e3,
+            " ms",
+        )?;
         Ok(())
     }
 }
@@ -190,7 +218,7 @@ impl SimGripper {
 
     /// Advances the simulation by `dt_s`, in whole ticks (the remainder carries over).
     pub fn advance(&mut self, dt_s: f64) {
-        if !(dt_s > 0.0) {
+        if dt_s.is_nan() || dt_s <= 0.0 {
             return;
         }
         let tick_s = 1.0 / self.config.tick_hz;
@@ -426,7 +454,11 @@ mod tests {
         assert!((sim.true_contact_force_n() - 3.0).abs() < 1e-9);
         assert!((sim.true_aperture_mm() - 38.5).abs() < 1e-9);
         // Sensing goes through the quantised load register: close, not exact.
-        assert!((s.contact_force_n - 3.0).abs() < 0.05, "{}", s.contact_force_n);
+        assert!(
+            (s.contact_force_n - 3.0).abs() < 0.05,
+            "{}",
+            s.contact_force_n
+        );
         // Lowering the limit lets the object push the fingers open.
         settle(&mut sim, 10.0, 1.0);
         assert!((sim.true_contact_force_n() - 1.0).abs() < 1e-9);

@@ -65,7 +65,14 @@ impl SimObject {
             1e7,
             " N/m",
         )?;
-        check_range("friction_coefficient", self.friction_coefficient, 0.0, true, 10.0, "")?;
+        check_range(
+            "friction_coefficient",
+            self.friction_coefficient,
+            0.0,
+            true,
+            10.0,
+            "",
+        )?;
         if self.damage_force_n.is_nan() || self.damage_force_n <= 0.0 {
             return Err(InputError::new(
                 "damage_force_n",
@@ -74,7 +81,14 @@ impl SimObject {
             ));
         }
         check_range("taper", self.taper, 0.0, false, 10.0, " mm/mm")?;
-        check_range("grip_length_mm", self.grip_length_mm, 0.0, true, 1000.0, " mm")?;
+        check_range(
+            "grip_length_mm",
+            self.grip_length_mm,
+            0.0,
+            true,
+            1000.0,
+            " mm",
+        )?;
         check_range("load_coupling", self.load_coupling, 0.0, false, 1.0, "")?;
         Ok(())
     }

@@ -1,0 +1,73 @@
+//! The command-line interface: argument definitions and dispatch. `--help` is the manual.
+
+mod grasp;
+mod objects;
+mod output;
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+/// Exit code for success: the object was held, or a check completed.
+pub const EXIT_OK: u8 = 0;
+/// Exit code for bad input or an error (config, gripper fault, unknown object).
+pub const EXIT_ERROR: u8 = 1;
+/// Exit code for a grasp that ran and failed, or a plan refused as infeasible.
+pub const EXIT_GRASP_FAILED: u8 = 2;
+
+const AFTER_HELP: &str = "\
+Exit codes:
+  0  the object was held (or a check completed)
+  1  bad input or an error: nothing was grasped
+  2  the grasp failed (slipped, damaged, aborted by a guard) or the plan is infeasible
+
+Configuration is read from --config FILE, else ./deligrasp.toml if present, else the
+built-in defaults (the MAGPIE gripper and the paper's constants).";
+
+/// Delicate grasping with force-controlled grippers, parameterised by an LLM's
+/// estimates of an object's mass, friction and stiffness (the DeliGrasp method).
+#[derive(Debug, Parser)]
+#[command(name = "deligrasp", version, after_help = AFTER_HELP, propagate_version = true)]
+pub struct Cli {
+    /// Configuration file (TOML). Default: ./deligrasp.toml if it exists.
+    #[arg(long, global = true, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// The subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Plan and execute a grasp of an object described in words.
+    Grasp(Box<grasp::GraspArgs>),
+    /// List the objects the built-in catalog knows, with their reference estimates.
+    Objects(objects::ObjectsArgs),
+}
+
+/// Parses the command line, runs it and returns the process exit code.
+pub fn main() -> ExitCode {
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => {
+            // Help and version are successes; usage errors are bad input (exit 1, since
+            // exit 2 means a failed grasp).
+            let code = if e.use_stderr() { EXIT_ERROR } else { EXIT_OK };
+            let _ = e.print();
+            return ExitCode::from(code);
+        }
+    };
+    let result = match &cli.command {
+        Command::Grasp(args) => grasp::run(args, cli.config.as_deref()),
+        Command::Objects(args) => objects::run(args),
+    };
+    match result {
+        Ok(code) => ExitCode::from(code),
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(EXIT_ERROR)
+        }
+    }
+}

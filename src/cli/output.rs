@@ -1,0 +1,156 @@
+//! Human-readable output of `deligrasp grasp`: the plan, a line per controller step, the
+//! outcome.
+
+use std::path::Path;
+
+use deligrasp_core::controller::{GraspReport, Observer, Outcome, Phase, StepRecord};
+use deligrasp_core::physics::GRAVITY_M_PER_S2;
+
+use crate::config::Config;
+use crate::pipeline::{EstimateSource, Planned};
+
+/// Prints the plan: estimates, derived forces and every clamp.
+pub fn print_plan(p: &Planned, config: &Config, config_file: Option<&Path>, seed: u64) {
+    let e = &p.estimates;
+    let q = &p.params;
+    let source = match p.source {
+        EstimateSource::Reference => "built-in catalog: the paper's GPT-4 estimates",
+        EstimateSource::User => "given on the command line",
+        EstimateSource::ReferenceAndUser => "the paper's estimates, with command-line overrides",
+    };
+    let config_note =
+        config_file.map_or("built-in defaults".to_string(), |f| f.display().to_string());
+    println!(
+        "grasp   {:?} ({}), strategy {}, simulated {} [seed {seed}, config: {config_note}]",
+        p.description, p.verb, p.strategy, p.sim_object.name
+    );
+    println!(
+        "plan    mass {} g, mu {}, k {} N/m, width {} mm, dx {} mm  ({source})",
+        e.mass_g, e.friction_coefficient, e.spring_constant_n_per_m, e.width_mm, q.dx_mm
+    );
+    if p.strategy == "dg" {
+        println!(
+            "        F_min = m (g + a_lift) / mu = {:.4} kg x {:.2} m/s2 / {} = {:.3} N",
+            e.mass_g / 1000.0,
+            GRAVITY_M_PER_S2 + config.plan.lift_accel_m_per_s2,
+            e.friction_coefficient,
+            q.required_force_n
+        );
+        println!(
+            "        dF = max({} N, {} k dx) = {:.3} N",
+            config.plan.min_force_step_n, config.plan.damping, q.df_n
+        );
+    } else if p.strategy == "dg_direct" {
+        println!(
+            "        F_min {:.3} N and dF {:.3} N as stated directly (DG-Direct)",
+            q.required_force_n, q.df_n
+        );
+    }
+    for c in &q.clamps {
+        println!(
+            "        clamp {}: {:.3} -> {:.3} ({})",
+            c.field, c.from, c.to, c.reason
+        );
+    }
+    let kind = if q.complete_grasp {
+        format!("complete grasp: lift, hold {} s", config.controller.hold_s)
+    } else {
+        "incomplete grasp (check): open again after contact".to_string()
+    };
+    println!(
+        "        target {:.3} N, start aperture {:.1} mm, {kind}",
+        q.target_force_n, q.start_aperture_mm
+    );
+    if !q.feasible {
+        println!(
+            "        INFEASIBLE: needs {:.2} N, the gripper's maximum is {:.2} N; nothing will move",
+            q.required_force_n, q.limits.max_force_n
+        );
+    }
+}
+
+/// Prints a line per controller step as it completes.
+#[derive(Debug, Default)]
+pub struct StepPrinter {
+    header_done: bool,
+}
+
+impl Observer for StepPrinter {
+    fn step(&mut self, s: &StepRecord) {
+        if !self.header_done {
+            println!(
+                "{:>5}  {:<13} {:>7} {:>9} {:>9} {:>11} {:>9}",
+                "step", "phase", "t_s", "goal_mm", "limit_n", "aperture_mm", "contact_n"
+            );
+            self.header_done = true;
+        }
+        let phase = match s.phase {
+            Phase::Approach => "approach",
+            Phase::Close => "close",
+            Phase::Hold => "hold",
+            Phase::SlipResponse => "slip response",
+            Phase::Release => "release",
+        };
+        println!(
+            "{:>5}  {:<13} {:>7.3} {:>9.2} {:>9.3} {:>11.2} {:>9.3}",
+            s.index,
+            phase,
+            s.t_s,
+            s.command_aperture_mm,
+            s.force_limit_n,
+            s.aperture_mm,
+            s.contact_force_n
+        );
+    }
+}
+
+/// Prints the outcome and its numbers.
+pub fn print_report(r: &GraspReport) {
+    let verdict = match r.outcome {
+        Outcome::Held => "HELD: lifted and held without slipping".to_string(),
+        Outcome::Checked => "CHECKED: contact force reached, gripper opened again".to_string(),
+        Outcome::Slipped => "SLIPPED: the object slid out of the fingers".to_string(),
+        Outcome::Damaged => "DAMAGED: the contact force passed the object's damage threshold".to_string(),
+        Outcome::Infeasible {
+            required_force_n,
+            max_force_n,
+        } => format!(
+            "INFEASIBLE: needs {required_force_n:.2} N, the gripper has {max_force_n:.2} N; nothing moved"
+        ),
+        Outcome::Aborted { reason } => format!("ABORTED: {}", reason.describe()),
+    };
+    println!("outcome {verdict}");
+    if matches!(r.outcome, Outcome::Infeasible { .. }) {
+        return;
+    }
+    println!(
+        "        final aperture {:.2} mm, force limit {:.3} N, contact {:.3} N at closing, {:.3} N at the end",
+        r.final_aperture_mm, r.applied_force_n, r.contact_force_n, r.final_contact_force_n
+    );
+    match r.stiffness {
+        Some(s) => println!(
+            "        measured k {:.1} N/m (least squares over {} samples), k_max {:.1} N/m",
+            s.k_n_per_m, s.samples, s.k_max_n_per_m
+        ),
+        None => println!("        measured k: too few samples after contact"),
+    }
+    if r.slip_events > 0 {
+        println!(
+            "        slip detected {} time(s) while holding",
+            r.slip_events
+        );
+    }
+    println!(
+        "        time {:.2} s closing + {:.2} s hold = {:.2} s (bus-timed)",
+        r.timings.closing_s, r.timings.hold_s, r.timings.total_s
+    );
+    if let Some(t) = r.ground_truth {
+        println!(
+            "        simulator: peak contact {:.3} N, slid {:.1} mm{}{}",
+            t.peak_contact_force_n,
+            t.slip_mm,
+            if t.damaged { ", damaged" } else { "" },
+            if t.dropped { ", dropped" } else { "" }
+        );
+    }
+}

@@ -1,0 +1,45 @@
+//! The runtime's errors. Every one maps to exit code 1 in the CLI.
+
+use deligrasp_core::{GripperError, InputError};
+
+/// Something that stopped a run before or while it executed.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// A value out of range, naming the field.
+    #[error("{0}")]
+    Input(#[from] InputError),
+    /// No estimates are known for the description and none were given.
+    #[error(
+        "no estimates for {description:?}: it is not in the object catalog.\n  \
+         Give them explicitly: --mass-g M --mu MU --k K [--dx-mm DX] --width-mm W,\n  \
+         or name a known object ({known})."
+    )]
+    UnknownObject {
+        /// The description as given.
+        description: String,
+        /// The catalog's names, for the message.
+        known: String,
+    },
+    /// A required value is missing.
+    #[error("missing {field}: {hint}")]
+    Missing {
+        /// The field's name.
+        field: &'static str,
+        /// How to provide it.
+        hint: String,
+    },
+    /// The configuration file could not be read or parsed.
+    #[error("config {path}: {message}")]
+    Config {
+        /// The file.
+        path: String,
+        /// What was wrong, with the key's name and line where known.
+        message: String,
+    },
+    /// The gripper reported a fault.
+    #[error("gripper: {0}")]
+    Gripper(#[from] GripperError),
+    /// Writing output failed.
+    #[error("output: {0}")]
+    Io(#[from] std::io::Error),
+}

@@ -1,0 +1,360 @@
+//! One grasp, end to end: from a description to estimates, to controller inputs, to a
+//! strategy run on a gripper.
+
+use deligrasp_core::baselines::Baseline;
+use deligrasp_core::catalog::{self, CatalogObject};
+use deligrasp_core::controller::{run_adaptive_observed, GraspReport, Observer};
+use deligrasp_core::params::{DirectEstimates, Estimates, GraspParams};
+use deligrasp_core::sim::{SimGripper, SimObject};
+use deligrasp_core::Gripper;
+use serde::Serialize;
+
+use crate::config::Config;
+use crate::reference;
+use crate::strategy::Strategy;
+use crate::Error;
+
+/// Closing step used when the user gives estimates without one, mm.
+pub const DEFAULT_DX_MM: f64 = 2.0;
+
+/// What the user asked for.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GraspRequest {
+    /// The object, in words (`raspberry`, `paper cup filled with water`).
+    pub description: String,
+    /// What to do with it: `pick` lifts and holds; `check` or `inspect` closes to the
+    /// force and opens again.
+    pub verb: String,
+    /// Perceived width, mm; defaults to the catalog's width.
+    pub width_mm: Option<f64>,
+    /// Which catalog object to simulate, when it differs from the description.
+    pub object: Option<String>,
+    /// Mass estimate, g (overrides the reference).
+    pub mass_g: Option<f64>,
+    /// Friction coefficient estimate (overrides the reference).
+    pub friction_coefficient: Option<f64>,
+    /// Spring constant estimate, N/m (overrides the reference).
+    pub spring_constant_n_per_m: Option<f64>,
+    /// Closing step, mm (overrides the reference).
+    pub dx_mm: Option<f64>,
+    /// Which strategy to run.
+    pub strategy: Strategy,
+}
+
+impl GraspRequest {
+    /// A DeliGrasp `pick` of `description` with everything else defaulted.
+    pub fn new(description: &str) -> Self {
+        Self {
+            description: description.to_string(),
+            verb: "pick".to_string(),
+            width_mm: None,
+            object: None,
+            mass_g: None,
+            friction_coefficient: None,
+            spring_constant_n_per_m: None,
+            dx_mm: None,
+            strategy: Strategy::Dg,
+        }
+    }
+}
+
+/// Where the estimates came from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum EstimateSource {
+    /// The paper's DG estimates for a catalog object.
+    Reference,
+    /// Given by the user.
+    User,
+    /// The paper's estimates with some values given by the user.
+    ReferenceAndUser,
+}
+
+/// A request turned into what the controller executes, and what to simulate.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Planned {
+    /// The object description.
+    pub description: String,
+    /// The grasp verb.
+    pub verb: String,
+    /// The strategy's name.
+    pub strategy: String,
+    /// The estimates used.
+    pub estimates: Estimates,
+    /// Where they came from.
+    pub source: EstimateSource,
+    /// The controller's inputs.
+    pub params: GraspParams,
+    /// The object a simulated run grasps.
+    pub sim_object: SimObject,
+    /// Catalog id of the described object, if it is one.
+    pub catalog_id: Option<u32>,
+    #[serde(skip)]
+    strategy_kind: Strategy,
+}
+
+/// `true` for verbs that ask to feel the object rather than pick it up.
+///
+/// ```
+/// assert!(deligrasp::pipeline::is_check_verb("check ripeness"));
+/// assert!(!deligrasp::pipeline::is_check_verb("pick"));
+/// ```
+pub fn is_check_verb(verb: &str) -> bool {
+    let verb = verb.to_lowercase();
+    ["check", "inspect", "feel", "squeeze test", "measure"]
+        .iter()
+        .any(|v| verb.contains(v))
+}
+
+fn known_objects() -> String {
+    catalog::all()
+        .iter()
+        .map(|o| o.description().to_string())
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+fn catalog_object(name: &str) -> Result<&'static CatalogObject, Error> {
+    catalog::find(name).ok_or_else(|| Error::UnknownObject {
+        description: name.to_string(),
+        known: known_objects(),
+    })
+}
+
+/// Builds estimates and controller inputs for a request.
+pub fn plan(request: &GraspRequest, config: &Config) -> Result<Planned, Error> {
+    config.validate()?;
+    let found = reference::lookup(&request.description);
+    let user = [
+        request.mass_g,
+        request.friction_coefficient,
+        request.spring_constant_n_per_m,
+    ];
+    let (mass_g, mu, k, dx_default, source) = match (found, user) {
+        (Some((_, r)), [None, None, None]) if request.dx_mm.is_none() => (
+            r.mass_g,
+            r.friction_coefficient,
+            r.spring_constant_n_per_m,
+            r.dx_mm,
+            EstimateSource::Reference,
+        ),
+        (Some((_, r)), [m, mu, k]) => (
+            m.unwrap_or(r.mass_g),
+            mu.unwrap_or(r.friction_coefficient),
+            k.unwrap_or(r.spring_constant_n_per_m),
+            r.dx_mm,
+            EstimateSource::ReferenceAndUser,
+        ),
+        (None, [Some(m), Some(mu), Some(k)]) => (m, mu, k, DEFAULT_DX_MM, EstimateSource::User),
+        (None, [None, None, None]) => {
+            return Err(Error::UnknownObject {
+                description: request.description.clone(),
+                known: known_objects(),
+            })
+        }
+        (None, [m, mu, _]) => {
+            let field = if m.is_none() {
+                "--mass-g"
+            } else if mu.is_none() {
+                "--mu"
+            } else {
+                "--k"
+            };
+            return Err(Error::Missing {
+                field,
+                hint: format!(
+                    "{:?} is not in the catalog, so --mass-g, --mu and --k must all be given",
+                    request.description
+                ),
+            });
+        }
+    };
+    let described = found.map(|(o, _)| o);
+    let simulated = match &request.object {
+        Some(name) => Some(catalog_object(name)?),
+        None => described,
+    };
+    let width_mm = match (request.width_mm, described.or(simulated)) {
+        (Some(w), _) => w,
+        (None, Some(o)) => o.width_mm,
+        (None, None) => {
+            return Err(Error::Missing {
+                field: "--width-mm",
+                hint: "the object's width is unknown; measure it or give --width-mm".into(),
+            })
+        }
+    };
+    let estimates = Estimates {
+        mass_g,
+        friction_coefficient: mu,
+        spring_constant_n_per_m: k,
+        width_mm,
+        dx_mm: request.dx_mm.unwrap_or(dx_default),
+        complete_grasp: !is_check_verb(&request.verb),
+        target_force_override_n: None,
+    };
+    let params = match request.strategy {
+        Strategy::DgDirect => {
+            let id = described.or(simulated).map(|o| o.id);
+            let direct = id
+                .and_then(reference::lookup_direct)
+                .ok_or_else(|| Error::Missing {
+                    field: "dg_direct inputs",
+                    hint: "DG-Direct forces are known only for the catalog's objects".into(),
+                })?;
+            GraspParams::from_direct(
+                &DirectEstimates {
+                    min_force_n: direct.min_force_n,
+                    force_step_n: direct.force_step_n,
+                    dx_mm: request.dx_mm.unwrap_or(direct.dx_mm),
+                    width_mm,
+                    complete_grasp: estimates.complete_grasp,
+                },
+                &config.gripper,
+                &config.plan,
+            )?
+        }
+        _ => GraspParams::from_estimates(&estimates, &config.gripper, &config.plan)?,
+    };
+    let sim_object = match simulated {
+        Some(o) => o.sim_object(),
+        // Nothing known beyond the user's estimates: simulate an object that matches them.
+        None => SimObject::new(&request.description, width_mm, mass_g, k, mu),
+    };
+    sim_object.validate()?;
+    Ok(Planned {
+        description: request.description.clone(),
+        verb: request.verb.clone(),
+        strategy: request.strategy.name(),
+        estimates,
+        source,
+        params,
+        sim_object,
+        catalog_id: described.map(|o| o.id),
+        strategy_kind: request.strategy,
+    })
+}
+
+impl Planned {
+    /// The strategy to run.
+    pub fn strategy_kind(&self) -> Strategy {
+        self.strategy_kind
+    }
+}
+
+/// Runs the planned strategy on any gripper.
+pub fn run<G: Gripper>(
+    planned: &Planned,
+    gripper: &mut G,
+    config: &Config,
+    observer: &mut dyn Observer,
+) -> Result<GraspReport, Error> {
+    let report = match planned.strategy_kind {
+        Strategy::Dg | Strategy::DgDirect => run_adaptive_observed(
+            gripper,
+            &planned.params,
+            &config.controller,
+            observer,
+            &planned.strategy,
+        )?,
+        Strategy::Baseline(b) => run_baseline(b, planned, gripper, config, observer)?,
+    };
+    Ok(report)
+}
+
+fn run_baseline<G: Gripper>(
+    baseline: Baseline,
+    planned: &Planned,
+    gripper: &mut G,
+    config: &Config,
+    observer: &mut dyn Observer,
+) -> Result<GraspReport, Error> {
+    Ok(baseline.run_observed(
+        gripper,
+        planned.params.goal_aperture_mm,
+        &config.gripper,
+        &config.controller,
+        observer,
+    )?)
+}
+
+/// Runs the planned strategy on a simulated MAGPIE holding the planned object.
+pub fn run_sim(
+    planned: &Planned,
+    config: &Config,
+    seed: u64,
+    observer: &mut dyn Observer,
+) -> Result<GraspReport, Error> {
+    let mut gripper = SimGripper::new(planned.sim_object.clone(), config.sim, seed);
+    run(planned, &mut gripper, config, observer)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn reference_estimates_for_catalog_objects() {
+        let p = plan(&GraspRequest::new("Raspberry"), &Config::default()).unwrap();
+        assert_eq!(p.source, EstimateSource::Reference);
+        assert_eq!(p.estimates.mass_g, 5.0);
+        assert_eq!(p.params.goal_aperture_mm, 20.0);
+        assert_eq!(p.catalog_id, Some(4));
+    }
+
+    #[test]
+    fn user_values_override_the_reference() {
+        let mut r = GraspRequest::new("raspberry");
+        r.mass_g = Some(7.0);
+        let p = plan(&r, &Config::default()).unwrap();
+        assert_eq!(p.source, EstimateSource::ReferenceAndUser);
+        assert_eq!(
+            (p.estimates.mass_g, p.estimates.friction_coefficient),
+            (7.0, 0.8)
+        );
+    }
+
+    #[test]
+    fn unknown_objects_need_all_three_estimates_and_a_width() {
+        let mut r = GraspRequest::new("grand piano");
+        let err = plan(&r, &Config::default()).unwrap_err().to_string();
+        assert!(
+            err.contains("--mass-g") && err.contains("raspberry"),
+            "{err}"
+        );
+        r.mass_g = Some(100.0);
+        r.friction_coefficient = Some(0.5);
+        assert!(plan(&r, &Config::default())
+            .unwrap_err()
+            .to_string()
+            .contains("--k"));
+        r.spring_constant_n_per_m = Some(500.0);
+        assert!(plan(&r, &Config::default())
+            .unwrap_err()
+            .to_string()
+            .contains("--width-mm"));
+        r.width_mm = Some(40.0);
+        let p = plan(&r, &Config::default()).unwrap();
+        assert_eq!(p.source, EstimateSource::User);
+        assert_eq!(p.sim_object.width_mm, 40.0);
+    }
+
+    #[test]
+    fn check_verbs_make_incomplete_grasps() {
+        let mut r = GraspRequest::new("avocado");
+        r.verb = "check ripeness".into();
+        let p = plan(&r, &Config::default()).unwrap();
+        assert!(!p.params.complete_grasp);
+    }
+
+    #[test]
+    fn dg_direct_uses_the_stated_forces() {
+        let mut r = GraspRequest::new("cup of water");
+        r.strategy = Strategy::DgDirect;
+        let p = plan(&r, &Config::default()).unwrap();
+        assert_eq!(
+            (p.params.target_force_n, p.params.df_n, p.params.dx_mm),
+            (3.0, 1.0, 5.0)
+        );
+    }
+}
