@@ -42,7 +42,7 @@ pub struct GraspArgs {
     pub verb: String,
 
     /// Perceived object width, mm [default: the catalog's width].
-    #[arg(long, value_name = "W")]
+    #[arg(long, value_name = "W", allow_negative_numbers = true)]
     pub width_mm: Option<f64>,
 
     /// Which gripper runs the grasp.
@@ -54,19 +54,19 @@ pub struct GraspArgs {
     pub object: Option<String>,
 
     /// Estimated mass, g.
-    #[arg(long, value_name = "M")]
+    #[arg(long, value_name = "M", allow_negative_numbers = true)]
     pub mass_g: Option<f64>,
 
     /// Estimated friction coefficient between fingers and object, in (0, 2].
-    #[arg(long, value_name = "MU")]
+    #[arg(long, value_name = "MU", allow_negative_numbers = true)]
     pub mu: Option<f64>,
 
     /// Estimated spring constant of the object, N/m.
-    #[arg(long, value_name = "K")]
+    #[arg(long, value_name = "K", allow_negative_numbers = true)]
     pub k: Option<f64>,
 
     /// Closing step (and slip closure), mm [default: the reference's, else 2].
-    #[arg(long, value_name = "DX")]
+    #[arg(long, value_name = "DX", allow_negative_numbers = true)]
     pub dx_mm: Option<f64>,
 
     /// Strategy: dg, dg_direct, in_place_10n, in_place_2n, in_motion_1_5n,
@@ -83,7 +83,7 @@ pub struct GraspArgs {
     pub realtime: bool,
 
     /// How long to hold the object after lifting, s [default: config controller.hold_s].
-    #[arg(long, value_name = "S")]
+    #[arg(long, value_name = "S", allow_negative_numbers = true)]
     pub hold_s: Option<f64>,
 
     /// Print one JSON object (plan and report) instead of text.
