@@ -37,5 +37,5 @@ pub mod sim;
 
 pub use controller::{GraspReport, Outcome};
 pub use error::InputError;
-pub use gripper::{Gripper, GripperCommand, GripperError, GripperState};
+pub use gripper::{Gripper, GripperCommand, GripperError, GripperState, LiftProfile};
 pub use limits::GripperLimits;

@@ -1,0 +1,47 @@
+#!/usr/bin/env bash
+# Runs every test of the project: formatting, lints, Rust unit/integration/doc tests,
+# benchmarks in test mode, the examples, and (once the Python package exists) pytest in
+# a fresh virtual environment. Installs what it needs; safe to run on a fresh clone.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+step() { printf '\n==> %s\n' "$*"; }
+
+if ! command -v cargo >/dev/null 2>&1; then
+    echo "error: cargo not found. Install Rust (https://rustup.rs) and re-run." >&2
+    exit 1
+fi
+if ! rustup component list --installed 2>/dev/null | grep -q '^clippy'; then
+    step "installing clippy and rustfmt"
+    rustup component add clippy rustfmt
+fi
+
+step "cargo fmt --check"
+cargo fmt --all -- --check
+
+step "cargo clippy (warnings are errors)"
+cargo clippy --workspace --all-targets --locked -- -D warnings
+
+step "cargo test (unit, integration, benches in test mode)"
+cargo test --workspace --all-targets --locked
+
+step "cargo test --doc"
+cargo test --workspace --doc --locked
+
+step "examples"
+for example in examples/*.rs; do
+    name=$(basename "$example" .rs)
+    cargo run --quiet --locked --example "$name" >/dev/null
+    echo "example $name ok"
+done
+
+if [[ -f pyproject.toml ]]; then
+    step "python: fresh venv, pip install ., pytest"
+    venv=$(mktemp -d)/venv
+    python3 -m venv "$venv"
+    "$venv/bin/pip" install --quiet --upgrade pip
+    "$venv/bin/pip" install --quiet ".[test]"
+    "$venv/bin/python" -m pytest -q tests/python
+fi
+
+step "all tests passed"
