@@ -16,6 +16,21 @@ struct Instant {
     t_s: f64,
 }
 
+impl Instant {
+    /// A 100 mm object at 10 N/m, the fingers fully open.
+    fn soft_wide_object() -> Self {
+        Self {
+            width_mm: 100.0,
+            k_n_per_mm: 0.01,
+            command: GripperCommand {
+                aperture_mm: 105.0,
+                force_limit_n: 1.0,
+            },
+            t_s: 0.0,
+        }
+    }
+}
+
 impl Gripper for Instant {
     fn command(&mut self, command: GripperCommand) -> Result<(), GripperError> {
         self.command = command;
@@ -53,15 +68,7 @@ fn controller_step(c: &mut Criterion) {
     params.complete_grasp = false;
     let config = ControllerConfig::default();
     let steps = {
-        let mut g = Instant {
-            width_mm: 100.0,
-            k_n_per_mm: 0.01,
-            command: GripperCommand {
-                aperture_mm: 105.0,
-                force_limit_n: 1.0,
-            },
-            t_s: 0.0,
-        };
+        let mut g = Instant::soft_wide_object();
         run_adaptive(&mut g, &params, &config).unwrap().steps.len() as u64
     };
     let mut group = c.benchmark_group("controller");
@@ -70,15 +77,7 @@ fn controller_step(c: &mut Criterion) {
         BenchmarkId::new("step", format!("{steps} steps per grasp")),
         |b| {
             b.iter(|| {
-                let mut g = Instant {
-                    width_mm: 100.0,
-                    k_n_per_mm: 0.01,
-                    command: GripperCommand {
-                        aperture_mm: 105.0,
-                        force_limit_n: 1.0,
-                    },
-                    t_s: 0.0,
-                };
+                let mut g = Instant::soft_wide_object();
                 black_box(run_adaptive(&mut g, black_box(&params), &config).unwrap())
             })
         },
