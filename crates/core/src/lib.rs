@@ -27,6 +27,7 @@
 pub mod baselines;
 pub mod catalog;
 pub mod controller;
+pub mod dynamixel;
 pub mod error;
 pub mod gripper;
 pub mod limits;
