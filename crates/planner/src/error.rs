@@ -1,0 +1,217 @@
+//! The one error type of every parser in this crate.
+
+use std::fmt;
+
+/// A field of a plan, named as in the JSON format.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[non_exhaustive]
+pub enum Field {
+    /// `grasp_description`: what the grasp is for, in words.
+    GraspDescription,
+    /// `complete_grasp`: hold the object (true) or only probe it (false).
+    CompleteGrasp,
+    /// `weight`: high / medium / low weight class.
+    Weight,
+    /// `mass_g`: estimated mass in grams.
+    MassG,
+    /// `compliance`: high / medium / low compliance class.
+    Compliance,
+    /// `spring_constant_n_per_m`: estimated stiffness in N/m.
+    SpringConstantNPerM,
+    /// `friction_coefficient`: gripper-object Coulomb friction (unitless).
+    FrictionCoefficient,
+    /// `goal_aperture_mm`: where the fingers should stop, in mm.
+    GoalApertureMm,
+    /// `slip_closure_mm`: extra closing on slip, in mm.
+    SlipClosureMm,
+    /// `slip_force_increase_n`: extra force on slip, in N.
+    SlipForceIncreaseN,
+    /// `force_deviation`: the optional deviation from the default force.
+    ForceDeviation,
+    /// `mass_bounds`: CoT lighter/heavier example objects.
+    MassBounds,
+    /// `typical_mass_g`: CoT typical mass in grams.
+    TypicalMassG,
+    /// `user_mass`: CoT mass of the object as the user described it.
+    UserMass,
+    /// `min_force_n`: DG-D minimum grasp force in N.
+    MinForceN,
+    /// `force_step_n`: DG-D force step in N.
+    ForceStepN,
+    /// `closure_step_mm`: DG-D closure step in mm.
+    ClosureStepMm,
+    /// `ranking`: ripeness order of the items.
+    Ranking,
+    /// `days_until_eating`: ripeness estimate per item.
+    DaysUntilEating,
+}
+
+impl Field {
+    /// The field's name in JSON and in error messages.
+    pub fn name(self) -> &'static str {
+        match self {
+            Field::GraspDescription => "grasp_description",
+            Field::CompleteGrasp => "complete_grasp",
+            Field::Weight => "weight",
+            Field::MassG => "mass_g",
+            Field::Compliance => "compliance",
+            Field::SpringConstantNPerM => "spring_constant_n_per_m",
+            Field::FrictionCoefficient => "friction_coefficient",
+            Field::GoalApertureMm => "goal_aperture_mm",
+            Field::SlipClosureMm => "slip_closure_mm",
+            Field::SlipForceIncreaseN => "slip_force_increase_n",
+            Field::ForceDeviation => "force_deviation",
+            Field::MassBounds => "mass_bounds",
+            Field::TypicalMassG => "typical_mass_g",
+            Field::UserMass => "user_mass",
+            Field::MinForceN => "min_force_n",
+            Field::ForceStepN => "force_step_n",
+            Field::ClosureStepMm => "closure_step_mm",
+            Field::Ranking => "ranking",
+            Field::DaysUntilEating => "days_until_eating",
+        }
+    }
+}
+
+impl fmt::Display for Field {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// Why an LLM response could not be turned into a plan.
+///
+/// Every variant about a field names it, and quotes the offending line (for
+/// JSON, the offending `"key": value` pair), so that a log shows what the
+/// model actually wrote.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum ParseError {
+    /// No `[start of description]` marker anywhere outside think blocks.
+    #[error("no `[start of description]` ... `[end of description]` block found in the response")]
+    NoDescriptionBlock,
+    /// No `[start of ranking]` marker in a ripeness response.
+    #[error("no `[start of ranking]` ... `[end of ranking]` block found in the response")]
+    NoRankingBlock,
+    /// No JSON object with plan fields in a JSON-format response.
+    #[error("no JSON object with plan fields found in the response")]
+    NoJsonObject,
+    /// A JSON object was found but does not parse.
+    #[error("invalid JSON in the response: {message}")]
+    InvalidJson {
+        /// The JSON parser's message, with line and column.
+        message: String,
+    },
+    /// A required field is absent.
+    #[error("missing required field `{field}`: expected {expected}")]
+    MissingField {
+        /// The absent field.
+        field: Field,
+        /// What a correct line looks like.
+        expected: &'static str,
+    },
+    /// The model left a template placeholder in a field.
+    #[error("field `{field}` still contains a template placeholder: \"{line}\"")]
+    PlaceholderLeft {
+        /// The field.
+        field: Field,
+        /// The offending line.
+        line: String,
+    },
+    /// No number could be read where one is required.
+    #[error("field `{field}`: no number found in \"{line}\"")]
+    InvalidNumber {
+        /// The field.
+        field: Field,
+        /// The offending line.
+        line: String,
+    },
+    /// A value is NaN or infinite.
+    #[error("field `{field}`: value is not finite (NaN or infinity) in \"{line}\"")]
+    NonFinite {
+        /// The field.
+        field: Field,
+        /// The offending line.
+        line: String,
+    },
+    /// None, or more than one, of the allowed choices was given.
+    #[error("field `{field}`: expected exactly one of {expected} in \"{line}\"")]
+    InvalidChoice {
+        /// The field.
+        field: Field,
+        /// The allowed choices.
+        expected: &'static str,
+        /// The offending line.
+        line: String,
+    },
+    /// A JSON value has the wrong type.
+    #[error("field `{field}`: expected {expected} in \"{line}\"")]
+    WrongType {
+        /// The field.
+        field: Field,
+        /// The expected JSON type.
+        expected: &'static str,
+        /// The offending `"key": value` pair.
+        line: String,
+    },
+    /// A value lies outside its physical or gripper range.
+    #[error("field `{field}`: {value}{} is outside the allowed range {range} in \"{line}\"", unit_suffix(.unit))]
+    OutOfRange {
+        /// The field.
+        field: Field,
+        /// The value read (after unit conversion).
+        value: f64,
+        /// The value's unit.
+        unit: &'static str,
+        /// The allowed range, e.g. `(0, 100000]`.
+        range: String,
+        /// The offending line.
+        line: String,
+    },
+    /// The same field appears twice with different values.
+    #[error("field `{field}` is given twice with different values: \"{first}\" and \"{second}\"")]
+    Conflict {
+        /// The field.
+        field: Field,
+        /// The first line.
+        first: String,
+        /// The conflicting line.
+        second: String,
+    },
+    /// The aperture range handed to the parser is itself invalid.
+    #[error(
+        "invalid aperture range: min {min_mm} mm, max {max_mm} mm (need 0 <= min < max, finite)"
+    )]
+    InvalidApertureRange {
+        /// The given minimum, mm.
+        min_mm: f64,
+        /// The given maximum, mm.
+        max_mm: f64,
+    },
+}
+
+/// " unit", or nothing for unitless values.
+fn unit_suffix(unit: &str) -> String {
+    if unit.is_empty() {
+        String::new()
+    } else {
+        format!(" {unit}")
+    }
+}
+
+impl ParseError {
+    /// The field the error is about, if it is about one.
+    pub fn field(&self) -> Option<Field> {
+        match self {
+            ParseError::MissingField { field, .. }
+            | ParseError::PlaceholderLeft { field, .. }
+            | ParseError::InvalidNumber { field, .. }
+            | ParseError::NonFinite { field, .. }
+            | ParseError::InvalidChoice { field, .. }
+            | ParseError::WrongType { field, .. }
+            | ParseError::OutOfRange { field, .. }
+            | ParseError::Conflict { field, .. } => Some(*field),
+            _ => None,
+        }
+    }
+}

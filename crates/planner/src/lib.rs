@@ -1,0 +1,53 @@
+//! Prompts for, and parsers of, the LLM side of DeliGrasp.
+//!
+//! An LLM is asked (see [`render`]) to describe a grasp: the object's mass,
+//! friction coefficient and spring constant, the goal aperture and the slip
+//! response. Its answer is parsed into a typed, range-checked [`ParsedPlan`]
+//! (or a [`DirectPlan`] for the DG-D ablation). Nothing the LLM writes is
+//! ever executed: text becomes numbers, and numbers outside physical or
+//! gripper limits are errors that name the field and quote the line.
+//!
+//! ```
+//! use deligrasp_planner::{parse_descriptor, render, ApertureRange, PromptInputs, PromptVariant};
+//! let prompt = render(PromptVariant::Descriptor, &PromptInputs::grasp("pick", "mandarin", 50.0))?;
+//! assert!(prompt.contains("mandarin"));
+//! // ... send `prompt` to a model; a reply with a negative mass is refused:
+//! let reply = "[start of description]\n* The object has an approximate mass of \u{2212}5 grams\n[end of description]";
+//! let err = parse_descriptor(reply, &ApertureRange::default()).unwrap_err();
+//! assert!(err.to_string().contains("mass_g"));
+//! # Ok::<(), deligrasp_planner::RenderError>(())
+//! ```
+#![warn(missing_docs)]
+#![cfg_attr(
+    not(test),
+    deny(
+        clippy::unwrap_used,
+        clippy::expect_used,
+        clippy::panic,
+        clippy::indexing_slicing,
+        clippy::todo
+    )
+)]
+
+mod error;
+mod json;
+mod number;
+mod plan;
+mod prompts;
+mod re;
+mod template;
+mod text;
+mod validate;
+
+pub use error::{Field, ParseError};
+pub use json::{
+    parse_json_response, plan_json_schema, response_format_json_schema, JsonPlan, JSON_KEYS,
+};
+pub use plan::{
+    ApertureRange, DeviationDirection, DirectPlan, ExampleMass, ForceDeviation, Level,
+    MassComparisons, MassRelation, ParsedPlan, RipenessItem, RipenessRanking,
+};
+pub use prompts::{
+    render, render_str, PromptInputs, PromptVariant, RenderError, StiffnessMeasurement,
+};
+pub use template::{parse_descriptor, parse_direct, parse_ripeness};

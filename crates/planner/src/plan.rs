@@ -1,0 +1,199 @@
+//! The typed results of parsing: plans, their parts and the parser's limits.
+
+use crate::ParseError;
+use schemars::JsonSchema;
+use serde::{Deserialize, Serialize};
+
+/// A coarse class for weight or compliance.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "lowercase")]
+pub enum Level {
+    /// High.
+    High,
+    /// Medium.
+    Medium,
+    /// Low.
+    Low,
+}
+
+/// Which way the model wants the grasp force moved from `m*g/mu`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "lowercase")]
+pub enum DeviationDirection {
+    /// Softer than the default minimum grasp force.
+    Lower,
+    /// Firmer than the default minimum grasp force.
+    Higher,
+}
+
+/// The optional deviation from the default minimum grasp force.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct ForceDeviation {
+    /// Lower or higher than the default minimum grasp force.
+    pub direction: DeviationDirection,
+    /// The force the model asks for, in Newtons, or null when it gave none.
+    pub force_n: Option<f64>,
+    /// Why the model deviates, in its own words.
+    pub reason: String,
+}
+
+/// An example object with its mass, from the chain-of-thought prompt.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ExampleMass {
+    /// The example object, e.g. "a strawberry".
+    pub object: String,
+    /// Its mass in grams.
+    pub mass_g: f64,
+}
+
+/// How the described object's mass compares to a typical one of its kind.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum MassRelation {
+    /// Heavier than typical.
+    Greater,
+    /// Lighter than typical.
+    Lesser,
+    /// About typical.
+    Similar,
+}
+
+/// The chain-of-thought mass comparisons (`descriptor_cot` prompt).
+///
+/// They are the model's reasoning, not control inputs, so each part is
+/// optional and an unreadable part is a warning rather than an error.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct MassComparisons {
+    /// A lighter example object and its mass.
+    pub lighter: Option<ExampleMass>,
+    /// A heavier example object and its mass.
+    pub heavier: Option<ExampleMass>,
+    /// Mass of a typical object of this kind, in grams.
+    pub typical_mass_g: Option<f64>,
+    /// What the user said about the object that moves its mass from typical.
+    pub user_specification: Option<String>,
+    /// Greater, lesser or similar mass than typical.
+    pub relation_to_typical: Option<MassRelation>,
+}
+
+/// A grasp plan read from a `descriptor`, `descriptor_cot` or JSON response.
+///
+/// All numbers are range-checked; units are in the field names.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ParsedPlan {
+    /// What the grasp is for, in the model's words.
+    pub grasp_description: String,
+    /// True to hold and lift the object; false to only squeeze and release it.
+    pub complete_grasp: bool,
+    /// Weight class, when given (the CoT prompt does not ask for it).
+    pub weight: Option<Level>,
+    /// Estimated mass in grams, in (0, 100000].
+    pub mass_g: f64,
+    /// Compliance class, when given.
+    pub compliance: Option<Level>,
+    /// Estimated spring constant in N/m, in [1, 1e6].
+    pub spring_constant_n_per_m: f64,
+    /// Estimated gripper-object friction coefficient, in (0, 2].
+    pub friction_coefficient: f64,
+    /// Aperture where the fingers should stop, in mm, within the gripper's range.
+    pub goal_aperture_mm: f64,
+    /// Extra closing on slip (and per closing step), in mm, in (0, max aperture).
+    pub slip_closure_mm: f64,
+    /// Extra output force on slip (and per closing step), in N, >= 0.
+    pub slip_force_increase_n: f64,
+    /// Optional deviation from the default minimum grasp force.
+    pub force_deviation: Option<ForceDeviation>,
+    /// CoT mass comparisons, when the response has them.
+    pub mass_comparisons: Option<MassComparisons>,
+    /// Liberties the parser took (range midpoints, unit conversions, ...).
+    pub warnings: Vec<String>,
+}
+
+/// A plan read from a DG-D (`direct`) response: controller parameters
+/// asked for directly instead of derived from mass, friction and stiffness.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DirectPlan {
+    /// Aperture where the fingers should stop, in mm, within the gripper's range.
+    pub goal_aperture_mm: f64,
+    /// True to hold and lift the object; false to only squeeze and release it.
+    pub complete_grasp: bool,
+    /// Minimum grasp force in N, > 0.
+    pub min_force_n: f64,
+    /// Output force added per step and on slip, in N, >= 0.
+    pub force_step_n: f64,
+    /// Closing per step and on slip, in mm, in (0, max aperture).
+    pub closure_step_mm: f64,
+    /// Liberties the parser took.
+    pub warnings: Vec<String>,
+}
+
+/// One item's place in a ripeness answer.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RipenessItem {
+    /// The item's label as given in the prompt.
+    pub label: String,
+    /// Days from now until it is best to eat (0 = now), when given.
+    pub days_until_eating: Option<f64>,
+}
+
+/// A ripeness answer: items from ripest to least ripe.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RipenessRanking {
+    /// Items, ripest first.
+    pub items: Vec<RipenessItem>,
+    /// Liberties the parser took.
+    pub warnings: Vec<String>,
+}
+
+/// The gripper's aperture range, used to check apertures in a plan.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ApertureRange {
+    /// Smallest commandable aperture, mm.
+    pub min_mm: f64,
+    /// Largest commandable aperture, mm.
+    pub max_mm: f64,
+}
+
+impl Default for ApertureRange {
+    /// The MAGPIE gripper's range as the paper's prompt states it: 1 to 105 mm.
+    fn default() -> Self {
+        ApertureRange {
+            min_mm: 1.0,
+            max_mm: 105.0,
+        }
+    }
+}
+
+impl ApertureRange {
+    /// A checked range.
+    ///
+    /// # Errors
+    /// [`ParseError::InvalidApertureRange`] unless `0 <= min_mm < max_mm`, both finite.
+    ///
+    /// ```
+    /// use deligrasp_planner::ApertureRange;
+    /// assert!(ApertureRange::new(1.0, 105.0).is_ok());
+    /// assert!(ApertureRange::new(50.0, 10.0).is_err());
+    /// ```
+    pub fn new(min_mm: f64, max_mm: f64) -> Result<Self, ParseError> {
+        let r = ApertureRange { min_mm, max_mm };
+        r.check()?;
+        Ok(r)
+    }
+
+    /// Checks the range; the fields are public, so parsers re-check.
+    pub(crate) fn check(&self) -> Result<(), ParseError> {
+        let ok = self.min_mm.is_finite()
+            && self.max_mm.is_finite()
+            && self.min_mm >= 0.0
+            && self.min_mm < self.max_mm;
+        if ok {
+            Ok(())
+        } else {
+            Err(ParseError::InvalidApertureRange {
+                min_mm: self.min_mm,
+                max_mm: self.max_mm,
+            })
+        }
+    }
+}
