@@ -39,6 +39,14 @@ pub enum Error {
     /// The gripper reported a fault.
     #[error("gripper: {0}")]
     Gripper(#[from] GripperError),
+    /// A fault stopped the grasp and the gripper could not be made safe afterwards.
+    #[error("{cause}; and making the gripper safe failed too: {safe_state}")]
+    Unsafe {
+        /// What stopped the grasp.
+        cause: Box<Error>,
+        /// Why the safe state was not reached.
+        safe_state: GripperError,
+    },
     /// Writing output failed.
     #[error("output: {0}")]
     Io(#[from] std::io::Error),

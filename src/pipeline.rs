@@ -249,17 +249,29 @@ pub fn run<G: Gripper>(
     config: &Config,
     observer: &mut dyn Observer,
 ) -> Result<GraspReport, Error> {
-    let report = match planned.strategy_kind {
+    let result = match planned.strategy_kind {
         Strategy::Dg | Strategy::DgDirect => run_adaptive_observed(
             gripper,
             &planned.params,
             &config.controller,
             observer,
             &planned.strategy,
-        )?,
-        Strategy::Baseline(b) => run_baseline(b, planned, gripper, config, observer)?,
+        )
+        .map_err(Error::from),
+        Strategy::Baseline(b) => run_baseline(b, planned, gripper, config, observer),
     };
-    Ok(report)
+    match result {
+        // A fault or an interruption: leave the gripper safe. The original error is what
+        // the user needs to see; a failure to reach safety is added to it.
+        Err(cause) => match gripper.make_safe() {
+            Ok(()) => Err(cause),
+            Err(safe_state) => Err(Error::Unsafe {
+                cause: Box::new(cause),
+                safe_state,
+            }),
+        },
+        ok => ok,
+    }
 }
 
 fn run_baseline<G: Gripper>(

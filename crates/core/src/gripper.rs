@@ -131,6 +131,16 @@ pub enum GripperError {
         /// The operating system's message.
         detail: String,
     },
+    /// A device answered, but is not the model the calibration expects.
+    #[error("{device}: model number {found} found, expected {expected}; check the motor IDs in the calibration")]
+    WrongModel {
+        /// Which motor.
+        device: String,
+        /// The model number it reported.
+        found: u16,
+        /// The model number expected.
+        expected: u16,
+    },
     /// The user interrupted the grasp (Ctrl-C).
     #[error("interrupted")]
     Interrupted,
@@ -170,6 +180,12 @@ pub trait Gripper {
 
     /// A short name for messages and logs (`sim`, `magpie:/dev/ttyUSB0`).
     fn name(&self) -> String;
+
+    /// Leaves the gripper safe after a fault or an interruption (what "safe" means is
+    /// the backend's configuration: hold or release). Best effort; called on error paths.
+    fn make_safe(&mut self) -> Result<(), GripperError> {
+        Ok(())
+    }
 }
 
 impl<G: Gripper + ?Sized> Gripper for &mut G {
@@ -193,6 +209,9 @@ impl<G: Gripper + ?Sized> Gripper for &mut G {
     }
     fn name(&self) -> String {
         (**self).name()
+    }
+    fn make_safe(&mut self) -> Result<(), GripperError> {
+        (**self).make_safe()
     }
 }
 

@@ -218,7 +218,8 @@ impl Default for BusConfig {
 }
 
 /// Transaction statistics, cumulative since creation or [`Bus::reset_counters`].
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(default)]
 pub struct BusCounters {
     /// Requests written (retries included).
     pub sent: u64,

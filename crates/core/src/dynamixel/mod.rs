@@ -34,6 +34,7 @@ pub mod protocol1;
 pub mod protocol2;
 pub mod stuffing;
 pub mod transport;
+pub mod virtual_ax12;
 
 #[cfg(test)]
 mod tests;

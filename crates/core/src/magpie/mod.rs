@@ -1,9 +1,16 @@
-//! The MAGPIE gripper's geometry and force calibration: how an aperture becomes servo
-//! positions and how a force becomes a load register value. Pure functions of the
-//! calibration constants, shared by the simulator and the real driver.
+//! The MAGPIE gripper: its geometry and force calibration (pure functions shared by the
+//! simulator and the driver), the real driver over a Dynamixel bus, and a virtual bus
+//! that puts the simulated MAGPIE behind the real byte protocol.
 
+pub mod calibration;
+pub mod clock;
+pub mod driver;
 pub mod force_curve;
 pub mod linkage;
+pub mod virtual_bus;
 
+pub use calibration::{Calibration, SafeAction};
+pub use clock::{Clock, WallClock};
+pub use driver::Magpie;
 pub use force_curve::ForceCurve;
 pub use linkage::Linkage;

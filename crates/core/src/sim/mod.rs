@@ -216,6 +216,11 @@ impl SimGripper {
         self.aperture_mm
     }
 
+    /// The aperture the fingers are moving to, mm.
+    pub fn goal_aperture_mm(&self) -> f64 {
+        self.goal_mm
+    }
+
     /// Advances the simulation by `dt_s`, in whole ticks (the remainder carries over).
     pub fn advance(&mut self, dt_s: f64) {
         if dt_s.is_nan() || dt_s <= 0.0 {
@@ -306,16 +311,71 @@ impl SimGripper {
         }
     }
 
-    /// The sensed force of one finger carrying `true_n`, through the load register.
-    fn sense_finger(&mut self, true_n: f64) -> f64 {
-        let curve = self.config.force_curve;
-        let mut load = curve.load_for_force_n(true_n);
+    /// The load register magnitude one finger carrying `true_n` reads: the force curve's
+    /// value plus noise, as the integer the servo reports.
+    fn sense_load(&mut self, true_n: f64) -> u16 {
+        let mut load = self.config.force_curve.load_for_force_n(true_n);
         if let Some(noise) = self.load_noise {
             load += noise.sample(&mut self.rng);
         }
         // The register holds an integer magnitude; its direction bit is not a force.
-        let load = load.abs().round().min(1023.0);
-        curve.force_n_for_load(load)
+        load.abs().round().min(1023.0) as u16
+    }
+
+    /// Both fingers' load register magnitudes now (what a servo would report).
+    pub fn sense_loads(&mut self) -> [u16; 2] {
+        let normal_n = self.true_contact_force_n() / 2.0;
+        let shear_n = self.object.load_coupling * self.carried_load_n() / 2.0;
+        [
+            self.sense_load(normal_n + shear_n),
+            self.sense_load(normal_n + shear_n),
+        ]
+    }
+
+    /// Whether the fingers moved during the last tick.
+    pub fn is_moving(&self) -> bool {
+        self.moving
+    }
+
+    /// Senses the state now, without charging bus time.
+    pub fn sense(&mut self) -> GripperState {
+        let curve = self.config.force_curve;
+        let finger_force_n = self
+            .sense_loads()
+            .map(|load| curve.force_n_for_load(f64::from(load)));
+        let mut aperture_mm = self.aperture_mm;
+        if let Some(noise) = self.aperture_noise {
+            aperture_mm += noise.sample(&mut self.rng);
+        }
+        GripperState {
+            t_s: self.t_s,
+            aperture_mm,
+            finger_force_n,
+            contact_force_n: finger_force_n[0] + finger_force_n[1],
+            force_limit_n: self.force_limit_n,
+            moving: self.moving,
+        }
+    }
+
+    /// Applies a command now, without charging bus time.
+    pub fn apply(&mut self, command: GripperCommand) -> Result<(), GripperError> {
+        if !command.aperture_mm.is_finite() || !command.force_limit_n.is_finite() {
+            return Err(GripperError::InvalidCommand(format!(
+                "aperture {} mm, force limit {} N",
+                command.aperture_mm, command.force_limit_n
+            )));
+        }
+        self.goal_mm = command
+            .aperture_mm
+            .clamp(0.0, self.config.mechanical_max_aperture_mm);
+        let max_n = 2.0 * self.config.force_curve.peak_force_n();
+        self.force_limit_n = command.force_limit_n.clamp(0.0, max_n);
+        Ok(())
+    }
+
+    /// Starts the arm's lift now.
+    pub fn start_lift(&mut self, profile: &LiftProfile) {
+        self.lift = Some((*profile, self.t_s));
     }
 
     /// The weight the fingers carry now (what the servos feel through the lever arm), N.
@@ -345,41 +405,13 @@ pub fn slips(friction_capacity_n: f64, needed_n: f64) -> bool {
 
 impl Gripper for SimGripper {
     fn command(&mut self, command: GripperCommand) -> Result<(), GripperError> {
-        if !command.aperture_mm.is_finite() || !command.force_limit_n.is_finite() {
-            return Err(GripperError::InvalidCommand(format!(
-                "aperture {} mm, force limit {} N",
-                command.aperture_mm, command.force_limit_n
-            )));
-        }
         self.advance(self.config.bus.command_s());
-        self.goal_mm = command
-            .aperture_mm
-            .clamp(0.0, self.config.mechanical_max_aperture_mm);
-        let max_n = 2.0 * self.config.force_curve.peak_force_n();
-        self.force_limit_n = command.force_limit_n.clamp(0.0, max_n);
-        Ok(())
+        self.apply(command)
     }
 
     fn read_state(&mut self) -> Result<GripperState, GripperError> {
         self.advance(self.config.bus.read_state_s());
-        let normal_n = self.true_contact_force_n() / 2.0;
-        let shear_n = self.object.load_coupling * self.carried_load_n() / 2.0;
-        let finger_force_n = [
-            self.sense_finger(normal_n + shear_n),
-            self.sense_finger(normal_n + shear_n),
-        ];
-        let mut aperture_mm = self.aperture_mm;
-        if let Some(noise) = self.aperture_noise {
-            aperture_mm += noise.sample(&mut self.rng);
-        }
-        Ok(GripperState {
-            t_s: self.t_s,
-            aperture_mm,
-            finger_force_n,
-            contact_force_n: finger_force_n[0] + finger_force_n[1],
-            force_limit_n: self.force_limit_n,
-            moving: self.moving,
-        })
+        Ok(self.sense())
     }
 
     fn now_s(&self) -> f64 {
@@ -391,7 +423,7 @@ impl Gripper for SimGripper {
     }
 
     fn begin_lift(&mut self, profile: &LiftProfile) -> Result<bool, GripperError> {
-        self.lift = Some((*profile, self.t_s));
+        self.start_lift(profile);
         Ok(true)
     }
 

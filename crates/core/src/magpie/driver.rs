@@ -1,0 +1,403 @@
+//! The real MAGPIE over a Dynamixel Protocol 1.0 bus: start-up checks, one SYNC_WRITE per
+//! command, one block READ per motor per sample, servo faults as typed errors, and a safe
+//! state on any fault or interruption.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::Duration;
+
+use super::calibration::{Calibration, SafeAction};
+use super::clock::{Clock, WallClock};
+use super::linkage::FingerServo;
+use crate::dynamixel::ax12::{self, Direction, PresentState};
+use crate::dynamixel::bus::{BusConfig, BusCounters, BusError};
+use crate::dynamixel::transport::{ftdi_latency_timer_ms, open_serial};
+use crate::dynamixel::{Bus, StatusReturnLevel, Transport};
+use crate::gripper::{Gripper, GripperCommand, GripperError, GripperState};
+use crate::limits::GripperLimits;
+
+/// Bytes per motor in the goal SYNC_WRITE: goal position, moving speed, torque limit.
+const GOAL_BLOCK_LEN: u8 = 6;
+
+/// A servo fault seen during the run, for logs.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ServoFault {
+    /// Motor ID.
+    pub id: u8,
+    /// The instruction it answered.
+    pub instruction: &'static str,
+    /// The decoded error flags.
+    pub flags: String,
+}
+
+/// The MAGPIE gripper driven over transport `T` (a serial port, or the virtual bus),
+/// timed by clock `C`.
+///
+/// ```no_run
+/// use deligrasp_core::magpie::{Calibration, Magpie};
+/// use deligrasp_core::{Gripper, GripperCommand, GripperLimits};
+/// let mut magpie = Magpie::open("/dev/ttyUSB0", Calibration::default(), GripperLimits::magpie())?;
+/// for warning in magpie.warnings() {
+///     eprintln!("warning: {warning}");
+/// }
+/// magpie.command(GripperCommand { aperture_mm: 60.0, force_limit_n: 2.0 })?;
+/// println!("{:?}", magpie.read_state()?);
+/// # Ok::<(), deligrasp_core::GripperError>(())
+/// ```
+pub struct Magpie<T: Transport, C: Clock = WallClock> {
+    bus: Bus<T>,
+    calibration: Calibration,
+    limits: GripperLimits,
+    clock: C,
+    port: String,
+    interrupt: Option<Arc<AtomicBool>>,
+    last_command: Option<GripperCommand>,
+    last_state: Option<GripperState>,
+    warnings: Vec<String>,
+    faults: Vec<ServoFault>,
+}
+
+impl<T: Transport, C: Clock> std::fmt::Debug for Magpie<T, C> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Magpie")
+            .field("port", &self.port)
+            .field("ids", &self.calibration.ids)
+            .field("counters", &self.bus.counters())
+            .finish_non_exhaustive()
+    }
+}
+
+impl Magpie<Box<dyn serialport::SerialPort>, WallClock> {
+    /// Opens the serial port `path` and starts the gripper (see [`Magpie::connect`]).
+    /// Warns when an FTDI adapter's latency timer is at its 16 ms default.
+    pub fn open(
+        path: &str,
+        calibration: Calibration,
+        limits: GripperLimits,
+    ) -> Result<Self, GripperError> {
+        let port = open_serial(path, calibration.baud).map_err(|e| GripperError::Connection {
+            device: path.to_string(),
+            detail: format!(
+                "{e}; is the gripper plugged in and powered? (ls /dev/ttyUSB* /dev/ttyACM*)"
+            ),
+        })?;
+        let mut magpie = Self::connect(port, calibration, limits, WallClock::new())?;
+        magpie.port = path.to_string();
+        if ftdi_latency_timer_ms(path) == Some(16) {
+            magpie.warnings.push(format!(
+                "{path}: the USB adapter's latency timer is 16 ms, which slows every read; \
+                 set it to 1 ms: echo 1 | sudo tee /sys/bus/usb-serial/devices/{}/latency_timer",
+                path.rsplit('/').next().unwrap_or(path)
+            ));
+        }
+        Ok(magpie)
+    }
+}
+
+impl<T: Transport, C: Clock> Magpie<T, C> {
+    /// Starts the gripper on an open transport: pings both motors, checks their model
+    /// number, sets Return Delay Time, writes both CW and CCW compliance registers and
+    /// enables torque.
+    pub fn connect(
+        transport: T,
+        calibration: Calibration,
+        limits: GripperLimits,
+        clock: C,
+    ) -> Result<Self, GripperError> {
+        calibration
+            .validate()
+            .map_err(|e| GripperError::InvalidCommand(format!("calibration: {e}")))?;
+        let port = transport.name();
+        let config = BusConfig {
+            reply_timeout: Duration::from_millis(calibration.reply_timeout_ms),
+            retries: calibration.retries,
+            discard_echo: calibration.discard_echo,
+            status_return_level: StatusReturnLevel::All,
+        };
+        let mut magpie = Self {
+            bus: Bus::with_config(transport, config),
+            calibration,
+            limits,
+            clock,
+            port,
+            interrupt: None,
+            last_command: None,
+            last_state: None,
+            warnings: Vec::new(),
+            faults: Vec::new(),
+        };
+        magpie.start()?;
+        Ok(magpie)
+    }
+
+    fn start(&mut self) -> Result<(), GripperError> {
+        let cal = self.calibration.clone();
+        for id in cal.ids {
+            self.bus.ping(id).map_err(|e| match e {
+                BusError::NoReply { .. } => GripperError::Timeout {
+                    device: format!("motor {id} on {}", self.port),
+                    detail: format!(
+                        "no answer to PING at {} baud; check power, wiring, the baud rate and \
+                         the motor IDs (deligrasp scan --port {})",
+                        cal.baud, self.port
+                    ),
+                },
+                other => self.error(other),
+            })?;
+            let model = self.bus.read_model_number(id).map_err(|e| self.error(e))?;
+            if model != cal.model_number {
+                return Err(GripperError::WrongModel {
+                    device: format!("motor {id} on {}", self.port),
+                    found: model,
+                    expected: cal.model_number,
+                });
+            }
+            let level = self
+                .bus
+                .read_register(id, ax12::STATUS_RETURN_LEVEL)
+                .map_err(|e| self.error(e))?;
+            if let Some(level) = u8::try_from(level)
+                .ok()
+                .and_then(StatusReturnLevel::from_register_value)
+            {
+                self.bus.set_status_return_level(level);
+            }
+            let delay = u16::from(ax12::register_from_return_delay_us(cal.return_delay_us));
+            // EEPROM: write only when it differs, to spare its write cycles.
+            let current = self
+                .bus
+                .read_register(id, ax12::RETURN_DELAY_TIME)
+                .map_err(|e| self.error(e))?;
+            if current != delay {
+                self.bus
+                    .write_register(id, ax12::RETURN_DELAY_TIME, delay)
+                    .map_err(|e| self.error(e))?;
+            }
+            // Both rotation directions: the original driver set only CW.
+            let compliance = [
+                cal.compliance_margin,
+                cal.compliance_margin,
+                cal.compliance_slope,
+                cal.compliance_slope,
+            ];
+            self.bus
+                .write(id, ax12::CW_COMPLIANCE_MARGIN.address, &compliance)
+                .map_err(|e| self.error(e))?;
+            self.bus
+                .write_register(id, ax12::TORQUE_ENABLE, 1)
+                .map_err(|e| self.error(e))?;
+        }
+        Ok(())
+    }
+
+    /// Start-up warnings for the user (latency timer, ...).
+    pub fn warnings(&self) -> &[String] {
+        &self.warnings
+    }
+
+    /// Bus statistics: requests sent, retried, timed out, bad checksums.
+    pub fn counters(&self) -> BusCounters {
+        self.bus.counters()
+    }
+
+    /// Servo faults reported during the run.
+    pub fn servo_faults(&self) -> &[ServoFault] {
+        &self.faults
+    }
+
+    /// The calibration in use.
+    pub fn calibration(&self) -> &Calibration {
+        &self.calibration
+    }
+
+    /// A flag that, once set (by a Ctrl-C handler), makes the next command or read fail
+    /// with [`GripperError::Interrupted`].
+    pub fn set_interrupt_flag(&mut self, flag: Arc<AtomicBool>) {
+        self.interrupt = Some(flag);
+    }
+
+    fn check_interrupt(&self) -> Result<(), GripperError> {
+        match &self.interrupt {
+            Some(flag) if flag.load(Ordering::SeqCst) => Err(GripperError::Interrupted),
+            _ => Ok(()),
+        }
+    }
+
+    /// Turns a bus error into a gripper error, recording servo faults.
+    fn error(&mut self, e: BusError) -> GripperError {
+        match e {
+            BusError::NoReply {
+                id,
+                instruction,
+                port,
+                attempts,
+                ..
+            } => GripperError::Timeout {
+                device: format!("motor {id} on {port}"),
+                detail: format!("no valid reply to {instruction} after {attempts} attempt(s)"),
+            },
+            BusError::Servo {
+                id,
+                instruction,
+                error,
+            } => {
+                let flags = error.to_string();
+                self.faults.push(ServoFault {
+                    id,
+                    instruction,
+                    flags: flags.clone(),
+                });
+                GripperError::Servo {
+                    device: format!("motor {id} on {}", self.port),
+                    detail: format!("{flags} (in reply to {instruction})"),
+                }
+            }
+            BusError::Io { port, source } => GripperError::Connection {
+                device: port,
+                detail: source.to_string(),
+            },
+            other => GripperError::InvalidCommand(other.to_string()),
+        }
+    }
+
+    /// Servo goal position for one finger, clamped to its angle limits, ticks.
+    fn goal_ticks(&self, finger: usize, ticks: f64) -> u16 {
+        let [lo, hi] = self
+            .calibration
+            .finger_angle_limits_deg
+            .get(finger)
+            .copied()
+            .unwrap_or([0.0, 300.0]);
+        let degrees = ticks * ax12::POSITION_RANGE_DEGREES / f64::from(ax12::POSITION_MAX_TICKS);
+        ax12::degrees_to_position_ticks(degrees.clamp(lo, hi))
+    }
+
+    /// Sends goal positions and torque limits for both motors in one SYNC_WRITE.
+    fn send(&mut self, command: GripperCommand) -> Result<(), GripperError> {
+        let aperture_mm = self.limits.clamp_aperture_mm(command.aperture_mm);
+        let force_limit_n = command.force_limit_n.clamp(0.0, self.limits.max_force_n);
+        let ticks = self
+            .calibration
+            .linkage
+            .ticks_for_aperture_mm(aperture_mm)
+            .ok_or_else(|| {
+                GripperError::InvalidCommand(format!(
+                    "aperture {aperture_mm} mm is out of the linkage's reach"
+                ))
+            })?;
+        let curve = self.calibration.force_curve;
+        let finger_n = (force_limit_n / 2.0).max(curve.min_finger_force_n);
+        let torque = curve.load_for_force_n(finger_n).round().clamp(0.0, 1023.0) as u16;
+        let speed = self.calibration.moving_speed.to_le_bytes();
+        let mut blocks = [[0u8; GOAL_BLOCK_LEN as usize]; 2];
+        for (finger, block) in blocks.iter_mut().enumerate() {
+            let goal = self.goal_ticks(finger, ticks.get(finger).copied().unwrap_or(512.0));
+            let [g0, g1] = goal.to_le_bytes();
+            let [t0, t1] = torque.to_le_bytes();
+            *block = [g0, g1, speed[0], speed[1], t0, t1];
+        }
+        let [id0, id1] = self.calibration.ids;
+        let entries = [(id0, &blocks[0][..]), (id1, &blocks[1][..])];
+        self.bus
+            .sync_write(ax12::GOAL_POSITION.address, GOAL_BLOCK_LEN, &entries)
+            .map_err(|e| self.error(e))?;
+        self.last_command = Some(GripperCommand {
+            aperture_mm,
+            force_limit_n,
+        });
+        Ok(())
+    }
+
+    fn read_finger(&mut self, id: u8) -> Result<PresentState, GripperError> {
+        self.bus.read_present_state(id).map_err(|e| self.error(e))
+    }
+}
+
+/// The load direction a finger's servo shows while pushing closed.
+fn closing_direction(finger: &FingerServo) -> Direction {
+    // Left (sign -1) closes with rising ticks: counter-clockwise; right the other way.
+    if finger.sign < 0.0 {
+        Direction::Ccw
+    } else {
+        Direction::Cw
+    }
+}
+
+impl<T: Transport, C: Clock> Gripper for Magpie<T, C> {
+    fn command(&mut self, command: GripperCommand) -> Result<(), GripperError> {
+        self.check_interrupt()?;
+        if !command.aperture_mm.is_finite() || !command.force_limit_n.is_finite() {
+            return Err(GripperError::InvalidCommand(format!(
+                "aperture {} mm, force limit {} N",
+                command.aperture_mm, command.force_limit_n
+            )));
+        }
+        self.send(command)
+    }
+
+    fn read_state(&mut self) -> Result<GripperState, GripperError> {
+        self.check_interrupt()?;
+        let [id0, id1] = self.calibration.ids;
+        let fingers = [self.read_finger(id0)?, self.read_finger(id1)?];
+        let cal = &self.calibration;
+        let ticks = fingers.map(|f| f64::from(f.position_ticks));
+        let aperture_mm = cal.linkage.aperture_mm_for_ticks(ticks);
+        let mut finger_force_n = [0.0; 2];
+        for ((force, state), servo) in finger_force_n
+            .iter_mut()
+            .zip(&fingers)
+            .zip(&cal.linkage.fingers)
+        {
+            // Load in the opening direction is the motor's own friction, not grip.
+            if state.load.direction == closing_direction(servo) {
+                *force = cal
+                    .force_curve
+                    .force_n_for_load(f64::from(state.load.magnitude));
+            }
+        }
+        let state = GripperState {
+            t_s: self.clock.now_s(),
+            aperture_mm,
+            finger_force_n,
+            contact_force_n: finger_force_n[0] + finger_force_n[1],
+            force_limit_n: self.last_command.map_or(0.0, |c| c.force_limit_n),
+            moving: fingers.iter().any(|f| f.speed.magnitude > 0),
+        };
+        self.last_state = Some(state);
+        Ok(state)
+    }
+
+    fn now_s(&self) -> f64 {
+        self.clock.now_s()
+    }
+
+    fn wait(&mut self, duration_s: f64) {
+        self.clock.sleep_s(duration_s);
+    }
+
+    fn name(&self) -> String {
+        format!("magpie:{}", self.port)
+    }
+
+    fn make_safe(&mut self) -> Result<(), GripperError> {
+        let command = match self.calibration.on_fault {
+            SafeAction::Hold => {
+                let Some(state) = self.last_state else {
+                    return Ok(());
+                };
+                GripperCommand {
+                    aperture_mm: state.aperture_mm,
+                    force_limit_n: self
+                        .last_command
+                        .map_or(self.limits.min_force_n, |c| c.force_limit_n),
+                }
+            }
+            SafeAction::Release => GripperCommand {
+                aperture_mm: self.calibration.release_aperture_mm,
+                force_limit_n: self.limits.min_force_n,
+            },
+        };
+        // Ignores the interrupt flag: this is what the interruption is for.
+        self.send(command)
+    }
+}

@@ -1,0 +1,258 @@
+use super::*;
+use crate::catalog;
+use crate::controller::{run_adaptive, ControllerConfig, Outcome};
+use crate::dynamixel::protocol1::ErrorFlags;
+use crate::gripper::GripperError;
+use crate::magpie::{Magpie, SafeAction};
+use crate::params::{Estimates, GraspParams};
+use crate::sim::{SimConfig, SimObject};
+use crate::GripperLimits;
+
+type VirtualMagpieDriver = Magpie<VirtualBus, VirtualClock>;
+
+fn connect(
+    object: SimObject,
+    calibration: &Calibration,
+) -> (Result<VirtualMagpieDriver, GripperError>, SharedMagpie) {
+    let sim = SimGripper::new(object, SimConfig::default(), 3);
+    let (bus, clock, shared) = in_memory(sim, calibration);
+    let magpie = Magpie::connect(bus, calibration.clone(), GripperLimits::magpie(), clock);
+    (magpie, shared)
+}
+
+fn raspberry_plan() -> GraspParams {
+    let e = Estimates::new(5.0, 0.8, 50.0, 20.0, 1.0);
+    GraspParams::from_estimates(&e, &GripperLimits::magpie(), &Default::default()).unwrap()
+}
+
+#[test]
+fn start_up_configures_both_servos() {
+    let (magpie, shared) = connect(
+        SimObject::new("box", 40.0, 50.0, 1000.0, 0.5),
+        &Calibration::default(),
+    );
+    assert!(magpie.is_ok());
+    let mut vm = lock(&shared);
+    for finger in 0..2 {
+        let m = vm.motor_mut(finger).unwrap();
+        assert_eq!(m.get(ax12::RETURN_DELAY_TIME), 0);
+        assert_eq!(m.get(ax12::TORQUE_ENABLE), 1);
+        // Both directions, not just CW as the original driver did.
+        assert_eq!(m.get(ax12::CW_COMPLIANCE_SLOPE), 32);
+        assert_eq!(m.get(ax12::CCW_COMPLIANCE_SLOPE), 32);
+        assert_eq!(m.get(ax12::CCW_COMPLIANCE_MARGIN), 1);
+    }
+}
+
+#[test]
+fn commands_and_readings_go_through_the_linkage_and_force_curve() {
+    let (magpie, shared) = connect(
+        SimObject::new("box", 40.0, 50.0, 1000.0, 0.5),
+        &Calibration::default(),
+    );
+    let mut magpie = magpie.unwrap();
+    magpie
+        .command(GripperCommand {
+            aperture_mm: 30.0,
+            force_limit_n: 2.0,
+        })
+        .unwrap();
+    magpie.wait(1.0);
+    let state = magpie.read_state().unwrap();
+    let vm = lock(&shared);
+    // Stalled against the 1000 N/m box at the 2 N limit: 2 mm of compression.
+    assert!(
+        (vm.sim().true_aperture_mm() - 38.0).abs() < 0.1,
+        "{}",
+        vm.sim().true_aperture_mm()
+    );
+    assert!(
+        (state.aperture_mm - 38.0).abs() < 0.3,
+        "{}",
+        state.aperture_mm
+    );
+    assert!(
+        (state.contact_force_n - 2.0).abs() < 0.1,
+        "{}",
+        state.contact_force_n
+    );
+    assert!(!state.moving);
+}
+
+#[test]
+fn the_driver_holds_the_raspberry_over_the_virtual_bus() {
+    let raspberry = catalog::find("raspberry").unwrap();
+    let (magpie, shared) = connect(raspberry.sim_object(), &Calibration::default());
+    let mut magpie = magpie.unwrap();
+    let r = run_adaptive(&mut magpie, &raspberry_plan(), &ControllerConfig::default()).unwrap();
+    assert_eq!(r.outcome, Outcome::Held, "{r:#?}");
+    let vm = lock(&shared);
+    let truth = vm.sim().ground_truth().unwrap();
+    assert!(!truth.damaged);
+    assert!(vm.sim().true_contact_force_n() > 0.15);
+    assert_eq!(magpie.counters().failed, 0);
+}
+
+#[test]
+fn drops_and_corrupt_replies_are_retried_and_the_grasp_completes() {
+    let raspberry = catalog::find("raspberry").unwrap();
+    let (magpie, shared) = connect(raspberry.sim_object(), &Calibration::default());
+    let mut magpie = magpie.unwrap();
+    lock(&shared).faults = Faults {
+        drop_every: 23,
+        corrupt_every: 7,
+        ..Default::default()
+    };
+    let config = ControllerConfig {
+        hold_s: 0.3,
+        ..Default::default()
+    };
+    let r = run_adaptive(&mut magpie, &raspberry_plan(), &config).unwrap();
+    assert_eq!(r.outcome, Outcome::Held, "{r:#?}");
+    let c = magpie.counters();
+    assert!(
+        c.retried > 0 && c.timed_out > 0 && c.bad_checksum > 0,
+        "{c:?}"
+    );
+    assert_eq!(c.failed, 0);
+}
+
+#[test]
+fn a_wrong_model_number_is_reported() {
+    let sim = SimGripper::new(
+        SimObject::new("box", 40.0, 50.0, 1000.0, 0.5),
+        SimConfig::default(),
+        3,
+    );
+    let (bus, clock, shared) = in_memory(sim, &Calibration::default());
+    lock(&shared)
+        .motor_mut(1)
+        .unwrap()
+        .set(ax12::MODEL_NUMBER_REG, 1060);
+    let err =
+        Magpie::connect(bus, Calibration::default(), GripperLimits::magpie(), clock).unwrap_err();
+    assert_eq!(
+        err,
+        GripperError::WrongModel {
+            device: "motor 2 on virtual-magpie".into(),
+            found: 1060,
+            expected: 12
+        }
+    );
+    assert!(err.to_string().contains("1060") && err.to_string().contains("expected 12"));
+}
+
+#[test]
+fn missing_motors_are_named() {
+    let calibration = Calibration {
+        ids: [1, 7],
+        reply_timeout_ms: 5,
+        retries: 1,
+        ..Default::default()
+    };
+    let sim = SimGripper::new(
+        SimObject::new("box", 40.0, 50.0, 1000.0, 0.5),
+        SimConfig::default(),
+        3,
+    );
+    let (bus, clock, _) = in_memory(sim, &Calibration::default());
+    let err = Magpie::connect(bus, calibration, GripperLimits::magpie(), clock).unwrap_err();
+    assert!(
+        matches!(err, GripperError::Timeout { ref device, .. } if device.starts_with("motor 7")),
+        "{err}"
+    );
+}
+
+#[test]
+fn an_overload_stops_the_grasp_and_releases() {
+    let raspberry = catalog::find("raspberry").unwrap();
+    let (magpie, shared) = connect(raspberry.sim_object(), &Calibration::default());
+    let mut magpie = magpie.unwrap();
+    lock(&shared).motor_mut(1).unwrap().injected_error = ErrorFlags::OVERLOAD;
+    let err =
+        run_adaptive(&mut magpie, &raspberry_plan(), &ControllerConfig::default()).unwrap_err();
+    assert!(
+        matches!(err, GripperError::Servo { ref detail, .. } if detail.contains("overload")),
+        "{err}"
+    );
+    assert_eq!(magpie.servo_faults()[0].id, 2);
+    magpie.make_safe().unwrap();
+    assert_eq!(lock(&shared).sim().goal_aperture_mm().round(), 105.0);
+}
+
+#[test]
+fn hold_on_fault_keeps_the_fingers_where_they_are() {
+    let calibration = Calibration {
+        on_fault: SafeAction::Hold,
+        ..Default::default()
+    };
+    let (magpie, shared) = connect(SimObject::new("box", 40.0, 50.0, 1000.0, 0.5), &calibration);
+    let mut magpie = magpie.unwrap();
+    magpie
+        .command(GripperCommand {
+            aperture_mm: 30.0,
+            force_limit_n: 2.0,
+        })
+        .unwrap();
+    magpie.wait(1.0);
+    let state = magpie.read_state().unwrap();
+    magpie.make_safe().unwrap();
+    let goal = lock(&shared).sim().goal_aperture_mm();
+    assert!(
+        (goal - state.aperture_mm).abs() < 0.5,
+        "{goal} vs {}",
+        state.aperture_mm
+    );
+}
+
+#[test]
+fn an_unplugged_port_is_a_connection_error_at_once() {
+    let (magpie, shared) = connect(
+        SimObject::new("box", 40.0, 50.0, 1000.0, 0.5),
+        &Calibration::default(),
+    );
+    let mut magpie = magpie.unwrap();
+    let now = lock(&shared).sim().now_s();
+    lock(&shared).faults.unplug_at_s = Some(now + 0.05);
+    let started = std::time::Instant::now();
+    let err =
+        run_adaptive(&mut magpie, &raspberry_plan(), &ControllerConfig::default()).unwrap_err();
+    assert!(matches!(err, GripperError::Connection { .. }), "{err}");
+    assert!(started.elapsed() < std::time::Duration::from_secs(1));
+}
+
+#[test]
+fn an_interrupt_flag_ends_the_grasp() {
+    let (magpie, _) = connect(
+        SimObject::new("box", 40.0, 50.0, 1000.0, 0.5),
+        &Calibration::default(),
+    );
+    let mut magpie = magpie.unwrap();
+    let flag = Arc::new(std::sync::atomic::AtomicBool::new(true));
+    magpie.set_interrupt_flag(flag);
+    let err =
+        run_adaptive(&mut magpie, &raspberry_plan(), &ControllerConfig::default()).unwrap_err();
+    assert_eq!(err, GripperError::Interrupted);
+    assert!(magpie.make_safe().is_ok());
+}
+
+#[test]
+fn stream_serving_handles_split_and_garbled_input() {
+    let sim = SimGripper::new(
+        SimObject::new("box", 40.0, 50.0, 1000.0, 0.5),
+        SimConfig::default(),
+        3,
+    );
+    let mut vm = VirtualMagpie::new(sim, &Calibration::default());
+    let mut buf = [0u8; 16];
+    let n = protocol1::ping(&mut buf, 1).unwrap();
+    let mut input = vec![0x00, 0x13];
+    input.extend_from_slice(&buf[..3]);
+    assert!(vm.serve_stream(&mut input).is_empty());
+    input.extend_from_slice(&buf[3..n]);
+    assert_eq!(
+        vm.serve_stream(&mut input),
+        [0xFF, 0xFF, 0x01, 0x02, 0x00, 0xFC]
+    );
+    assert!(input.is_empty());
+}
