@@ -29,16 +29,30 @@
     )
 )]
 
+mod cache;
+mod client;
+mod derive;
+mod ensemble;
 mod error;
 mod json;
 mod number;
 mod plan;
+mod planner;
 mod prompts;
 mod re;
 mod template;
 mod text;
 mod validate;
 
+pub use cache::{
+    default_cache_path, normalize_description, CacheEntry, CacheError, CacheHit, CacheKey,
+    PropertyCache, Seed, CACHE_VERSION,
+};
+pub use client::{
+    ApiKey, ChatMessage, ClientConfig, Completion, LlmClient, LlmError, SamplingMode,
+};
+pub use derive::{derive, derive_as, derive_direct, derive_llm_plan, GraspPlan, LlmPlan, Variant};
+pub use ensemble::{combine, mode, quorum, EnsembleError, FieldAgreement};
 pub use error::{Field, ParseError};
 pub use json::{
     parse_json_response, plan_json_schema, response_format_json_schema, JsonPlan, JSON_KEYS,
@@ -47,7 +61,26 @@ pub use plan::{
     ApertureRange, DeviationDirection, DirectPlan, ExampleMass, ForceDeviation, Level,
     MassComparisons, MassRelation, ParsedPlan, RipenessItem, RipenessRanking,
 };
+pub use planner::{
+    apertures, block_on, build_prompt, parse_reply, Answer, CachePolicy, JsonMode, PlanError,
+    PlanQuery, PlanSource, Planner, ResponseFormat, RipenessAnswer, JSON_FORMAT_PROMPT,
+    REPAIR_PROMPT,
+};
 pub use prompts::{
     render, render_str, PromptInputs, PromptVariant, RenderError, StiffnessMeasurement,
 };
 pub use template::{parse_descriptor, parse_direct, parse_ripeness};
+
+/// `true` for verbs that ask to feel the object rather than pick it up (an incomplete
+/// grasp: close to the force, then open again).
+///
+/// ```
+/// assert!(deligrasp_planner::is_check_verb("check ripeness"));
+/// assert!(!deligrasp_planner::is_check_verb("pick"));
+/// ```
+pub fn is_check_verb(verb: &str) -> bool {
+    let verb = verb.to_lowercase();
+    ["check", "inspect", "feel", "squeeze test", "measure"]
+        .iter()
+        .any(|v| verb.contains(v))
+}

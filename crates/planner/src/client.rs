@@ -1,0 +1,541 @@
+//! An OpenAI-compatible chat-completions client (OpenAI, vLLM, Ollama, llama.cpp).
+//!
+//! reqwest with rustls on tokio; connect and per-attempt timeouts; retries on 408, 429,
+//! 5xx, timeouts and connection errors with exponential backoff and jitter that honour
+//! `retry-after-ms` and `Retry-After`; no retry on `insufficient_quota`. The API key is
+//! sent as a bearer token and never appears in `Debug` output, logs or errors.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use rand::Rng;
+use serde::{Deserialize, Serialize};
+use serde_json::Value;
+
+/// An API key. Its `Debug` prints `ApiKey(<redacted>)`; it has no `Display`.
+///
+/// ```
+/// let key = deligrasp_planner::ApiKey::new("sk-secret");
+/// assert_eq!(format!("{key:?}"), "ApiKey(<redacted>)");
+/// ```
+#[derive(Clone, PartialEq, Eq)]
+pub struct ApiKey(String);
+
+impl ApiKey {
+    /// Wraps a key.
+    pub fn new(key: impl Into<String>) -> Self {
+        ApiKey(key.into())
+    }
+
+    /// Reads the key from the environment variable `var`; `None` when unset or empty.
+    pub fn from_env(var: &str) -> Option<Self> {
+        std::env::var(var)
+            .ok()
+            .map(|k| k.trim().to_string())
+            .filter(|k| !k.is_empty())
+            .map(ApiKey)
+    }
+
+    fn expose(&self) -> &str {
+        &self.0
+    }
+}
+
+impl std::fmt::Debug for ApiKey {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("ApiKey(<redacted>)")
+    }
+}
+
+/// How an ensemble of `n` replies is requested.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum SamplingMode {
+    /// One request with `n` choices; if the server returns fewer, the rest as
+    /// concurrent requests (and concurrent requests from then on).
+    #[default]
+    Auto,
+    /// One request with `n` choices only.
+    Choices,
+    /// `n` concurrent requests of one choice each.
+    Parallel,
+}
+
+/// Where and how to ask. Durations are wall-clock.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ClientConfig {
+    /// Base URL of the API, e.g. `https://api.openai.com/v1` or `http://127.0.0.1:8080/v1`;
+    /// `/chat/completions` is appended unless already there.
+    pub base_url: String,
+    /// Model name sent in the request.
+    pub model: String,
+    /// Sampling temperature (0 to 2).
+    pub temperature: f64,
+    /// TCP/TLS connect timeout.
+    pub connect_timeout: Duration,
+    /// Timeout of one attempt, from sending to the whole body received.
+    pub timeout: Duration,
+    /// Retries after the first attempt (so at most `max_retries + 1` attempts).
+    pub max_retries: u32,
+    /// First backoff; doubled per retry, with jitter in [50 %, 100 %].
+    pub backoff_initial: Duration,
+    /// Largest backoff.
+    pub backoff_max: Duration,
+    /// A server asking to wait longer than this (`Retry-After`) ends the retries.
+    pub max_retry_after: Duration,
+    /// `max_tokens` sent with the request, when set.
+    pub max_tokens: Option<u32>,
+    /// How ensembles are requested.
+    pub sampling: SamplingMode,
+}
+
+impl Default for ClientConfig {
+    fn default() -> Self {
+        ClientConfig {
+            base_url: "https://api.openai.com/v1".to_string(),
+            model: "gpt-4o".to_string(),
+            temperature: 0.7,
+            connect_timeout: Duration::from_secs(10),
+            timeout: Duration::from_secs(60),
+            max_retries: 3,
+            backoff_initial: Duration::from_millis(500),
+            backoff_max: Duration::from_secs(8),
+            max_retry_after: Duration::from_secs(60),
+            max_tokens: None,
+            sampling: SamplingMode::Auto,
+        }
+    }
+}
+
+/// One chat message.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ChatMessage {
+    /// `system`, `user` or `assistant`.
+    pub role: String,
+    /// The text.
+    pub content: String,
+}
+
+impl ChatMessage {
+    /// A `user` message.
+    pub fn user(content: impl Into<String>) -> Self {
+        ChatMessage {
+            role: "user".to_string(),
+            content: content.into(),
+        }
+    }
+
+    /// An `assistant` message.
+    pub fn assistant(content: impl Into<String>) -> Self {
+        ChatMessage {
+            role: "assistant".to_string(),
+            content: content.into(),
+        }
+    }
+}
+
+/// Why a request gave no answer. Messages never contain the API key.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum LlmError {
+    /// The HTTP client could not be built or the URL is unusable.
+    #[error("LLM client: {0}")]
+    Setup(String),
+    /// The account has no quota left; retrying would not help.
+    #[error(
+        "LLM server {url}: insufficient quota ({message}); check the account's plan and billing"
+    )]
+    InsufficientQuota {
+        /// The endpoint.
+        url: String,
+        /// The server's message.
+        message: String,
+    },
+    /// The server refused the request (4xx other than 408/429).
+    #[error("LLM server {url} answered HTTP {status}: {message}{hint}")]
+    Rejected {
+        /// The endpoint.
+        url: String,
+        /// HTTP status.
+        status: u16,
+        /// The server's message.
+        message: String,
+        /// What to do about it.
+        hint: &'static str,
+    },
+    /// Every attempt failed with a retryable error.
+    #[error("LLM server {url}: gave up after {attempts} attempts in {elapsed_ms} ms; last error: {last}")]
+    GaveUp {
+        /// The endpoint.
+        url: String,
+        /// Attempts made.
+        attempts: u32,
+        /// Time spent, ms.
+        elapsed_ms: u128,
+        /// The last error.
+        last: String,
+    },
+    /// The server asked to wait longer than `max_retry_after`.
+    #[error("LLM server {url} asks to retry in {wait_ms} ms, longer than the configured limit of {limit_ms} ms")]
+    RetryTooLate {
+        /// The endpoint.
+        url: String,
+        /// The requested wait, ms.
+        wait_ms: u128,
+        /// The limit, ms.
+        limit_ms: u128,
+    },
+    /// HTTP 200 but the body is not a chat completion.
+    #[error("LLM server {url} sent a body that is not a chat completion ({message}): {snippet:?}")]
+    InvalidBody {
+        /// The endpoint.
+        url: String,
+        /// What is wrong.
+        message: String,
+        /// The first characters of the body.
+        snippet: String,
+    },
+}
+
+/// The answer to one chat request.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Completion {
+    /// The text of each choice (empty when the server sent none).
+    pub choices: Vec<String>,
+    /// HTTP attempts made.
+    pub attempts: u32,
+}
+
+#[derive(Deserialize)]
+struct WireResponse {
+    choices: Vec<WireChoice>,
+}
+
+#[derive(Deserialize)]
+struct WireChoice {
+    message: WireMessage,
+}
+
+#[derive(Deserialize)]
+struct WireMessage {
+    content: Option<String>,
+}
+
+/// What one attempt produced.
+enum Attempt {
+    Done(Completion),
+    Retry {
+        reason: String,
+        after: Option<Duration>,
+    },
+    Fail(LlmError),
+}
+
+/// The client. Cloning is cheap (the connection pool is shared).
+///
+/// ```no_run
+/// # async fn f() -> Result<(), deligrasp_planner::LlmError> {
+/// use deligrasp_planner::{ApiKey, ChatMessage, ClientConfig, LlmClient};
+/// let config = ClientConfig { base_url: "http://127.0.0.1:8080/v1".into(), ..Default::default() };
+/// let client = LlmClient::new(config, ApiKey::from_env("OPENAI_API_KEY"))?;
+/// let reply = client.chat(&[ChatMessage::user("Hello")], 1, None).await?;
+/// println!("{}", reply.choices[0]);
+/// # Ok(()) }
+/// ```
+#[derive(Debug, Clone)]
+pub struct LlmClient {
+    http: reqwest::Client,
+    config: Arc<ClientConfig>,
+    url: Arc<String>,
+    key: Option<ApiKey>,
+    n_unsupported: Arc<AtomicBool>,
+}
+
+/// Longest body excerpt quoted in an error.
+const SNIPPET_CHARS: usize = 200;
+
+fn snippet(s: &str) -> String {
+    s.chars().take(SNIPPET_CHARS).collect()
+}
+
+/// `retry-after-ms` (milliseconds) or `Retry-After` (seconds; an HTTP date is ignored).
+fn retry_after(headers: &reqwest::header::HeaderMap) -> Option<Duration> {
+    let num = |name: &str| {
+        headers
+            .get(name)
+            .and_then(|v| v.to_str().ok())
+            .and_then(|v| v.trim().parse::<f64>().ok())
+            .filter(|v| v.is_finite() && *v >= 0.0)
+    };
+    if let Some(ms) = num("retry-after-ms") {
+        return Some(Duration::from_secs_f64(ms / 1000.0));
+    }
+    num("retry-after").map(|s| Duration::from_secs_f64(s.min(86_400.0)))
+}
+
+impl LlmClient {
+    /// Builds a client; `key` is sent as `Authorization: Bearer ...` when given.
+    ///
+    /// # Errors
+    /// [`LlmError::Setup`] when the base URL is not http(s) or the HTTP client fails.
+    pub fn new(config: ClientConfig, key: Option<ApiKey>) -> Result<Self, LlmError> {
+        let base = config.base_url.trim().trim_end_matches('/');
+        if !(base.starts_with("http://") || base.starts_with("https://")) {
+            return Err(LlmError::Setup(format!(
+                "base URL {base:?} must start with http:// or https:// (e.g. http://127.0.0.1:8080/v1)"
+            )));
+        }
+        let url = if base.ends_with("/chat/completions") {
+            base.to_string()
+        } else {
+            format!("{base}/chat/completions")
+        };
+        let http = reqwest::Client::builder()
+            .connect_timeout(config.connect_timeout)
+            .timeout(config.timeout)
+            .build()
+            .map_err(|e| LlmError::Setup(e.to_string()))?;
+        Ok(LlmClient {
+            http,
+            config: Arc::new(config),
+            url: Arc::new(url),
+            key,
+            n_unsupported: Arc::new(AtomicBool::new(false)),
+        })
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &ClientConfig {
+        &self.config
+    }
+
+    /// The chat-completions endpoint.
+    pub fn url(&self) -> &str {
+        &self.url
+    }
+
+    /// Removes the key from server-provided text, in case a proxy echoes it.
+    fn scrub(&self, s: &str) -> String {
+        match &self.key {
+            Some(k) if !k.expose().is_empty() => s.replace(k.expose(), "<redacted>"),
+            _ => s.to_string(),
+        }
+    }
+
+    fn backoff(&self, retry: u32) -> Duration {
+        let base = self
+            .config
+            .backoff_initial
+            .saturating_mul(2u32.saturating_pow(retry.min(20)))
+            .min(self.config.backoff_max);
+        base.mul_f64(rand::thread_rng().gen_range(0.5..=1.0))
+    }
+
+    /// One chat request with `n` choices (`n` is omitted when 1), and an optional
+    /// `response_format` object, with retries.
+    ///
+    /// # Errors
+    /// [`LlmError`]: quota, a refused request, retries exhausted, or a body that is not
+    /// a chat completion.
+    pub async fn chat(
+        &self,
+        messages: &[ChatMessage],
+        n: u32,
+        response_format: Option<&Value>,
+    ) -> Result<Completion, LlmError> {
+        let mut body = serde_json::Map::new();
+        body.insert("model".into(), self.config.model.clone().into());
+        body.insert(
+            "messages".into(),
+            serde_json::to_value(messages).unwrap_or(Value::Null),
+        );
+        body.insert("temperature".into(), self.config.temperature.into());
+        if n > 1 {
+            body.insert("n".into(), n.into());
+        }
+        if let Some(rf) = response_format {
+            body.insert("response_format".into(), rf.clone());
+        }
+        if let Some(t) = self.config.max_tokens {
+            body.insert("max_tokens".into(), t.into());
+        }
+        let body = Value::Object(body);
+        let start = Instant::now();
+        let mut attempts = 0;
+        loop {
+            attempts += 1;
+            match self.attempt(&body).await {
+                Attempt::Done(mut c) => {
+                    c.attempts = attempts;
+                    return Ok(c);
+                }
+                Attempt::Fail(e) => return Err(e),
+                Attempt::Retry { reason, after } => {
+                    if attempts > self.config.max_retries {
+                        return Err(LlmError::GaveUp {
+                            url: self.url.to_string(),
+                            attempts,
+                            elapsed_ms: start.elapsed().as_millis(),
+                            last: reason,
+                        });
+                    }
+                    let wait = match after {
+                        Some(w) if w > self.config.max_retry_after => {
+                            return Err(LlmError::RetryTooLate {
+                                url: self.url.to_string(),
+                                wait_ms: w.as_millis(),
+                                limit_ms: self.config.max_retry_after.as_millis(),
+                            })
+                        }
+                        Some(w) => w,
+                        None => self.backoff(attempts - 1),
+                    };
+                    tokio::time::sleep(wait).await;
+                }
+            }
+        }
+    }
+
+    async fn attempt(&self, body: &Value) -> Attempt {
+        let mut req = self.http.post(self.url.as_str()).json(body);
+        if let Some(k) = &self.key {
+            req = req.bearer_auth(k.expose());
+        }
+        let resp = match req.send().await {
+            Ok(r) => r,
+            Err(e) => {
+                let kind = if e.is_timeout() {
+                    "timed out"
+                } else if e.is_connect() {
+                    "could not connect"
+                } else {
+                    "request failed"
+                };
+                return Attempt::Retry {
+                    reason: format!("{kind}: {}", self.scrub(&e.without_url().to_string())),
+                    after: None,
+                };
+            }
+        };
+        let status = resp.status().as_u16();
+        let after = retry_after(resp.headers());
+        let text = match resp.text().await {
+            Ok(t) => t,
+            Err(e) => {
+                return Attempt::Retry {
+                    reason: format!(
+                        "reading the body failed ({}): {}",
+                        if e.is_timeout() { "timed out" } else { "error" },
+                        self.scrub(&e.without_url().to_string())
+                    ),
+                    after: None,
+                }
+            }
+        };
+        let text = self.scrub(&text);
+        if status == 200 {
+            return match serde_json::from_str::<WireResponse>(&text) {
+                Ok(w) => Attempt::Done(Completion {
+                    choices: w
+                        .choices
+                        .into_iter()
+                        .map(|c| c.message.content.unwrap_or_default())
+                        .collect(),
+                    attempts: 0,
+                }),
+                Err(e) => Attempt::Fail(LlmError::InvalidBody {
+                    url: self.url.to_string(),
+                    message: e.to_string(),
+                    snippet: snippet(&text),
+                }),
+            };
+        }
+        let (code, message) = server_error(&text);
+        if code.as_deref() == Some("insufficient_quota") {
+            return Attempt::Fail(LlmError::InsufficientQuota {
+                url: self.url.to_string(),
+                message,
+            });
+        }
+        if status == 408 || status == 429 || (500..600).contains(&status) {
+            return Attempt::Retry {
+                reason: format!("HTTP {status}: {message}"),
+                after,
+            };
+        }
+        let hint = match status {
+            401 | 403 => " (check the API key in the environment variable named by planner.api_key_env, default OPENAI_API_KEY)",
+            404 => " (check planner.base_url, e.g. http://127.0.0.1:8080/v1, and planner.model)",
+            400 => " (the server may not support response_format; try --format text or planner.json_mode = \"json_object\")",
+            _ => "",
+        };
+        Attempt::Fail(LlmError::Rejected {
+            url: self.url.to_string(),
+            status,
+            message,
+            hint,
+        })
+    }
+
+    /// `n` replies to the same messages, each a text or the error that replaced it,
+    /// requested as [`ClientConfig::sampling`] says. The requests run concurrently.
+    pub async fn sample(
+        &self,
+        messages: &[ChatMessage],
+        n: u32,
+        response_format: Option<&Value>,
+    ) -> Vec<Result<String, LlmError>> {
+        let n = n.max(1);
+        let use_choices = n > 1
+            && match self.config.sampling {
+                SamplingMode::Choices => true,
+                SamplingMode::Parallel => false,
+                SamplingMode::Auto => !self.n_unsupported.load(Ordering::Relaxed),
+            };
+        let mut out: Vec<Result<String, LlmError>> = Vec::new();
+        if use_choices || n == 1 {
+            match self.chat(messages, n, response_format).await {
+                Ok(c) => out.extend(c.choices.into_iter().take(n as usize).map(Ok)),
+                Err(e) => return vec![Err(e)],
+            }
+            if out.len() >= n as usize || self.config.sampling == SamplingMode::Choices {
+                return out;
+            }
+            self.n_unsupported.store(true, Ordering::Relaxed);
+        }
+        let missing = n as usize - out.len().min(n as usize);
+        let mut set = tokio::task::JoinSet::new();
+        for _ in 0..missing {
+            let client = self.clone();
+            let messages = messages.to_vec();
+            let rf = response_format.cloned();
+            set.spawn(async move {
+                client
+                    .chat(&messages, 1, rf.as_ref())
+                    .await
+                    .map(|c| c.choices.into_iter().next().unwrap_or_default())
+            });
+        }
+        while let Some(joined) = set.join_next().await {
+            out.push(joined.unwrap_or_else(|e| Err(LlmError::Setup(format!("task failed: {e}")))));
+        }
+        out
+    }
+}
+
+/// `(error.code or error.type, error.message)` from an OpenAI-style error body.
+fn server_error(text: &str) -> (Option<String>, String) {
+    let v: Option<Value> = serde_json::from_str(text).ok();
+    let err = v.as_ref().and_then(|v| v.get("error"));
+    let field = |k: &str| {
+        err.and_then(|e| e.get(k))
+            .and_then(Value::as_str)
+            .map(str::to_string)
+    };
+    let code = field("code").or_else(|| field("type"));
+    let message = field("message")
+        .or_else(|| err.and_then(Value::as_str).map(str::to_string))
+        .unwrap_or_else(|| snippet(text.trim()));
+    (code, snippet(&message))
+}

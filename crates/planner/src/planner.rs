@@ -1,0 +1,555 @@
+//! The planning path: property cache, then the LLM (prompt, sample, parse, one repair
+//! re-ask, ensemble). Nothing the model writes is executed: replies become numbers.
+
+use std::time::Instant;
+
+use deligrasp_core::GripperLimits;
+use serde::{Deserialize, Serialize};
+use serde_json::Value;
+
+use crate::{
+    combine, parse_descriptor, parse_direct, parse_json_response, render,
+    response_format_json_schema, ApertureRange, CacheHit, CacheKey, ChatMessage, EnsembleError,
+    FieldAgreement, LlmClient, LlmError, LlmPlan, ParseError, PromptInputs, PropertyCache,
+    RenderError, Variant,
+};
+
+/// The instructions appended to a descriptor prompt for the JSON answer format.
+pub const JSON_FORMAT_PROMPT: &str = include_str!("../../../prompts/json_format.txt");
+/// The repair re-ask; `{{error}}` is replaced by the parse error.
+pub const REPAIR_PROMPT: &str = include_str!("../../../prompts/repair.txt");
+
+/// The answer format asked for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ResponseFormat {
+    /// The bracketed description template (any model).
+    #[default]
+    Text,
+    /// One JSON object with a schema sent as `response_format`.
+    Json,
+}
+
+impl std::str::FromStr for ResponseFormat {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s.trim().to_lowercase().as_str() {
+            "text" | "template" => Ok(ResponseFormat::Text),
+            "json" => Ok(ResponseFormat::Json),
+            other => Err(format!("unknown format {other:?}: expected text or json")),
+        }
+    }
+}
+
+/// How the JSON schema is sent.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum JsonMode {
+    /// OpenAI strict mode: `{"type": "json_schema", "json_schema": {...}}`.
+    #[default]
+    JsonSchema,
+    /// `{"type": "json_object", "schema": {...}}`, for llama.cpp servers.
+    JsonObject,
+}
+
+impl JsonMode {
+    /// The `response_format` object.
+    pub fn response_format(self) -> Value {
+        match self {
+            JsonMode::JsonSchema => response_format_json_schema(),
+            JsonMode::JsonObject => serde_json::json!({
+                "type": "json_object",
+                "schema": crate::plan_json_schema(),
+            }),
+        }
+    }
+}
+
+/// What to plan.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlanQuery {
+    /// The object, in words.
+    pub description: String,
+    /// The grasp verb, e.g. `pick`, `check ripeness`.
+    pub verb: String,
+    /// The object's width across the fingers, mm (needed for a prompt).
+    pub width_mm: Option<f64>,
+    /// Which prompt.
+    pub variant: Variant,
+    /// Which answer format.
+    pub format: ResponseFormat,
+    /// Answers to combine (the paper: 10, at least 5 valid).
+    pub samples: u32,
+}
+
+impl PlanQuery {
+    /// A single-sample DG `pick` query in the text format.
+    pub fn new(description: &str) -> Self {
+        PlanQuery {
+            description: description.to_string(),
+            verb: "pick".to_string(),
+            width_mm: None,
+            variant: Variant::Dg,
+            format: ResponseFormat::Text,
+            samples: 1,
+        }
+    }
+}
+
+/// Where a plan's estimates came from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PlanSource {
+    /// The property cache file.
+    Cache,
+    /// The built-in seed (the paper's estimates).
+    Seed,
+    /// The LLM, just now.
+    Llm,
+    /// A saved response.
+    ResponseFile,
+}
+
+impl PlanSource {
+    /// The name used in output.
+    pub fn name(self) -> &'static str {
+        match self {
+            PlanSource::Cache => "cache",
+            PlanSource::Seed => "seed",
+            PlanSource::Llm => "llm",
+            PlanSource::ResponseFile => "response_file",
+        }
+    }
+}
+
+/// An answer with everything known about how it was obtained.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Answer {
+    /// The (combined) answer.
+    pub plan: LlmPlan,
+    /// Where it came from.
+    pub source: PlanSource,
+    /// The model (empty when not asked).
+    pub model: String,
+    /// Answers requested.
+    pub samples_requested: u32,
+    /// Valid answers.
+    pub samples_valid: u32,
+    /// Repair re-asks made.
+    pub repairs: u32,
+    /// Agreement per field (empty for a single answer or the cache).
+    pub agreement: Vec<FieldAgreement>,
+    /// Time spent asking the LLM, ms (0 for the cache).
+    pub llm_ms: f64,
+    /// The prompt sent (empty for the cache).
+    pub prompt: String,
+    /// The raw replies.
+    pub replies: Vec<String>,
+    /// Cache and planning notes.
+    pub warnings: Vec<String>,
+}
+
+/// Why no plan was made.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum PlanError {
+    /// No LLM is configured and the cache has no answer.
+    #[error(
+        "no estimates for {description:?}: it is not in the property cache and no LLM is configured.\n  \
+         Configure one: [planner] base_url = \"http://127.0.0.1:8080/v1\" and model = \"...\" in \
+         deligrasp.toml, or --llm-base-url URL --model M (the API key, if the server needs one, \
+         goes in the environment variable OPENAI_API_KEY or the one named by planner.api_key_env)"
+    )]
+    NotConfigured {
+        /// The description.
+        description: String,
+    },
+    /// A prompt needs the object's width.
+    #[error("missing width_mm: the prompt needs the object's width across the fingers; give --width-mm W (mm)")]
+    MissingWidth,
+    /// The combination asked for is not supported.
+    #[error("{0}")]
+    Unsupported(String),
+    /// The prompt could not be rendered.
+    #[error("prompt: {0}")]
+    Render(#[from] RenderError),
+    /// The LLM request failed.
+    #[error("{0}")]
+    Llm(#[from] LlmError),
+    /// The reply did not parse (after the repair re-ask).
+    #[error("the LLM's answer could not be used: {0}")]
+    Parse(#[from] ParseError),
+    /// Too few valid answers in an ensemble.
+    #[error("ensemble: {0}")]
+    Ensemble(#[from] EnsembleError),
+}
+
+/// Parses one reply to `variant` in `format`.
+///
+/// # Errors
+/// [`ParseError`] naming the field, or [`ParseError::NoDescriptionBlock`] etc.
+///
+/// ```
+/// use deligrasp_planner::{parse_reply, ApertureRange, ResponseFormat, Variant};
+/// let json = r#"{"grasp_description": "pick", "complete_grasp": true, "weight": null, "mass_g": 5,
+///   "compliance": null, "spring_constant_n_per_m": 50, "friction_coefficient": 0.8,
+///   "goal_aperture_mm": 18, "slip_closure_mm": 1, "slip_force_increase_n": 0.01, "force_deviation": null}"#;
+/// let plan = parse_reply(json, Variant::Dg, ResponseFormat::Json, &ApertureRange::default())?;
+/// # Ok::<(), deligrasp_planner::ParseError>(())
+/// ```
+pub fn parse_reply(
+    text: &str,
+    variant: Variant,
+    format: ResponseFormat,
+    apertures: &ApertureRange,
+) -> Result<LlmPlan, ParseError> {
+    match (variant, format) {
+        (Variant::Direct, _) => parse_direct(text, apertures).map(LlmPlan::Direct),
+        (_, ResponseFormat::Json) => parse_json_response(text, apertures).map(LlmPlan::Descriptor),
+        (_, ResponseFormat::Text) => parse_descriptor(text, apertures).map(LlmPlan::Descriptor),
+    }
+}
+
+/// The gripper's aperture range for the parsers.
+pub fn apertures(limits: &GripperLimits) -> ApertureRange {
+    ApertureRange {
+        min_mm: limits.min_aperture_mm,
+        max_mm: limits.max_aperture_mm,
+    }
+}
+
+/// Renders the prompt for `query` with the gripper's limits.
+///
+/// # Errors
+/// [`PlanError::MissingWidth`], [`PlanError::Unsupported`] (JSON with `direct`), or a
+/// render error.
+pub fn build_prompt(query: &PlanQuery, limits: &GripperLimits) -> Result<String, PlanError> {
+    let width_mm = query.width_mm.ok_or(PlanError::MissingWidth)?;
+    if query.variant == Variant::Direct && query.format == ResponseFormat::Json {
+        return Err(PlanError::Unsupported(
+            "the JSON format covers the dg and cot variants; use --format text with --variant direct"
+                .to_string(),
+        ));
+    }
+    let inputs = PromptInputs {
+        min_force_n: limits.min_force_n,
+        max_force_n: limits.max_force_n,
+        min_aperture_mm: limits.min_aperture_mm,
+        max_aperture_mm: limits.max_aperture_mm,
+        ..PromptInputs::grasp(&query.verb, &query.description, width_mm)
+    };
+    let mut prompt = render(query.variant.prompt(), &inputs)?;
+    if query.format == ResponseFormat::Json {
+        prompt.push_str(JSON_FORMAT_PROMPT);
+    }
+    Ok(prompt)
+}
+
+/// Plans through the cache and, when configured, the LLM.
+///
+/// ```no_run
+/// # async fn f() -> Result<(), deligrasp_planner::PlanError> {
+/// use deligrasp_planner::{ClientConfig, LlmClient, PlanQuery, Planner};
+/// let client = LlmClient::new(ClientConfig { base_url: "http://127.0.0.1:8080/v1".into(),
+///     ..Default::default() }, None)?;
+/// let planner = Planner::new(Some(client), Default::default(), Default::default());
+/// let mut query = PlanQuery::new("paper cup filled with water");
+/// query.width_mm = Some(75.0);
+/// query.samples = 10;
+/// let answer = planner.ask(&query).await?;
+/// println!("{} of {} valid", answer.samples_valid, answer.samples_requested);
+/// # Ok(()) }
+/// ```
+#[derive(Debug, Clone)]
+pub struct Planner {
+    client: Option<LlmClient>,
+    limits: GripperLimits,
+    json_mode: JsonMode,
+}
+
+/// Whether to read and write the cache.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct CachePolicy {
+    /// Skip the cache entirely (`--no-cache`).
+    pub no_cache: bool,
+    /// Ask the LLM even on a hit, and store the new answer (`--refresh`).
+    pub refresh: bool,
+}
+
+impl Planner {
+    /// A planner; `client` is `None` when no LLM is configured (cache only).
+    pub fn new(client: Option<LlmClient>, limits: GripperLimits, json_mode: JsonMode) -> Self {
+        Planner {
+            client,
+            limits,
+            json_mode,
+        }
+    }
+
+    /// The client, when an LLM is configured.
+    pub fn client(&self) -> Option<&LlmClient> {
+        self.client.as_ref()
+    }
+
+    /// The model name used in cache keys (the configured one, else `""`).
+    pub fn model(&self) -> &str {
+        self.client
+            .as_ref()
+            .map_or("", |c| c.config().model.as_str())
+    }
+
+    /// Cache first (unless `policy` says otherwise), then the LLM; a fresh LLM answer is
+    /// stored in the cache (the file is written by [`PropertyCache::save`], here).
+    ///
+    /// # Errors
+    /// [`PlanError::NotConfigured`] on a miss with no LLM; otherwise as [`Planner::ask`].
+    /// A cache write failure becomes a warning.
+    pub async fn plan(
+        &self,
+        query: &PlanQuery,
+        cache: Option<&mut PropertyCache>,
+        policy: CachePolicy,
+    ) -> Result<Answer, PlanError> {
+        let key = CacheKey::new(&query.description, &query.verb, query.variant, self.model());
+        let cache = if policy.no_cache { None } else { cache };
+        let mut cache_warnings = cache
+            .as_ref()
+            .map(|c| c.warnings.clone())
+            .unwrap_or_default();
+        if let Some(c) = cache.as_deref() {
+            let hit = if policy.refresh && self.client.is_some() {
+                None
+            } else {
+                c.get(&key)
+            };
+            if let Some((plan, hit)) = hit {
+                return Ok(Answer {
+                    plan,
+                    source: match hit {
+                        CacheHit::File => PlanSource::Cache,
+                        CacheHit::Seed => PlanSource::Seed,
+                    },
+                    model: String::new(),
+                    samples_requested: 0,
+                    samples_valid: 0,
+                    repairs: 0,
+                    agreement: Vec::new(),
+                    llm_ms: 0.0,
+                    prompt: String::new(),
+                    replies: Vec::new(),
+                    warnings: cache_warnings,
+                });
+            }
+        }
+        if self.client.is_none() {
+            return Err(PlanError::NotConfigured {
+                description: query.description.clone(),
+            });
+        }
+        let mut answer = self.ask(query).await?;
+        if let Some(c) = cache {
+            c.insert(key, answer.plan.clone());
+            if let Err(e) = c.save() {
+                cache_warnings.push(format!("{e}; the answer was not cached"));
+            }
+        }
+        answer.warnings.extend(cache_warnings);
+        Ok(answer)
+    }
+
+    /// Asks the LLM `query.samples` times in parallel, parses every reply, re-asks once
+    /// (showing the parse error) for unusable replies when too few are valid, and
+    /// combines the valid ones.
+    ///
+    /// # Errors
+    /// [`PlanError`]: not configured, the request failed, or no valid plan.
+    pub async fn ask(&self, query: &PlanQuery) -> Result<Answer, PlanError> {
+        let client = self
+            .client
+            .as_ref()
+            .ok_or_else(|| PlanError::NotConfigured {
+                description: query.description.clone(),
+            })?;
+        let prompt = build_prompt(query, &self.limits)?;
+        let response_format = match (query.format, query.variant) {
+            (ResponseFormat::Json, v) if v != Variant::Direct => {
+                Some(self.json_mode.response_format())
+            }
+            _ => None,
+        };
+        let apertures = apertures(&self.limits);
+        let n = query.samples.max(1);
+        let start = Instant::now();
+        let messages = vec![ChatMessage::user(prompt.clone())];
+        let replies = client.sample(&messages, n, response_format.as_ref()).await;
+        let mut texts = Vec::new();
+        let mut results: Vec<Result<LlmPlan, String>> = Vec::new();
+        let mut to_repair: Vec<(usize, String, ParseError)> = Vec::new();
+        let mut first_llm_error: Option<LlmError> = None;
+        for r in replies {
+            match r {
+                Ok(text) => {
+                    match parse_reply(&text, query.variant, query.format, &apertures) {
+                        Ok(p) => results.push(Ok(p)),
+                        Err(e) => {
+                            results.push(Err(e.to_string()));
+                            to_repair.push((results.len() - 1, text.clone(), e));
+                        }
+                    }
+                    texts.push(text);
+                }
+                Err(e) => {
+                    results.push(Err(e.to_string()));
+                    first_llm_error.get_or_insert(e);
+                }
+            }
+        }
+        let valid = results.iter().filter(|r| r.is_ok()).count();
+        let mut repairs = 0;
+        let mut last_parse_error: Option<ParseError> = to_repair.last().map(|r| r.2.clone());
+        if valid < crate::quorum(n as usize) && !to_repair.is_empty() {
+            let mut set = tokio::task::JoinSet::new();
+            for (index, text, err) in to_repair {
+                let client = client.clone();
+                let rf = response_format.clone();
+                let msgs = vec![
+                    ChatMessage::user(prompt.clone()),
+                    ChatMessage::assistant(text),
+                    ChatMessage::user(REPAIR_PROMPT.replace("{{error}}", &err.to_string())),
+                ];
+                set.spawn(async move { (index, client.chat(&msgs, 1, rf.as_ref()).await) });
+            }
+            while let Some(joined) = set.join_next().await {
+                repairs += 1;
+                let Ok((index, reply)) = joined else { continue };
+                let outcome = match reply {
+                    Ok(c) => {
+                        let text = c.choices.into_iter().next().unwrap_or_default();
+                        let parsed = parse_reply(&text, query.variant, query.format, &apertures);
+                        texts.push(text);
+                        match parsed {
+                            Ok(mut p) => {
+                                p.warnings_mut().push(
+                                    "repaired: re-asked once, showing the model its parse error"
+                                        .to_string(),
+                                );
+                                Ok(p)
+                            }
+                            Err(e) => {
+                                let msg = e.to_string();
+                                last_parse_error = Some(e);
+                                Err(msg)
+                            }
+                        }
+                    }
+                    Err(e) => {
+                        let msg = e.to_string();
+                        first_llm_error.get_or_insert(e);
+                        Err(msg)
+                    }
+                };
+                if let Some(slot) = results.get_mut(index) {
+                    *slot = outcome;
+                }
+            }
+        }
+        let llm_ms = start.elapsed().as_secs_f64() * 1000.0;
+        let valid = results.iter().filter(|r| r.is_ok()).count();
+        if valid == 0 {
+            if let (1, Some(e)) = (n, last_parse_error) {
+                return Err(PlanError::Parse(e));
+            }
+            if let Some(e) = first_llm_error {
+                return Err(PlanError::Llm(e));
+            }
+        }
+        let (plan, agreement) = combine(&results, n as usize)?;
+        Ok(Answer {
+            plan,
+            source: PlanSource::Llm,
+            model: client.config().model.clone(),
+            samples_requested: n,
+            samples_valid: valid as u32,
+            repairs,
+            agreement: if n > 1 { agreement } else { Vec::new() },
+            llm_ms,
+            prompt,
+            replies: texts,
+            warnings: Vec::new(),
+        })
+    }
+}
+
+/// Runs a future to completion on a single-threaded tokio runtime (for synchronous
+/// callers such as the CLI).
+///
+/// # Errors
+/// [`PlanError::Unsupported`] if the runtime cannot start.
+pub fn block_on<F: std::future::Future>(future: F) -> Result<F::Output, PlanError> {
+    let rt = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()
+        .map_err(|e| PlanError::Unsupported(format!("cannot start the async runtime: {e}")))?;
+    Ok(rt.block_on(future))
+}
+
+/// A ripeness answer with its prompt and raw reply.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RipenessAnswer {
+    /// Items ripest first, with days until best to eat.
+    pub ranking: crate::RipenessRanking,
+    /// The prompt sent.
+    pub prompt: String,
+    /// The raw reply used.
+    pub reply: String,
+    /// Time spent asking, ms.
+    pub llm_ms: f64,
+}
+
+impl Planner {
+    /// Asks the ripeness prompt for items of `item_kind` with measured stiffnesses, with
+    /// one repair re-ask on an unusable reply.
+    ///
+    /// # Errors
+    /// [`PlanError`]: not configured, the request failed, or the reply did not parse.
+    pub async fn ask_ripeness(
+        &self,
+        item_kind: &str,
+        measurements: Vec<crate::StiffnessMeasurement>,
+    ) -> Result<RipenessAnswer, PlanError> {
+        let client = self
+            .client
+            .as_ref()
+            .ok_or_else(|| PlanError::NotConfigured {
+                description: item_kind.to_string(),
+            })?;
+        let prompt = render(
+            crate::PromptVariant::Ripeness,
+            &PromptInputs::ripeness(item_kind, measurements),
+        )?;
+        let start = Instant::now();
+        let first = client
+            .chat(&[ChatMessage::user(prompt.clone())], 1, None)
+            .await?;
+        let reply = first.choices.into_iter().next().unwrap_or_default();
+        let (ranking, reply) = match crate::parse_ripeness(&reply) {
+            Ok(r) => (r, reply),
+            Err(e) => {
+                let msgs = [
+                    ChatMessage::user(prompt.clone()),
+                    ChatMessage::assistant(reply),
+                    ChatMessage::user(REPAIR_PROMPT.replace("{{error}}", &e.to_string())),
+                ];
+                let again = client.chat(&msgs, 1, None).await?;
+                let reply = again.choices.into_iter().next().unwrap_or_default();
+                (crate::parse_ripeness(&reply)?, reply)
+            }
+        };
+        Ok(RipenessAnswer {
+            ranking,
+            prompt,
+            reply,
+            llm_ms: start.elapsed().as_secs_f64() * 1000.0,
+        })
+    }
+}

@@ -1,0 +1,400 @@
+//! The LLM client and planner against wiremock servers on 127.0.0.1 only.
+
+use std::time::{Duration, Instant};
+
+use deligrasp_planner::{
+    ApiKey, ChatMessage, ClientConfig, LlmClient, LlmError, PlanError, PlanQuery, Planner,
+    SamplingMode,
+};
+use serde_json::{json, Value};
+use wiremock::matchers::{header, method, path};
+use wiremock::{Mock, MockServer, Request, Respond, ResponseTemplate};
+
+const KEY: &str = "sk-test-SECRET-0123456789";
+
+fn reply(texts: &[&str]) -> Value {
+    let choices: Vec<Value> = texts
+        .iter()
+        .enumerate()
+        .map(|(i, t)| json!({"index": i, "message": {"role": "assistant", "content": t}, "finish_reason": "stop"}))
+        .collect();
+    json!({"id": "x", "object": "chat.completion", "choices": choices})
+}
+
+fn config(server: &MockServer) -> ClientConfig {
+    assert!(server.uri().starts_with("http://127.0.0.1:"));
+    ClientConfig {
+        base_url: format!("{}/v1", server.uri()),
+        model: "test-model".into(),
+        connect_timeout: Duration::from_millis(500),
+        timeout: Duration::from_millis(2000),
+        max_retries: 3,
+        backoff_initial: Duration::from_millis(5),
+        backoff_max: Duration::from_millis(20),
+        max_retry_after: Duration::from_secs(2),
+        ..ClientConfig::default()
+    }
+}
+
+fn descriptor(mass_g: f64) -> String {
+    format!(
+        "[start of description]
+* This is a new grasp.
+* In accordance with the user instruction, this grasp should be [a gentle pick of a mandarin].
+* This is a complete grasp.
+* This grasp does not contain multiple grasps.
+* This grasp is for an object with medium weight.
+* The object has an approximate mass of {mass_g} grams
+* This grasp is for an object with low compliance.
+* The object has an approximate spring constant of 500 Newtons per meter.
+* The gripper and object have an approximate friction coefficient of 0.8
+* This grasp should set the goal aperture to 45 mm.
+* If the gripper slips, this grasp should close an additional 2 mm.
+* If the gripper slips, this grasp should increase the output force by 0.1 Newtons.
+[end of description]"
+    )
+}
+
+fn query(samples: u32) -> PlanQuery {
+    let mut q = PlanQuery::new("mandarin");
+    q.width_mm = Some(50.0);
+    q.samples = samples;
+    q
+}
+
+fn msgs() -> Vec<ChatMessage> {
+    vec![ChatMessage::user("hello")]
+}
+
+#[tokio::test]
+async fn retry_after_429_then_success() {
+    let server = MockServer::start().await;
+    Mock::given(method("POST"))
+        .and(path("/v1/chat/completions"))
+        .respond_with(ResponseTemplate::new(429).insert_header("Retry-After", "0.2"))
+        .up_to_n_times(1)
+        .with_priority(1)
+        .mount(&server)
+        .await;
+    Mock::given(method("POST"))
+        .and(path("/v1/chat/completions"))
+        .respond_with(ResponseTemplate::new(200).set_body_json(reply(&["ok"])))
+        .mount(&server)
+        .await;
+    let client = LlmClient::new(config(&server), None).unwrap();
+    let start = Instant::now();
+    let c = client.chat(&msgs(), 1, None).await.unwrap();
+    assert_eq!(c.choices, ["ok"]);
+    assert_eq!(c.attempts, 2);
+    // Retry-After (200 ms) was honoured, not the 5 ms backoff.
+    assert!(
+        start.elapsed() >= Duration::from_millis(190),
+        "{:?}",
+        start.elapsed()
+    );
+}
+
+#[tokio::test]
+async fn retry_after_ms_is_honoured() {
+    let server = MockServer::start().await;
+    Mock::given(method("POST"))
+        .respond_with(ResponseTemplate::new(503).insert_header("retry-after-ms", "150"))
+        .up_to_n_times(1)
+        .with_priority(1)
+        .mount(&server)
+        .await;
+    Mock::given(method("POST"))
+        .respond_with(ResponseTemplate::new(200).set_body_json(reply(&["ok"])))
+        .mount(&server)
+        .await;
+    let client = LlmClient::new(config(&server), None).unwrap();
+    let start = Instant::now();
+    client.chat(&msgs(), 1, None).await.unwrap();
+    assert!(start.elapsed() >= Duration::from_millis(140));
+}
+
+#[tokio::test]
+async fn server_errors_give_up_within_the_bound() {
+    let server = MockServer::start().await;
+    Mock::given(method("POST"))
+        .respond_with(
+            ResponseTemplate::new(500).set_body_json(json!({"error": {"message": "boom"}})),
+        )
+        .expect(4)
+        .mount(&server)
+        .await;
+    let client = LlmClient::new(config(&server), None).unwrap();
+    let start = Instant::now();
+    let err = client.chat(&msgs(), 1, None).await.unwrap_err();
+    // 3 backoffs of at most 20 ms each, plus 4 fast requests.
+    assert!(
+        start.elapsed() < Duration::from_millis(1000),
+        "{:?}",
+        start.elapsed()
+    );
+    assert!(matches!(err, LlmError::GaveUp { attempts: 4, .. }), "{err}");
+    assert!(
+        err.to_string().contains("HTTP 500") && err.to_string().contains("boom"),
+        "{err}"
+    );
+}
+
+#[tokio::test]
+async fn a_slow_server_hits_the_timeout() {
+    let server = MockServer::start().await;
+    Mock::given(method("POST"))
+        .respond_with(
+            ResponseTemplate::new(200)
+                .set_body_json(reply(&["late"]))
+                .set_delay(Duration::from_millis(2000)),
+        )
+        .mount(&server)
+        .await;
+    let cfg = ClientConfig {
+        timeout: Duration::from_millis(100),
+        max_retries: 1,
+        ..config(&server)
+    };
+    let client = LlmClient::new(cfg, None).unwrap();
+    let start = Instant::now();
+    let err = client.chat(&msgs(), 1, None).await.unwrap_err();
+    assert!(
+        start.elapsed() < Duration::from_millis(1000),
+        "{:?}",
+        start.elapsed()
+    );
+    assert!(err.to_string().contains("timed out"), "{err}");
+}
+
+#[tokio::test]
+async fn a_non_json_body_is_a_clear_error() {
+    let server = MockServer::start().await;
+    Mock::given(method("POST"))
+        .respond_with(ResponseTemplate::new(200).set_body_string("<html>gateway</html>"))
+        .mount(&server)
+        .await;
+    let client = LlmClient::new(config(&server), None).unwrap();
+    let err = client.chat(&msgs(), 1, None).await.unwrap_err();
+    assert!(matches!(err, LlmError::InvalidBody { .. }), "{err}");
+    assert!(err.to_string().contains("<html>gateway"), "{err}");
+}
+
+#[tokio::test]
+async fn insufficient_quota_is_not_retried() {
+    let server = MockServer::start().await;
+    Mock::given(method("POST"))
+        .respond_with(ResponseTemplate::new(429).set_body_json(
+            json!({"error": {"message": "You exceeded your current quota", "type": "insufficient_quota", "code": "insufficient_quota"}}),
+        ))
+        .expect(1)
+        .mount(&server)
+        .await;
+    let client = LlmClient::new(config(&server), None).unwrap();
+    let err = client.chat(&msgs(), 1, None).await.unwrap_err();
+    assert!(matches!(err, LlmError::InsufficientQuota { .. }), "{err}");
+}
+
+#[tokio::test]
+async fn n_choices_in_one_request() {
+    let server = MockServer::start().await;
+    let texts: Vec<String> = [150.0, 150.0, 120.0]
+        .iter()
+        .map(|m| descriptor(*m))
+        .collect();
+    let refs: Vec<&str> = texts.iter().map(String::as_str).collect();
+    Mock::given(method("POST"))
+        .respond_with(ResponseTemplate::new(200).set_body_json(reply(&refs)))
+        .expect(1)
+        .mount(&server)
+        .await;
+    let client = LlmClient::new(config(&server), None).unwrap();
+    let planner = Planner::new(Some(client), Default::default(), Default::default());
+    let answer = planner.ask(&query(3)).await.unwrap();
+    let requests = server.received_requests().await.unwrap();
+    let body: Value = serde_json::from_slice(&requests[0].body).unwrap();
+    assert_eq!(body["n"], 3);
+    assert_eq!(answer.samples_valid, 3);
+    let deligrasp_planner::LlmPlan::Descriptor(p) = &answer.plan else {
+        panic!()
+    };
+    assert_eq!(p.mass_g, 150.0);
+    let mass = answer
+        .agreement
+        .iter()
+        .find(|a| a.field == "mass_g")
+        .unwrap();
+    assert_eq!((mass.agreeing, mass.valid), (2, 3));
+}
+
+/// A server that ignores `n` (like llama.cpp) and answers one choice per request.
+struct OneChoice;
+impl Respond for OneChoice {
+    fn respond(&self, _: &Request) -> ResponseTemplate {
+        ResponseTemplate::new(200)
+            .set_body_json(reply(&[&descriptor(200.0)]))
+            .set_delay(Duration::from_millis(100))
+    }
+}
+
+#[tokio::test]
+async fn servers_without_n_get_concurrent_requests() {
+    let server = MockServer::start().await;
+    Mock::given(method("POST"))
+        .respond_with(OneChoice)
+        .mount(&server)
+        .await;
+    let cfg = ClientConfig {
+        sampling: SamplingMode::Parallel,
+        ..config(&server)
+    };
+    let planner = Planner::new(
+        Some(LlmClient::new(cfg, None).unwrap()),
+        Default::default(),
+        Default::default(),
+    );
+    let start = Instant::now();
+    let answer = planner.ask(&query(6)).await.unwrap();
+    assert_eq!(answer.samples_valid, 6);
+    assert_eq!(server.received_requests().await.unwrap().len(), 6);
+    // Concurrent: about one request's 100 ms, not six.
+    assert!(
+        start.elapsed() < Duration::from_millis(450),
+        "{:?}",
+        start.elapsed()
+    );
+}
+
+#[tokio::test]
+async fn too_few_valid_answers_is_an_error() {
+    let server = MockServer::start().await;
+    let good = descriptor(150.0);
+    Mock::given(method("POST"))
+        .respond_with(
+            ResponseTemplate::new(200).set_body_json(reply(&[&good, "no idea", "nope", "?"])),
+        )
+        .up_to_n_times(1)
+        .with_priority(1)
+        .mount(&server)
+        .await;
+    Mock::given(method("POST"))
+        .respond_with(ResponseTemplate::new(200).set_body_json(reply(&["still no idea"])))
+        .mount(&server)
+        .await;
+    let planner = Planner::new(
+        Some(LlmClient::new(config(&server), None).unwrap()),
+        Default::default(),
+        Default::default(),
+    );
+    let err = planner.ask(&query(4)).await.unwrap_err();
+    assert!(matches!(err, PlanError::Ensemble(_)), "{err}");
+    assert!(err.to_string().contains("only 1 of 4"), "{err}");
+}
+
+#[tokio::test]
+async fn the_repair_re_ask_shows_the_parse_error() {
+    let server = MockServer::start().await;
+    let bad = descriptor(150.0).replace(
+        "friction coefficient of 0.8",
+        "friction coefficient of [PNUM: 0.0]",
+    );
+    Mock::given(method("POST"))
+        .respond_with(ResponseTemplate::new(200).set_body_json(reply(&[&bad])))
+        .up_to_n_times(1)
+        .with_priority(1)
+        .mount(&server)
+        .await;
+    Mock::given(method("POST"))
+        .respond_with(ResponseTemplate::new(200).set_body_json(reply(&[&descriptor(150.0)])))
+        .mount(&server)
+        .await;
+    let planner = Planner::new(
+        Some(LlmClient::new(config(&server), None).unwrap()),
+        Default::default(),
+        Default::default(),
+    );
+    let answer = planner.ask(&query(1)).await.unwrap();
+    assert_eq!(answer.repairs, 1);
+    let requests = server.received_requests().await.unwrap();
+    assert_eq!(requests.len(), 2);
+    let body: Value = serde_json::from_slice(&requests[1].body).unwrap();
+    let messages = body["messages"].as_array().unwrap();
+    assert_eq!(messages.len(), 3);
+    assert_eq!(messages[1]["role"], "assistant");
+    let repair = messages[2]["content"].as_str().unwrap();
+    assert!(
+        repair.contains("friction_coefficient") && repair.contains("placeholder"),
+        "{repair}"
+    );
+}
+
+#[tokio::test]
+async fn the_key_is_a_bearer_token_and_never_shown() {
+    let server = MockServer::start().await;
+    Mock::given(method("POST"))
+        .and(header("authorization", format!("Bearer {KEY}").as_str()))
+        .respond_with(ResponseTemplate::new(200).set_body_json(reply(&["ok"])))
+        .up_to_n_times(1)
+        .with_priority(1)
+        .mount(&server)
+        .await;
+    // A hostile proxy that echoes the key back in its error.
+    Mock::given(method("POST"))
+        .respond_with(
+            ResponseTemplate::new(401)
+                .set_body_json(json!({"error": {"message": format!("bad key {KEY}")}})),
+        )
+        .mount(&server)
+        .await;
+    let key = ApiKey::new(KEY);
+    let client = LlmClient::new(config(&server), Some(key.clone())).unwrap();
+    assert_eq!(client.chat(&msgs(), 1, None).await.unwrap().choices, ["ok"]);
+    let err = client.chat(&msgs(), 1, None).await.unwrap_err();
+    let planner = Planner::new(Some(client.clone()), Default::default(), Default::default());
+    let plan_err = planner.ask(&query(1)).await.unwrap_err();
+    for shown in [
+        format!("{key:?}"),
+        format!("{client:?}"),
+        format!("{planner:?}"),
+        format!("{err}"),
+        format!("{err:?}"),
+        format!("{plan_err}"),
+        format!("{plan_err:?}"),
+    ] {
+        assert!(
+            !shown.contains(KEY) && !shown.contains("SECRET"),
+            "key leaked: {shown}"
+        );
+    }
+    assert!(
+        err.to_string().contains("401") && err.to_string().contains("<redacted>"),
+        "{err}"
+    );
+}
+
+#[tokio::test]
+async fn json_mode_sends_the_schema() {
+    let server = MockServer::start().await;
+    let answer = json!({"grasp_description": "pick", "complete_grasp": true, "weight": "low", "mass_g": 5,
+        "compliance": "high", "spring_constant_n_per_m": 50, "friction_coefficient": 0.8,
+        "goal_aperture_mm": 18, "slip_closure_mm": 1, "slip_force_increase_n": 0.01, "force_deviation": null});
+    Mock::given(method("POST"))
+        .respond_with(ResponseTemplate::new(200).set_body_json(reply(&[&answer.to_string()])))
+        .mount(&server)
+        .await;
+    for (mode, kind) in [
+        (deligrasp_planner::JsonMode::JsonSchema, "json_schema"),
+        (deligrasp_planner::JsonMode::JsonObject, "json_object"),
+    ] {
+        let planner = Planner::new(
+            Some(LlmClient::new(config(&server), None).unwrap()),
+            Default::default(),
+            mode,
+        );
+        let mut q = query(1);
+        q.format = deligrasp_planner::ResponseFormat::Json;
+        planner.ask(&q).await.unwrap();
+        let requests = server.received_requests().await.unwrap();
+        let body: Value = serde_json::from_slice(&requests.last().unwrap().body).unwrap();
+        assert_eq!(body["response_format"]["type"], kind);
+    }
+}

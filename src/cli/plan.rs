@@ -1,0 +1,308 @@
+//! `deligrasp plan`: estimates and controller inputs for a description, without grasping.
+
+use std::path::{Path, PathBuf};
+
+use clap::Args;
+use deligrasp_planner::{
+    derive_llm_plan, parse_reply, Answer, CachePolicy, GraspPlan, PlanQuery, PlanSource,
+    ResponseFormat, Variant,
+};
+use serde_json::{json, Value};
+
+use crate::config::Config;
+use crate::planning;
+use crate::Error;
+
+/// Arguments of `deligrasp plan`.
+#[derive(Debug, Args)]
+#[command(after_help = "\
+Plans through the property cache (seeded with the paper's estimates for its twelve
+objects), then the LLM configured in [planner] (or --llm-base-url). --response-file parses
+a saved answer instead of asking. Nothing the model writes is executed.
+
+Exit codes: 0 a plan was made (feasible or not; see \"feasible\"), 1 no valid plan.
+
+Examples:
+  deligrasp plan raspberry --json
+  deligrasp plan \"paper cup filled with water\" --width-mm 75 --response-file answer.txt
+  deligrasp plan \"wet sponge\" --width-mm 60 --llm-base-url http://127.0.0.1:8080/v1 --samples 10")]
+pub struct PlanArgs {
+    /// The object, in words.
+    pub description: String,
+
+    /// The grasp verb ("pick", "check ripeness", ...).
+    #[arg(long, default_value = "pick")]
+    pub verb: String,
+
+    /// Object width across the fingers, mm [default: the catalog's width].
+    #[arg(long, value_name = "W", allow_negative_numbers = true)]
+    pub width_mm: Option<f64>,
+
+    /// Prompt variant: dg, cot or direct [default: config planner.variant].
+    #[arg(long, value_name = "V", value_parser = parse_variant)]
+    pub variant: Option<Variant>,
+
+    /// Answer format: text or json [default: config planner.format].
+    #[arg(long, value_name = "F", value_parser = parse_format)]
+    pub format: Option<ResponseFormat>,
+
+    /// Parse this saved LLM answer instead of asking.
+    #[arg(long, value_name = "FILE")]
+    pub response_file: Option<PathBuf>,
+
+    /// Base URL of an OpenAI-compatible API (e.g. http://127.0.0.1:8080/v1).
+    #[arg(long, value_name = "URL")]
+    pub llm_base_url: Option<String>,
+
+    /// Model name [default: config planner.model].
+    #[arg(long, value_name = "M")]
+    pub model: Option<String>,
+
+    /// Timeout of one LLM request, s.
+    #[arg(long, value_name = "S", allow_negative_numbers = true)]
+    pub llm_timeout_s: Option<f64>,
+
+    /// Answers to combine (mode of each estimate; at least half must be valid).
+    #[arg(long, value_name = "N")]
+    pub samples: Option<u32>,
+
+    /// Neither read nor write the property cache (and skip the built-in seeds).
+    #[arg(long)]
+    pub no_cache: bool,
+
+    /// Ask the LLM even if the cache has an answer, and store the new one.
+    #[arg(long)]
+    pub refresh: bool,
+
+    /// Print one flat JSON object instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+fn parse_variant(s: &str) -> Result<Variant, String> {
+    s.parse()
+}
+
+fn parse_format(s: &str) -> Result<ResponseFormat, String> {
+    s.parse()
+}
+
+/// Applies the command-line overrides of the `[planner]` section.
+fn apply_overrides(config: &mut Config, args: &PlanArgs) -> Result<(), Error> {
+    let p = &mut config.planner;
+    if let Some(url) = &args.llm_base_url {
+        p.base_url = Some(url.clone());
+    }
+    if let Some(m) = &args.model {
+        p.model = m.clone();
+    }
+    if let Some(t) = args.llm_timeout_s {
+        p.timeout_s = t;
+    }
+    if let Some(n) = args.samples {
+        p.samples = n;
+    }
+    if let Some(v) = args.variant {
+        p.variant = v;
+    }
+    if let Some(f) = args.format {
+        p.format = f;
+    }
+    p.validate()?;
+    Ok(())
+}
+
+/// Plans and prints; returns the exit code.
+pub fn run(args: &PlanArgs, config_path: Option<&Path>) -> Result<u8, Error> {
+    let (mut config, _) = Config::discover(config_path)?;
+    apply_overrides(&mut config, args)?;
+    let query = PlanQuery {
+        description: args.description.clone(),
+        verb: args.verb.clone(),
+        width_mm: planning::prompt_width_mm(&args.description, args.width_mm),
+        variant: config.planner.variant,
+        format: config.planner.format,
+        samples: config.planner.samples,
+    };
+    let answer = match &args.response_file {
+        Some(path) => from_file(path, &query, &config),
+        None => planning::plan_query(
+            &query,
+            &config,
+            CachePolicy {
+                no_cache: args.no_cache,
+                refresh: args.refresh,
+            },
+        )
+        .map_err(|e| e.to_string()),
+    };
+    let answer = match answer {
+        Ok(a) => a,
+        Err(message) => return Ok(fail(args.json, &message)),
+    };
+    let mut plan = match derive_llm_plan(query.variant, &answer.plan, &config.gripper, &config.plan)
+    {
+        Ok(p) => p,
+        Err(e) => return Ok(fail(args.json, &e.to_string())),
+    };
+    plan.warnings.extend(answer.warnings.iter().cloned());
+    if answer.source == PlanSource::Seed {
+        // The paper's table has no stated force step.
+        plan.llm_slip_force_increase_n = None;
+    }
+    if args.json {
+        let doc = flat_json(&plan, &answer, &args.description, &args.verb);
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&doc).map_err(std::io::Error::other)?
+        );
+    } else {
+        print_text(&plan, &answer, &args.description, &args.verb);
+    }
+    Ok(super::EXIT_OK)
+}
+
+fn from_file(path: &Path, query: &PlanQuery, config: &Config) -> Result<Answer, String> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| format!("--response-file {}: {e}", path.display()))?;
+    let apertures = deligrasp_planner::apertures(&config.gripper);
+    let plan = parse_reply(&text, query.variant, query.format, &apertures).map_err(|e| {
+        format!(
+            "--response-file {}: the answer could not be used: {e}",
+            path.display()
+        )
+    })?;
+    Ok(Answer {
+        plan,
+        source: PlanSource::ResponseFile,
+        model: String::new(),
+        samples_requested: 1,
+        samples_valid: 1,
+        repairs: 0,
+        agreement: Vec::new(),
+        llm_ms: 0.0,
+        prompt: String::new(),
+        replies: vec![text],
+        warnings: Vec::new(),
+    })
+}
+
+fn fail(json: bool, message: &str) -> u8 {
+    if json {
+        println!(
+            "{}",
+            json!({"ok": false, "error": message, "feasible": false})
+        );
+    }
+    eprintln!("error: {message}");
+    super::EXIT_ERROR
+}
+
+/// One flat object: the plan's fields, the derived forces, provenance.
+fn flat_json(plan: &GraspPlan, answer: &Answer, description: &str, verb: &str) -> Value {
+    json!({
+        "ok": true,
+        "description": description,
+        "verb": verb,
+        "variant": plan.variant.name(),
+        "source": answer.source.name(),
+        "model": answer.model,
+        "grasp_description": plan.grasp_description,
+        "complete_grasp": plan.complete_grasp,
+        "weight": plan.weight,
+        "compliance": plan.compliance,
+        "mass_g": plan.mass_g,
+        "friction_coefficient": plan.friction_coefficient,
+        "spring_constant_n_per_m": plan.spring_constant_n_per_m,
+        "goal_aperture_mm": plan.goal_aperture_mm,
+        "start_aperture_mm": plan.params.start_aperture_mm,
+        "slip_closure_mm": plan.slip_closure_mm,
+        "slip_force_increase_n": plan.slip_force_increase_n,
+        "llm_slip_force_increase_n": plan.llm_slip_force_increase_n,
+        "min_force_n": plan.min_force_n,
+        "required_force_n": plan.params.required_force_n,
+        "target_force_n": plan.target_force_n,
+        "force_deviation": plan.force_deviation,
+        "feasible": plan.feasible,
+        "clamps": plan.params.clamps,
+        "samples_requested": answer.samples_requested,
+        "samples_valid": answer.samples_valid,
+        "repairs": answer.repairs,
+        "agreement": answer.agreement,
+        "llm_ms": answer.llm_ms,
+        "warnings": plan.warnings,
+    })
+}
+
+fn num(v: Option<f64>) -> String {
+    v.map_or("-".to_string(), |v| format!("{v}"))
+}
+
+fn print_text(plan: &GraspPlan, answer: &Answer, description: &str, verb: &str) {
+    println!(
+        "plan    {description:?} ({verb}), variant {}, from {}{}",
+        plan.variant.name(),
+        answer.source.name(),
+        if answer.model.is_empty() {
+            String::new()
+        } else {
+            format!(" (model {}, {:.0} ms)", answer.model, answer.llm_ms)
+        }
+    );
+    if !plan.grasp_description.is_empty() {
+        println!("        {}", plan.grasp_description);
+    }
+    println!(
+        "        mass {} g, mu {}, k {} N/m, goal aperture {} mm, slip closure {} mm",
+        num(plan.mass_g),
+        num(plan.friction_coefficient),
+        num(plan.spring_constant_n_per_m),
+        plan.goal_aperture_mm,
+        plan.slip_closure_mm
+    );
+    println!(
+        "        min_force_n {}, target_force_n {:.3}, slip_force_increase_n {:.3} (the model said {})",
+        plan.min_force_n.map_or("-".to_string(), |f| format!("{f:.3}")),
+        plan.target_force_n,
+        plan.slip_force_increase_n,
+        num(plan.llm_slip_force_increase_n)
+    );
+    if let Some(d) = &plan.force_deviation {
+        println!(
+            "        force deviation: {:?} at {} N because {}",
+            d.direction,
+            num(d.force_n),
+            d.reason
+        );
+    }
+    for c in &plan.params.clamps {
+        println!(
+            "        clamp {}: {:.3} -> {:.3} ({})",
+            c.field, c.from, c.to, c.reason
+        );
+    }
+    if answer.samples_requested > 1 {
+        println!(
+            "        ensemble: {} of {} answers valid",
+            answer.samples_valid, answer.samples_requested
+        );
+        for a in &answer.agreement {
+            println!(
+                "          {} = {} ({} of {} agree)",
+                a.field, a.value, a.agreeing, a.valid
+            );
+        }
+    }
+    for w in &plan.warnings {
+        println!("warning {w}");
+    }
+    println!(
+        "{}    {}",
+        if plan.feasible { "ok" } else { "INFEASIBLE" },
+        if plan.complete_grasp {
+            "complete grasp: lift and hold"
+        } else {
+            "incomplete grasp: squeeze and release"
+        }
+    );
+}

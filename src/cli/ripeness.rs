@@ -1,0 +1,172 @@
+//! `deligrasp ripeness`: rank items of one kind by measured stiffness, with days to eat.
+
+use std::path::{Path, PathBuf};
+
+use clap::Args;
+use deligrasp_planner::{parse_ripeness, RipenessRanking, StiffnessMeasurement};
+use serde_json::json;
+
+use crate::config::Config;
+use crate::planning;
+use crate::Error;
+
+/// Arguments of `deligrasp ripeness`.
+#[derive(Debug, Args)]
+#[command(after_help = "\
+Asks the LLM configured in [planner] (or --llm-base-url) to rank the items from ripest to
+least ripe by their measured spring constants (softer is riper) and to estimate the days
+until each is best to eat. The items are labelled k1, k2, ... in the order given.
+
+Examples:
+  deligrasp ripeness --item avocado --k 65 --k 143 --k 335 --llm-base-url http://127.0.0.1:8080/v1
+  deligrasp ripeness --item avocado --k 65 --k 143 --k 335 --response-file ranking.txt")]
+pub struct RipenessArgs {
+    /// What the items are, e.g. "avocado".
+    #[arg(long)]
+    pub item: String,
+
+    /// Measured spring constant of one item, N/m (repeat per item).
+    #[arg(
+        long = "k",
+        value_name = "K",
+        required = true,
+        allow_negative_numbers = true
+    )]
+    pub k_n_per_m: Vec<f64>,
+
+    /// Parse this saved answer instead of asking.
+    #[arg(long, value_name = "FILE")]
+    pub response_file: Option<PathBuf>,
+
+    /// Base URL of an OpenAI-compatible API.
+    #[arg(long, value_name = "URL")]
+    pub llm_base_url: Option<String>,
+
+    /// Model name [default: config planner.model].
+    #[arg(long, value_name = "M")]
+    pub model: Option<String>,
+
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Asks (or parses) and prints; returns the exit code.
+pub fn run(args: &RipenessArgs, config_path: Option<&Path>) -> Result<u8, Error> {
+    let (mut config, _) = Config::discover(config_path)?;
+    if let Some(url) = &args.llm_base_url {
+        config.planner.base_url = Some(url.clone());
+    }
+    if let Some(m) = &args.model {
+        config.planner.model = m.clone();
+    }
+    let measurements: Vec<StiffnessMeasurement> = args
+        .k_n_per_m
+        .iter()
+        .enumerate()
+        .map(|(i, k)| StiffnessMeasurement {
+            label: format!("k{}", i + 1),
+            k_n_per_m: *k,
+        })
+        .collect();
+    if let Some(bad) = measurements
+        .iter()
+        .find(|m| !(m.k_n_per_m.is_finite() && m.k_n_per_m > 0.0))
+    {
+        return Err(deligrasp_core::InputError::new(
+            "spring_constant_n_per_m",
+            bad.k_n_per_m,
+            "a positive number of N/m (--k)",
+        )
+        .into());
+    }
+    let kind = plural(&args.item);
+    let ranking: Result<RipenessRanking, String> = match &args.response_file {
+        Some(path) => std::fs::read_to_string(path)
+            .map_err(|e| format!("--response-file {}: {e}", path.display()))
+            .and_then(|t| {
+                parse_ripeness(&t).map_err(|e| {
+                    format!(
+                        "--response-file {}: the answer could not be used: {e}",
+                        path.display()
+                    )
+                })
+            }),
+        None => planning::planner(&config)
+            .and_then(|p| {
+                if p.client().is_none() {
+                    return Err(deligrasp_planner::PlanError::Unsupported(
+                        "ripeness needs an LLM and none is configured: set [planner] base_url = \
+                         \"http://127.0.0.1:8080/v1\" (and model) in deligrasp.toml or pass \
+                         --llm-base-url URL (the API key, if needed, in OPENAI_API_KEY); or \
+                         parse a saved answer with --response-file FILE"
+                            .to_string(),
+                    ));
+                }
+                deligrasp_planner::block_on(p.ask_ripeness(&kind, measurements.clone()))?
+            })
+            .map(|a| a.ranking)
+            .map_err(|e| e.to_string()),
+    };
+    let ranking = match ranking {
+        Ok(r) => r,
+        Err(message) => {
+            eprintln!("error: {message}");
+            return Ok(super::EXIT_ERROR);
+        }
+    };
+    let k_of = |label: &str| {
+        measurements
+            .iter()
+            .find(|m| m.label.eq_ignore_ascii_case(label))
+            .map(|m| m.k_n_per_m)
+    };
+    if args.json {
+        let items: Vec<_> = ranking
+            .items
+            .iter()
+            .enumerate()
+            .map(|(i, it)| {
+                json!({"rank": i + 1, "label": it.label, "spring_constant_n_per_m": k_of(&it.label),
+                       "days_until_eating": it.days_until_eating})
+            })
+            .collect();
+        let doc = json!({"item": args.item, "ranking": items, "warnings": ranking.warnings});
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&doc).map_err(std::io::Error::other)?
+        );
+    } else {
+        println!("ripeness {} items, ripest first", args.item);
+        for (i, it) in ranking.items.iter().enumerate() {
+            println!(
+                "  {}. {:<6} k {:>8} N/m   eat in {}",
+                i + 1,
+                it.label,
+                k_of(&it.label).map_or("?".to_string(), |k| format!("{k}")),
+                it.days_until_eating
+                    .map_or("? days".to_string(), |d| format!("{d} days"))
+            );
+        }
+        for w in &ranking.warnings {
+            println!("warning {w}");
+        }
+    }
+    Ok(super::EXIT_OK)
+}
+
+/// "avocado" -> "avocados" for the prompt.
+fn plural(item: &str) -> String {
+    let t = item.trim();
+    if t.ends_with('s') {
+        t.to_string()
+    } else if t.ends_with("ch")
+        || t.ends_with("sh")
+        || t.ends_with('x')
+        || t.ends_with('o') && !t.ends_with("oo") && !t.ends_with("do")
+    {
+        format!("{t}es")
+    } else {
+        format!("{t}s")
+    }
+}

@@ -1,0 +1,359 @@
+//! The runtime side of planning: the `[planner]` config section, the property cache
+//! seeded with the paper's estimates (from `data/reference_estimates.csv`, via
+//! [`crate::reference`]), and the one planning path that `deligrasp plan` and
+//! `deligrasp grasp` share: cache, then the LLM when one is configured.
+//!
+//! ```toml
+//! [planner]
+//! base_url = "http://127.0.0.1:8080/v1"   # unset: no LLM (cache and seeds only)
+//! model = "gpt-4o"
+//! samples = 10                             # the paper's ensemble
+//! ```
+
+use std::path::PathBuf;
+use std::time::Duration;
+
+use deligrasp_core::catalog;
+use deligrasp_core::InputError;
+use deligrasp_planner::{
+    Answer, ApiKey, CachePolicy, ClientConfig, JsonMode, LlmClient, PlanError, PlanQuery, Planner,
+    PropertyCache, ResponseFormat, SamplingMode, Seed, Variant,
+};
+use serde::{Deserialize, Serialize};
+
+use crate::config::Config;
+use crate::reference;
+
+/// The `[planner]` section: the LLM endpoint, how to ask it, and the cache. Every field
+/// has a default; with `base_url` unset no LLM is asked.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PlannerConfig {
+    /// Base URL of an OpenAI-compatible API, e.g. `https://api.openai.com/v1` or
+    /// `http://127.0.0.1:8080/v1`; `None`: no LLM configured.
+    pub base_url: Option<String>,
+    /// Model name.
+    pub model: String,
+    /// Sampling temperature, 0 to 2.
+    pub temperature: f64,
+    /// Environment variable holding the API key (never printed or logged).
+    pub api_key_env: String,
+    /// Connect timeout, s.
+    pub connect_timeout_s: f64,
+    /// Timeout of one request, s.
+    pub timeout_s: f64,
+    /// Retries after the first attempt on 408/429/5xx/timeouts.
+    pub max_retries: u32,
+    /// First retry backoff, ms (doubled per retry, with jitter).
+    pub backoff_initial_ms: f64,
+    /// Largest retry backoff, ms.
+    pub backoff_max_ms: f64,
+    /// A `Retry-After` longer than this ends the retries, s.
+    pub max_retry_after_s: f64,
+    /// `max_tokens` sent with each request.
+    pub max_tokens: Option<u32>,
+    /// Prompt variant: `dg`, `cot` or `direct`.
+    pub variant: Variant,
+    /// Answer format: `text` or `json`.
+    pub format: ResponseFormat,
+    /// How the JSON schema is sent: `json_schema` (OpenAI) or `json_object` (llama.cpp).
+    pub json_mode: JsonMode,
+    /// Ensembles: `auto`, `choices` (one request with `n`) or `parallel`.
+    pub sampling: SamplingMode,
+    /// Answers per plan (the paper: 10); the mode of each estimate is used.
+    pub samples: u32,
+    /// Cache file [default: the user's cache directory, deligrasp/properties.json].
+    pub cache_path: Option<PathBuf>,
+    /// Read and write the cache file.
+    pub cache: bool,
+}
+
+impl Default for PlannerConfig {
+    fn default() -> Self {
+        let c = ClientConfig::default();
+        PlannerConfig {
+            base_url: None,
+            model: c.model,
+            temperature: c.temperature,
+            api_key_env: "OPENAI_API_KEY".to_string(),
+            connect_timeout_s: c.connect_timeout.as_secs_f64(),
+            timeout_s: c.timeout.as_secs_f64(),
+            max_retries: c.max_retries,
+            backoff_initial_ms: c.backoff_initial.as_secs_f64() * 1000.0,
+            backoff_max_ms: c.backoff_max.as_secs_f64() * 1000.0,
+            max_retry_after_s: c.max_retry_after.as_secs_f64(),
+            max_tokens: None,
+            variant: Variant::Dg,
+            format: ResponseFormat::Text,
+            json_mode: JsonMode::JsonSchema,
+            sampling: SamplingMode::Auto,
+            samples: 1,
+            cache_path: None,
+            cache: true,
+        }
+    }
+}
+
+fn check(field: &'static str, v: f64, lo: f64, hi: f64, unit: &str) -> Result<(), InputError> {
+    if v.is_finite() && v >= lo && v <= hi {
+        Ok(())
+    } else {
+        Err(InputError::new(
+            field,
+            v,
+            format!("a number in [{lo}, {hi}]{unit}"),
+        ))
+    }
+}
+
+impl PlannerConfig {
+    /// Checks the numbers.
+    pub fn validate(&self) -> Result<(), InputError> {
+        check("planner.temperature", self.temperature, 0.0, 2.0, "")?;
+        check(
+            "planner.connect_timeout_s",
+            self.connect_timeout_s,
+            0.001,
+            3600.0,
+            " s",
+        )?;
+        check("planner.timeout_s", self.timeout_s, 0.001, 3600.0, " s")?;
+        check(
+            "planner.backoff_initial_ms",
+            self.backoff_initial_ms,
+            0.0,
+            600_000.0,
+            " ms",
+        )?;
+        check(
+            "planner.backoff_max_ms",
+            self.backoff_max_ms,
+            0.0,
+            600_000.0,
+            " ms",
+        )?;
+        check(
+            "planner.max_retry_after_s",
+            self.max_retry_after_s,
+            0.0,
+            86_400.0,
+            " s",
+        )?;
+        check(
+            "planner.max_retries",
+            f64::from(self.max_retries),
+            0.0,
+            20.0,
+            "",
+        )?;
+        check("planner.samples", f64::from(self.samples), 1.0, 100.0, "")?;
+        Ok(())
+    }
+
+    /// The client configuration, when a base URL is set.
+    pub fn client_config(&self) -> Option<ClientConfig> {
+        let base_url = self.base_url.clone().filter(|u| !u.trim().is_empty())?;
+        let ms = |v: f64| Duration::from_secs_f64(v.max(0.0) / 1000.0);
+        Some(ClientConfig {
+            base_url,
+            model: self.model.clone(),
+            temperature: self.temperature,
+            connect_timeout: Duration::from_secs_f64(self.connect_timeout_s.max(0.001)),
+            timeout: Duration::from_secs_f64(self.timeout_s.max(0.001)),
+            max_retries: self.max_retries,
+            backoff_initial: ms(self.backoff_initial_ms),
+            backoff_max: ms(self.backoff_max_ms),
+            max_retry_after: Duration::from_secs_f64(self.max_retry_after_s.max(0.0)),
+            max_tokens: self.max_tokens,
+            sampling: self.sampling,
+        })
+    }
+
+    /// The cache file: `cache_path`, else the user's cache directory.
+    pub fn cache_file(&self) -> Option<PathBuf> {
+        self.cache_path
+            .clone()
+            .or_else(deligrasp_planner::default_cache_path)
+    }
+}
+
+/// The paper's DG estimates for its twelve objects as cache seeds (names, aliases, id).
+pub fn seeds() -> Vec<Seed> {
+    catalog::all()
+        .iter()
+        .filter_map(|o| {
+            let (_, r) = reference::lookup(&o.name)?;
+            let mut names = vec![o.name.clone(), o.id.to_string()];
+            names.extend(o.aliases.iter().cloned());
+            Some(Seed {
+                names,
+                mass_g: r.mass_g,
+                friction_coefficient: r.friction_coefficient,
+                spring_constant_n_per_m: r.spring_constant_n_per_m,
+                width_mm: o.width_mm,
+                dx_mm: r.dx_mm,
+                source: "the paper's GPT-4 estimates".to_string(),
+            })
+        })
+        .collect()
+}
+
+/// Builds the planner from the config; the API key is read from `api_key_env`.
+///
+/// # Errors
+/// A message naming the bad setting (e.g. a base URL that is not http(s)).
+pub fn planner(config: &Config) -> Result<Planner, PlanError> {
+    let client = match config.planner.client_config() {
+        Some(cc) => Some(LlmClient::new(
+            cc,
+            ApiKey::from_env(&config.planner.api_key_env),
+        )?),
+        None => None,
+    };
+    Ok(Planner::new(
+        client,
+        config.gripper,
+        config.planner.json_mode,
+    ))
+}
+
+/// Opens the cache: the file (unless disabled), with the seeds. A corrupt file is
+/// ignored with a warning in [`PropertyCache::warnings`].
+///
+/// # Errors
+/// [`deligrasp_planner::CacheError`] when the file exists but cannot be read.
+pub fn open_cache(
+    config: &PlannerConfig,
+    no_cache: bool,
+) -> Result<PropertyCache, deligrasp_planner::CacheError> {
+    match config.cache_file() {
+        Some(path) if config.cache && !no_cache => PropertyCache::open(&path, seeds()),
+        _ => Ok(PropertyCache::seeds_only(seeds())),
+    }
+}
+
+/// Plans `query` through the cache (seeded) and, when configured, the LLM.
+///
+/// # Errors
+/// [`PlanError`]: nothing cached and no LLM configured (the message says how to
+/// configure one), the LLM failed, or no valid plan.
+pub fn plan_query(
+    query: &PlanQuery,
+    config: &Config,
+    policy: CachePolicy,
+) -> Result<Answer, PlanError> {
+    let planner = planner(config)?;
+    let mut cache = open_cache(&config.planner, policy.no_cache).map_err(|e| {
+        PlanError::Unsupported(format!(
+            "{e}; fix its permissions, set [planner] cache_path, or pass --no-cache"
+        ))
+    })?;
+    deligrasp_planner::block_on(planner.plan(query, Some(&mut cache), policy))?
+}
+
+/// The width to put in a prompt: the given one, else the catalog's.
+pub fn prompt_width_mm(description: &str, width_mm: Option<f64>) -> Option<f64> {
+    width_mm.or_else(|| catalog::find(description).map(|o| o.width_mm))
+}
+
+/// Estimates for a grasp, from the planning path.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlannedEstimate {
+    /// Mass, g.
+    pub mass_g: f64,
+    /// Friction coefficient.
+    pub friction_coefficient: f64,
+    /// Spring constant, N/m.
+    pub spring_constant_n_per_m: f64,
+    /// Closing step, mm.
+    pub dx_mm: f64,
+    /// The planned goal aperture, mm (the seed: the catalog width).
+    pub goal_aperture_mm: f64,
+    /// Lift and hold, or check and release.
+    pub complete_grasp: bool,
+    /// The force the model asked for instead of `m g / mu`, N.
+    pub target_force_override_n: Option<f64>,
+    /// Where the estimates came from.
+    pub source: deligrasp_planner::PlanSource,
+}
+
+/// Estimates for `request` through the cache, then the LLM (as `deligrasp grasp` plans).
+/// Warnings (a corrupt cache file, ...) go to stderr.
+///
+/// # Errors
+/// [`crate::Error::Missing`] saying how to give estimates or configure an LLM when the
+/// object is unknown and no LLM is configured; the planner's error otherwise.
+pub fn estimate_for_request(
+    request: &crate::pipeline::GraspRequest,
+    config: &Config,
+) -> Result<PlannedEstimate, crate::Error> {
+    let variant = match config.planner.variant {
+        Variant::Direct => Variant::Dg,
+        v => v,
+    };
+    let query = PlanQuery {
+        description: request.description.clone(),
+        verb: request.verb.clone(),
+        width_mm: prompt_width_mm(&request.description, request.width_mm),
+        variant,
+        format: config.planner.format,
+        samples: config.planner.samples,
+    };
+    let answer = match plan_query(&query, config, CachePolicy::default()) {
+        Ok(a) => a,
+        Err(PlanError::NotConfigured { .. }) => {
+            let given = [
+                ("--mass-g", request.mass_g),
+                ("--mu", request.friction_coefficient),
+                ("--k", request.spring_constant_n_per_m),
+            ];
+            let field = given
+                .iter()
+                .find(|(_, v)| v.is_none())
+                .map_or("estimates", |(f, _)| f);
+            let known = catalog::all()
+                .iter()
+                .map(|o| o.description().to_string())
+                .collect::<Vec<_>>()
+                .join(", ");
+            return Err(crate::Error::Missing {
+                field,
+                hint: format!(
+                    "{:?} is not in the object catalog or the property cache, and no LLM is \
+                     configured.\n  Give the estimates explicitly: --mass-g M --mu MU --k K \
+                     [--dx-mm DX] --width-mm W,\n  or configure an LLM ([planner] base_url = \
+                     \"http://127.0.0.1:8080/v1\" and model in deligrasp.toml; the API key in \
+                     OPENAI_API_KEY),\n  or name a known object ({known}).",
+                    request.description
+                ),
+            });
+        }
+        Err(e) => {
+            return Err(crate::Error::Missing {
+                field: "estimates",
+                hint: format!("planning {:?} failed: {e}", request.description),
+            })
+        }
+    };
+    for w in &answer.warnings {
+        eprintln!("warning: {w}");
+    }
+    match answer.plan {
+        deligrasp_planner::LlmPlan::Descriptor(p) => Ok(PlannedEstimate {
+            mass_g: p.mass_g,
+            friction_coefficient: p.friction_coefficient,
+            spring_constant_n_per_m: p.spring_constant_n_per_m,
+            dx_mm: p.slip_closure_mm,
+            goal_aperture_mm: p.goal_aperture_mm,
+            complete_grasp: p.complete_grasp,
+            target_force_override_n: p.force_deviation.and_then(|d| d.force_n),
+            source: answer.source,
+        }),
+        deligrasp_planner::LlmPlan::Direct(_) => Err(crate::Error::Missing {
+            field: "estimates",
+            hint: "the cached answer is a DG-D plan without mass, friction and stiffness; \
+                   run with --refresh or use --strategy dg_direct"
+                .to_string(),
+        }),
+    }
+}

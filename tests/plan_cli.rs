@@ -1,0 +1,333 @@
+//! `deligrasp plan`, `ripeness` and `grasp` through the planner: on the fixtures corpus
+//! (`--response-file`) and against a live mock LLM on 127.0.0.1.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use serde_json::{json, Value};
+use wiremock::matchers::{header, method, path};
+use wiremock::{Mock, MockServer, ResponseTemplate};
+
+const KEY: &str = "sk-cli-SECRET-424242";
+
+fn fixture(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("crates/planner/tests/fixtures")
+        .join(name)
+}
+
+/// Runs in `dir` with the user cache directory inside it and no API key.
+fn run_in(dir: &Path, args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_deligrasp"))
+        .args(args)
+        .current_dir(dir)
+        .env("XDG_CACHE_HOME", dir.join("cache"))
+        .env("HOME", dir)
+        .env_remove("OPENAI_API_KEY")
+        .output()
+        .expect("the binary runs")
+}
+
+fn out(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+fn err(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn doc(o: &Output) -> Value {
+    serde_json::from_slice(&o.stdout).unwrap_or_else(|e| panic!("{e}: {}{}", out(o), err(o)))
+}
+
+const KEYS: [&str; 12] = [
+    "mass_g",
+    "friction_coefficient",
+    "spring_constant_n_per_m",
+    "goal_aperture_mm",
+    "slip_closure_mm",
+    "slip_force_increase_n",
+    "min_force_n",
+    "target_force_n",
+    "complete_grasp",
+    "feasible",
+    "warnings",
+    "variant",
+];
+
+#[test]
+fn catalog_objects_plan_from_the_seed_with_no_llm() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = run_in(dir.path(), &["plan", "raspberry", "--json"]);
+    assert_eq!(o.status.code(), Some(0), "{}", err(&o));
+    let d = doc(&o);
+    for k in KEYS {
+        assert!(d.get(k).is_some(), "missing {k}: {d}");
+    }
+    assert_eq!(d["source"], "seed");
+    assert_eq!(d["mass_g"], 5.0);
+    assert_eq!(d["target_force_n"], 0.15);
+    assert_eq!(d["slip_force_increase_n"], 0.01);
+    let o = run_in(dir.path(), &["plan", "raspberry"]);
+    assert_eq!(o.status.code(), Some(0));
+    assert!(out(&o).contains("min_force_n"), "{}", out(&o));
+}
+
+#[test]
+fn response_files_from_the_corpus() {
+    let dir = tempfile::tempdir().unwrap();
+    let cases: &[(&str, &[&str], f64)] = &[
+        ("code_fence.txt", &[], 150.0),
+        ("cot.txt", &["--variant", "cot"], f64::NAN),
+        ("json_fenced.json", &["--format", "json"], f64::NAN),
+    ];
+    for (file, extra, mass) in cases {
+        let f = fixture(file);
+        let mut args = vec![
+            "plan",
+            "an object",
+            "--width-mm",
+            "50",
+            "--json",
+            "--response-file",
+        ];
+        args.push(f.to_str().unwrap());
+        args.extend_from_slice(extra);
+        let o = run_in(dir.path(), &args);
+        assert_eq!(o.status.code(), Some(0), "{file}: {}", err(&o));
+        let d = doc(&o);
+        assert_eq!(d["source"], "response_file");
+        if !mass.is_nan() {
+            assert_eq!(d["mass_g"], *mass, "{file}");
+        }
+        let mass = d["mass_g"].as_f64().unwrap();
+        let mu = d["friction_coefficient"].as_f64().unwrap();
+        if d["force_deviation"].is_null() {
+            assert!((d["min_force_n"].as_f64().unwrap() - mass / 1000.0 * 9.81 / mu).abs() < 1e-9);
+        }
+    }
+    let f = fixture("direct.txt");
+    let o = run_in(
+        dir.path(),
+        &[
+            "plan",
+            "x",
+            "--width-mm",
+            "50",
+            "--variant",
+            "direct",
+            "--json",
+            "--response-file",
+            f.to_str().unwrap(),
+        ],
+    );
+    assert_eq!(o.status.code(), Some(0), "{}", err(&o));
+    assert_eq!(doc(&o)["variant"], "direct");
+    // Errors: exit 1, the field named, no panic.
+    for (file, field) in [
+        ("err_mu_high.txt", "friction_coefficient"),
+        ("err_placeholder_mass.txt", "mass_g"),
+        ("err_no_block.txt", "start of description"),
+    ] {
+        let f = fixture(file);
+        let o = run_in(
+            dir.path(),
+            &[
+                "plan",
+                "x",
+                "--width-mm",
+                "50",
+                "--response-file",
+                f.to_str().unwrap(),
+            ],
+        );
+        assert_eq!(o.status.code(), Some(1), "{file}");
+        assert!(err(&o).contains(field), "{file}: {}", err(&o));
+        assert!(!err(&o).contains("panicked"));
+    }
+    // An infeasible plan is still a plan: exit 0, feasible false.
+    let heavy = dir.path().join("heavy.txt");
+    let text = std::fs::read_to_string(fixture("code_fence.txt"))
+        .unwrap()
+        .replace("150 grams", "3000 grams");
+    std::fs::write(&heavy, text).unwrap();
+    let o = run_in(
+        dir.path(),
+        &[
+            "plan",
+            "x",
+            "--width-mm",
+            "50",
+            "--json",
+            "--response-file",
+            heavy.to_str().unwrap(),
+        ],
+    );
+    assert_eq!(o.status.code(), Some(0), "{}", err(&o));
+    assert_eq!(doc(&o)["feasible"], false);
+}
+
+#[test]
+fn unknown_objects_without_an_llm_say_how_to_configure_one() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = run_in(dir.path(), &["plan", "grand piano", "--width-mm", "100"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        err(&o).contains("base_url") && err(&o).contains("--llm-base-url"),
+        "{}",
+        err(&o)
+    );
+    let o = run_in(
+        dir.path(),
+        &["ripeness", "--item", "avocado", "--k", "65", "--k", "143"],
+    );
+    assert_eq!(o.status.code(), Some(1));
+    assert!(err(&o).contains("needs an LLM"), "{}", err(&o));
+    let f = fixture("ripeness.txt");
+    let o = run_in(
+        dir.path(),
+        &[
+            "ripeness",
+            "--item",
+            "avocado",
+            "--k",
+            "65",
+            "--k",
+            "143",
+            "--k",
+            "335",
+            "--json",
+            "--response-file",
+            f.to_str().unwrap(),
+        ],
+    );
+    assert_eq!(o.status.code(), Some(0), "{}", err(&o));
+    let d = doc(&o);
+    assert_eq!(d["ranking"][0]["label"], "k1");
+    assert_eq!(d["ranking"][0]["spring_constant_n_per_m"], 65.0);
+    assert_eq!(d["ranking"][1]["days_until_eating"], 3.0);
+}
+
+fn descriptor(mass_g: f64) -> String {
+    std::fs::read_to_string(fixture("code_fence.txt"))
+        .unwrap()
+        .replace("150 grams", &format!("{mass_g} grams"))
+}
+
+fn completion(texts: &[String]) -> Value {
+    let choices: Vec<Value> = texts
+        .iter()
+        .map(|t| json!({"message": {"role": "assistant", "content": t}}))
+        .collect();
+    json!({"choices": choices})
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn plans_against_a_live_mock_server() {
+    let server = MockServer::start().await;
+    assert!(server.uri().starts_with("http://127.0.0.1:"));
+    Mock::given(method("POST"))
+        .and(path("/v1/chat/completions"))
+        .and(header("authorization", format!("Bearer {KEY}").as_str()))
+        .respond_with(ResponseTemplate::new(200).set_body_json(completion(&[
+            descriptor(150.0),
+            descriptor(150.0),
+            descriptor(90.0),
+        ])))
+        .mount(&server)
+        .await;
+    let url = format!("{}/v1", server.uri());
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path().to_path_buf();
+    let run = move |args: Vec<String>, key: bool| {
+        let mut c = Command::new(env!("CARGO_BIN_EXE_deligrasp"));
+        c.args(&args)
+            .current_dir(&d)
+            .env("XDG_CACHE_HOME", d.join("cache"))
+            .env("HOME", &d)
+            .env_remove("OPENAI_API_KEY");
+        if key {
+            c.env("OPENAI_API_KEY", KEY);
+        }
+        c.output().expect("runs")
+    };
+    let args = |extra: &[&str]| -> Vec<String> {
+        let mut a: Vec<String> = [
+            "plan",
+            "A Ceramic Figurine",
+            "--width-mm",
+            "50",
+            "--json",
+            "--samples",
+            "3",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+        a.extend(extra.iter().map(|s| s.to_string()));
+        a
+    };
+    let o = {
+        let (run, a) = (run.clone(), args(&["--llm-base-url", &url]));
+        tokio::task::spawn_blocking(move || run(a, true))
+            .await
+            .unwrap()
+    };
+    assert_eq!(o.status.code(), Some(0), "{}", err(&o));
+    let j = doc(&o);
+    assert_eq!(j["source"], "llm");
+    assert_eq!(j["mass_g"], 150.0);
+    assert_eq!(j["samples_valid"], 3);
+    let agreement = j["agreement"].as_array().unwrap();
+    assert!(agreement
+        .iter()
+        .any(|a| a["field"] == "mass_g" && a["agreeing"] == 2));
+    assert!(!out(&o).contains(KEY) && !err(&o).contains(KEY));
+    // The answer is cached: a second run needs no server.
+    let o = {
+        let (run, a) = (
+            run.clone(),
+            args(&["--llm-base-url", "http://127.0.0.1:9/v1"]),
+        );
+        tokio::task::spawn_blocking(move || run(a, false))
+            .await
+            .unwrap()
+    };
+    assert_eq!(o.status.code(), Some(0), "{}", err(&o));
+    assert_eq!(doc(&o)["source"], "cache");
+    // --refresh asks again; without the key the mock has no match (HTTP 404), exit 1.
+    let o = {
+        let (run, a) = (run.clone(), args(&["--llm-base-url", &url, "--refresh"]));
+        tokio::task::spawn_blocking(move || run(a, false))
+            .await
+            .unwrap()
+    };
+    assert_eq!(o.status.code(), Some(1), "{}", out(&o));
+    // grasp plans through the same path, with the LLM configured in deligrasp.toml.
+    std::fs::write(
+        dir.path().join("deligrasp.toml"),
+        format!("[planner]\nbase_url = \"{url}\"\nmodel = \"mock\"\n"),
+    )
+    .unwrap();
+    let o = {
+        let run = run.clone();
+        let a: Vec<String> = ["grasp", "glass ornament", "--width-mm", "50"]
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+        tokio::task::spawn_blocking(move || run(a, true))
+            .await
+            .unwrap()
+    };
+    assert!(
+        matches!(o.status.code(), Some(0) | Some(2)),
+        "{}{}",
+        out(&o),
+        err(&o)
+    );
+    assert!(
+        out(&o).contains("asked the LLM") && out(&o).contains("mass 150 g"),
+        "{}",
+        out(&o)
+    );
+}
