@@ -1,0 +1,43 @@
+//! Errors of the log: every one names the file and what was wrong with it.
+
+use std::path::PathBuf;
+
+/// What went wrong writing or reading a run log.
+#[derive(Debug, thiserror::Error)]
+pub enum LogError {
+    /// The file could not be created, written or read.
+    #[error("{path}: {action}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// What was being done (`creating the log`, `reading`).
+        action: &'static str,
+        /// The operating system's error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The MCAP writer failed.
+    #[error("{path}: writing the MCAP log failed: {detail}")]
+    Write {
+        /// The file.
+        path: PathBuf,
+        /// The writer's message.
+        detail: String,
+    },
+    /// The file is not a readable MCAP run log.
+    #[error("{path}: corrupt MCAP log: {detail}")]
+    Corrupt {
+        /// The file.
+        path: PathBuf,
+        /// What was wrong, and where.
+        detail: String,
+    },
+    /// The recorder's writer thread is gone (it failed earlier or panicked).
+    #[error("{path}: the log writer stopped: {detail}")]
+    WriterGone {
+        /// The file.
+        path: PathBuf,
+        /// Why, when known.
+        detail: String,
+    },
+}

@@ -1,0 +1,56 @@
+//! # deligrasp-log
+//!
+//! Every run of deligrasp, recorded to one [MCAP](https://mcap.dev) file that Foxglove
+//! opens, Python's `mcap` package reads, and `deligrasp replay` re-verifies.
+//!
+//! - [`Recorder`] (configured by [`RecorderOptions`]): a writer thread fed by a bounded
+//!   channel, so logging never blocks the control loop; zstd chunks, finished at least
+//!   every 250 ms so a crash loses at most that much; a clean finish on drop.
+//! - [`messages`] and [`schema`]: the typed messages, JSON with a JSON Schema named
+//!   `deligrasp.<Type>`, and Foxglove's `foxglove.Log`, `foxglove.PointCloud` and
+//!   `foxglove.FrameTransform` for what Foxglove draws; [`messages::RunMetadata`] for
+//!   the run's metadata record; the prompt and the LLM's response as attachments.
+//! - [`Run`]: a reader that does no I/O of its own, into typed values; truncated files
+//!   are read up to the last complete chunk and flagged, corrupt ones are errors that
+//!   name the file.
+//! - [`RecordingObserver`] and [`Tee`]: plug the recorder into the controller.
+//! - [`replay`]: a gripper that plays a recording back, and [`replay::verify`].
+//!
+//! ```
+//! use deligrasp_core::controller::{run_adaptive_observed, ControllerConfig};
+//! use deligrasp_core::{params::{Estimates, GraspParams}, sim::{SimConfig, SimGripper, SimObject}};
+//! use deligrasp_log::{RecorderOptions, RecordingObserver, Run};
+//!
+//! let params = GraspParams::from_estimates(&Estimates::new(30.0, 0.6, 300.0, 45.0, 1.0),
+//!     &Default::default(), &Default::default()).unwrap();
+//! let mut gripper = SimGripper::new(SimObject::new("foam", 45.0, 28.0, 250.0, 0.6),
+//!     SimConfig::default(), 42);
+//! let dir = tempfile::tempdir().unwrap();
+//! let path = dir.path().join("foam.mcap");
+//! let recorder = RecorderOptions::new().create(&path).unwrap();
+//! let report = run_adaptive_observed(&mut gripper, &params, &ControllerConfig::default(),
+//!     &mut RecordingObserver::new(&recorder), "dg").unwrap();
+//! let stats = recorder.finish().unwrap();
+//! assert_eq!(stats.dropped_messages, 0);
+//!
+//! let run = Run::read_file(&path).unwrap();
+//! assert_eq!(run.steps, report.steps);
+//! assert!(run.samples.len() > run.steps.len());
+//! ```
+
+pub mod error;
+pub mod json;
+pub mod messages;
+pub mod observer;
+pub mod reader;
+pub mod recorder;
+pub mod replay;
+pub mod schema;
+
+pub use error::LogError;
+pub use observer::{MemoryObserver, RecordingObserver, Tee};
+pub use reader::{Attachment, Run};
+pub use recorder::{Recorder, RecorderOptions, RecorderStats};
+
+/// The `mcap` crate this one writes with (for tools that edit files directly).
+pub use mcap;

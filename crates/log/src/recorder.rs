@@ -1,0 +1,688 @@
+//! The recorder: a writer thread fed by a bounded channel, so logging never blocks the
+//! control loop.
+//!
+//! Messages on the hot path (commands, samples, steps, text events) are handed over with
+//! `try_send`: when the channel is full they are counted as dropped, never waited for.
+//! Everything else (plan, outcome, metadata, attachments) waits for room, since it is
+//! written outside the loop. The writer thread compresses chunks with zstd and finishes
+//! the current chunk at least every [`RecorderOptions::flush_interval`] (250 ms by
+//! default), so a crash loses at most that much. [`Recorder::finish`] (or dropping the
+//! recorder) writes the summary and closes the file.
+//!
+//! ```
+//! use deligrasp_log::{Recorder, RecorderOptions, Run};
+//! use deligrasp_core::{controller::Phase, GripperCommand};
+//!
+//! let dir = tempfile::tempdir().unwrap();
+//! let path = dir.path().join("run.mcap");
+//! let recorder = RecorderOptions::new().create(&path).unwrap();
+//! recorder.command(Phase::Approach, &GripperCommand { aperture_mm: 22.0, force_limit_n: 0.15 }, 0.01);
+//! let stats = recorder.finish().unwrap();
+//! assert_eq!((stats.messages_written, stats.dropped_messages), (1, 0));
+//! let run = Run::read_file(&path).unwrap();
+//! assert_eq!(run.commands[0].aperture_mm, 22.0);
+//! ```
+
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::{BufWriter, Seek, Write};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::mpsc::{self, RecvTimeoutError, SyncSender, TrySendError};
+use std::sync::Arc;
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+
+use deligrasp_core::controller::{Phase, StepRecord};
+use deligrasp_core::{GripperCommand, GripperState};
+use serde::Serialize;
+
+use crate::error::LogError;
+use crate::messages::{
+    topics, BusCountersMessage, CommandMessage, FrameTransform, Log, LogLevel, OutcomeMessage,
+    PlanMessage, PointCloud, RunMetadata, SampleMessage, ServoErrorMessage, Time,
+    LLM_RESPONSE_ATTACHMENT, PROMPT_ATTACHMENT, RECORDER_METADATA, RUN_METADATA,
+};
+use crate::schema;
+
+/// How a [`Recorder`] writes: an options builder, like `mcap::WriteOptions`.
+///
+/// ```
+/// use std::time::Duration;
+/// let options = deligrasp_log::RecorderOptions::new()
+///     .flush_interval(Duration::from_millis(100))
+///     .channel_capacity(4096);
+/// assert_eq!(options.get_flush_interval(), Duration::from_millis(100));
+/// ```
+#[derive(Debug, Clone)]
+pub struct RecorderOptions {
+    flush_interval: Duration,
+    channel_capacity: usize,
+    chunk_size_bytes: u64,
+    compression_level: u32,
+    start_unix_ns: Option<u64>,
+}
+
+impl Default for RecorderOptions {
+    fn default() -> Self {
+        Self {
+            flush_interval: Duration::from_millis(250),
+            channel_capacity: 65_536,
+            chunk_size_bytes: 512 * 1024,
+            compression_level: 3,
+            start_unix_ns: None,
+        }
+    }
+}
+
+impl RecorderOptions {
+    /// The defaults: flush every 250 ms, 65 536 queued messages, 512 KiB chunks, zstd
+    /// level 3, time zero taken when the recorder is created.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Longest time data may wait in an unfinished chunk (what a crash can lose).
+    pub fn flush_interval(mut self, interval: Duration) -> Self {
+        self.flush_interval = interval;
+        self
+    }
+
+    /// The flush interval set.
+    pub fn get_flush_interval(&self) -> Duration {
+        self.flush_interval
+    }
+
+    /// How many messages may wait for the writer thread before new ones are dropped.
+    pub fn channel_capacity(mut self, messages: usize) -> Self {
+        self.channel_capacity = messages.max(1);
+        self
+    }
+
+    /// Target uncompressed chunk size, bytes (a chunk is also finished at every flush).
+    pub fn chunk_size_bytes(mut self, bytes: u64) -> Self {
+        self.chunk_size_bytes = bytes.max(1024);
+        self
+    }
+
+    /// zstd compression level (1 fastest .. 19 smallest).
+    pub fn compression_level(mut self, level: u32) -> Self {
+        self.compression_level = level.clamp(1, 19);
+        self
+    }
+
+    /// Wall-clock time of gripper time zero, ns since the Unix epoch: message log times
+    /// are this plus the gripper clock. Default: when the recorder is created.
+    pub fn start_unix_ns(mut self, ns: u64) -> Self {
+        self.start_unix_ns = Some(ns);
+        self
+    }
+
+    /// Creates `path` (truncating it) and starts recording into it.
+    pub fn create(self, path: &Path) -> Result<Recorder, LogError> {
+        let file = File::create(path).map_err(|source| LogError::Io {
+            path: path.to_path_buf(),
+            action: "creating the log",
+            source,
+        })?;
+        self.create_writer(BufWriter::with_capacity(64 * 1024, file), path)
+    }
+
+    /// Starts recording into `writer`; `name` names it in errors.
+    pub fn create_writer<W: Write + Seek + Send + 'static>(
+        self,
+        writer: W,
+        name: &Path,
+    ) -> Result<Recorder, LogError> {
+        let path = name.to_path_buf();
+        let mcap = mcap::WriteOptions::new()
+            .compression(Some(mcap::Compression::Zstd))
+            .compression_level(self.compression_level)
+            .chunk_size(Some(self.chunk_size_bytes))
+            // Chunks are built in memory and written whole: the file never holds a
+            // chunk header whose length is still to be patched.
+            .disable_seeking(true)
+            .library(format!("deligrasp-log {}", env!("CARGO_PKG_VERSION")))
+            .create(writer)
+            .map_err(|e| LogError::Write {
+                path: path.clone(),
+                detail: e.to_string(),
+            })?;
+        let start_unix_ns = self.start_unix_ns.unwrap_or_else(unix_now_ns);
+        let (tx, rx) = mpsc::sync_channel(self.channel_capacity);
+        let shared = Arc::new(Shared::default());
+        let thread_shared = Arc::clone(&shared);
+        let thread_path = path.clone();
+        let interval = self.flush_interval;
+        let thread = std::thread::Builder::new()
+            .name("deligrasp-log".into())
+            .spawn(move || {
+                WriterThread::new(mcap, thread_path, interval, thread_shared).run(rx, start_unix_ns)
+            })
+            .map_err(|source| LogError::Io {
+                path: path.clone(),
+                action: "starting the log writer thread",
+                source,
+            })?;
+        Ok(Recorder {
+            tx: Some(tx),
+            thread: Some(thread),
+            shared,
+            path,
+            start_unix_ns,
+        })
+    }
+}
+
+/// Nanoseconds since the Unix epoch, now.
+pub fn unix_now_ns() -> u64 {
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map_or(0, |d| u64::try_from(d.as_nanos()).unwrap_or(u64::MAX))
+}
+
+/// What a recorder did, returned by [`Recorder::finish`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, serde::Deserialize)]
+pub struct RecorderStats {
+    /// Messages written to the file.
+    pub messages_written: u64,
+    /// Messages dropped because the channel was full (or the writer had failed).
+    pub dropped_messages: u64,
+    /// Chunks finished by the periodic flush.
+    pub flushes: u64,
+}
+
+#[derive(Debug, Default)]
+struct Shared {
+    dropped: AtomicU64,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+enum Channel {
+    Plan,
+    Command,
+    Sample,
+    Step,
+    Outcome,
+    BusCounters,
+    ServoError,
+    Log,
+    Points,
+    GraspPose,
+}
+
+impl Channel {
+    const COUNT: usize = 10;
+
+    fn topic_and_schema(self) -> (&'static str, &'static str) {
+        match self {
+            Self::Plan => (topics::PLAN, schema::PLAN),
+            Self::Command => (topics::COMMAND, schema::COMMAND),
+            Self::Sample => (topics::SAMPLE, schema::SAMPLE),
+            Self::Step => (topics::STEP, schema::STEP),
+            Self::Outcome => (topics::OUTCOME, schema::OUTCOME),
+            Self::BusCounters => (topics::BUS_COUNTERS, schema::BUS_COUNTERS),
+            Self::ServoError => (topics::SERVO_ERROR, schema::SERVO_ERROR),
+            Self::Log => (topics::LOG, schema::LOG),
+            Self::Points => (topics::POINTS, schema::POINT_CLOUD),
+            Self::GraspPose => (topics::GRASP_POSE, schema::FRAME_TRANSFORM),
+        }
+    }
+}
+
+enum Payload {
+    Command(CommandMessage),
+    Sample(SampleMessage),
+    Step(StepRecord),
+    /// Already encoded (cold messages, encoded on the caller's thread).
+    Json(Vec<u8>),
+}
+
+enum Item {
+    Message {
+        channel: Channel,
+        /// Gripper clock, s; `None`: no better time than "now".
+        t_s: Option<f64>,
+        payload: Payload,
+    },
+    Metadata {
+        name: String,
+        map: BTreeMap<String, String>,
+    },
+    Attachment {
+        name: String,
+        media_type: String,
+        data: Vec<u8>,
+    },
+    Flush,
+    Finish,
+}
+
+/// A run being recorded. Cheap to call from the control loop: see the
+/// [module docs](self). Finish it with [`Recorder::finish`]; dropping it finishes too.
+#[derive(Debug)]
+pub struct Recorder {
+    tx: Option<SyncSender<Item>>,
+    thread: Option<JoinHandle<Result<RecorderStats, LogError>>>,
+    shared: Arc<Shared>,
+    path: PathBuf,
+    start_unix_ns: u64,
+}
+
+impl Recorder {
+    /// The file (or name) being written.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// Wall-clock time of gripper time zero, ns since the Unix epoch.
+    pub fn start_unix_ns(&self) -> u64 {
+        self.start_unix_ns
+    }
+
+    /// Messages dropped so far because the channel was full.
+    pub fn dropped_messages(&self) -> u64 {
+        self.shared.dropped.load(Ordering::Relaxed)
+    }
+
+    /// Hands `item` over without waiting; counts it as dropped if there is no room.
+    fn offer(&self, item: Item) {
+        let Some(tx) = &self.tx else { return };
+        match tx.try_send(item) {
+            Ok(()) => {}
+            Err(TrySendError::Full(_)) | Err(TrySendError::Disconnected(_)) => {
+                self.shared.dropped.fetch_add(1, Ordering::Relaxed);
+            }
+        }
+    }
+
+    /// Hands `item` over, waiting for room (for what is written outside the loop).
+    fn put(&self, item: Item) {
+        if let Some(tx) = &self.tx {
+            if tx.send(item).is_err() {
+                self.shared.dropped.fetch_add(1, Ordering::Relaxed);
+            }
+        }
+    }
+
+    fn put_json<T: Serialize>(&self, channel: Channel, t_s: Option<f64>, value: &T, wait: bool) {
+        match crate::json::to_vec(value) {
+            Ok(bytes) => {
+                let item = Item::Message {
+                    channel,
+                    t_s,
+                    payload: Payload::Json(bytes),
+                };
+                if wait {
+                    self.put(item)
+                } else {
+                    self.offer(item)
+                }
+            }
+            Err(_) => {
+                self.shared.dropped.fetch_add(1, Ordering::Relaxed);
+            }
+        }
+    }
+
+    /// A gripper command sent in `phase`, at gripper time `t_s` (s). Never blocks.
+    pub fn command(&self, phase: Phase, command: &GripperCommand, t_s: f64) {
+        self.offer(Item::Message {
+            channel: Channel::Command,
+            t_s: Some(t_s),
+            payload: Payload::Command(CommandMessage::new(phase, command, t_s)),
+        });
+    }
+
+    /// A sensor sample read in `phase`. Never blocks.
+    pub fn sample(&self, phase: Phase, state: &GripperState) {
+        self.sample_message(SampleMessage::new(phase, state));
+    }
+
+    /// A sensor sample with raw servo readings. Never blocks.
+    pub fn sample_message(&self, sample: SampleMessage) {
+        self.offer(Item::Message {
+            channel: Channel::Sample,
+            t_s: Some(sample.t_s),
+            payload: Payload::Sample(sample),
+        });
+    }
+
+    /// A controller step. Never blocks.
+    pub fn step(&self, step: &StepRecord) {
+        self.offer(Item::Message {
+            channel: Channel::Step,
+            t_s: Some(step.t_s),
+            payload: Payload::Step(*step),
+        });
+    }
+
+    /// The plan (once, before the grasp).
+    pub fn plan(&self, plan: &PlanMessage) {
+        self.put_json(Channel::Plan, Some(0.0), plan, true);
+    }
+
+    /// How the run ended (once, after the grasp).
+    pub fn outcome(&self, outcome: &OutcomeMessage) {
+        self.put_json(Channel::Outcome, outcome.t_s, outcome, true);
+    }
+
+    /// Bus statistics of the real gripper. Never blocks.
+    pub fn bus_counters(&self, counters: &BusCountersMessage) {
+        self.put_json(Channel::BusCounters, Some(counters.t_s), counters, false);
+    }
+
+    /// A servo error report. Never blocks.
+    pub fn servo_error(&self, error: &ServoErrorMessage) {
+        self.put_json(Channel::ServoError, Some(error.t_s), error, false);
+    }
+
+    /// A text event at gripper time `t_s` (s), or "now" if `None`, as `foxglove.Log`.
+    /// Never blocks.
+    pub fn log(&self, level: LogLevel, message: &str, t_s: Option<f64>) {
+        let log = Log {
+            timestamp: Time::from_unix_ns(self.log_time_ns(t_s)),
+            level: level as u8,
+            message: message.to_string(),
+            name: "deligrasp".into(),
+            file: String::new(),
+            line: 0,
+        };
+        self.put_json(Channel::Log, t_s, &log, false);
+    }
+
+    /// The object's points as `foxglove.PointCloud` (build one with
+    /// [`PointCloud::from_xyz`]).
+    pub fn point_cloud(&self, cloud: &PointCloud) {
+        self.put_json(Channel::Points, None, cloud, true);
+    }
+
+    /// The grasp pose as `foxglove.FrameTransform`.
+    pub fn grasp_pose(&self, transform: &FrameTransform) {
+        self.put_json(Channel::GraspPose, None, transform, true);
+    }
+
+    /// The run's metadata record (`deligrasp.run`); secrets are redacted.
+    pub fn metadata(&self, metadata: &RunMetadata) {
+        self.put(Item::Metadata {
+            name: RUN_METADATA.to_string(),
+            map: metadata.to_map(),
+        });
+    }
+
+    /// Any metadata record.
+    pub fn metadata_map(&self, name: &str, map: BTreeMap<String, String>) {
+        self.put(Item::Metadata {
+            name: name.to_string(),
+            map,
+        });
+    }
+
+    /// The rendered prompt sent to the LLM, as the attachment `prompt.txt`.
+    pub fn attach_prompt(&self, prompt: &str) {
+        self.attach(PROMPT_ATTACHMENT, "text/plain", prompt.as_bytes().to_vec());
+    }
+
+    /// The raw LLM response, as the attachment `llm_response.txt`.
+    pub fn attach_llm_response(&self, response: &str) {
+        self.attach(
+            LLM_RESPONSE_ATTACHMENT,
+            "text/plain",
+            response.as_bytes().to_vec(),
+        );
+    }
+
+    /// Any attachment.
+    pub fn attach(&self, name: &str, media_type: &str, data: Vec<u8>) {
+        self.put(Item::Attachment {
+            name: name.to_string(),
+            media_type: media_type.to_string(),
+            data,
+        });
+    }
+
+    /// Asks the writer to finish the current chunk now (it also does so every flush
+    /// interval). Never blocks.
+    pub fn flush(&self) {
+        self.offer(Item::Flush);
+    }
+
+    fn log_time_ns(&self, t_s: Option<f64>) -> u64 {
+        log_time_ns(self.start_unix_ns, t_s).unwrap_or_else(unix_now_ns)
+    }
+
+    /// Writes the summary and closes the file; returns what was written and dropped.
+    pub fn finish(mut self) -> Result<RecorderStats, LogError> {
+        self.close()
+    }
+
+    fn close(&mut self) -> Result<RecorderStats, LogError> {
+        if let Some(tx) = self.tx.take() {
+            let _ = tx.send(Item::Finish);
+        }
+        match self.thread.take() {
+            Some(thread) => thread.join().unwrap_or_else(|_| {
+                Err(LogError::WriterGone {
+                    path: self.path.clone(),
+                    detail: "the writer thread panicked".into(),
+                })
+            }),
+            None => Err(LogError::WriterGone {
+                path: self.path.clone(),
+                detail: "already finished".into(),
+            }),
+        }
+    }
+}
+
+impl Drop for Recorder {
+    fn drop(&mut self) {
+        if self.thread.is_some() {
+            let _ = self.close();
+        }
+    }
+}
+
+fn log_time_ns(start_unix_ns: u64, t_s: Option<f64>) -> Option<u64> {
+    let t_s = t_s.filter(|t| t.is_finite() && *t >= 0.0)?;
+    Some(start_unix_ns.saturating_add((t_s * 1e9).round() as u64))
+}
+
+struct WriterThread<W: Write + Seek> {
+    mcap: mcap::Writer<W>,
+    path: PathBuf,
+    interval: Duration,
+    shared: Arc<Shared>,
+    channel_ids: [Option<u16>; Channel::COUNT],
+    sequences: [u32; Channel::COUNT],
+    last_log_time_ns: u64,
+    stats: RecorderStats,
+    error: Option<LogError>,
+    dirty: bool,
+}
+
+impl<W: Write + Seek> WriterThread<W> {
+    fn new(mcap: mcap::Writer<W>, path: PathBuf, interval: Duration, shared: Arc<Shared>) -> Self {
+        Self {
+            mcap,
+            path,
+            interval,
+            shared,
+            channel_ids: [None; Channel::COUNT],
+            sequences: [0; Channel::COUNT],
+            last_log_time_ns: 0,
+            stats: RecorderStats::default(),
+            error: None,
+            dirty: false,
+        }
+    }
+
+    fn fail(&mut self, e: impl std::fmt::Display) {
+        if self.error.is_none() {
+            self.error = Some(LogError::Write {
+                path: self.path.clone(),
+                detail: e.to_string(),
+            });
+        }
+    }
+
+    fn run(
+        mut self,
+        rx: mpsc::Receiver<Item>,
+        start_unix_ns: u64,
+    ) -> Result<RecorderStats, LogError> {
+        self.last_log_time_ns = start_unix_ns;
+        let mut last_flush = Instant::now();
+        loop {
+            let wait = self.interval.saturating_sub(last_flush.elapsed());
+            let item = match rx.recv_timeout(wait) {
+                Ok(item) => Some(item),
+                Err(RecvTimeoutError::Timeout) => None,
+                Err(RecvTimeoutError::Disconnected) => break,
+            };
+            match item {
+                Some(Item::Finish) => break,
+                Some(Item::Flush) => self.flush(&mut last_flush),
+                Some(item) => self.write(item, start_unix_ns),
+                None => {}
+            }
+            if self.dirty && last_flush.elapsed() >= self.interval {
+                self.flush(&mut last_flush);
+            }
+        }
+        self.stats.dropped_messages = self.shared.dropped.load(Ordering::Relaxed);
+        if self.error.is_none() {
+            let stats = self.stats;
+            let map = BTreeMap::from([
+                (
+                    "messages_written".to_string(),
+                    stats.messages_written.to_string(),
+                ),
+                (
+                    "dropped_messages".to_string(),
+                    stats.dropped_messages.to_string(),
+                ),
+            ]);
+            if let Err(e) = self.mcap.write_metadata(&mcap::records::Metadata {
+                name: RECORDER_METADATA.to_string(),
+                metadata: map,
+            }) {
+                self.fail(e);
+            }
+        }
+        if self.error.is_none() {
+            if let Err(e) = self.mcap.finish() {
+                self.fail(e);
+            }
+        }
+        match self.error {
+            Some(e) => Err(e),
+            None => Ok(self.stats),
+        }
+    }
+
+    fn flush(&mut self, last_flush: &mut Instant) {
+        *last_flush = Instant::now();
+        if !self.dirty || self.error.is_some() {
+            return;
+        }
+        self.dirty = false;
+        self.stats.flushes += 1;
+        if let Err(e) = self.mcap.flush() {
+            self.fail(e);
+        }
+    }
+
+    fn channel_id(&mut self, channel: Channel) -> Result<u16, mcap::McapError> {
+        if let Some(id) = self.channel_ids[channel as usize] {
+            return Ok(id);
+        }
+        let (topic, name) = channel.topic_and_schema();
+        let text = schema::schema_json(name).unwrap_or_default();
+        let schema_id = self.mcap.add_schema(name, "jsonschema", text.as_bytes())?;
+        let id = self
+            .mcap
+            .add_channel(schema_id, topic, "json", &BTreeMap::new())?;
+        self.channel_ids[channel as usize] = Some(id);
+        Ok(id)
+    }
+
+    fn write(&mut self, item: Item, start_unix_ns: u64) {
+        if self.error.is_some() {
+            // The file is broken; count what cannot be written and keep draining.
+            if matches!(item, Item::Message { .. }) {
+                self.shared.dropped.fetch_add(1, Ordering::Relaxed);
+            }
+            return;
+        }
+        let result = match item {
+            Item::Message {
+                channel,
+                t_s,
+                payload,
+            } => self.write_message(channel, t_s, payload, start_unix_ns),
+            Item::Metadata { name, map } => self.mcap.write_metadata(&mcap::records::Metadata {
+                name,
+                metadata: map,
+            }),
+            Item::Attachment {
+                name,
+                media_type,
+                data,
+            } => {
+                let now = unix_now_ns();
+                self.mcap.attach(&mcap::Attachment {
+                    log_time: self.last_log_time_ns,
+                    create_time: now,
+                    name,
+                    media_type,
+                    data: std::borrow::Cow::Owned(data),
+                })
+            }
+            Item::Flush | Item::Finish => Ok(()),
+        };
+        self.dirty = true;
+        if let Err(e) = result {
+            self.fail(e);
+        }
+    }
+
+    fn write_message(
+        &mut self,
+        channel: Channel,
+        t_s: Option<f64>,
+        payload: Payload,
+        start_unix_ns: u64,
+    ) -> Result<(), mcap::McapError> {
+        let data = match payload {
+            Payload::Command(m) => crate::json::to_vec(&m),
+            Payload::Sample(m) => crate::json::to_vec(&m),
+            Payload::Step(m) => crate::json::to_vec(&m),
+            Payload::Json(bytes) => Ok(bytes),
+        };
+        let data = match data {
+            Ok(d) => d,
+            Err(_) => {
+                self.shared.dropped.fetch_add(1, Ordering::Relaxed);
+                return Ok(());
+            }
+        };
+        let log_time = log_time_ns(start_unix_ns, t_s)
+            .unwrap_or_else(|| unix_now_ns().max(self.last_log_time_ns));
+        self.last_log_time_ns = self.last_log_time_ns.max(log_time);
+        let channel_id = self.channel_id(channel)?;
+        let sequence = &mut self.sequences[channel as usize];
+        *sequence = sequence.wrapping_add(1);
+        self.mcap.write_to_known_channel(
+            &mcap::records::MessageHeader {
+                channel_id,
+                sequence: *sequence,
+                log_time,
+                publish_time: log_time,
+            },
+            &data,
+        )?;
+        self.stats.messages_written += 1;
+        Ok(())
+    }
+}

@@ -1,0 +1,583 @@
+//! `deligrasp replay`: summarise, plot and re-verify a recorded run.
+
+use std::path::{Path, PathBuf};
+
+use clap::Args;
+use deligrasp_core::controller::{run_adaptive_observed, ControllerConfig, GraspReport, Phase};
+use deligrasp_log::replay::{self, Verification};
+use deligrasp_log::{MemoryObserver, Run};
+use plotters::prelude::*;
+
+use crate::config::Config;
+use crate::pipeline::{self, GraspRequest};
+use crate::strategy::Strategy;
+use crate::Error;
+
+/// Arguments of `deligrasp replay`.
+#[derive(Debug, Args)]
+#[command(after_help = "\
+Examples:
+  deligrasp replay runs/20250101T120000.000Z_raspberry.mcap
+  deligrasp replay run.mcap --plot run.svg --verify
+  deligrasp replay run.mcap --json
+
+--verify re-runs the controller on the recorded sensor samples and checks that it issues
+the same commands (exit 1 and the first difference if not); for simulated runs it also
+re-runs the simulation from the recorded seed, config and object and checks that the run
+reproduces exactly.")]
+pub struct ReplayArgs {
+    /// The run log (MCAP) to read.
+    pub file: PathBuf,
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    pub json: bool,
+    /// Plot contact force and aperture over time, and force against compression, to
+    /// OUT.svg or OUT.png.
+    #[arg(long, value_name = "OUT")]
+    pub plot: Option<PathBuf>,
+    /// Re-run the controller on the recorded samples and compare.
+    #[arg(long)]
+    pub verify: bool,
+}
+
+fn bad(path: &Path, message: String) -> Error {
+    Error::Config {
+        path: path.display().to_string(),
+        message,
+    }
+}
+
+/// Reads, summarises, plots and verifies; returns the exit code.
+pub fn run(args: &ReplayArgs) -> Result<u8, Error> {
+    let run = Run::read_file(&args.file).map_err(|e| Error::Io(std::io::Error::other(e)))?;
+    for w in &run.warnings {
+        eprintln!("warning: {w}");
+    }
+    if let Some(out) = &args.plot {
+        plot(&run, out)?;
+    }
+    let checks = if args.verify {
+        Some(verify_all(&run, &args.file)?)
+    } else {
+        None
+    };
+    let passed = checks
+        .as_ref()
+        .is_none_or(|c| c.iter().all(|(_, v)| v.passed()));
+    if args.json {
+        let report = run.outcome.as_ref().and_then(|o| o.report.as_ref());
+        let doc = serde_json::json!({
+            "file": args.file.display().to_string(),
+            "truncated": run.truncated,
+            "warnings": run.warnings,
+            "description": run.metadata.as_ref().map(|m| &m.description),
+            "gripper": run.metadata.as_ref().map(|m| &m.gripper),
+            "seed": run.metadata.as_ref().and_then(|m| m.seed),
+            "plan": run.plan,
+            "outcome": run.outcome,
+            "measured_k_n_per_m": report.and_then(GraspReport::measured_k_n_per_m),
+            "counts": {"commands": run.commands.len(), "samples": run.samples.len(),
+                       "steps": run.steps.len()},
+            "bus_counters": run.bus_counters.last(),
+            "recorder": run.recorder,
+            "plot": args.plot.as_ref().map(|p| p.display().to_string()),
+            "verify": checks.as_ref().map(|c| c.iter().map(|(name, v)| {
+                serde_json::json!({"check": name, "passed": v.passed(), "result": v})
+            }).collect::<Vec<_>>()),
+        });
+        let text = deligrasp_log::json::to_value(&doc)
+            .and_then(|v| serde_json::to_string_pretty(&v))
+            .map_err(std::io::Error::other)?;
+        println!("{text}");
+    } else {
+        print_summary(&run, &args.file);
+        if let Some(out) = &args.plot {
+            println!("plot    {}", out.display());
+        }
+        for (name, v) in checks.iter().flatten() {
+            match &v.first_difference {
+                None => println!(
+                    "verify  {name}: same {} commands from {} of {} samples",
+                    v.commands_replayed, v.samples_used, v.samples_recorded
+                ),
+                Some(d) => println!("verify  {name}: DIFFERENT: {d}"),
+            }
+        }
+    }
+    Ok(if passed {
+        super::EXIT_OK
+    } else {
+        super::EXIT_ERROR
+    })
+}
+
+fn print_summary(run: &Run, file: &Path) {
+    println!("file    {}", file.display());
+    if run.truncated {
+        println!("        TRUNCATED: read up to the last complete chunk");
+    }
+    if let Some(m) = &run.metadata {
+        let seed = m.seed.map(|s| format!(", seed {s}")).unwrap_or_default();
+        println!(
+            "run     {:?} ({}), strategy {}, gripper {}{seed}, started {}",
+            m.description, m.verb, m.strategy, m.gripper, m.started_utc
+        );
+    }
+    if let Some(p) = &run.plan {
+        let e = &p.estimates;
+        println!(
+            "plan    mass {} g, mu {}, k {} N/m, width {} mm, dx {} mm ({})",
+            e.mass_g,
+            e.friction_coefficient,
+            e.spring_constant_n_per_m,
+            e.width_mm,
+            e.dx_mm,
+            p.source
+        );
+        println!(
+            "        target {:.3} N (required {:.3} N), dF {:.3} N, start {:.1} mm, {} clamps{}",
+            p.params.target_force_n,
+            p.params.required_force_n,
+            p.params.df_n,
+            p.params.start_aperture_mm,
+            p.params.clamps.len(),
+            if p.params.feasible {
+                ""
+            } else {
+                ", INFEASIBLE"
+            }
+        );
+    }
+    println!(
+        "data    {} commands, {} samples, {} steps over {:.2} s",
+        run.commands.len(),
+        run.samples.len(),
+        run.steps.len(),
+        run.last_sample_t_s()
+    );
+    match &run.outcome {
+        Some(o) => match &o.report {
+            Some(r) => {
+                println!(
+                    "outcome {}: final aperture {:.2} mm, force limit {:.3} N, contact {:.3} N",
+                    r.outcome.name().to_uppercase(),
+                    r.final_aperture_mm,
+                    r.applied_force_n,
+                    r.final_contact_force_n
+                );
+                match r.stiffness {
+                    Some(s) => println!(
+                        "        measured k {:.1} N/m ({} samples), k_max {:.1} N/m",
+                        s.k_n_per_m, s.samples, s.k_max_n_per_m
+                    ),
+                    None => println!("        measured k: not enough samples"),
+                }
+                println!(
+                    "        time {:.2} s closing + {:.2} s hold = {:.2} s",
+                    r.timings.closing_s, r.timings.hold_s, r.timings.total_s
+                );
+            }
+            None => println!(
+                "outcome ERROR: {}{}",
+                o.error.as_deref().unwrap_or("unknown"),
+                if o.interrupted { " (interrupted)" } else { "" }
+            ),
+        },
+        None => println!("outcome none recorded (the run was cut short)"),
+    }
+    if let Some(b) = run.bus_counters.last() {
+        let c = &b.counters;
+        println!(
+            "bus     {}: sent {}, received {}, retried {}, timed out {}, bad checksum {}, servo errors {}",
+            b.port, c.sent, c.received, c.retried, c.timed_out, c.bad_checksum, c.servo_errors
+        );
+    }
+    if !run.servo_errors.is_empty() {
+        println!("servo   {} error reports", run.servo_errors.len());
+    }
+    if let Some(r) = &run.recorder {
+        if r.dropped_messages > 0 {
+            println!(
+                "log     {} messages dropped while recording",
+                r.dropped_messages
+            );
+        }
+    }
+}
+
+fn recorded_config(run: &Run, file: &Path) -> Result<Config, Error> {
+    let meta = run
+        .metadata
+        .as_ref()
+        .ok_or_else(|| bad(file, "no run metadata: cannot verify".into()))?;
+    deligrasp_log::json::from_value(meta.config.clone())
+        .map_err(|e| bad(file, format!("recorded config: {e}")))
+}
+
+/// Runs the recorded strategy with the recorded plan on `gripper`.
+fn rerun<G: deligrasp_core::Gripper>(
+    run: &Run,
+    config: &Config,
+    gripper: &mut G,
+    observer: &mut dyn deligrasp_core::controller::Observer,
+) -> Result<GraspReport, deligrasp_core::GripperError> {
+    let (strategy, params) = match &run.plan {
+        Some(p) => (p.strategy.parse().unwrap_or(Strategy::Dg), &p.params),
+        None => {
+            return Err(deligrasp_core::GripperError::InvalidCommand(
+                "the recording has no plan".into(),
+            ))
+        }
+    };
+    let controller: &ControllerConfig = &config.controller;
+    match strategy {
+        Strategy::Dg | Strategy::DgDirect => {
+            let name = strategy.name();
+            run_adaptive_observed(gripper, params, controller, observer, &name)
+        }
+        Strategy::Baseline(b) => b.run_observed(
+            gripper,
+            params.goal_aperture_mm,
+            &config.gripper,
+            controller,
+            observer,
+        ),
+    }
+}
+
+fn verify_all(run: &Run, file: &Path) -> Result<Vec<(&'static str, Verification)>, Error> {
+    let config = recorded_config(run, file)?;
+    let mut checks = vec![(
+        "recorded samples",
+        replay::verify(run, |g, o| rerun(run, &config, g, o)),
+    )];
+    let meta = run.metadata.as_ref();
+    if let (Some(seed), Some(object)) = (
+        meta.and_then(|m| m.seed),
+        meta.and_then(|m| m.sim_object.clone()),
+    ) {
+        checks.push(("re-simulation", resimulate(run, &config, seed, object)));
+    }
+    Ok(checks)
+}
+
+/// Re-runs the simulation from the recorded seed, config, request and object and
+/// compares everything: plan, commands, samples, steps and report.
+fn resimulate(
+    run: &Run,
+    config: &Config,
+    seed: u64,
+    object: deligrasp_core::sim::SimObject,
+) -> Verification {
+    let mut config = config.clone();
+    config.sim.realtime = false;
+    let mut seen = MemoryObserver::default();
+    let mut difference = None;
+    // Re-plan from the recorded request when it is there (checks the plan too).
+    let request = run.metadata.as_ref().map(|m| &m.request);
+    let replanned = request.and_then(|r| {
+        let s = |k: &str| r.get(k).and_then(|v| v.as_str()).map(str::to_string);
+        let f = |k: &str| r.get(k).and_then(|v| v.as_f64());
+        Some(GraspRequest {
+            description: s("description")?,
+            verb: s("verb")?,
+            width_mm: f("width_mm"),
+            object: s("object"),
+            mass_g: f("mass_g"),
+            friction_coefficient: f("friction_coefficient"),
+            spring_constant_n_per_m: f("spring_constant_n_per_m"),
+            dx_mm: f("dx_mm"),
+            strategy: s("strategy")?.parse().ok()?,
+        })
+    });
+    if let (Some(req), Some(plan)) = (replanned, &run.plan) {
+        if let Ok(p) = pipeline::plan(&req, &config) {
+            let a = deligrasp_log::json::to_value(&plan.params).unwrap_or_default();
+            let b = deligrasp_log::json::to_value(&p.params).unwrap_or_default();
+            difference = replay::first_json_difference(&a, &b)
+                .map(|d| format!("plan (recorded vs re-planned): {d}"));
+        }
+    }
+    let mut sim = deligrasp_core::sim::SimGripper::new(object, config.sim, seed);
+    let result = rerun(run, &config, &mut sim, &mut seen);
+    if difference.is_none() {
+        difference = replay::first_command_difference(&run.commands, &seen.commands);
+    }
+    if difference.is_none() {
+        let a = deligrasp_log::json::to_value(&run.samples).unwrap_or_default();
+        let b = deligrasp_log::json::to_value(&seen.samples).unwrap_or_default();
+        difference = replay::first_json_difference(&a, &b)
+            .map(|d| format!("samples (recorded vs re-simulated): {d}"));
+    }
+    if difference.is_none() {
+        let recorded = run.outcome.as_ref().and_then(|o| o.report.as_ref());
+        difference = match (recorded, &result) {
+            (Some(a), Ok(b)) => {
+                let a = deligrasp_log::json::to_value(a).unwrap_or_default();
+                let b = deligrasp_log::json::to_value(b).unwrap_or_default();
+                replay::first_json_difference(&a, &b)
+                    .map(|d| format!("report (recorded vs re-simulated): {d}"))
+            }
+            (None, Ok(_)) => Some("the recorded run has no report (it was cut short)".into()),
+            (_, Err(e)) => Some(format!("the re-simulation failed: {e}")),
+        };
+    }
+    Verification {
+        commands_recorded: run.commands.len(),
+        commands_replayed: seen.commands.len(),
+        samples_recorded: run.samples.len(),
+        samples_used: seen.samples.len(),
+        first_difference: difference,
+    }
+}
+
+/// Registers a system font for plot text if one is found; `false`: draw without text.
+fn register_font() -> bool {
+    static FONT: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+    *FONT.get_or_init(|| {
+        let candidates = [
+            std::env::var("DELIGRASP_PLOT_FONT").ok(),
+            Some("/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf".into()),
+            Some("/usr/share/fonts/TTF/DejaVuSans.ttf".into()),
+            Some("/usr/share/fonts/truetype/liberation/LiberationSans-Regular.ttf".into()),
+        ];
+        let explicit = std::env::var_os("DELIGRASP_PLOT_FONT").is_some();
+        for path in candidates.into_iter().flatten() {
+            if let Ok(bytes) = std::fs::read(&path) {
+                let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
+                if plotters::style::register_font("sans-serif", FontStyle::Normal, bytes).is_ok() {
+                    return true;
+                }
+            }
+            if explicit {
+                // An explicit font that cannot be used means: no text.
+                return false;
+            }
+        }
+        false
+    })
+}
+
+fn plot(run: &Run, out: &Path) -> Result<(), Error> {
+    let ext = out
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_lowercase);
+    let size = (1000u32, 900u32);
+    let text = register_font();
+    let failed = |e: String| {
+        Error::Io(std::io::Error::other(format!(
+            "{}: plotting failed: {e}",
+            out.display()
+        )))
+    };
+    match ext.as_deref() {
+        Some("svg") => {
+            let root = SVGBackend::new(out, size).into_drawing_area();
+            draw(run, &root, text).map_err(failed)?;
+            root.present().map_err(|e| failed(e.to_string()))
+        }
+        Some("png") => {
+            let root = BitMapBackend::new(out, size).into_drawing_area();
+            draw(run, &root, text).map_err(failed)?;
+            root.present().map_err(|e| failed(e.to_string()))
+        }
+        _ => Err(bad(
+            out,
+            "--plot needs a file ending in .svg or .png".to_string(),
+        )),
+    }
+}
+
+fn draw<DB: DrawingBackend>(
+    run: &Run,
+    root: &DrawingArea<DB, plotters::coord::Shift>,
+    text: bool,
+) -> Result<(), String> {
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    root.fill(&WHITE).map_err(e)?;
+    let (top, bottom) = root.split_vertically(480);
+    let t_max = run.last_sample_t_s().max(1e-3);
+    let f_max = run
+        .samples
+        .iter()
+        .map(|s| s.contact_force_n.max(s.force_limit_n))
+        .filter(|f| f.is_finite())
+        .fold(0.1f64, f64::max)
+        * 1.1;
+    let a_max = run
+        .samples
+        .iter()
+        .map(|s| s.aperture_mm)
+        .filter(|a| a.is_finite())
+        .fold(1.0f64, f64::max)
+        * 1.05;
+    let label = |n: u32| if text { n } else { 0 };
+    let mut builder = ChartBuilder::on(&top);
+    builder
+        .margin(15)
+        .x_label_area_size(label(40))
+        .y_label_area_size(label(60))
+        .right_y_label_area_size(label(60));
+    if text {
+        let title = run.metadata.as_ref().map_or("run".to_string(), |m| {
+            format!("{}: {}", m.description, m.strategy)
+        });
+        builder.caption(
+            format!("{title}: contact force and aperture over time"),
+            ("sans-serif", 20),
+        );
+    }
+    let mut chart = builder
+        .build_cartesian_2d(0.0..t_max, 0.0..f_max)
+        .map_err(e)?
+        .set_secondary_coord(0.0..t_max, 0.0..a_max);
+    let mut mesh = chart.configure_mesh();
+    if text {
+        mesh.x_desc("t_s (gripper clock, s)").y_desc("force, N");
+    } else {
+        mesh.x_labels(0).y_labels(0);
+    }
+    mesh.draw().map_err(e)?;
+    if text {
+        chart
+            .configure_secondary_axes()
+            .y_desc("aperture_mm")
+            .draw()
+            .map_err(e)?;
+    }
+    let finite = |x: f64, y: f64| x.is_finite() && y.is_finite();
+    let contact = chart
+        .draw_series(LineSeries::new(
+            run.samples
+                .iter()
+                .map(|s| (s.t_s, s.contact_force_n))
+                .filter(|&(x, y)| finite(x, y)),
+            RED.stroke_width(2),
+        ))
+        .map_err(e)?;
+    if text {
+        contact
+            .label("contact_force_n")
+            .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], RED));
+    }
+    let limit = chart
+        .draw_series(LineSeries::new(
+            run.samples
+                .iter()
+                .map(|s| (s.t_s, s.force_limit_n))
+                .filter(|&(x, y)| finite(x, y)),
+            RGBColor(255, 165, 0).stroke_width(1),
+        ))
+        .map_err(e)?;
+    if text {
+        limit
+            .label("force_limit_n")
+            .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], RGBColor(255, 165, 0)));
+    }
+    let aperture = chart
+        .draw_secondary_series(LineSeries::new(
+            run.samples
+                .iter()
+                .map(|s| (s.t_s, s.aperture_mm))
+                .filter(|&(x, y)| finite(x, y)),
+            BLUE.stroke_width(2),
+        ))
+        .map_err(e)?;
+    if text {
+        aperture
+            .label("aperture_mm")
+            .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], BLUE));
+    }
+    if text {
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .draw()
+            .map_err(e)?;
+    }
+
+    // Force against compression while closing (the paper's Figure 5 kind).
+    let threshold = run
+        .metadata
+        .as_ref()
+        .and_then(|m| m.config.pointer("/controller/contact_threshold_n"))
+        .and_then(|v| v.as_f64())
+        .unwrap_or(0.05);
+    let closing: Vec<_> = run
+        .samples
+        .iter()
+        .filter(|s| matches!(s.phase, Phase::Close | Phase::Approach))
+        .collect();
+    let contact_at = closing
+        .iter()
+        .find(|s| s.contact_force_n > threshold)
+        .map(|s| s.aperture_mm);
+    let points: Vec<(f64, f64)> = match contact_at {
+        Some(at) => closing
+            .iter()
+            .filter(|s| s.aperture_mm <= at)
+            .map(|s| (at - s.aperture_mm, s.contact_force_n))
+            .filter(|&(x, y)| finite(x, y))
+            .collect(),
+        None => Vec::new(),
+    };
+    let x_max = points.iter().map(|p| p.0).fold(0.5f64, f64::max) * 1.1;
+    let y_max = points.iter().map(|p| p.1).fold(0.1f64, f64::max) * 1.1;
+    let mut builder = ChartBuilder::on(&bottom);
+    builder
+        .margin(15)
+        .x_label_area_size(label(40))
+        .y_label_area_size(label(60));
+    if text {
+        builder.caption(
+            "contact force against compression while closing",
+            ("sans-serif", 20),
+        );
+    }
+    let mut chart = builder
+        .build_cartesian_2d(0.0..x_max, 0.0..y_max)
+        .map_err(e)?;
+    let mut mesh = chart.configure_mesh();
+    if text {
+        mesh.x_desc("compression, mm").y_desc("contact_force_n, N");
+    } else {
+        mesh.x_labels(0).y_labels(0);
+    }
+    mesh.draw().map_err(e)?;
+    chart
+        .draw_series(points.iter().map(|&p| Circle::new(p, 4, RED.filled())))
+        .map_err(e)?;
+    let k = run
+        .outcome
+        .as_ref()
+        .and_then(|o| o.report.as_ref())
+        .and_then(|r| r.stiffness);
+    if let Some(k) = k {
+        // The fitted slope through the mean point, N/mm = k / 1000.
+        let n = points.len().max(1) as f64;
+        let (mx, my) = points
+            .iter()
+            .fold((0.0, 0.0), |(a, b), p| (a + p.0 / n, b + p.1 / n));
+        let slope = k.k_n_per_m / 1000.0;
+        let line = chart
+            .draw_series(LineSeries::new(
+                [0.0, x_max].map(|x| (x, my + slope * (x - mx))),
+                BLACK.stroke_width(1),
+            ))
+            .map_err(e)?;
+        if text {
+            line.label(format!("measured k {:.1} N/m", k.k_n_per_m))
+                .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], BLACK));
+            chart
+                .configure_series_labels()
+                .position(SeriesLabelPosition::UpperLeft)
+                .background_style(WHITE.mix(0.8))
+                .border_style(BLACK)
+                .draw()
+                .map_err(e)?;
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,347 @@
+//! Recording a grasp run to MCAP: where the file goes, what the metadata says, and a
+//! simulated gripper that Ctrl-C ([`crate::interrupt`]) stops cleanly so the file is
+//! finished.
+//!
+//! ```
+//! let name = deligrasp::runlog::file_name("Paper cup, filled with water!",
+//!     std::time::UNIX_EPOCH + std::time::Duration::from_millis(1_700_000_000_123));
+//! assert_eq!(name, "20231114T221320.123Z_paper-cup-filled-with-water.mcap");
+//! ```
+
+use std::path::{Path, PathBuf};
+use std::time::SystemTime;
+
+use deligrasp_core::controller::{GraspReport, Observer};
+use deligrasp_core::gripper::{GroundTruth, LiftProfile};
+use deligrasp_core::sim::SimGripper;
+use deligrasp_core::{Gripper, GripperCommand, GripperError, GripperState};
+use deligrasp_log::messages::{LogLevel, OutcomeMessage, PlanMessage, RunMetadata};
+use deligrasp_log::{Recorder, RecorderOptions, RecordingObserver};
+
+use crate::config::Config;
+use crate::pipeline::{self, GraspRequest, Planned};
+use crate::Error;
+
+/// Default directory of run logs.
+pub const DEFAULT_LOG_DIR: &str = "runs";
+
+/// Whether Ctrl-C was pressed (see [`crate::interrupt`]).
+pub fn interrupted() -> bool {
+    crate::interrupt::requested()
+}
+
+/// A gripper whose commands and reads fail with [`GripperError::Interrupted`] once
+/// Ctrl-C was pressed, so the controller ends cleanly.
+#[derive(Debug)]
+pub struct Interruptible<G>(pub G);
+
+impl<G: Gripper> Interruptible<G> {
+    fn check(&self) -> Result<(), GripperError> {
+        if interrupted() {
+            Err(GripperError::Interrupted)
+        } else {
+            Ok(())
+        }
+    }
+}
+
+impl<G: Gripper> Gripper for Interruptible<G> {
+    fn command(&mut self, command: GripperCommand) -> Result<(), GripperError> {
+        self.check()?;
+        self.0.command(command)
+    }
+    fn read_state(&mut self) -> Result<GripperState, GripperError> {
+        self.check()?;
+        self.0.read_state()
+    }
+    fn now_s(&self) -> f64 {
+        self.0.now_s()
+    }
+    fn wait(&mut self, duration_s: f64) {
+        self.0.wait(duration_s)
+    }
+    fn begin_lift(&mut self, profile: &LiftProfile) -> Result<bool, GripperError> {
+        self.check()?;
+        self.0.begin_lift(profile)
+    }
+    fn ground_truth(&self) -> Option<GroundTruth> {
+        self.0.ground_truth()
+    }
+    fn name(&self) -> String {
+        self.0.name()
+    }
+    fn make_safe(&mut self) -> Result<(), GripperError> {
+        self.0.make_safe()
+    }
+}
+
+/// [`pipeline::run_sim`] on a simulated MAGPIE that Ctrl-C interrupts.
+pub fn run_sim_interruptible(
+    planned: &Planned,
+    config: &Config,
+    seed: u64,
+    observer: &mut dyn Observer,
+) -> Result<GraspReport, Error> {
+    let mut gripper = Interruptible(SimGripper::new(
+        planned.sim_object.clone(),
+        config.sim,
+        seed,
+    ));
+    pipeline::run(planned, &mut gripper, config, observer)
+}
+
+/// Where to write the log.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum LogTarget {
+    /// No log (`--no-log`).
+    Off,
+    /// `<dir>/<UTC time>_<slug>.mcap`.
+    Dir(PathBuf),
+    /// This file.
+    File(PathBuf),
+}
+
+/// Lower-case ASCII words joined by `-`, at most 48 characters (`run` if empty).
+pub fn slug(text: &str) -> String {
+    let mut out = String::new();
+    for word in text
+        .split(|c: char| !c.is_ascii_alphanumeric())
+        .filter(|w| !w.is_empty())
+    {
+        if !out.is_empty() {
+            out.push('-');
+        }
+        out.push_str(&word.to_ascii_lowercase());
+    }
+    out.truncate(48);
+    let out = out.trim_end_matches('-').to_string();
+    if out.is_empty() {
+        "run".into()
+    } else {
+        out
+    }
+}
+
+/// UTC civil time of `t`: (year, month, day, hour, minute, second, millisecond).
+fn utc(t: SystemTime) -> (i64, u32, u32, u32, u32, u32, u32) {
+    let d = t.duration_since(SystemTime::UNIX_EPOCH).unwrap_or_default();
+    let secs = d.as_secs() as i64;
+    let (days, rem) = (secs.div_euclid(86_400), secs.rem_euclid(86_400));
+    // Howard Hinnant's days-to-civil.
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z - era * 146_097;
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let day = (doy - (153 * mp + 2) / 5 + 1) as u32;
+    let month = if mp < 10 { mp + 3 } else { mp - 9 } as u32;
+    let year = yoe + era * 400 + i64::from(month <= 2);
+    (
+        year,
+        month,
+        day,
+        (rem / 3600) as u32,
+        (rem % 3600 / 60) as u32,
+        (rem % 60) as u32,
+        d.subsec_millis(),
+    )
+}
+
+/// `t` as RFC 3339 UTC with milliseconds (`2023-11-14T22:13:20.123Z`).
+pub fn rfc3339(t: SystemTime) -> String {
+    let (y, mo, d, h, mi, s, ms) = utc(t);
+    format!("{y:04}-{mo:02}-{d:02}T{h:02}:{mi:02}:{s:02}.{ms:03}Z")
+}
+
+/// `<UTC time>_<slug>.mcap` for a run of `description` started at `t`.
+pub fn file_name(description: &str, t: SystemTime) -> String {
+    let (y, mo, d, h, mi, s, ms) = utc(t);
+    format!(
+        "{y:04}{mo:02}{d:02}T{h:02}{mi:02}{s:02}.{ms:03}Z_{}.mcap",
+        slug(description)
+    )
+}
+
+/// A run being recorded, with the path it is written to.
+#[derive(Debug)]
+pub struct RunLog {
+    recorder: Recorder,
+    path: PathBuf,
+}
+
+/// What the run log's metadata needs to know that the plan does not say.
+#[derive(Debug, Clone, Copy)]
+pub struct RunContext<'a> {
+    /// The request as given on the command line.
+    pub request: &'a GraspRequest,
+    /// The configuration file, if one was read.
+    pub config_file: Option<&'a Path>,
+    /// Gripper backend name (`sim`).
+    pub gripper: &'a str,
+    /// Simulator seed (simulated runs).
+    pub seed: Option<u64>,
+    /// Gripper clock when the controller starts, s.
+    pub gripper_start_s: f64,
+    /// Whether an arm lifts the gripper (`Gripper::begin_lift` returns `true`).
+    pub arm_lifts: bool,
+}
+
+fn log_error(e: deligrasp_log::LogError) -> Error {
+    Error::Io(std::io::Error::other(e.to_string()))
+}
+
+impl RunLog {
+    /// Creates the log file for `planned` and writes the metadata and the plan; `None`
+    /// for [`LogTarget::Off`].
+    pub fn start(
+        target: &LogTarget,
+        planned: &Planned,
+        config: &Config,
+        ctx: &RunContext<'_>,
+    ) -> Result<Option<Self>, Error> {
+        let now = SystemTime::now();
+        let path = match target {
+            LogTarget::Off => return Ok(None),
+            LogTarget::File(path) => path.clone(),
+            LogTarget::Dir(dir) => {
+                std::fs::create_dir_all(dir).map_err(|e| {
+                    Error::Io(std::io::Error::new(
+                        e.kind(),
+                        format!("{}: creating the log directory: {e}", dir.display()),
+                    ))
+                })?;
+                let mut path = dir.join(file_name(&planned.description, now));
+                let mut n = 2;
+                while path.exists() {
+                    let stem = file_name(&planned.description, now);
+                    let stem = stem.trim_end_matches(".mcap");
+                    path = dir.join(format!("{stem}_{n}.mcap"));
+                    n += 1;
+                }
+                path
+            }
+        };
+        let recorder = RecorderOptions::new().create(&path).map_err(log_error)?;
+        let r = ctx.request;
+        let request = serde_json::json!({
+            "description": r.description,
+            "verb": r.verb,
+            "width_mm": r.width_mm,
+            "object": r.object,
+            "mass_g": r.mass_g,
+            "friction_coefficient": r.friction_coefficient,
+            "spring_constant_n_per_m": r.spring_constant_n_per_m,
+            "dx_mm": r.dx_mm,
+            "strategy": r.strategy.name(),
+        });
+        let versions = [
+            ("deligrasp", env!("CARGO_PKG_VERSION")),
+            ("deligrasp-log", deligrasp_log_version()),
+        ]
+        .into_iter()
+        .map(|(k, v)| (k.to_string(), v.to_string()))
+        .collect();
+        let source = serde_json::to_value(planned.source)
+            .ok()
+            .and_then(|v| v.as_str().map(str::to_string))
+            .unwrap_or_default();
+        recorder.metadata(&RunMetadata {
+            versions,
+            started_utc: rfc3339(now),
+            description: planned.description.clone(),
+            verb: planned.verb.clone(),
+            gripper: ctx.gripper.to_string(),
+            strategy: planned.strategy.clone(),
+            planner_variant: source.clone(),
+            planner_model: None,
+            seed: ctx.seed,
+            config: deligrasp_log::json::to_value(config).unwrap_or_default(),
+            config_source: ctx
+                .config_file
+                .map_or("built-in defaults".into(), |p| p.display().to_string()),
+            request,
+            sim_object: (ctx.gripper == "sim").then(|| planned.sim_object.clone()),
+            gripper_start_s: ctx.gripper_start_s,
+            arm_lifts: ctx.arm_lifts,
+        });
+        recorder.plan(&PlanMessage {
+            description: planned.description.clone(),
+            verb: planned.verb.clone(),
+            strategy: planned.strategy.clone(),
+            source,
+            estimates: planned.estimates.clone(),
+            params: planned.params.clone(),
+            catalog_id: planned.catalog_id,
+            planner: None,
+            warnings: Vec::new(),
+        });
+        recorder.log(
+            LogLevel::Info,
+            &format!(
+                "grasp {:?} ({}), strategy {}, target {:.3} N",
+                planned.description, planned.verb, planned.strategy, planned.params.target_force_n
+            ),
+            Some(0.0),
+        );
+        Ok(Some(Self { recorder, path }))
+    }
+
+    /// The file being written.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// The recorder (for the planner's prompt and response attachments).
+    pub fn recorder(&self) -> &Recorder {
+        &self.recorder
+    }
+
+    /// An observer that records the controller's commands, samples and steps.
+    pub fn observer(&self) -> RecordingObserver<'_> {
+        RecordingObserver::new(&self.recorder)
+    }
+
+    /// Records how the run ended and finishes the file; returns its path.
+    pub fn finish(self, result: &Result<GraspReport, Error>) -> Result<PathBuf, Error> {
+        let outcome = match result {
+            Ok(report) => OutcomeMessage {
+                t_s: Some(report.timings.total_s),
+                report: Some(report.clone()),
+                error: None,
+                interrupted: false,
+            },
+            Err(e) => OutcomeMessage {
+                t_s: None,
+                report: None,
+                error: Some(e.to_string()),
+                interrupted: interrupted(),
+            },
+        };
+        let text = match &outcome.report {
+            Some(r) => format!("outcome {}", r.outcome.name()),
+            None => format!("error: {}", outcome.error.as_deref().unwrap_or("")),
+        };
+        let level = if outcome.report.is_some() {
+            LogLevel::Info
+        } else {
+            LogLevel::Error
+        };
+        self.recorder.log(level, &text, outcome.t_s);
+        self.recorder.outcome(&outcome);
+        let stats = self.recorder.finish().map_err(log_error)?;
+        if stats.dropped_messages > 0 {
+            eprintln!(
+                "warning: {}: {} log messages were dropped (the writer fell behind)",
+                self.path.display(),
+                stats.dropped_messages
+            );
+        }
+        Ok(self.path)
+    }
+}
+
+fn deligrasp_log_version() -> &'static str {
+    // The workspace shares one version.
+    env!("CARGO_PKG_VERSION")
+}

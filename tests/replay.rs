@@ -1,0 +1,227 @@
+//! Run logs end to end: every grasp writes an MCAP file that replay summarises, plots and
+//! verifies; tampered, truncated and corrupt files are reported, never a panic; a killed
+//! run keeps its data.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::time::Duration;
+
+use deligrasp_log::mcap;
+use deligrasp_log::messages::SampleMessage;
+use deligrasp_log::Run;
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_deligrasp"))
+}
+
+fn record(dir: &Path, args: &[&str]) -> PathBuf {
+    let path = dir.join("run.mcap");
+    let out = bin()
+        .arg("grasp")
+        .args(args)
+        .arg("--log")
+        .arg(&path)
+        .output()
+        .unwrap();
+    assert!(
+        matches!(out.status.code(), Some(0 | 2)),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        stdout.contains(&format!("log     {}", path.display())),
+        "{stdout}"
+    );
+    path
+}
+
+fn replay(args: &[&str], file: &Path) -> Output {
+    bin().arg("replay").arg(file).args(args).output().unwrap()
+}
+
+fn text(o: &Output) -> String {
+    format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
+}
+
+#[test]
+fn every_run_writes_a_log_into_the_log_dir() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = bin()
+        .args(["grasp", "raspberry", "--json", "--log-dir"])
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let path = PathBuf::from(doc["log_path"].as_str().unwrap());
+    assert!(path.starts_with(dir.path()));
+    let name = path.file_name().unwrap().to_str().unwrap();
+    assert!(name.ends_with("Z_raspberry.mcap"), "{name}");
+    let run = Run::read_file(&path).unwrap();
+    assert!(!run.truncated);
+    assert_eq!(run.metadata.unwrap().seed, Some(0));
+    assert!(run.plan.is_some() && run.outcome.is_some());
+    let out = bin()
+        .args(["grasp", "raspberry", "--no-log", "--json"])
+        .output()
+        .unwrap();
+    let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(doc["log_path"].is_null());
+}
+
+#[test]
+fn replay_summarises_plots_and_verifies() {
+    let dir = tempfile::tempdir().unwrap();
+    for args in [
+        &["raspberry"][..],
+        &["avocado", "--verb", "check ripeness", "--seed", "3"],
+        &["raspberry", "--strategy", "in_motion_0_5n"],
+        &["cup of water", "--strategy", "dg_direct"],
+    ] {
+        let path = record(dir.path(), args);
+        let svg = dir.path().join("plot.svg");
+        let png = dir.path().join("plot.png");
+        let out = replay(&["--verify", "--plot", svg.to_str().unwrap()], &path);
+        let t = text(&out);
+        assert_eq!(out.status.code(), Some(0), "{args:?}: {t}");
+        assert!(t.contains("verify  recorded samples: same"), "{t}");
+        assert!(t.contains("verify  re-simulation: same"), "{t}");
+        assert!(t.contains("outcome "), "{t}");
+        assert!(std::fs::read_to_string(&svg).unwrap().contains("<svg"));
+        let out = replay(&["--json", "--plot", png.to_str().unwrap()], &path);
+        let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert!(
+            doc["measured_k_n_per_m"].is_number() || doc["plan"]["params"]["feasible"] == false
+        );
+        assert!(std::fs::read(&png).unwrap().starts_with(b"\x89PNG"));
+    }
+}
+
+/// Copies `from` to `to` with the MCAP writer, adding 1 N to the `n`th sample taken
+/// while closing (every one for `usize::MAX`).
+fn tamper(from: &Path, to: &Path, n: usize) {
+    let bytes = std::fs::read(from).unwrap();
+    let mut writer = mcap::WriteOptions::new()
+        .create(std::io::BufWriter::new(std::fs::File::create(to).unwrap()))
+        .unwrap();
+    let mut seen = 0;
+    for message in mcap::MessageStream::new(&bytes).unwrap() {
+        let mut message = message.unwrap();
+        if message.channel.topic == deligrasp_log::messages::topics::SAMPLE {
+            let mut s: SampleMessage = deligrasp_log::json::from_slice(&message.data).unwrap();
+            if s.phase == deligrasp_core::controller::Phase::Close {
+                if n == usize::MAX || seen == n {
+                    s.contact_force_n += 1.0;
+                    message.data = deligrasp_log::json::to_vec(&s).unwrap().into();
+                }
+                seen += 1;
+            }
+        }
+        writer.write(&message).unwrap();
+    }
+    for index in mcap::read::LinearReader::new(&bytes).unwrap() {
+        if let Ok(mcap::records::Record::Metadata(m)) = index {
+            writer.write_metadata(&m).unwrap();
+        }
+    }
+    writer.finish().unwrap();
+}
+
+#[test]
+fn verify_fails_on_a_tampered_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = record(dir.path(), &["raspberry"]);
+    let copy = dir.path().join("tampered.mcap");
+    // A force that high while closing ends the closing early.
+    tamper(&path, &copy, usize::MAX);
+    let out = replay(&["--verify"], &copy);
+    let t = text(&out);
+    assert_eq!(out.status.code(), Some(1), "{t}");
+    assert!(
+        t.contains("verify  recorded samples: DIFFERENT: command"),
+        "{t}"
+    );
+    assert!(t.contains("verify  re-simulation: DIFFERENT"), "{t}");
+}
+
+#[test]
+fn truncated_and_corrupt_files_are_reported() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = record(dir.path(), &["raspberry", "--hold-s", "3"]);
+    let bytes = std::fs::read(&path).unwrap();
+    let cut = dir.path().join("cut.mcap");
+    for len in [
+        0,
+        5,
+        8,
+        40,
+        bytes.len() / 3,
+        bytes.len() / 2,
+        bytes.len() - 1,
+    ] {
+        std::fs::write(&cut, &bytes[..len]).unwrap();
+        let out = replay(&[], &cut);
+        let t = text(&out);
+        assert!(out.status.code().is_some(), "signal at {len}: {t}");
+        assert!(!t.contains("panicked"), "{len}: {t}");
+        if len < 8 {
+            assert_eq!(out.status.code(), Some(1));
+            assert!(t.contains("cut.mcap"), "{t}");
+        } else {
+            assert_eq!(out.status.code(), Some(0), "{len}: {t}");
+            assert!(t.contains("TRUNCATED"), "{len}: {t}");
+        }
+    }
+    // Flip bytes anywhere: an error naming the file, or a (truncated) read; no panic.
+    let bad = dir.path().join("bad.mcap");
+    for i in (8..bytes.len()).step_by(bytes.len() / 25) {
+        let mut b = bytes.clone();
+        b[i] ^= 0x5a;
+        std::fs::write(&bad, &b).unwrap();
+        let run = Run::read_file(&bad);
+        if let Err(e) = &run {
+            assert!(e.to_string().contains("bad.mcap"), "{e}");
+        }
+        let out = replay(&["--verify"], &bad);
+        assert!(
+            out.status.code().is_some() && !text(&out).contains("panicked"),
+            "{i}"
+        );
+    }
+    std::fs::write(&bad, b"not an mcap file at all").unwrap();
+    let out = replay(&[], &bad);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(
+        text(&out).contains("bad.mcap: corrupt MCAP log"),
+        "{}",
+        text(&out)
+    );
+}
+
+#[test]
+fn a_killed_run_keeps_its_data() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("killed.mcap");
+    let mut child = bin()
+        .args(["grasp", "raspberry", "--realtime", "--hold-s", "6", "--log"])
+        .arg(&path)
+        .stdout(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_secs(3));
+    child.kill().unwrap(); // SIGKILL
+    child.wait().unwrap();
+    let run = Run::read_file(&path).unwrap();
+    assert!(run.truncated, "{:?}", run.warnings);
+    assert!(run.outcome.is_none());
+    let last = run.last_sample_t_s();
+    assert!(last >= 1.5, "only {last} s of samples survived");
+    assert!(run.samples.windows(2).all(|w| w[0].t_s <= w[1].t_s));
+    let out = replay(&[], &path);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out));
+    assert!(text(&out).contains("TRUNCATED"));
+}
