@@ -256,3 +256,44 @@ fn stream_serving_handles_split_and_garbled_input() {
     );
     assert!(input.is_empty());
 }
+
+mod fuzz {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(
+            std::env::var("PROPTEST_CASES").ok().and_then(|c| c.parse().ok()).unwrap_or(2000)
+        ))]
+
+        /// Whatever a client sends, the emulation answers or ignores it, never panics,
+        /// and consumes its input.
+        #[test]
+        fn arbitrary_streams_never_panic(chunks in proptest::collection::vec(proptest::collection::vec(any::<u8>(), 0..40), 0..8)) {
+            let sim = SimGripper::new(SimObject::new("box", 40.0, 50.0, 1000.0, 0.5), SimConfig::default(), 3);
+            let mut vm = VirtualMagpie::new(sim, &Calibration::default());
+            let mut input = Vec::new();
+            for chunk in chunks {
+                input.extend(chunk);
+                let _ = vm.serve_stream(&mut input);
+                prop_assert!(input.len() <= 300);
+            }
+        }
+
+        /// Valid instructions with arbitrary parameters never panic the servos.
+        #[test]
+        fn arbitrary_instructions_never_panic(id in prop_oneof![Just(1u8), Just(2u8), Just(0xFE)], address in any::<u8>(), data in proptest::collection::vec(any::<u8>(), 1..20)) {
+            let sim = SimGripper::new(SimObject::new("box", 40.0, 50.0, 1000.0, 0.5), SimConfig::default(), 3);
+            let mut vm = VirtualMagpie::new(sim, &Calibration::default());
+            let mut buf = [0u8; 64];
+            for n in [
+                protocol1::write(&mut buf, id, address, &data).ok(),
+                protocol1::reg_write(&mut buf, id, address, &data).ok(),
+                protocol1::action(&mut buf, id).ok(),
+                protocol1::read(&mut buf, if id == 0xFE { 1 } else { id }, address, data.len() as u8).ok(),
+            ].into_iter().flatten() {
+                let _ = vm.handle_packet(&buf[..n]);
+            }
+        }
+    }
+}

@@ -1,0 +1,77 @@
+//! `deligrasp sim-bus`: the simulated MAGPIE on a pseudo-terminal.
+
+use std::path::PathBuf;
+
+use clap::Args;
+use deligrasp_core::catalog;
+use deligrasp_core::magpie::virtual_bus::VirtualMagpie;
+use deligrasp_core::sim::SimGripper;
+
+use crate::config::Config;
+use crate::sim_bus::PtyServer;
+use crate::Error;
+
+/// Arguments of `deligrasp sim-bus`.
+#[derive(Debug, Args)]
+#[command(after_help = "\
+Prints the pty's path on the first line of stdout, then serves until Ctrl-C. Point any
+Dynamixel client at it, e.g. in another terminal:
+
+  deligrasp sim-bus --pty --link /tmp/magpie --object raspberry
+  deligrasp grasp raspberry --gripper magpie --port /tmp/magpie
+
+The two AX-12A servos (IDs from the calibration, 1 and 2 by default) answer Protocol 1.0
+at any baud rate; their positions and loads are the simulator's, in real time.")]
+pub struct SimBusArgs {
+    /// Serve on a pseudo-terminal (the only transport so far).
+    #[arg(long, required = true)]
+    pub pty: bool,
+
+    /// Also make this path a symlink to the pty.
+    #[arg(long, value_name = "PATH")]
+    pub link: Option<PathBuf>,
+
+    /// Which catalog object sits between the fingers.
+    #[arg(long, value_name = "NAME", default_value = "raspberry")]
+    pub object: String,
+
+    /// Calibration file (TOML) for the servo IDs and linkage.
+    #[arg(long, value_name = "FILE")]
+    pub calibration: Option<PathBuf>,
+
+    /// Seed of the simulator's sensor noise.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+}
+
+/// Serves until Ctrl-C.
+pub fn run(args: &SimBusArgs, config_path: Option<&std::path::Path>) -> Result<u8, Error> {
+    let (config, _) = Config::discover(config_path)?;
+    let object = catalog::find(&args.object).ok_or_else(|| Error::UnknownObject {
+        description: args.object.clone(),
+        known: catalog::all()
+            .iter()
+            .map(|o| o.description().to_string())
+            .collect::<Vec<_>>()
+            .join(", "),
+    })?;
+    let calibration = super::grasp::load_calibration(args.calibration.as_deref())?;
+    let sim = SimGripper::new(object.sim_object(), config.sim, args.seed);
+    let mut magpie = VirtualMagpie::new(sim, &calibration);
+    let mut server = PtyServer::open(args.link.as_deref())?;
+    println!("{}", server.path().display());
+    eprintln!(
+        "sim-bus: a simulated MAGPIE (motors {} and {}) holding {} on {} (device {}); Ctrl-C to stop",
+        calibration.ids[0],
+        calibration.ids[1],
+        object.name,
+        server.path().display(),
+        server.device().display()
+    );
+    use std::io::Write;
+    std::io::stdout().flush()?;
+    let stop = crate::interrupt::flag();
+    let answered = server.serve(&mut magpie, &stop)?;
+    eprintln!("sim-bus: stopped after {answered} replies");
+    Ok(super::EXIT_OK)
+}

@@ -1,0 +1,110 @@
+//! The simulated MAGPIE served on a pseudo-terminal: any Dynamixel client (this driver,
+//! the ROBOTIS SDK) opens the printed path like a USB adapter and talks Protocol 1.0 to
+//! two emulated AX-12A servos whose physics is the simulator's, in real time.
+
+use std::io::{Read, Write};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+use deligrasp_core::magpie::virtual_bus::VirtualMagpie;
+use serialport::{SerialPort, TTYPort};
+
+use crate::Error;
+
+/// How long one read of the pty waits for bytes before the physics is advanced anyway.
+const POLL: Duration = Duration::from_millis(2);
+
+/// A pseudo-terminal pair with the emulation behind its master side.
+pub struct PtyServer {
+    master: TTYPort,
+    // Kept open so the pty does not hang up between clients.
+    _slave: TTYPort,
+    path: PathBuf,
+    link: Option<PathBuf>,
+}
+
+impl PtyServer {
+    /// Opens a pty pair; `link`, if given, is made a symlink to the slave's path.
+    pub fn open(link: Option<&Path>) -> Result<Self, Error> {
+        let (mut master, slave) = TTYPort::pair()
+            .map_err(|e| std::io::Error::other(format!("cannot open a pseudo-terminal pair: {e}")))?;
+        master
+            .set_timeout(POLL)
+            .map_err(|e| std::io::Error::other(e.to_string()))?;
+        let path = slave
+            .name()
+            .map(PathBuf::from)
+            .ok_or_else(|| std::io::Error::other("the pty has no name"))?;
+        let link = match link {
+            Some(link) => {
+                if link.symlink_metadata().is_ok() {
+                    std::fs::remove_file(link)?;
+                }
+                std::os::unix::fs::symlink(&path, link)?;
+                Some(link.to_path_buf())
+            }
+            None => None,
+        };
+        Ok(Self {
+            master,
+            _slave: slave,
+            path,
+            link,
+        })
+    }
+
+    /// The path clients open (the symlink if one was asked for).
+    pub fn path(&self) -> &Path {
+        self.link.as_deref().unwrap_or(&self.path)
+    }
+
+    /// The pty slave's own path (`/dev/pts/N`).
+    pub fn device(&self) -> &Path {
+        &self.path
+    }
+
+    /// Serves until `stop` is set: advances the physics with wall-clock time and answers
+    /// every complete instruction packet. Returns the number of packets answered.
+    pub fn serve(&mut self, magpie: &mut VirtualMagpie, stop: &AtomicBool) -> Result<u64, Error> {
+        use deligrasp_core::Gripper;
+        let start = Instant::now();
+        let offset_s = magpie.sim().now_s();
+        let mut input = Vec::with_capacity(256);
+        let mut buf = [0u8; 256];
+        let mut answered = 0u64;
+        while !stop.load(Ordering::SeqCst) {
+            let n = match self.master.read(&mut buf) {
+                Ok(n) => n,
+                Err(e) if matches!(e.kind(), std::io::ErrorKind::TimedOut | std::io::ErrorKind::WouldBlock | std::io::ErrorKind::Interrupted) => 0,
+                // EIO: no client has the slave open at the moment; keep serving.
+                Err(e) if e.raw_os_error() == Some(5) => {
+                    std::thread::sleep(POLL);
+                    0
+                }
+                Err(e) => return Err(e.into()),
+            };
+            let due_s = offset_s + start.elapsed().as_secs_f64();
+            let now_s = magpie.sim().now_s();
+            magpie.sim_mut().advance(due_s - now_s);
+            if n == 0 {
+                continue;
+            }
+            input.extend_from_slice(buf.get(..n).unwrap_or_default());
+            let reply = magpie.serve_stream(&mut input);
+            if !reply.is_empty() {
+                self.master.write_all(&reply)?;
+                answered += 1;
+            }
+        }
+        Ok(answered)
+    }
+}
+
+impl Drop for PtyServer {
+    fn drop(&mut self) {
+        if let Some(link) = &self.link {
+            let _ = std::fs::remove_file(link);
+        }
+    }
+}

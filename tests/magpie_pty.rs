@@ -1,0 +1,122 @@
+//! The real serial path end to end: `deligrasp sim-bus --pty` serves a simulated MAGPIE
+//! on a pseudo-terminal, and `deligrasp grasp --port` drives it through `serialport`.
+
+#![cfg(unix)]
+
+use std::io::{BufRead, BufReader};
+use std::path::Path;
+use std::process::{Child, Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+const BIN: &str = env!("CARGO_BIN_EXE_deligrasp");
+
+/// A running `sim-bus`, killed on drop.
+struct SimBus {
+    child: Child,
+    path: String,
+}
+
+impl SimBus {
+    fn start(dir: &Path, object: &str) -> Self {
+        let link = dir.join("magpie");
+        let mut child = Command::new(BIN)
+            .args(["sim-bus", "--pty", "--object", object, "--link"])
+            .arg(&link)
+            .current_dir(dir)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::null())
+            .spawn()
+            .expect("sim-bus starts");
+        let stdout = child.stdout.take().expect("piped stdout");
+        let mut first = String::new();
+        BufReader::new(stdout).read_line(&mut first).expect("sim-bus prints its path");
+        let path = first.trim().to_string();
+        assert_eq!(Path::new(&path), link, "sim-bus prints the link it made");
+        Self { child, path }
+    }
+}
+
+impl Drop for SimBus {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+fn grasp(dir: &Path, args: &[&str]) -> Output {
+    Command::new(BIN).arg("grasp").args(args).current_dir(dir).output().expect("grasp runs")
+}
+
+#[test]
+fn the_raspberry_is_held_through_the_serial_path() {
+    let dir = tempfile::tempdir().unwrap();
+    let bus = SimBus::start(dir.path(), "raspberry");
+    let o = grasp(dir.path(), &["raspberry", "--port", &bus.path]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(o.status.code(), Some(0), "{out}{}", String::from_utf8_lossy(&o.stderr));
+    assert!(out.contains("HELD"), "{out}");
+    assert!(out.contains(&format!("magpie:{}", bus.path)), "{out}");
+    assert!(out.contains("0 timed out"), "{out}");
+    // The stiffness measured through the real byte protocol is the simulated berry's.
+    let doc = grasp(dir.path(), &["raspberry", "--port", &bus.path, "--json"]);
+    let doc: serde_json::Value = serde_json::from_slice(&doc.stdout).unwrap();
+    let k = doc["report"]["stiffness"]["k_n_per_m"].as_f64().unwrap();
+    assert!((k - 60.96).abs() < 20.0, "measured k {k}");
+}
+
+#[test]
+fn scan_finds_both_ax12a() {
+    let dir = tempfile::tempdir().unwrap();
+    let bus = SimBus::start(dir.path(), "mandarin");
+    let o = Command::new(BIN)
+        .args(["scan", "--port", &bus.path, "--ids", "0-10"])
+        .output()
+        .unwrap();
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(o.status.code(), Some(0), "{out}");
+    let rows: Vec<&str> = out.lines().filter(|l| l.contains("AX-12A")).collect();
+    assert_eq!(rows.len(), 2, "{out}");
+    assert!(rows[0].trim_start().starts_with('1') && rows[1].trim_start().starts_with('2'));
+}
+
+#[test]
+fn an_unplugged_gripper_is_a_clear_error_within_a_second() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut bus = SimBus::start(dir.path(), "mandarin");
+    let mut child = Command::new(BIN)
+        .args(["grasp", "mandarin", "--hold-s", "10", "--port", &bus.path])
+        .current_dir(dir.path())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(1500));
+    bus.child.kill().unwrap();
+    bus.child.wait().unwrap();
+    let unplugged = Instant::now();
+    let status = loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            break status;
+        }
+        assert!(unplugged.elapsed() < Duration::from_secs(5), "grasp hangs after unplugging");
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    let waited = unplugged.elapsed();
+    let mut err = String::new();
+    std::io::Read::read_to_string(&mut child.stderr.take().unwrap(), &mut err).unwrap();
+    assert_eq!(status.code(), Some(1), "{err}");
+    assert!(waited < Duration::from_secs(1), "took {waited:?}: {err}");
+    assert!(err.contains("magpie") || err.contains("motor"), "{err}");
+}
+
+#[test]
+fn a_missing_port_is_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = grasp(dir.path(), &["raspberry", "--port", "/dev/ttyDOESNOTEXIST"]);
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("/dev/ttyDOESNOTEXIST") && err.contains("plugged in"), "{err}");
+    let o = grasp(dir.path(), &["raspberry", "--gripper", "magpie"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--port"));
+}
