@@ -204,6 +204,7 @@ fn closing_to(threshold_n: f64, step_mm: f64, width_mm: f64, limits: &GripperLim
         target_force_n: threshold_n,
         strictly_above: false,
         limits: *limits,
+        measured_k_step: None,
     }
 }
 

@@ -36,6 +36,11 @@ pub struct CatalogObject {
     pub grip_length_mm: f64,
     /// Share of the carried weight the load sensing sees.
     pub load_coupling: f64,
+    /// Compression over which the object doubles its stiffness, mm (infinite: linear).
+    pub stiffening_mm: f64,
+    /// How round the object is across the grasp (0: flat sides, 1: a sphere or cylinder):
+    /// an off-centre grasp of a round object meets a narrower chord.
+    pub roundness: f64,
 }
 
 impl CatalogObject {
@@ -51,6 +56,7 @@ impl CatalogObject {
             taper: self.taper,
             grip_length_mm: self.grip_length_mm,
             load_coupling: self.load_coupling,
+            stiffening_mm: self.stiffening_mm,
         }
     }
 
@@ -140,6 +146,8 @@ fn parse(csv: &str) -> Result<Vec<CatalogObject>, String> {
             taper: num("taper")?,
             grip_length_mm: num("grip_length_mm")?,
             load_coupling: num("load_coupling")?,
+            stiffening_mm: num("stiffening_mm")?,
+            roundness: num("roundness")?,
         });
     }
     Ok(objects)

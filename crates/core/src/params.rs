@@ -181,6 +181,11 @@ pub struct GraspParams {
     pub dx_mm: f64,
     /// Force-limit increment per iteration, N.
     pub df_n: f64,
+    /// The damping constant `c` the force step was derived with (kept so a controller
+    /// can re-derive `dF` from a measured `k`).
+    pub damping: f64,
+    /// The smallest force step, N.
+    pub min_force_step_n: f64,
     /// Lift and hold (`true`) or check and open again (`false`).
     pub complete_grasp: bool,
     /// The gripper limits the plan was clamped to.
@@ -312,6 +317,8 @@ impl GraspParams {
             target_force_n,
             dx_mm,
             df_n,
+            damping: constants.damping,
+            min_force_step_n: constants.min_force_step_n,
             complete_grasp,
             limits: *limits,
             feasible,

@@ -30,6 +30,10 @@ pub struct ControllerConfig {
     pub time_limit_s: f64,
     /// Longest to wait for the fingers to stop after one command, s.
     pub settle_timeout_s: f64,
+    /// Shortest wait after a command before still fingers count as settled, s.
+    pub min_settle_s: f64,
+    /// Shortest time between two sensor polls while settling, s.
+    pub poll_period_s: f64,
     /// Contact force that counts as touching the object, N.
     pub contact_threshold_n: f64,
     /// How long to hold the object after the lift, s.
@@ -49,6 +53,12 @@ pub struct ControllerConfig {
     pub max_slip_responses: u32,
     /// Slide (in simulation) beyond which a held object counts as slipped, mm.
     pub slip_tolerance_mm: f64,
+    /// Refuse plans whose required force exceeds the gripper's maximum before anything
+    /// moves. Off, the controller tries anyway at the maximum force, as the paper did.
+    pub refuse_infeasible: bool,
+    /// Once two samples after contact are in, derive the force step from the measured
+    /// stiffness instead of the estimated one (`dF = max(floor, c k_measured dx)`).
+    pub measured_k_force_step: bool,
 }
 
 impl Default for ControllerConfig {
@@ -57,6 +67,8 @@ impl Default for ControllerConfig {
             max_steps: 1000,
             time_limit_s: 60.0,
             settle_timeout_s: 2.0,
+            min_settle_s: 0.01,
+            poll_period_s: 0.001,
             contact_threshold_n: 0.05,
             hold_s: 1.0,
             lift: LiftProfile::default(),
@@ -66,6 +78,8 @@ impl Default for ControllerConfig {
             respond_to_slip: true,
             max_slip_responses: 5,
             slip_tolerance_mm: 5.0,
+            refuse_infeasible: true,
+            measured_k_force_step: false,
         }
     }
 }
@@ -234,6 +248,8 @@ pub struct GraspReport {
     pub steps: Vec<StepRecord>,
     /// How many times slip was detected while holding.
     pub slip_events: u32,
+    /// Whether an arm lifted the object (a gripper without an arm holds in place).
+    pub lifted: bool,
     /// Where the time went.
     pub timings: Timings,
     /// What the simulator knows about the object (absent on hardware).
@@ -261,6 +277,7 @@ impl GraspReport {
             stiffness: None,
             steps: Vec::new(),
             slip_events: 0,
+            lifted: false,
             timings: Timings::default(),
             ground_truth: None,
         }
@@ -287,7 +304,7 @@ pub fn run_adaptive_observed<G: Gripper>(
     observer: &mut dyn Observer,
     strategy: &str,
 ) -> Result<GraspReport, GripperError> {
-    if !params.feasible {
+    if !params.feasible && config.refuse_infeasible {
         return Ok(GraspReport::infeasible(
             strategy,
             params.required_force_n,
@@ -303,6 +320,9 @@ pub fn run_adaptive_observed<G: Gripper>(
         target_force_n: params.target_force_n,
         strictly_above: true,
         limits: params.limits,
+        measured_k_step: config
+            .measured_k_force_step
+            .then_some((params.damping, params.min_force_step_n)),
     };
     let end = session.close(&closing)?;
     let response = if config.respond_to_slip {

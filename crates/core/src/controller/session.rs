@@ -78,6 +78,8 @@ pub(crate) struct Closing {
     /// Stop when the force is strictly above the target (Algorithm 1) rather than at it.
     pub strictly_above: bool,
     pub limits: GripperLimits,
+    /// `(damping, floor)`: re-derive the force step from the measured stiffness.
+    pub measured_k_step: Option<(f64, f64)>,
 }
 
 /// Where closing ended.
@@ -121,6 +123,7 @@ pub(crate) struct Session<'a, G: Gripper> {
     last_command: GripperCommand,
     last_state: Option<GripperState>,
     slip_events: u32,
+    lifted: bool,
 }
 
 impl<'a, G: Gripper> Session<'a, G> {
@@ -143,6 +146,7 @@ impl<'a, G: Gripper> Session<'a, G> {
             },
             last_state: None,
             slip_events: 0,
+            lifted: false,
         }
     }
 
@@ -172,13 +176,21 @@ impl<'a, G: Gripper> Session<'a, G> {
         command: GripperCommand,
     ) -> Result<GripperState, GripperError> {
         self.send(phase, command)?;
-        let deadline = self.gripper.now_s() + self.config.settle_timeout_s;
+        let sent_s = self.gripper.now_s();
+        let deadline = sent_s + self.config.settle_timeout_s;
         let mut still = 0;
         let mut state = self.read(phase)?;
         loop {
             still = if state.moving { 0 } else { still + 1 };
-            if still >= 2 || self.gripper.now_s() >= deadline {
+            let now_s = self.gripper.now_s();
+            // A servo reads as still for a moment after a command, before it starts:
+            // stillness counts only once the minimum settle time has passed.
+            if (still >= 2 && now_s - sent_s >= self.config.min_settle_s) || now_s >= deadline {
                 break;
+            }
+            let next_s = state.t_s.max(sent_s) + self.config.poll_period_s;
+            if next_s > now_s {
+                self.gripper.wait(next_s - now_s);
             }
             state = self.read(phase)?;
         }
@@ -216,6 +228,7 @@ impl<'a, G: Gripper> Session<'a, G> {
         let mut contact_at_mm: Option<f64> = None;
         let mut samples = Vec::new();
         let mut closing_steps = 0u32;
+        let mut df_n = c.df_n;
         let reached = |f: f64| {
             if c.strictly_above {
                 f > c.target_force_n
@@ -251,7 +264,14 @@ impl<'a, G: Gripper> Session<'a, G> {
                 break Some(AbortReason::MinAperture);
             }
             x = next_x;
-            force = (force + c.df_n).min(limits.max_force_n);
+            if let Some((damping, floor)) = c.measured_k_step {
+                if let Some(k) = stiffness::fit(&samples).map(|s| s.k_n_per_m) {
+                    if k > 0.0 {
+                        df_n = crate::physics::force_step_n(damping, k, c.dx_mm).max(floor);
+                    }
+                }
+            }
+            force = (force + df_n).min(limits.max_force_n);
             closing_steps += 1;
             state = self.settle(
                 Phase::Close,
@@ -284,6 +304,7 @@ impl<'a, G: Gripper> Session<'a, G> {
         let mut x = end.aperture_mm;
         let mut force = end.force_limit_n;
         let lifted = self.gripper.begin_lift(lift)?;
+        self.lifted = lifted;
         let duration_s = if lifted { lift.duration_s() } else { 0.0 } + hold_s;
         let period_s = 1.0 / self.config.sample_hz;
         let start_s = self.gripper.now_s();
@@ -433,6 +454,7 @@ impl<'a, G: Gripper> Session<'a, G> {
             stiffness: end.stiffness,
             steps: self.steps,
             slip_events: self.slip_events,
+            lifted: self.lifted,
             timings: Timings {
                 closing_s: self.closed_s - self.started_s,
                 hold_s: now_s - self.closed_s,

@@ -10,7 +10,7 @@
 //! time. A seeded RNG makes every run reproducible.
 
 mod object;
-mod timing;
+pub mod timing;
 
 pub use object::SimObject;
 pub use timing::BusTiming;
@@ -251,8 +251,8 @@ impl SimGripper {
     }
 
     fn contact_force_at(&self, aperture_mm: f64) -> f64 {
-        let compression_mm = (self.effective_width_mm() - aperture_mm).max(0.0);
-        self.object.spring_constant_n_per_m * compression_mm / 1000.0
+        self.object
+            .force_for_compression_n(self.effective_width_mm() - aperture_mm)
     }
 
     /// One physics tick.
@@ -277,10 +277,9 @@ impl SimGripper {
         };
         // The servos stall where the object pushes back with the force limit, and are
         // pushed open if the limit drops below the force already applied.
-        let k_n_per_mm = self.object.spring_constant_n_per_m / 1000.0;
         let width = self.effective_width_mm();
-        if width > 0.0 && k_n_per_mm > 0.0 {
-            let stall_mm = width - self.force_limit_n / k_n_per_mm;
+        if width > 0.0 {
+            let stall_mm = width - self.object.compression_for_force_mm(self.force_limit_n);
             next = next.max(stall_mm);
         }
         self.aperture_mm = next.clamp(0.0, self.config.mechanical_max_aperture_mm);

@@ -34,6 +34,15 @@ pub struct SimObject {
     /// Share of the carried weight that reaches the servos' load sensing through the
     /// finger's lever arm (0: none).
     pub load_coupling: f64,
+    /// Compression over which the object doubles its stiffness, mm (infinite: a linear
+    /// spring). Real produce and packaging stiffen as they are squeezed:
+    /// `F = k x (1 + x / stiffening_mm)`.
+    #[serde(default = "linear")]
+    pub stiffening_mm: f64,
+}
+
+fn linear() -> f64 {
+    f64::INFINITY
 }
 
 impl SimObject {
@@ -50,7 +59,40 @@ impl SimObject {
             taper: 0.0,
             grip_length_mm: 10.0,
             load_coupling: 0.0,
+            stiffening_mm: f64::INFINITY,
         }
+    }
+
+    /// Total contact force at a compression, N.
+    ///
+    /// ```
+    /// use deligrasp_core::sim::SimObject;
+    /// let mut o = SimObject::new("o", 40.0, 10.0, 1000.0, 0.5);
+    /// assert!((o.force_for_compression_n(2.0) - 2.0).abs() < 1e-12);
+    /// o.stiffening_mm = 2.0;
+    /// assert!((o.force_for_compression_n(2.0) - 4.0).abs() < 1e-12);
+    /// assert!((o.compression_for_force_mm(4.0) - 2.0).abs() < 1e-9);
+    /// ```
+    pub fn force_for_compression_n(&self, compression_mm: f64) -> f64 {
+        let x = compression_mm.max(0.0);
+        let stiffening = if self.stiffening_mm.is_finite() {
+            x / self.stiffening_mm
+        } else {
+            0.0
+        };
+        self.spring_constant_n_per_m / 1000.0 * x * (1.0 + stiffening)
+    }
+
+    /// The compression at which the object pushes back with `force_n`, mm.
+    pub fn compression_for_force_mm(&self, force_n: f64) -> f64 {
+        let k_n_per_mm = self.spring_constant_n_per_m / 1000.0;
+        let f = force_n.max(0.0);
+        if !self.stiffening_mm.is_finite() {
+            return f / k_n_per_mm;
+        }
+        // k (x + x² / s) = F, the positive root.
+        let s = self.stiffening_mm;
+        s / 2.0 * ((1.0 + 4.0 * f / (k_n_per_mm * s)).sqrt() - 1.0)
     }
 
     /// Rejects objects that cannot exist, naming the field.
@@ -90,6 +132,13 @@ impl SimObject {
             " mm",
         )?;
         check_range("load_coupling", self.load_coupling, 0.0, false, 1.0, "")?;
+        if self.stiffening_mm.is_nan() || self.stiffening_mm <= 0.0 {
+            return Err(InputError::new(
+                "stiffening_mm",
+                self.stiffening_mm,
+                "a positive compression in mm, or inf",
+            ));
+        }
         Ok(())
     }
 }
