@@ -1,0 +1,41 @@
+//! # deligrasp-perception
+//!
+//! From a depth camera to where and how wide to grasp: depth image + pinhole intrinsics
+//! (+ an optional object mask) to points in metres ([`points_from_depth`]); voxel
+//! downsampling and statistical outlier removal ([`voxel_downsample`],
+//! [`remove_statistical_outliers`]); the PCA frame of the object's points across the
+//! approach direction and its oriented bounding box, whose smaller in-plane extent is the
+//! width the fingers close across ([`grasp_from_points`] -> [`GraspTarget`]); and a
+//! synthetic depth view of a simulated object on a table ([`SyntheticScene`]) so the
+//! simulated pipeline perceives too.
+//!
+//! Units: metres for points and depths, millimetres for widths (`width_mm`), pixels for
+//! intrinsics. Bad input is a [`PerceptionError`] that names the array or field.
+//!
+//! ```
+//! use deligrasp_perception::{grasp_from_points, points_from_depth, DepthImage,
+//!     GraspOptions, Shape, SyntheticScene};
+//!
+//! // A 30 x 50 x 20 mm box on the table, turned 0.5 rad, seen from 25 cm above.
+//! let view = SyntheticScene::new(Shape::Box { size_m: [0.03, 0.05, 0.02] })
+//!     .with_yaw(0.5).render().unwrap();
+//! let image = DepthImage::new(&view.depth, view.width, view.height).unwrap();
+//! let points = points_from_depth(&image, &view.intrinsics, Some(&view.mask)).unwrap();
+//! let target = grasp_from_points(&points, &GraspOptions::default()).unwrap();
+//! assert!((target.width_mm - 30.0).abs() < 1.0);
+//! assert!(target.feasible);
+//! ```
+
+pub mod depth;
+pub mod error;
+pub mod filter;
+pub mod grasp;
+pub mod synthetic;
+
+pub use depth::{points_from_depth, DepthImage, Intrinsics};
+pub use error::PerceptionError;
+pub use filter::{remove_statistical_outliers, voxel_downsample};
+pub use grasp::{
+    grasp_from_points, grasp_from_xyz, pca_frame, GraspOptions, GraspTarget, PcaFrame, MIN_POINTS,
+};
+pub use synthetic::{perceive_simulated, Shape, SyntheticScene, SyntheticView};

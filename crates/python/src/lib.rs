@@ -1,0 +1,956 @@
+//! # deligrasp-python
+//!
+//! The extension module `deligrasp._native`: thin pyo3 bindings of the deligrasp runtime
+//! (plan, grasp, run logs) and of `deligrasp-perception`. The Python package
+//! `python/deligrasp` wraps these functions in typed, documented classes; use that, not
+//! this module. Build it with `pip install .` (maturin) from the repository root.
+//!
+//! Conventions: numpy input is read in place when it is a C-contiguous `float64` array
+//! (no copy); long calls release the GIL and check for Ctrl-C; errors become `ValueError`
+//! for bad input, `OSError` for files, and the `deligrasp.GripperError` family for
+//! hardware, with the CLI's messages. Structured results cross as JSON text, which the
+//! Python layer turns into dataclasses.
+
+use std::path::PathBuf;
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
+
+use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray2, PyUntypedArrayMethods};
+use pyo3::exceptions::{PyException, PyKeyboardInterrupt, PyOSError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use deligrasp::config::Config;
+use deligrasp::pipeline::{self, GraspRequest};
+use deligrasp::Error;
+use deligrasp_core::controller::{GraspReport, NoObserver, Observer};
+use deligrasp_core::gripper::{GroundTruth, LiftProfile};
+use deligrasp_core::sim::SimGripper as CoreSimGripper;
+use deligrasp_core::{Gripper, GripperCommand, GripperError as CoreGripperError, GripperState};
+use deligrasp_perception::{GraspOptions, GraspTarget, PerceptionError};
+
+pyo3::create_exception!(
+    deligrasp,
+    GripperError,
+    PyException,
+    "The gripper failed: no reply, a servo fault, a lost connection, a wrong model. The \
+     message is the CLI's, naming the motor or port."
+);
+pyo3::create_exception!(
+    deligrasp,
+    GripperTimeoutError,
+    GripperError,
+    "A motor did not answer in time."
+);
+pyo3::create_exception!(
+    deligrasp,
+    ServoFaultError,
+    GripperError,
+    "A servo reported an error (overload, overheating, voltage, angle limit)."
+);
+pyo3::create_exception!(
+    deligrasp,
+    GripperConnectionError,
+    GripperError,
+    "The serial port could not be opened or was lost."
+);
+pyo3::create_exception!(
+    deligrasp,
+    WrongModelError,
+    GripperError,
+    "A motor answered with an unexpected model number."
+);
+
+fn gripper_err(e: &CoreGripperError, message: String) -> PyErr {
+    match e {
+        CoreGripperError::Timeout { .. } => GripperTimeoutError::new_err(message),
+        CoreGripperError::Servo { .. } => ServoFaultError::new_err(message),
+        CoreGripperError::Connection { .. } => GripperConnectionError::new_err(message),
+        CoreGripperError::WrongModel { .. } => WrongModelError::new_err(message),
+        CoreGripperError::Interrupted => PyKeyboardInterrupt::new_err(message),
+        CoreGripperError::InvalidCommand(_) => GripperError::new_err(message),
+    }
+}
+
+/// The runtime's error as the Python exception with the CLI's message.
+fn to_py(e: Error) -> PyErr {
+    let message = e.to_string();
+    match &e {
+        Error::Gripper(g) => gripper_err(g, message),
+        Error::Unsafe { safe_state, .. } => gripper_err(safe_state, message),
+        Error::Io(_) => PyOSError::new_err(message),
+        _ => PyValueError::new_err(message),
+    }
+}
+
+fn perception_err(e: PerceptionError) -> PyErr {
+    PyValueError::new_err(e.to_string())
+}
+
+fn json_err(e: serde_json::Error) -> PyErr {
+    PyValueError::new_err(format!("internal JSON: {e}"))
+}
+
+/// Points `(N, 3)` float64 as a flat slice, read in place (the caller made it
+/// C-contiguous float64; numpy's wrapper did the dtype check).
+fn xyz<'a>(points: &'a PyReadonlyArray2<'_, f64>) -> PyResult<&'a [f64]> {
+    let shape = points.shape();
+    if shape[1] != 3 {
+        return Err(PyValueError::new_err(format!(
+            "points: expected an (N, 3) array of x, y, z in metres, got shape ({}, {})",
+            shape[0], shape[1]
+        )));
+    }
+    points.as_slice().map_err(|_| {
+        PyValueError::new_err("points: the array must be C-contiguous (use np.ascontiguousarray)")
+    })
+}
+
+fn options(
+    approach: (f64, f64, f64),
+    max_aperture_mm: Option<f64>,
+    voxel_size_m: Option<f64>,
+    outlier_neighbors: usize,
+    outlier_std_ratio: f64,
+) -> GraspOptions {
+    let d = GraspOptions::default();
+    GraspOptions {
+        approach: [approach.0, approach.1, approach.2],
+        max_aperture_mm: max_aperture_mm.unwrap_or(d.max_aperture_mm),
+        voxel_size_m,
+        outlier_neighbors,
+        outlier_std_ratio,
+    }
+}
+
+/// grasp_from_points(points, approach=(0, 0, 1), max_aperture_mm=None, voxel_size_m=None,
+/// outlier_neighbors=0, outlier_std_ratio=2.0) -> str
+///
+/// The grasp target of an (N, 3) float64 C-contiguous array of points (metres) as JSON.
+/// Reads the array in place and releases the GIL while computing.
+#[pyfunction]
+#[pyo3(signature = (points, approach=(0.0, 0.0, 1.0), max_aperture_mm=None, voxel_size_m=None, outlier_neighbors=0, outlier_std_ratio=2.0))]
+fn grasp_from_points(
+    py: Python<'_>,
+    points: PyReadonlyArray2<'_, f64>,
+    approach: (f64, f64, f64),
+    max_aperture_mm: Option<f64>,
+    voxel_size_m: Option<f64>,
+    outlier_neighbors: usize,
+    outlier_std_ratio: f64,
+) -> PyResult<String> {
+    let flat = xyz(&points)?;
+    let o = options(
+        approach,
+        max_aperture_mm,
+        voxel_size_m,
+        outlier_neighbors,
+        outlier_std_ratio,
+    );
+    let target = py
+        .detach(|| deligrasp_perception::grasp_from_xyz(flat, &o))
+        .map_err(perception_err)?;
+    serde_json::to_string(&target).map_err(json_err)
+}
+
+/// points_from_depth(depth, fx, fy, cx, cy, mask=None) -> ndarray (N, 3)
+///
+/// Pixels with a depth reading (> 0, metres) selected by the optional boolean mask, as
+/// camera-frame points in metres. Reads the arrays in place.
+#[pyfunction]
+#[pyo3(signature = (depth, fx, fy, cx, cy, mask=None))]
+fn points_from_depth<'py>(
+    py: Python<'py>,
+    depth: PyReadonlyArray2<'py, f64>,
+    fx: f64,
+    fy: f64,
+    cx: f64,
+    cy: f64,
+    mask: Option<PyReadonlyArray2<'py, bool>>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let (h, w) = (depth.shape()[0], depth.shape()[1]);
+    let data = depth
+        .as_slice()
+        .map_err(|_| PyValueError::new_err("depth: the array must be C-contiguous"))?;
+    let mask_slice = match &mask {
+        Some(m) => {
+            let s = m.shape();
+            if (s[0], s[1]) != (h, w) {
+                return Err(PyValueError::new_err(format!(
+                    "mask: expected shape ({h}, {w}) like depth, got ({}, {})",
+                    s[0], s[1]
+                )));
+            }
+            Some(
+                m.as_slice()
+                    .map_err(|_| PyValueError::new_err("mask: the array must be C-contiguous"))?,
+            )
+        }
+        None => None,
+    };
+    let k = deligrasp_perception::Intrinsics::new(fx, fy, cx, cy);
+    let points = py
+        .detach(|| {
+            let image = deligrasp_perception::DepthImage::new(data, w, h)?;
+            deligrasp_perception::points_from_depth(&image, &k, mask_slice)
+        })
+        .map_err(perception_err)?;
+    let n = points.len();
+    let flat: Vec<f64> = points.into_iter().flatten().collect();
+    Ok(PyArray1::from_vec(py, flat).reshape([n, 3])?.into_any())
+}
+
+/// A rendered depth view: (depth image, mask, intrinsics fx, fy, cx, cy).
+type RenderedView<'py> = (Bound<'py, PyAny>, Bound<'py, PyAny>, (f64, f64, f64, f64));
+
+/// synthetic_view(shape_json, yaw_rad=0.0, offset_m=(0, 0), camera_height_m=0.25,
+/// width=640, height=480, fx=600, fy=600, cx=None, cy=None) -> (depth, mask, intrinsics)
+///
+/// A ray-cast depth image (metres) of a box, cylinder or sphere on a table seen from
+/// straight above, with the object's mask.
+#[pyfunction]
+#[pyo3(signature = (shape_json, yaw_rad=0.0, offset_m=(0.0, 0.0), camera_height_m=0.25, width=640, height=480, fx=600.0, fy=600.0, cx=None, cy=None))]
+#[allow(clippy::too_many_arguments)]
+fn synthetic_view<'py>(
+    py: Python<'py>,
+    shape_json: &str,
+    yaw_rad: f64,
+    offset_m: (f64, f64),
+    camera_height_m: f64,
+    width: usize,
+    height: usize,
+    fx: f64,
+    fy: f64,
+    cx: Option<f64>,
+    cy: Option<f64>,
+) -> PyResult<RenderedView<'py>> {
+    let shape: deligrasp_perception::Shape = serde_json::from_str(shape_json)
+        .map_err(|e| PyValueError::new_err(format!("shape: {e}")))?;
+    let k = deligrasp_perception::Intrinsics::new(
+        fx,
+        fy,
+        cx.unwrap_or((width as f64 - 1.0) / 2.0),
+        cy.unwrap_or((height as f64 - 1.0) / 2.0),
+    );
+    let scene = deligrasp_perception::SyntheticScene {
+        shape,
+        yaw_rad,
+        offset_m: [offset_m.0, offset_m.1],
+        camera_height_m,
+        intrinsics: k,
+        width,
+        height,
+    };
+    let view = py.detach(|| scene.render()).map_err(perception_err)?;
+    let depth = PyArray1::from_vec(py, view.depth).reshape([height, width])?;
+    let mask = PyArray1::from_vec(py, view.mask).reshape([height, width])?;
+    Ok((depth.into_any(), mask.into_any(), (k.fx, k.fy, k.cx, k.cy)))
+}
+
+/// The flat JSON of a plan: the same fields as `deligrasp plan --json`.
+fn flat_plan_json(
+    plan: &deligrasp_planner::GraspPlan,
+    answer: &deligrasp_planner::Answer,
+    description: &str,
+    verb: &str,
+) -> serde_json::Value {
+    serde_json::json!({
+        "ok": true,
+        "description": description,
+        "verb": verb,
+        "variant": plan.variant.name(),
+        "source": answer.source.name(),
+        "model": answer.model,
+        "grasp_description": plan.grasp_description,
+        "complete_grasp": plan.complete_grasp,
+        "weight": plan.weight,
+        "compliance": plan.compliance,
+        "mass_g": plan.mass_g,
+        "friction_coefficient": plan.friction_coefficient,
+        "spring_constant_n_per_m": plan.spring_constant_n_per_m,
+        "goal_aperture_mm": plan.goal_aperture_mm,
+        "start_aperture_mm": plan.params.start_aperture_mm,
+        "slip_closure_mm": plan.slip_closure_mm,
+        "slip_force_increase_n": plan.slip_force_increase_n,
+        "llm_slip_force_increase_n": plan.llm_slip_force_increase_n,
+        "min_force_n": plan.min_force_n,
+        "required_force_n": plan.params.required_force_n,
+        "target_force_n": plan.target_force_n,
+        "force_deviation": plan.force_deviation,
+        "feasible": plan.feasible,
+        "clamps": plan.params.clamps,
+        "samples_requested": answer.samples_requested,
+        "samples_valid": answer.samples_valid,
+        "repairs": answer.repairs,
+        "agreement": answer.agreement,
+        "llm_ms": answer.llm_ms,
+        "warnings": plan.warnings,
+    })
+}
+
+/// plan(description, verb="pick", width_mm=None, response_text=None, variant=None,
+/// format=None, config=None, llm_base_url=None, model=None, samples=None,
+/// no_cache=False, refresh=False) -> str
+///
+/// Plans like `deligrasp plan --json` and returns the same flat JSON object.
+#[pyfunction]
+#[pyo3(signature = (description, verb="pick", width_mm=None, response_text=None, variant=None, format=None, config=None, llm_base_url=None, model=None, samples=None, no_cache=false, refresh=false))]
+#[allow(clippy::too_many_arguments)]
+fn plan(
+    py: Python<'_>,
+    description: &str,
+    verb: &str,
+    width_mm: Option<f64>,
+    response_text: Option<String>,
+    variant: Option<&str>,
+    format: Option<&str>,
+    config: Option<PathBuf>,
+    llm_base_url: Option<String>,
+    model: Option<String>,
+    samples: Option<u32>,
+    no_cache: bool,
+    refresh: bool,
+) -> PyResult<String> {
+    use deligrasp_planner::{CachePolicy, PlanQuery, PlanSource};
+    let (mut cfg, _) = Config::discover(config.as_deref()).map_err(to_py)?;
+    let p = &mut cfg.planner;
+    if let Some(url) = llm_base_url {
+        p.base_url = Some(url);
+    }
+    if let Some(m) = model {
+        p.model = m;
+    }
+    if let Some(n) = samples {
+        p.samples = n;
+    }
+    if let Some(v) = variant {
+        p.variant = v
+            .parse()
+            .map_err(|e: String| PyValueError::new_err(format!("variant: {e}")))?;
+    }
+    if let Some(f) = format {
+        p.format = f
+            .parse()
+            .map_err(|e: String| PyValueError::new_err(format!("format: {e}")))?;
+    }
+    p.validate()
+        .map_err(|e| PyValueError::new_err(e.to_string()))?;
+    let query = PlanQuery {
+        description: description.to_string(),
+        verb: verb.to_string(),
+        width_mm: deligrasp::planning::prompt_width_mm(description, width_mm),
+        variant: cfg.planner.variant,
+        format: cfg.planner.format,
+        samples: cfg.planner.samples,
+    };
+    let cfg_ref = &cfg;
+    let result = py.detach(move || -> Result<serde_json::Value, String> {
+        let answer = match response_text {
+            Some(text) => {
+                let apertures = deligrasp_planner::apertures(&cfg_ref.gripper);
+                let plan =
+                    deligrasp_planner::parse_reply(&text, query.variant, query.format, &apertures)
+                        .map_err(|e| format!("response_text: the answer could not be used: {e}"))?;
+                deligrasp_planner::Answer {
+                    plan,
+                    source: PlanSource::ResponseFile,
+                    model: String::new(),
+                    samples_requested: 1,
+                    samples_valid: 1,
+                    repairs: 0,
+                    agreement: Vec::new(),
+                    llm_ms: 0.0,
+                    prompt: String::new(),
+                    replies: vec![text],
+                    warnings: Vec::new(),
+                }
+            }
+            None => {
+                deligrasp::planning::plan_query(&query, cfg_ref, CachePolicy { no_cache, refresh })
+                    .map_err(|e| e.to_string())?
+            }
+        };
+        let mut plan = deligrasp_planner::derive_llm_plan(
+            query.variant,
+            &answer.plan,
+            &cfg_ref.gripper,
+            &cfg_ref.plan,
+        )
+        .map_err(|e| e.to_string())?;
+        plan.warnings.extend(answer.warnings.iter().cloned());
+        Ok(flat_plan_json(
+            &plan,
+            &answer,
+            &query.description,
+            &query.verb,
+        ))
+    });
+    let doc = result.map_err(PyValueError::new_err)?;
+    serde_json::to_string(&doc).map_err(json_err)
+}
+
+/// A simulated MAGPIE holding one catalog object (see `deligrasp objects`).
+#[pyclass(module = "deligrasp._native", frozen)]
+struct SimGripper {
+    #[pyo3(get)]
+    object: Option<String>,
+    #[pyo3(get)]
+    seed: u64,
+    #[pyo3(get)]
+    realtime: bool,
+}
+
+#[pymethods]
+impl SimGripper {
+    #[new]
+    #[pyo3(signature = (object=None, seed=0, realtime=false))]
+    fn new(object: Option<String>, seed: u64, realtime: bool) -> PyResult<Self> {
+        if let Some(o) = &object {
+            if deligrasp_core::catalog::find(o).is_none() {
+                let known: Vec<String> = deligrasp_core::catalog::all()
+                    .iter()
+                    .map(|c| c.description().to_string())
+                    .collect();
+                return Err(PyValueError::new_err(format!(
+                    "object: {o:?} is not in the catalog ({})",
+                    known.join(", ")
+                )));
+            }
+        }
+        Ok(Self {
+            object,
+            seed,
+            realtime,
+        })
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "SimGripper(object={:?}, seed={}, realtime={})",
+            self.object, self.seed, self.realtime
+        )
+    }
+}
+
+type SerialMagpie = deligrasp_core::magpie::Magpie<Box<dyn serialport::SerialPort>>;
+
+/// The real MAGPIE gripper on a serial port, opened and started at construction.
+#[pyclass(module = "deligrasp._native", frozen)]
+struct Magpie {
+    inner: Mutex<Option<SerialMagpie>>,
+    #[pyo3(get)]
+    port: String,
+    #[pyo3(get)]
+    warnings: Vec<String>,
+}
+
+#[pymethods]
+impl Magpie {
+    #[new]
+    #[pyo3(signature = (port, calibration=None, baud=None, config=None))]
+    fn new(
+        py: Python<'_>,
+        port: String,
+        calibration: Option<PathBuf>,
+        baud: Option<u32>,
+        config: Option<PathBuf>,
+    ) -> PyResult<Self> {
+        let (cfg, _) = Config::discover(config.as_deref()).map_err(to_py)?;
+        let mut cal = match &calibration {
+            None => deligrasp_core::magpie::Calibration::default(),
+            Some(path) => {
+                let text = std::fs::read_to_string(path).map_err(|e| {
+                    PyOSError::new_err(format!("calibration {}: {e}", path.display()))
+                })?;
+                deligrasp_core::magpie::Calibration::from_toml(&text).map_err(|e| {
+                    PyValueError::new_err(format!("calibration {}: {e}", path.display()))
+                })?
+            }
+        };
+        if let Some(b) = baud {
+            cal.baud = b;
+        }
+        let limits = cfg.gripper;
+        let p = port.clone();
+        let magpie = py
+            .detach(move || SerialMagpie::open(&p, cal, limits))
+            .map_err(|e| to_py(Error::Gripper(e)))?;
+        let warnings = magpie.warnings().to_vec();
+        Ok(Self {
+            inner: Mutex::new(Some(magpie)),
+            port,
+            warnings,
+        })
+    }
+
+    /// Leaves the gripper safe and closes the port.
+    fn close(&self, py: Python<'_>) -> PyResult<()> {
+        let taken = self.inner.lock().ok().and_then(|mut g| g.take());
+        if let Some(mut m) = taken {
+            py.detach(move || m.make_safe())
+                .map_err(|e| to_py(Error::Gripper(e)))?;
+        }
+        Ok(())
+    }
+
+    fn __repr__(&self) -> String {
+        format!("Magpie(port={:?})", self.port)
+    }
+}
+
+/// A gripper that checks for Ctrl-C (Python's signal handlers) every 20 ms of wall time
+/// and stops the grasp with `Interrupted` when one is pending.
+struct SignalChecked<G> {
+    inner: G,
+    last: Instant,
+    error: Option<PyErr>,
+}
+
+impl<G: Gripper> SignalChecked<G> {
+    fn new(inner: G) -> Self {
+        Self {
+            inner,
+            last: Instant::now(),
+            error: None,
+        }
+    }
+
+    fn check(&mut self) -> Result<(), CoreGripperError> {
+        if self.error.is_some() {
+            return Err(CoreGripperError::Interrupted);
+        }
+        if self.last.elapsed() >= Duration::from_millis(20) {
+            self.last = Instant::now();
+            if let Err(e) = Python::attach(|py| py.check_signals()) {
+                self.error = Some(e);
+                return Err(CoreGripperError::Interrupted);
+            }
+        }
+        Ok(())
+    }
+}
+
+impl<G: Gripper> Gripper for SignalChecked<G> {
+    fn command(&mut self, command: GripperCommand) -> Result<(), CoreGripperError> {
+        self.check()?;
+        self.inner.command(command)
+    }
+    fn read_state(&mut self) -> Result<GripperState, CoreGripperError> {
+        self.check()?;
+        self.inner.read_state()
+    }
+    fn now_s(&self) -> f64 {
+        self.inner.now_s()
+    }
+    fn wait(&mut self, duration_s: f64) {
+        self.inner.wait(duration_s)
+    }
+    fn begin_lift(&mut self, profile: &LiftProfile) -> Result<bool, CoreGripperError> {
+        self.check()?;
+        self.inner.begin_lift(profile)
+    }
+    fn ground_truth(&self) -> Option<GroundTruth> {
+        self.inner.ground_truth()
+    }
+    fn name(&self) -> String {
+        self.inner.name()
+    }
+    fn make_safe(&mut self) -> Result<(), CoreGripperError> {
+        self.inner.make_safe()
+    }
+}
+
+/// Records the perceived points (at most 20,000, evenly thinned) and the grasp pose.
+fn record_perception(recorder: &deligrasp_log::Recorder, points: &[f64], target: &GraspTarget) {
+    use deligrasp_log::messages::{FrameTransform, PointCloud, Quaternion, Time, Vector3};
+    let n = points.len() / 3;
+    let stride = n.div_ceil(20_000).max(1);
+    let pts: Vec<[f32; 3]> = points
+        .chunks_exact(3)
+        .step_by(stride)
+        .map(|p| [p[0] as f32, p[1] as f32, p[2] as f32])
+        .collect();
+    let now = Time::from_unix_ns(deligrasp_log::recorder::unix_now_ns());
+    recorder.point_cloud(&PointCloud::from_xyz(now, "camera", &pts));
+    let [x, y, z, w] = target.orientation;
+    recorder.grasp_pose(&FrameTransform {
+        timestamp: now,
+        parent_frame_id: "camera".into(),
+        child_frame_id: "grasp".into(),
+        translation: Vector3 {
+            x: target.position[0],
+            y: target.position[1],
+            z: target.position[2],
+        },
+        rotation: Quaternion { x, y, z, w },
+    });
+}
+
+/// grasp(description, verb="pick", gripper=None, points=None, width_mm=None,
+/// log_dir=None, log=True, seed=None, config=None, hold_s=None, approach=(0, 0, 1)) -> str
+///
+/// Perceives (points, else the synthetic view of a simulated object), plans and runs one
+/// grasp like `deligrasp grasp --json`, writing the run log; returns the JSON document.
+#[pyfunction]
+#[pyo3(signature = (description, verb="pick", gripper=None, points=None, width_mm=None, log_dir=None, log=true, seed=None, config=None, hold_s=None, approach=(0.0, 0.0, 1.0)))]
+#[allow(clippy::too_many_arguments)]
+fn grasp(
+    py: Python<'_>,
+    description: &str,
+    verb: &str,
+    gripper: Option<&Bound<'_, PyAny>>,
+    points: Option<PyReadonlyArray2<'_, f64>>,
+    width_mm: Option<f64>,
+    log_dir: Option<PathBuf>,
+    log: bool,
+    seed: Option<u64>,
+    config: Option<PathBuf>,
+    hold_s: Option<f64>,
+    approach: (f64, f64, f64),
+) -> PyResult<String> {
+    let sim = match gripper {
+        None => None,
+        Some(g) => match g.cast::<SimGripper>() {
+            Ok(s) => Some(s.get()),
+            Err(_) => None,
+        },
+    };
+    let magpie = match gripper {
+        Some(g) if sim.is_none() => Some(g.cast::<Magpie>().map_err(|_| {
+            PyValueError::new_err("gripper: expected deligrasp.SimGripper or deligrasp.Magpie")
+        })?),
+        _ => None,
+    };
+    let (mut cfg, config_file) = Config::discover(config.as_deref()).map_err(to_py)?;
+    if let Some(h) = hold_s {
+        cfg.controller.hold_s = h;
+    }
+    cfg.sim.realtime = sim.is_some_and(|s| s.realtime);
+    let seed = seed.or(sim.map(|s| s.seed)).unwrap_or(0);
+    let object = sim.and_then(|s| s.object.clone());
+    let flat = match &points {
+        Some(p) => Some(xyz(p)?),
+        None => None,
+    };
+    let o = options(approach, Some(cfg.gripper.max_aperture_mm), None, 0, 2.0);
+    let mut magpie_guard = match magpie {
+        Some(m) => {
+            let guard = m.get().inner.lock().map_err(|_| {
+                GripperError::new_err("gripper: the Magpie is in use by another thread")
+            })?;
+            Some(guard)
+        }
+        None => None,
+    };
+    let is_sim = magpie_guard.is_none();
+    let magpie_port = magpie.map(|m| m.get().port.clone());
+    let mut magpie_slot: Option<&mut Option<SerialMagpie>> = magpie_guard.as_deref_mut();
+    let description = description.to_string();
+    let verb = verb.to_string();
+    let result = py.detach(
+        move || -> Result<(serde_json::Value, Option<PyErr>), Error> {
+            // Perceive: the given points, else (simulation without a width) the synthetic
+            // view of the simulated object.
+            let perceived = match flat {
+                Some(xyz) => Some((
+                    deligrasp_perception::grasp_from_xyz(xyz, &o).map_err(perception_input)?,
+                    xyz.to_vec(),
+                )),
+                None if is_sim && width_mm.is_none() => {
+                    match deligrasp_core::catalog::find(object.as_deref().unwrap_or(&description)) {
+                        Some(c) => {
+                            let view = deligrasp_perception::SyntheticScene::new(
+                                deligrasp_perception::Shape::for_object(&c.name, c.width_mm),
+                            )
+                            .render()
+                            .map_err(perception_input)?;
+                            let pts = view.object_points().map_err(perception_input)?;
+                            let t = deligrasp_perception::grasp_from_points(&pts, &o)
+                                .map_err(perception_input)?;
+                            Some((t, pts.as_flattened().to_vec()))
+                        }
+                        None => None,
+                    }
+                }
+                None => None,
+            };
+            let request = GraspRequest {
+                description: description.clone(),
+                verb: verb.clone(),
+                // Points the caller gave set the width; the simulated camera's view is
+                // recorded and reported, but the catalog's measured width plans the grasp
+                // (a single view reads curved objects up to ~1.5 mm narrow).
+                width_mm: width_mm.or(perceived
+                    .as_ref()
+                    .filter(|_| flat.is_some())
+                    .map(|(t, _)| t.width_mm)),
+                object: object.clone(),
+                ..GraspRequest::new(&description)
+            };
+            let planned = pipeline::plan(&request, &cfg)?;
+            let target = match (&log_dir, log) {
+                (_, false) => deligrasp::runlog::LogTarget::Off,
+                (Some(d), true) => deligrasp::runlog::LogTarget::Dir(d.clone()),
+                (None, true) => {
+                    deligrasp::runlog::LogTarget::Dir(deligrasp::runlog::DEFAULT_LOG_DIR.into())
+                }
+            };
+            let backend = match &magpie_port {
+                Some(port) => format!("magpie:{port}"),
+                None => "sim".to_string(),
+            };
+            let run_log = deligrasp::runlog::RunLog::start(
+                &target,
+                &planned,
+                &cfg,
+                &deligrasp::runlog::RunContext {
+                    request: &request,
+                    config_file: config_file.as_deref(),
+                    gripper: &backend,
+                    seed: is_sim.then_some(seed),
+                    gripper_start_s: 0.0,
+                    arm_lifts: is_sim,
+                },
+            )?;
+            if let (Some(l), Some((t, pts))) = (&run_log, &perceived) {
+                record_perception(l.recorder(), pts, t);
+            }
+            let mut recording = run_log.as_ref().map(|l| l.observer());
+            let mut none = NoObserver;
+            let observer: &mut dyn Observer = match recording.as_mut() {
+                Some(r) => r,
+                None => &mut none,
+            };
+            let mut interrupted = None;
+            let result: Result<GraspReport, Error> = match magpie_slot.as_mut() {
+                None => {
+                    let mut g = SignalChecked::new(CoreSimGripper::new(
+                        planned.sim_object.clone(),
+                        cfg.sim,
+                        seed,
+                    ));
+                    let r = pipeline::run(&planned, &mut g, &cfg, observer);
+                    interrupted = g.error.take();
+                    r
+                }
+                Some(guard) => match guard.as_mut() {
+                    None => Err(Error::Gripper(CoreGripperError::Connection {
+                        device: "Magpie".into(),
+                        detail: "closed; create a new deligrasp.Magpie".into(),
+                    })),
+                    Some(m) => {
+                        let adaptive = matches!(
+                            planned.strategy_kind(),
+                            deligrasp::strategy::Strategy::Dg
+                                | deligrasp::strategy::Strategy::DgDirect
+                        );
+                        if adaptive && !planned.params.feasible {
+                            Ok(GraspReport::infeasible(
+                                &planned.strategy,
+                                planned.params.required_force_n,
+                                planned.params.limits.max_force_n,
+                            ))
+                        } else {
+                            let mut g = SignalChecked::new(m);
+                            let r = pipeline::run(&planned, &mut g, &cfg, observer);
+                            interrupted = g.error.take();
+                            r
+                        }
+                    }
+                },
+            };
+            let log_path = match run_log {
+                Some(l) => Some(l.finish(&result)?),
+                None => None,
+            };
+            if let Some(e) = interrupted {
+                return Ok((serde_json::Value::Null, Some(e)));
+            }
+            let report = result?;
+            let doc = serde_json::json!({
+                "description": planned.description,
+                "verb": planned.verb,
+                "gripper": backend,
+                "seed": seed,
+                "plan": planned,
+                "report": report,
+                "held": report.outcome.is_success(),
+                "outcome": report.outcome.name(),
+                "log_path": log_path.as_ref().map(|p| p.display().to_string()),
+                "target": perceived.as_ref().map(|(t, _)| t),
+            });
+            Ok((doc, None))
+        },
+    );
+    match result.map_err(to_py)? {
+        (_, Some(e)) => Err(e),
+        (doc, None) => serde_json::to_string(&doc).map_err(json_err),
+    }
+}
+
+fn perception_input(e: PerceptionError) -> Error {
+    Error::Missing {
+        field: e.field(),
+        hint: e.to_string(),
+    }
+}
+
+/// read_log(path) -> dict
+///
+/// A run log read into a dict: JSON text of `plan`, `outcome`, `metadata`, `steps`;
+/// numpy arrays of the samples and commands; `truncated` and `warnings`.
+#[pyfunction]
+fn read_log<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Bound<'py, PyDict>> {
+    let p = path.clone();
+    let run = py
+        .detach(move || deligrasp_log::Run::read_file(&p))
+        .map_err(|e| match e {
+            deligrasp_log::LogError::Io { .. } => PyOSError::new_err(e.to_string()),
+            _ => PyValueError::new_err(e.to_string()),
+        })?;
+    let out = PyDict::new(py);
+    let to_json = |v: &dyn erased::Ser| v.json();
+    out.set_item("path", path.display().to_string())?;
+    out.set_item("plan", to_json(&run.plan).map_err(json_err)?)?;
+    out.set_item("outcome", to_json(&run.outcome).map_err(json_err)?)?;
+    out.set_item(
+        "metadata",
+        to_json(&run.metadata_records).map_err(json_err)?,
+    )?;
+    out.set_item("steps", to_json(&run.steps).map_err(json_err)?)?;
+    out.set_item("truncated", run.truncated)?;
+    out.set_item("warnings", run.warnings.clone())?;
+    let phase = |p: &deligrasp_core::controller::Phase| {
+        serde_json::to_value(p)
+            .ok()
+            .and_then(|v| v.as_str().map(str::to_string))
+            .unwrap_or_default()
+    };
+    let s = &run.samples;
+    let samples = PyDict::new(py);
+    let t = PyArray1::from_vec(py, s.iter().map(|x| x.t_s).collect());
+    samples.set_item("t", &t)?;
+    samples.set_item("t_s", &t)?;
+    samples.set_item(
+        "aperture_mm",
+        PyArray1::from_vec(py, s.iter().map(|x| x.aperture_mm).collect()),
+    )?;
+    samples.set_item(
+        "contact_force_n",
+        PyArray1::from_vec(py, s.iter().map(|x| x.contact_force_n).collect()),
+    )?;
+    samples.set_item(
+        "force_limit_n",
+        PyArray1::from_vec(py, s.iter().map(|x| x.force_limit_n).collect()),
+    )?;
+    samples.set_item(
+        "finger_force_n",
+        PyArray1::from_vec(py, s.iter().flat_map(|x| x.finger_force_n).collect())
+            .reshape([s.len(), 2])?,
+    )?;
+    samples.set_item(
+        "moving",
+        PyArray1::from_vec(py, s.iter().map(|x| x.moving).collect()),
+    )?;
+    samples.set_item(
+        "phase",
+        s.iter().map(|x| phase(&x.phase)).collect::<Vec<_>>(),
+    )?;
+    out.set_item("samples", samples)?;
+    let c = &run.commands;
+    let commands = PyDict::new(py);
+    commands.set_item(
+        "t",
+        PyArray1::from_vec(py, c.iter().map(|x| x.t_s).collect()),
+    )?;
+    commands.set_item(
+        "aperture_mm",
+        PyArray1::from_vec(py, c.iter().map(|x| x.aperture_mm).collect()),
+    )?;
+    commands.set_item(
+        "force_limit_n",
+        PyArray1::from_vec(py, c.iter().map(|x| x.force_limit_n).collect()),
+    )?;
+    commands.set_item(
+        "phase",
+        c.iter().map(|x| phase(&x.phase)).collect::<Vec<_>>(),
+    )?;
+    out.set_item("commands", commands)?;
+    let clouds: Vec<Bound<'py, PyAny>> = run
+        .point_clouds
+        .iter()
+        .filter_map(|pc| pc.xyz())
+        .map(|pts| {
+            let n = pts.len();
+            let flat: Vec<f64> = pts.into_iter().flatten().map(f64::from).collect();
+            PyArray1::from_vec(py, flat)
+                .reshape([n, 3])
+                .map(|a| a.into_any())
+        })
+        .collect::<PyResult<_>>()?;
+    out.set_item("point_clouds", clouds)?;
+    out.set_item("grasp_poses", to_json(&run.grasp_poses).map_err(json_err)?)?;
+    Ok(out)
+}
+
+mod erased {
+    /// Anything serialisable, as JSON text (keeps `read_log` short).
+    pub trait Ser {
+        fn json(&self) -> Result<String, serde_json::Error>;
+    }
+    impl<T: serde::Serialize> Ser for T {
+        fn json(&self) -> Result<String, serde_json::Error> {
+            serde_json::to_string(self)
+        }
+    }
+}
+
+/// perceive_simulated(description, width_mm) -> str
+///
+/// The grasp target (JSON) a palm camera would see for a simulated object.
+#[pyfunction]
+fn perceive_simulated(py: Python<'_>, description: &str, width_mm: f64) -> PyResult<String> {
+    let d = description.to_string();
+    let t = py
+        .detach(move || {
+            deligrasp_perception::perceive_simulated(&d, width_mm, &GraspOptions::default())
+        })
+        .map_err(perception_err)?;
+    serde_json::to_string(&t).map_err(json_err)
+}
+
+/// The catalog as JSON: name, aliases, width_mm of each object.
+#[pyfunction]
+fn catalog() -> PyResult<String> {
+    let v: Vec<serde_json::Value> = deligrasp_core::catalog::all()
+        .iter()
+        .map(|o| serde_json::json!({"id": o.id, "name": o.name, "aliases": o.aliases, "width_mm": o.width_mm}))
+        .collect();
+    serde_json::to_string(&v).map_err(json_err)
+}
+
+/// The extension module.
+#[pymodule]
+fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    let py = m.py();
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add_function(wrap_pyfunction!(grasp_from_points, m)?)?;
+    m.add_function(wrap_pyfunction!(points_from_depth, m)?)?;
+    m.add_function(wrap_pyfunction!(synthetic_view, m)?)?;
+    m.add_function(wrap_pyfunction!(perceive_simulated, m)?)?;
+    m.add_function(wrap_pyfunction!(plan, m)?)?;
+    m.add_function(wrap_pyfunction!(grasp, m)?)?;
+    m.add_function(wrap_pyfunction!(read_log, m)?)?;
+    m.add_function(wrap_pyfunction!(catalog, m)?)?;
+    m.add_class::<SimGripper>()?;
+    m.add_class::<Magpie>()?;
+    m.add("GripperError", py.get_type::<GripperError>())?;
+    m.add("GripperTimeoutError", py.get_type::<GripperTimeoutError>())?;
+    m.add("ServoFaultError", py.get_type::<ServoFaultError>())?;
+    m.add(
+        "GripperConnectionError",
+        py.get_type::<GripperConnectionError>(),
+    )?;
+    m.add("WrongModelError", py.get_type::<WrongModelError>())?;
+    Ok(())
+}

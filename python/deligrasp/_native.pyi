@@ -1,0 +1,95 @@
+"""Typing stubs of the extension module (use the wrappers in ``deligrasp``)."""
+
+from typing import Any, Dict, List, Optional, Tuple, Union
+
+import numpy as np
+import numpy.typing as npt
+
+__version__: str
+
+class GripperError(Exception): ...
+class GripperTimeoutError(GripperError): ...
+class ServoFaultError(GripperError): ...
+class GripperConnectionError(GripperError): ...
+class WrongModelError(GripperError): ...
+
+class SimGripper:
+    """A simulated MAGPIE holding one catalog object (default: the described one)."""
+
+    object: Optional[str]
+    seed: int
+    realtime: bool
+    def __init__(self, object: Optional[str] = None, seed: int = 0, realtime: bool = False) -> None: ...
+
+class Magpie:
+    """The real MAGPIE on a serial port, opened at construction (raises GripperError)."""
+
+    port: str
+    warnings: List[str]
+    def __init__(
+        self,
+        port: str,
+        calibration: Optional[str] = None,
+        baud: Optional[int] = None,
+        config: Optional[str] = None,
+    ) -> None: ...
+    def close(self) -> None: ...
+
+def grasp_from_points(
+    points: npt.NDArray[np.float64],
+    approach: Tuple[float, float, float] = ...,
+    max_aperture_mm: Optional[float] = None,
+    voxel_size_m: Optional[float] = None,
+    outlier_neighbors: int = 0,
+    outlier_std_ratio: float = 2.0,
+) -> str: ...
+def points_from_depth(
+    depth: npt.NDArray[np.float64],
+    fx: float,
+    fy: float,
+    cx: float,
+    cy: float,
+    mask: Optional[npt.NDArray[np.bool_]] = None,
+) -> npt.NDArray[np.float64]: ...
+def synthetic_view(
+    shape_json: str,
+    yaw_rad: float = 0.0,
+    offset_m: Tuple[float, float] = ...,
+    camera_height_m: float = 0.25,
+    width: int = 640,
+    height: int = 480,
+    fx: float = 600.0,
+    fy: float = 600.0,
+    cx: Optional[float] = None,
+    cy: Optional[float] = None,
+) -> Tuple[npt.NDArray[np.float64], npt.NDArray[np.bool_], Tuple[float, float, float, float]]: ...
+def perceive_simulated(description: str, width_mm: float) -> str: ...
+def plan(
+    description: str,
+    verb: str = "pick",
+    width_mm: Optional[float] = None,
+    response_text: Optional[str] = None,
+    variant: Optional[str] = None,
+    format: Optional[str] = None,
+    config: Optional[str] = None,
+    llm_base_url: Optional[str] = None,
+    model: Optional[str] = None,
+    samples: Optional[int] = None,
+    no_cache: bool = False,
+    refresh: bool = False,
+) -> str: ...
+def grasp(
+    description: str,
+    verb: str = "pick",
+    gripper: Optional[Union[SimGripper, Magpie]] = None,
+    points: Optional[npt.NDArray[np.float64]] = None,
+    width_mm: Optional[float] = None,
+    log_dir: Optional[str] = None,
+    log: bool = True,
+    seed: Optional[int] = None,
+    config: Optional[str] = None,
+    hold_s: Optional[float] = None,
+    approach: Tuple[float, float, float] = ...,
+) -> str: ...
+def read_log(path: str) -> Dict[str, Any]: ...
+def catalog() -> str: ...

@@ -1,0 +1,117 @@
+"""The runtime from Python: a simulated grasp, its log read into numpy, plans, grippers
+and their errors."""
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import deligrasp
+from deligrasp import perception
+from conftest import box_surface, yaw
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def test_simulated_grasp_from_python(tmp_path):
+    r = deligrasp.grasp("mandarin", log_dir=tmp_path, seed=3)
+    assert r.held and r.outcome == "held"
+    width = r.plan["estimates"]["width_mm"]
+    assert 0 < r.final_aperture_mm < width
+    assert r.contact_force_n > 0.1
+    assert r.measured_k_n_per_m is not None and r.measured_k_n_per_m > 0
+    # The simulated palm camera looked at the mandarin (a sphere) too.
+    assert r.target is not None and abs(r.target.width_mm - width) < 2
+    assert Path(r.log_path).parent == tmp_path and r.log_path.endswith("_mandarin.mcap")
+
+
+def test_every_outcome_is_a_result_not_an_error():
+    r = deligrasp.grasp("cup of water", log=False)
+    assert r.outcome in ("held", "damaged", "infeasible", "slipped")
+
+
+def test_the_log_reads_into_numpy(tmp_path):
+    r = deligrasp.grasp("raspberry", log_dir=tmp_path)
+    log = deligrasp.read_log(r.log_path)
+    s = log.samples
+    assert isinstance(s["t"], np.ndarray) and s["t"].dtype == np.float64
+    n = len(s["t"])
+    assert n > 10 and np.all(np.diff(s["t"]) >= 0)
+    for key in ("aperture_mm", "contact_force_n", "force_limit_n"):
+        assert s[key].shape == (n,)
+    assert s["finger_force_n"].shape == (n, 2) and s["moving"].dtype == bool
+    assert len(s["phase"]) == n
+    assert s["contact_force_n"].max() >= r.contact_force_n * 0.5
+    assert log.outcome["report"]["outcome"] == r.report["outcome"]
+    assert log.plan["estimates"]["mass_g"] == 5.0
+    assert log.metadata["deligrasp.run"]["description"] == "raspberry"
+    assert len(log.steps) == len(r.report["steps"])
+    assert not log.truncated
+    # Perception is in the log too: the points and the grasp pose.
+    assert log.point_clouds and log.point_clouds[0].shape[1] == 3
+    assert log.grasp_poses[0]["child_frame_id"] == "grasp"
+
+
+def test_grasp_from_a_point_cloud(rng):
+    pts = yaw(box_surface(rng, (0.045, 0.07, 0.03), 20000), 0.7)
+    # An object the catalog does not know needs estimates: the error says how.
+    with pytest.raises(ValueError, match="--mass-g"):
+        deligrasp.grasp("foam block", points=pts, log=False)
+    r = deligrasp.grasp("avocado", points=pts, log=False)
+    assert abs(r.target.width_mm - 45) < 1
+    assert r.plan["estimates"]["width_mm"] == pytest.approx(r.target.width_mm)
+
+
+def test_sim_gripper_and_check_verbs():
+    g = deligrasp.SimGripper(object="avocado", seed=1)
+    assert g.object == "avocado" and "avocado" in repr(g)
+    r = deligrasp.grasp("avocado", verb="check ripeness", gripper=g, log=False)
+    assert r.outcome == "checked" and r.held
+    with pytest.raises(ValueError, match="not in the catalog"):
+        deligrasp.SimGripper(object="grand piano")
+    with pytest.raises(ValueError, match="gripper"):
+        deligrasp.grasp("raspberry", gripper="sim", log=False)
+
+
+def test_bad_input_messages_match_the_cli():
+    with pytest.raises(ValueError) as e:
+        deligrasp.grasp("raspberry", width_mm=-3, log=False)
+    assert "width_mm" in str(e.value)
+
+
+def test_magpie_on_a_missing_port_is_a_gripper_error():
+    with pytest.raises(deligrasp.GripperConnectionError) as e:
+        deligrasp.Magpie("/dev/deligrasp-no-such-port")
+    assert isinstance(e.value, deligrasp.GripperError)
+    assert "/dev/deligrasp-no-such-port: connection failed" in str(e.value)
+
+
+def test_plan_matches_the_cli_fields():
+    p = deligrasp.plan("raspberry")
+    assert (p.mass_g, p.friction_coefficient, p.spring_constant_n_per_m) == (5.0, 0.8, 50.0)
+    assert p.feasible and p.target_force_n >= p.min_force_n
+    assert p.raw["ok"] is True
+    expected = {
+        "ok", "description", "verb", "variant", "source", "model", "grasp_description",
+        "complete_grasp", "weight", "compliance", "mass_g", "friction_coefficient",
+        "spring_constant_n_per_m", "goal_aperture_mm", "start_aperture_mm", "slip_closure_mm",
+        "slip_force_increase_n", "llm_slip_force_increase_n", "min_force_n", "required_force_n",
+        "target_force_n", "force_deviation", "feasible", "clamps", "samples_requested",
+        "samples_valid", "repairs", "agreement", "llm_ms", "warnings",
+    }
+    assert set(p.raw) == expected
+    with pytest.raises(ValueError, match="response_text"):
+        deligrasp.plan("wet sponge", response_text="no idea", no_cache=True)
+
+
+def test_examples_run(tmp_path):
+    for example in sorted((ROOT / "examples").glob("*.py")):
+        out = subprocess.run(
+            [sys.executable, str(example)], cwd=tmp_path, capture_output=True, text=True, timeout=300,
+            env={**os.environ, "MPLBACKEND": "Agg"},
+        )
+        assert out.returncode == 0, f"{example.name}:\n{out.stdout}\n{out.stderr}"
