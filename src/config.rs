@@ -38,6 +38,8 @@ pub struct Config {
     pub controller: ControllerConfig,
     /// The simulated gripper.
     pub sim: SimConfig,
+    /// The LLM planner and the property cache.
+    pub planner: crate::planning::PlannerConfig,
 }
 
 impl Config {
@@ -81,7 +83,8 @@ impl Config {
         self.gripper.validate()?;
         self.plan.validate()?;
         self.controller.validate()?;
-        self.sim.validate()
+        self.sim.validate()?;
+        self.planner.validate()
     }
 }
 

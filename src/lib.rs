@@ -14,11 +14,16 @@
 //! assert!(report.outcome.is_success());
 //! ```
 
+pub mod bench;
 pub mod cli;
 pub mod config;
 pub mod error;
+pub mod interrupt;
 pub mod pipeline;
+pub mod planning;
 pub mod reference;
+pub mod runlog;
+pub mod sim_bus;
 pub mod strategy;
 
 pub use deligrasp_core as core;

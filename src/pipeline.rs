@@ -68,6 +68,12 @@ pub enum EstimateSource {
     User,
     /// The paper's estimates with some values given by the user.
     ReferenceAndUser,
+    /// The property cache (an earlier LLM answer).
+    Cache,
+    /// The LLM, asked for this grasp.
+    Llm,
+    /// The cache or the LLM, with some values given by the user.
+    PlannerAndUser,
 }
 
 /// A request turned into what the controller executes, and what to simulate.
@@ -100,10 +106,7 @@ pub struct Planned {
 /// assert!(!deligrasp::pipeline::is_check_verb("pick"));
 /// ```
 pub fn is_check_verb(verb: &str) -> bool {
-    let verb = verb.to_lowercase();
-    ["check", "inspect", "feel", "squeeze test", "measure"]
-        .iter()
-        .any(|v| verb.contains(v))
+    deligrasp_planner::is_check_verb(verb)
 }
 
 fn known_objects() -> String {
@@ -130,43 +133,44 @@ pub fn plan(request: &GraspRequest, config: &Config) -> Result<Planned, Error> {
         request.friction_coefficient,
         request.spring_constant_n_per_m,
     ];
-    let (mass_g, mu, k, dx_default, source) = match (found, user) {
-        (Some((_, r)), [None, None, None]) if request.dx_mm.is_none() => (
+    // Estimates come through the planning path (the property cache, seeded with the
+    // paper's estimates for the catalog's objects; then the LLM when one is configured),
+    // unless the user gave all three for an object the catalog does not know.
+    let estimated = match (found, user) {
+        (None, [Some(_), Some(_), Some(_)]) => None,
+        _ => Some(crate::planning::estimate_for_request(request, config)?),
+    };
+    let planned_source = |e: &crate::planning::PlannedEstimate, with_user: bool| {
+        use deligrasp_planner::PlanSource;
+        match (e.source, with_user) {
+            (PlanSource::Seed, false) => EstimateSource::Reference,
+            (PlanSource::Seed, true) => EstimateSource::ReferenceAndUser,
+            (PlanSource::Cache, false) => EstimateSource::Cache,
+            (PlanSource::Llm | PlanSource::ResponseFile, false) => EstimateSource::Llm,
+            (_, true) => EstimateSource::PlannerAndUser,
+        }
+    };
+    let (mass_g, mu, k, dx_default, source) = match (&estimated, user) {
+        (Some(r), [None, None, None]) if request.dx_mm.is_none() => (
             r.mass_g,
             r.friction_coefficient,
             r.spring_constant_n_per_m,
             r.dx_mm,
-            EstimateSource::Reference,
+            planned_source(r, false),
         ),
-        (Some((_, r)), [m, mu, k]) => (
+        (Some(r), [m, mu, k]) => (
             m.unwrap_or(r.mass_g),
             mu.unwrap_or(r.friction_coefficient),
             k.unwrap_or(r.spring_constant_n_per_m),
             r.dx_mm,
-            EstimateSource::ReferenceAndUser,
+            planned_source(r, true),
         ),
         (None, [Some(m), Some(mu), Some(k)]) => (m, mu, k, DEFAULT_DX_MM, EstimateSource::User),
-        (None, [None, None, None]) => {
+        (None, _) => {
             return Err(Error::UnknownObject {
                 description: request.description.clone(),
                 known: known_objects(),
             })
-        }
-        (None, [m, mu, _]) => {
-            let field = if m.is_none() {
-                "--mass-g"
-            } else if mu.is_none() {
-                "--mu"
-            } else {
-                "--k"
-            };
-            return Err(Error::Missing {
-                field,
-                hint: format!(
-                    "{:?} is not in the catalog, so --mass-g, --mu and --k must all be given",
-                    request.description
-                ),
-            });
         }
     };
     let described = found.map(|(o, _)| o);
@@ -177,6 +181,9 @@ pub fn plan(request: &GraspRequest, config: &Config) -> Result<Planned, Error> {
     let width_mm = match (request.width_mm, described.or(simulated)) {
         (Some(w), _) => w,
         (None, Some(o)) => o.width_mm,
+        (None, None) if estimated.is_some() => {
+            estimated.as_ref().map_or(0.0, |e| e.goal_aperture_mm)
+        }
         (None, None) => {
             return Err(Error::Missing {
                 field: "--width-mm",
@@ -190,8 +197,10 @@ pub fn plan(request: &GraspRequest, config: &Config) -> Result<Planned, Error> {
         spring_constant_n_per_m: k,
         width_mm,
         dx_mm: request.dx_mm.unwrap_or(dx_default),
-        complete_grasp: !is_check_verb(&request.verb),
-        target_force_override_n: None,
+        complete_grasp: estimated
+            .as_ref()
+            .map_or(!is_check_verb(&request.verb), |e| e.complete_grasp),
+        target_force_override_n: estimated.as_ref().and_then(|e| e.target_force_override_n),
     };
     let params = match request.strategy {
         Strategy::DgDirect => {

@@ -27,8 +27,9 @@ pub struct PtyServer {
 impl PtyServer {
     /// Opens a pty pair; `link`, if given, is made a symlink to the slave's path.
     pub fn open(link: Option<&Path>) -> Result<Self, Error> {
-        let (mut master, slave) = TTYPort::pair()
-            .map_err(|e| std::io::Error::other(format!("cannot open a pseudo-terminal pair: {e}")))?;
+        let (mut master, slave) = TTYPort::pair().map_err(|e| {
+            std::io::Error::other(format!("cannot open a pseudo-terminal pair: {e}"))
+        })?;
         master
             .set_timeout(POLL)
             .map_err(|e| std::io::Error::other(e.to_string()))?;
@@ -76,7 +77,16 @@ impl PtyServer {
         while !stop.load(Ordering::SeqCst) {
             let n = match self.master.read(&mut buf) {
                 Ok(n) => n,
-                Err(e) if matches!(e.kind(), std::io::ErrorKind::TimedOut | std::io::ErrorKind::WouldBlock | std::io::ErrorKind::Interrupted) => 0,
+                Err(e)
+                    if matches!(
+                        e.kind(),
+                        std::io::ErrorKind::TimedOut
+                            | std::io::ErrorKind::WouldBlock
+                            | std::io::ErrorKind::Interrupted
+                    ) =>
+                {
+                    0
+                }
                 // EIO: no client has the slave open at the moment; keep serving.
                 Err(e) if e.raw_os_error() == Some(5) => {
                     std::thread::sleep(POLL);

@@ -53,9 +53,18 @@ fn json_output_describes_plan_and_report() {
     assert_eq!(doc["plan"]["params"]["target_force_n"], 0.15);
     assert!(doc["report"]["steps"].as_array().unwrap().len() > 2);
     assert!(doc["report"]["stiffness"]["k_n_per_m"].as_f64().unwrap() > 0.0);
-    // Same seed, same run.
+    assert!(doc["log_path"]
+        .as_str()
+        .unwrap()
+        .ends_with("_raspberry.mcap"));
+    // Same seed, same run (the log's name carries the time, so leave it out).
+    let run = |o: &Output| {
+        let mut doc: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        doc.as_object_mut().unwrap().remove("log_path");
+        doc
+    };
     let again = deligrasp(&["grasp", "raspberry", "--json", "--seed", "3"]);
-    assert_eq!(o.stdout, again.stdout);
+    assert_eq!(run(&o), run(&again));
 }
 
 #[test]

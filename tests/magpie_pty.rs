@@ -29,7 +29,9 @@ impl SimBus {
             .expect("sim-bus starts");
         let stdout = child.stdout.take().expect("piped stdout");
         let mut first = String::new();
-        BufReader::new(stdout).read_line(&mut first).expect("sim-bus prints its path");
+        BufReader::new(stdout)
+            .read_line(&mut first)
+            .expect("sim-bus prints its path");
         let path = first.trim().to_string();
         assert_eq!(Path::new(&path), link, "sim-bus prints the link it made");
         Self { child, path }
@@ -44,7 +46,12 @@ impl Drop for SimBus {
 }
 
 fn grasp(dir: &Path, args: &[&str]) -> Output {
-    Command::new(BIN).arg("grasp").args(args).current_dir(dir).output().expect("grasp runs")
+    Command::new(BIN)
+        .arg("grasp")
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("grasp runs")
 }
 
 #[test]
@@ -53,7 +60,12 @@ fn the_raspberry_is_held_through_the_serial_path() {
     let bus = SimBus::start(dir.path(), "raspberry");
     let o = grasp(dir.path(), &["raspberry", "--port", &bus.path]);
     let out = String::from_utf8_lossy(&o.stdout);
-    assert_eq!(o.status.code(), Some(0), "{out}{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{out}{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
     assert!(out.contains("HELD"), "{out}");
     assert!(out.contains(&format!("magpie:{}", bus.path)), "{out}");
     assert!(out.contains("0 timed out"), "{out}");
@@ -98,7 +110,10 @@ fn an_unplugged_gripper_is_a_clear_error_within_a_second() {
         if let Some(status) = child.try_wait().unwrap() {
             break status;
         }
-        assert!(unplugged.elapsed() < Duration::from_secs(5), "grasp hangs after unplugging");
+        assert!(
+            unplugged.elapsed() < Duration::from_secs(5),
+            "grasp hangs after unplugging"
+        );
         std::thread::sleep(Duration::from_millis(20));
     };
     let waited = unplugged.elapsed();
@@ -115,7 +130,10 @@ fn a_missing_port_is_named() {
     let o = grasp(dir.path(), &["raspberry", "--port", "/dev/ttyDOESNOTEXIST"]);
     assert_eq!(o.status.code(), Some(1));
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(err.contains("/dev/ttyDOESNOTEXIST") && err.contains("plugged in"), "{err}");
+    assert!(
+        err.contains("/dev/ttyDOESNOTEXIST") && err.contains("plugged in"),
+        "{err}"
+    );
     let o = grasp(dir.path(), &["raspberry", "--gripper", "magpie"]);
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("--port"));

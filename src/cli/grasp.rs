@@ -9,13 +9,20 @@ use crate::config::Config;
 use crate::pipeline::{self, GraspRequest};
 use crate::strategy::Strategy;
 use crate::Error;
-use deligrasp_core::controller::NoObserver;
+use deligrasp_core::controller::{GraspReport, NoObserver};
+use deligrasp_core::magpie::{Calibration, Magpie};
+
+#[path = "perception_py.rs"]
+pub mod perception_py;
 
 /// Which gripper executes the grasp.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum GripperKind {
     /// The simulated MAGPIE gripper (1 kHz physics, bus-timed clock).
     Sim,
+    /// The real MAGPIE (two AX-12A servos) on --port, or anything that speaks like one
+    /// (`deligrasp sim-bus`).
+    Magpie,
 }
 
 /// Arguments of `deligrasp grasp`.
@@ -45,9 +52,22 @@ pub struct GraspArgs {
     #[arg(long, value_name = "W", allow_negative_numbers = true)]
     pub width_mm: Option<f64>,
 
-    /// Which gripper runs the grasp.
-    #[arg(long, value_enum, default_value_t = GripperKind::Sim)]
-    pub gripper: GripperKind,
+    /// Which gripper runs the grasp [default: magpie with --port, else sim].
+    #[arg(long, value_enum)]
+    pub gripper: Option<GripperKind>,
+
+    /// Serial port of the MAGPIE's USB adapter (/dev/ttyUSB0, /dev/ttyACM0, or a
+    /// `deligrasp sim-bus` pty). Implies --gripper magpie.
+    #[arg(long, value_name = "PATH")]
+    pub port: Option<String>,
+
+    /// Serial speed, baud [default: the calibration's, 1000000].
+    #[arg(long, value_name = "B")]
+    pub baud: Option<u32>,
+
+    /// MAGPIE calibration file (TOML): motor IDs, linkage, force curve, safe state.
+    #[arg(long, value_name = "FILE")]
+    pub calibration: Option<std::path::PathBuf>,
 
     /// Which catalog object to simulate [default: the described one].
     #[arg(long, value_name = "NAME")]
@@ -89,6 +109,41 @@ pub struct GraspArgs {
     /// Print one JSON object (plan and report) instead of text.
     #[arg(long)]
     pub json: bool,
+
+    /// Directory of run logs: each run writes <DIR>/<UTC time>_<object>.mcap.
+    #[arg(long, value_name = "DIR", default_value = crate::runlog::DEFAULT_LOG_DIR)]
+    pub log_dir: std::path::PathBuf,
+
+    /// Write the run log to FILE instead (MCAP).
+    #[arg(long, value_name = "FILE", conflicts_with = "no_log")]
+    pub log: Option<std::path::PathBuf>,
+
+    /// Do not write a run log.
+    #[arg(long)]
+    pub no_log: bool,
+
+    /// Measure the object's width with a Python perception function called through the
+    /// embedded interpreter: python:MODULE:FUNCTION, called as FUNCTION(description,
+    /// depth, intrinsics) on the palm camera's (in simulation: synthetic) depth image,
+    /// returning (N, 3) points in metres or a mask. Needs a build with
+    /// `--features embed-python`.
+    #[arg(long, value_name = "python:MODULE:FUNCTION")]
+    pub perception: Option<String>,
+}
+
+/// Reads a MAGPIE calibration file, or the built-in MAGPIE values.
+pub fn load_calibration(path: Option<&Path>) -> Result<Calibration, Error> {
+    let Some(path) = path else {
+        return Ok(Calibration::default());
+    };
+    let text = std::fs::read_to_string(path).map_err(|e| Error::Config {
+        path: path.display().to_string(),
+        message: e.to_string(),
+    })?;
+    Calibration::from_toml(&text).map_err(|message| Error::Config {
+        path: path.display().to_string(),
+        message,
+    })
 }
 
 fn parse_strategy(s: &str) -> Result<Strategy, String> {
@@ -102,10 +157,34 @@ pub fn run(args: &GraspArgs, config_path: Option<&Path>) -> Result<u8, Error> {
         config.controller.hold_s = hold_s;
     }
     config.sim.realtime = args.realtime;
+    let perceived_width_mm = match &args.perception {
+        None => None,
+        Some(spec) => {
+            let seen =
+                deligrasp_core::catalog::find(args.object.as_deref().unwrap_or(&args.description));
+            let options = deligrasp_perception::GraspOptions {
+                max_aperture_mm: config.gripper.max_aperture_mm,
+                ..Default::default()
+            };
+            let sim_width_mm = seen.map_or(args.width_mm.unwrap_or(50.0), |o| o.width_mm);
+            let target = perception_py::perceive(spec, &args.description, sim_width_mm, &options)?;
+            eprintln!(
+                "perceive {spec}: {} points, width {:.1} mm{}",
+                target.point_count,
+                target.width_mm,
+                if target.feasible {
+                    ""
+                } else {
+                    " (wider than the gripper opens)"
+                }
+            );
+            Some(target.width_mm)
+        }
+    };
     let request = GraspRequest {
         description: args.description.clone(),
         verb: args.verb.clone(),
-        width_mm: args.width_mm,
+        width_mm: args.width_mm.or(perceived_width_mm),
         object: args.object.clone(),
         mass_g: args.mass_g,
         friction_coefficient: args.mu,
@@ -114,24 +193,118 @@ pub fn run(args: &GraspArgs, config_path: Option<&Path>) -> Result<u8, Error> {
         strategy: args.strategy,
     };
     let planned = pipeline::plan(&request, &config)?;
-    let report = if args.json {
-        pipeline::run_sim(&planned, &config, args.seed, &mut NoObserver)?
-    } else {
-        output::print_plan(&planned, &config, config_file.as_deref(), args.seed);
-        let mut printer = StepPrinter::default();
-        let report = pipeline::run_sim(&planned, &config, args.seed, &mut printer)?;
-        output::print_report(&report);
-        report
+    let gripper = match (args.gripper, &args.port) {
+        (Some(GripperKind::Sim), Some(_)) => {
+            return Err(Error::Missing {
+                field: "--gripper",
+                hint: "--port drives real hardware; drop --gripper sim or --port".into(),
+            })
+        }
+        (Some(GripperKind::Magpie), None) => {
+            return Err(Error::Missing {
+                field: "--port",
+                hint: "--gripper magpie needs the serial port, e.g. --port /dev/ttyUSB0".into(),
+            })
+        }
+        (_, Some(port)) => Some(port.as_str()),
+        (_, None) => None,
     };
+    let log_target = match (&args.log, args.no_log) {
+        (_, true) => crate::runlog::LogTarget::Off,
+        (Some(file), false) => crate::runlog::LogTarget::File(file.clone()),
+        (None, false) => crate::runlog::LogTarget::Dir(args.log_dir.clone()),
+    };
+    let backend = gripper.map_or("sim".to_string(), |p| format!("magpie:{p}"));
+    let run_log = crate::runlog::RunLog::start(
+        &log_target,
+        &planned,
+        &config,
+        &crate::runlog::RunContext {
+            request: &request,
+            config_file: config_file.as_deref(),
+            gripper: &backend,
+            seed: gripper.is_none().then_some(args.seed),
+            gripper_start_s: 0.0,
+            arm_lifts: gripper.is_none(),
+        },
+    )?;
+    let mut printer = StepPrinter::default();
+    let mut recording = run_log.as_ref().map(|l| l.observer());
+    let (mut no_print, mut no_log) = (NoObserver, NoObserver);
+    let mut tee = deligrasp_log::Tee::new(
+        if args.json {
+            &mut no_print
+        } else {
+            &mut printer
+        },
+        match recording.as_mut() {
+            Some(r) => r,
+            None => &mut no_log,
+        },
+    );
+    let observer: &mut dyn deligrasp_core::controller::Observer = &mut tee;
+    if !args.json {
+        let backend = match gripper {
+            Some(port) => format!("magpie:{port}"),
+            None => format!("sim: {} [seed {}]", planned.sim_object.name, args.seed),
+        };
+        output::print_plan(&planned, &config, config_file.as_deref(), &backend);
+    }
+    let result = (|| -> Result<GraspReport, Error> {
+        Ok(match gripper {
+            None => crate::runlog::run_sim_interruptible(&planned, &config, args.seed, observer)?,
+            Some(port) => {
+                let mut calibration = load_calibration(args.calibration.as_deref())?;
+                if let Some(baud) = args.baud {
+                    calibration.baud = baud;
+                }
+                let adaptive = matches!(planned.strategy_kind(), Strategy::Dg | Strategy::DgDirect);
+                if adaptive && !planned.params.feasible {
+                    // Nothing may move: do not even open the port.
+                    GraspReport::infeasible(
+                        &planned.strategy,
+                        planned.params.required_force_n,
+                        planned.params.limits.max_force_n,
+                    )
+                } else {
+                    let mut magpie = Magpie::open(port, calibration, config.gripper)?;
+                    for warning in magpie.warnings() {
+                        eprintln!("warning: {warning}");
+                    }
+                    magpie.set_interrupt_flag(crate::interrupt::flag());
+                    let report = pipeline::run(&planned, &mut magpie, &config, observer);
+                    if !args.json {
+                        output::print_bus(&magpie.counters(), magpie.servo_faults());
+                    }
+                    report?
+                }
+            }
+        })
+    })();
+    let log_path = match run_log {
+        Some(log) => Some(log.finish(&result)?),
+        None => None,
+    };
+    if let (Err(_), Some(path)) = (&result, &log_path) {
+        eprintln!("log     {}", path.display());
+    }
+    let report = result?;
+    if !args.json {
+        output::print_report(&report);
+        if let Some(path) = &log_path {
+            println!("log     {}", path.display());
+        }
+    }
     if args.json {
         let doc = serde_json::json!({
             "description": planned.description,
             "verb": planned.verb,
-            "gripper": "sim",
+            "gripper": gripper.map_or("sim".to_string(), |p| format!("magpie:{p}")),
             "seed": args.seed,
             "plan": planned,
             "report": report,
             "held": report.outcome.is_success(),
+            "log_path": log_path.as_ref().map(|p| p.display().to_string()),
         });
         println!(
             "{}",

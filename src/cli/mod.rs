@@ -1,8 +1,14 @@
 //! The command-line interface: argument definitions and dispatch. `--help` is the manual.
 
+mod bench;
 mod grasp;
 mod objects;
 mod output;
+mod plan;
+mod replay;
+mod ripeness;
+mod scan;
+mod sim_bus;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -45,6 +51,18 @@ pub enum Command {
     Grasp(Box<grasp::GraspArgs>),
     /// List the objects the built-in catalog knows, with their reference estimates.
     Objects(objects::ObjectsArgs),
+    /// Summarise, plot and re-verify a recorded run (an MCAP file from `grasp`).
+    Replay(replay::ReplayArgs),
+    /// Plan a grasp (estimates, forces, feasibility) from a description, without grasping.
+    Plan(Box<plan::PlanArgs>),
+    /// Rank items by measured stiffness and estimate the days until each is best to eat.
+    Ripeness(ripeness::RipenessArgs),
+    /// Run the delicate-objects benchmark in simulation, next to the paper's Table 2.
+    Bench(bench::BenchArgs),
+    /// Ping the Dynamixel IDs on a port and list the motors that answer.
+    Scan(scan::ScanArgs),
+    /// Serve a simulated MAGPIE on a pseudo-terminal, for any Dynamixel client.
+    SimBus(sim_bus::SimBusArgs),
 }
 
 /// Parses the command line, runs it and returns the process exit code.
@@ -62,6 +80,12 @@ pub fn main() -> ExitCode {
     let result = match &cli.command {
         Command::Grasp(args) => grasp::run(args, cli.config.as_deref()),
         Command::Objects(args) => objects::run(args),
+        Command::Replay(args) => replay::run(args),
+        Command::Plan(args) => plan::run(args, cli.config.as_deref()),
+        Command::Ripeness(args) => ripeness::run(args, cli.config.as_deref()),
+        Command::Scan(args) => scan::run(args),
+        Command::Bench(args) => bench::run(args, cli.config.as_deref()),
+        Command::SimBus(args) => sim_bus::run(args, cli.config.as_deref()),
     };
     match result {
         Ok(code) => ExitCode::from(code),

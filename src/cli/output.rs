@@ -4,25 +4,30 @@
 use std::path::Path;
 
 use deligrasp_core::controller::{GraspReport, Observer, Outcome, Phase, StepRecord};
+use deligrasp_core::dynamixel::bus::BusCounters;
+use deligrasp_core::magpie::driver::ServoFault;
 use deligrasp_core::physics::GRAVITY_M_PER_S2;
 
 use crate::config::Config;
 use crate::pipeline::{EstimateSource, Planned};
 
 /// Prints the plan: estimates, derived forces and every clamp.
-pub fn print_plan(p: &Planned, config: &Config, config_file: Option<&Path>, seed: u64) {
+pub fn print_plan(p: &Planned, config: &Config, config_file: Option<&Path>, backend: &str) {
     let e = &p.estimates;
     let q = &p.params;
     let source = match p.source {
         EstimateSource::Reference => "built-in catalog: the paper's GPT-4 estimates",
         EstimateSource::User => "given on the command line",
         EstimateSource::ReferenceAndUser => "the paper's estimates, with command-line overrides",
+        EstimateSource::Cache => "the property cache: an earlier LLM answer",
+        EstimateSource::Llm => "asked the LLM",
+        EstimateSource::PlannerAndUser => "the planner's estimates, with command-line overrides",
     };
     let config_note =
         config_file.map_or("built-in defaults".to_string(), |f| f.display().to_string());
     println!(
-        "grasp   {:?} ({}), strategy {}, simulated {} [seed {seed}, config: {config_note}]",
-        p.description, p.verb, p.strategy, p.sim_object.name
+        "grasp   {:?} ({}), strategy {}, on {backend} [config: {config_note}]",
+        p.description, p.verb, p.strategy
     );
     println!(
         "plan    mass {} g, mu {}, k {} N/m, width {} mm, dx {} mm  ({source})",
@@ -104,10 +109,29 @@ impl Observer for StepPrinter {
     }
 }
 
+/// Prints the bus statistics and any servo faults of a run on hardware.
+pub fn print_bus(counters: &BusCounters, faults: &[ServoFault]) {
+    println!(
+        "bus     {} requests, {} replies, {} retried, {} timed out, {} bad checksums",
+        counters.sent,
+        counters.received,
+        counters.retried,
+        counters.timed_out,
+        counters.bad_checksum
+    );
+    for f in faults {
+        println!(
+            "        servo fault: motor {} reported {} (in reply to {})",
+            f.id, f.flags, f.instruction
+        );
+    }
+}
+
 /// Prints the outcome and its numbers.
 pub fn print_report(r: &GraspReport) {
     let verdict = match r.outcome {
-        Outcome::Held => "HELD: lifted and held without slipping".to_string(),
+        Outcome::Held if r.lifted => "HELD: lifted and held without slipping".to_string(),
+        Outcome::Held => "HELD: holding in place with contact (no arm to lift)".to_string(),
         Outcome::Checked => "CHECKED: contact force reached, gripper opened again".to_string(),
         Outcome::Slipped => "SLIPPED: the object slid out of the fingers".to_string(),
         Outcome::Damaged => "DAMAGED: the contact force passed the object's damage threshold".to_string(),

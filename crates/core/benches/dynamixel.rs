@@ -9,8 +9,10 @@ use std::time::Duration;
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use deligrasp_core::dynamixel::{protocol1, protocol2, Transport};
 use deligrasp_core::magpie::{Calibration, Magpie, WallClock};
+use deligrasp_core::sim::timing::{
+    READ_BLOCK_RX_BYTES, READ_BLOCK_TX_BYTES, SYNC_WRITE_GOAL_TX_BYTES,
+};
 use deligrasp_core::sim::BusTiming;
-use deligrasp_core::sim::timing::{READ_BLOCK_RX_BYTES, READ_BLOCK_TX_BYTES, SYNC_WRITE_GOAL_TX_BYTES};
 use deligrasp_core::{Gripper, GripperCommand, GripperLimits};
 
 /// The control table it answers from: model 12, status return level 2, and a present
@@ -43,13 +45,21 @@ impl Transport for Instant {
         let (params, len): (&[u8], usize) = match packet.instruction {
             protocol1::Instruction::Read { address, length } => {
                 let start = usize::from(address);
-                (&TABLE[start..start + usize::from(length)], usize::from(length))
+                (
+                    &TABLE[start..start + usize::from(length)],
+                    usize::from(length),
+                )
             }
             protocol1::Instruction::SyncWrite { .. } => return Ok(()),
             _ => (&[], 0),
         };
-        self.reply_len = protocol1::encode_status(&mut self.reply, packet.id, Default::default(), &params[..len])
-            .unwrap_or(0);
+        self.reply_len = protocol1::encode_status(
+            &mut self.reply,
+            packet.id,
+            Default::default(),
+            &params[..len],
+        )
+        .unwrap_or(0);
         self.read_pos = 0;
         Ok(())
     }
@@ -83,7 +93,8 @@ fn codec(c: &mut Criterion) {
     });
     let status = {
         let mut s = [0u8; 16];
-        let n = protocol1::encode_status(&mut s, 1, Default::default(), &[0, 2, 0, 0, 64, 0]).unwrap();
+        let n =
+            protocol1::encode_status(&mut s, 1, Default::default(), &[0, 2, 0, 0, 64, 0]).unwrap();
         s[..n].to_vec()
     };
     group.bench_function("protocol1 status (6 data bytes): decode", |b| {
@@ -105,20 +116,42 @@ fn codec(c: &mut Criterion) {
 }
 
 fn control_cycle(c: &mut Criterion) {
-    let transport = Instant { reply: [0; 64], reply_len: 0, read_pos: 0 };
-    let mut magpie = Magpie::connect(transport, Calibration::default(), GripperLimits::magpie(), WallClock::new())
-        .expect("the instant transport answers the start-up");
-    let command = GripperCommand { aperture_mm: 40.0, force_limit_n: 2.0 };
-    let bus = BusTiming { baud: 1_000_000, return_delay_us: 0.0, usb_latency_ms: 0.0 };
+    let transport = Instant {
+        reply: [0; 64],
+        reply_len: 0,
+        read_pos: 0,
+    };
+    let mut magpie = Magpie::connect(
+        transport,
+        Calibration::default(),
+        GripperLimits::magpie(),
+        WallClock::new(),
+    )
+    .expect("the instant transport answers the start-up");
+    let command = GripperCommand {
+        aperture_mm: 40.0,
+        force_limit_n: 2.0,
+    };
+    let bus = BusTiming {
+        baud: 1_000_000,
+        return_delay_us: 0.0,
+        usb_latency_ms: 0.0,
+    };
     let wire_s = bus.transaction_s(SYNC_WRITE_GOAL_TX_BYTES, 0)
         + 2.0 * bus.transaction_s(READ_BLOCK_TX_BYTES, READ_BLOCK_RX_BYTES);
-    println!("bus time of one control cycle at 1 Mbps, Return Delay 0: {:.1} us", wire_s * 1e6);
-    c.bench_function("magpie control cycle (1 sync write + 2 reads), software only", |b| {
-        b.iter(|| {
-            magpie.command(black_box(command)).unwrap();
-            black_box(magpie.read_state().unwrap())
-        })
-    });
+    println!(
+        "bus time of one control cycle at 1 Mbps, Return Delay 0: {:.1} us",
+        wire_s * 1e6
+    );
+    c.bench_function(
+        "magpie control cycle (1 sync write + 2 reads), software only",
+        |b| {
+            b.iter(|| {
+                magpie.command(black_box(command)).unwrap();
+                black_box(magpie.read_state().unwrap())
+            })
+        },
+    );
 }
 
 criterion_group!(benches, codec, control_cycle);

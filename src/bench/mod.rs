@@ -1,0 +1,529 @@
+//! The delicate-objects benchmark in simulation: every strategy on every object of the
+//! catalog, over randomised trials, next to the paper's Table 2.
+//!
+//! The simulator's per-object parameters are calibrated against the six baseline columns
+//! only ([`fit`]); the DeliGrasp columns are predictions.
+
+pub mod atypical;
+pub mod fit;
+pub mod paper;
+mod report;
+pub mod trial;
+
+use std::collections::BTreeMap;
+
+use deligrasp_core::baselines::Baseline;
+use deligrasp_core::catalog::{self, CatalogObject};
+use deligrasp_core::controller::{run_adaptive, ControllerConfig, GraspReport, Outcome};
+use deligrasp_core::params::{DirectEstimates, Estimates, GraspParams, PlanConstants};
+use deligrasp_core::sim::SimGripper;
+use serde::Serialize;
+
+use crate::config::Config;
+use crate::reference;
+use crate::Error;
+pub use report::{print_markdown, print_text};
+pub use trial::{Randomisation, Trial};
+
+const CALIBRATION_CSV: &str = include_str!("../../data/bench_calibration.csv");
+
+/// The catalog's objects with the simulator parameters fitted to the paper's baseline
+/// columns (`data/bench_calibration.csv`, made by `deligrasp bench --fit`): the objects
+/// the benchmark grasps. The catalog's own values are hand-set physical judgement, used
+/// by `deligrasp grasp`.
+pub fn calibrated_objects() -> &'static [CatalogObject] {
+    static OBJECTS: std::sync::OnceLock<Vec<CatalogObject>> = std::sync::OnceLock::new();
+    OBJECTS.get_or_init(|| {
+        let mut lines = CALIBRATION_CSV.lines().filter(|l| !l.trim().is_empty());
+        let header: Vec<&str> = lines.next().unwrap_or_default().split(',').collect();
+        let column = |name: &str| header.iter().position(|h| *h == name);
+        let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+        catalog::all()
+            .iter()
+            .map(|o| {
+                let row = rows
+                    .iter()
+                    .find(|r| r.first().and_then(|c| c.parse::<u32>().ok()) == Some(o.id));
+                let value = |name: &str, default: f64| {
+                    row.and_then(|r| column(name).and_then(|i| r.get(i)))
+                        .and_then(|c| c.trim().parse::<f64>().ok())
+                        .unwrap_or(default)
+                };
+                CatalogObject {
+                    friction_coefficient: value("friction_coefficient", o.friction_coefficient),
+                    damage_force_n: value("damage_force_n", o.damage_force_n),
+                    stiffening_mm: value("stiffening_mm", o.stiffening_mm),
+                    ..o.clone()
+                }
+            })
+            .collect()
+    })
+}
+
+/// The calibrated object for a catalog object.
+pub fn calibrated(object: &CatalogObject) -> Option<&'static CatalogObject> {
+    calibrated_objects().iter().find(|c| c.id == object.id)
+}
+
+/// The improvements of `dg_plus` over the paper's DeliGrasp, each switchable.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
+pub struct Improvements {
+    /// The stiffness measured while closing replaces the LLM's k in the force step.
+    pub measured_k: bool,
+    /// The lift acceleration enters `F_min = m (g + a_lift) / mu`.
+    pub lift_accel: bool,
+    /// Slip during the lift triggers the bounded close-and-add-force response.
+    pub slip_response: bool,
+    /// Plans that need more than the gripper's maximum force are refused before moving.
+    pub refuse_infeasible: bool,
+}
+
+impl Improvements {
+    /// The paper's DeliGrasp: none of them.
+    pub const NONE: Self = Self {
+        measured_k: false,
+        lift_accel: false,
+        slip_response: false,
+        refuse_infeasible: false,
+    };
+    /// `dg_plus`: all of them.
+    pub const ALL: Self = Self {
+        measured_k: true,
+        lift_accel: true,
+        slip_response: true,
+        refuse_infeasible: true,
+    };
+    /// Each improvement alone, with its name.
+    pub const EACH: [(&'static str, Self); 4] = [
+        (
+            "measured_k",
+            Self {
+                measured_k: true,
+                ..Self::NONE
+            },
+        ),
+        (
+            "lift_accel",
+            Self {
+                lift_accel: true,
+                ..Self::NONE
+            },
+        ),
+        (
+            "slip_response",
+            Self {
+                slip_response: true,
+                ..Self::NONE
+            },
+        ),
+        (
+            "refuse_infeasible",
+            Self {
+                refuse_infeasible: true,
+                ..Self::NONE
+            },
+        ),
+    ];
+}
+
+/// A strategy of the benchmark.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum BenchStrategy {
+    /// DeliGrasp from the paper's estimates, with the given improvements.
+    Dg(Improvements),
+    /// DeliGrasp-Direct from the paper's stated forces.
+    DgDirect,
+    /// A baseline.
+    Baseline(Baseline),
+}
+
+impl BenchStrategy {
+    /// Every strategy: the paper's eight, then `dg_plus` and each improvement alone.
+    pub fn all() -> Vec<Self> {
+        let mut all = vec![
+            Self::Dg(Improvements::NONE),
+            Self::DgDirect,
+            Self::Baseline(Baseline::IN_PLACE_10N),
+            Self::Baseline(Baseline::IN_PLACE_2N),
+            Self::Baseline(Baseline::IN_MOTION_1_5N),
+            Self::Baseline(Baseline::IN_MOTION_0_5N),
+            Self::Baseline(Baseline::Visual),
+            Self::Baseline(Baseline::ForceLimited),
+            Self::Dg(Improvements::ALL),
+        ];
+        all.extend(Improvements::EACH.iter().map(|(_, i)| Self::Dg(*i)));
+        all
+    }
+
+    /// The six baselines the simulator is calibrated against.
+    pub fn baselines() -> Vec<Self> {
+        Self::all()
+            .into_iter()
+            .filter(|s| matches!(s, Self::Baseline(_)))
+            .collect()
+    }
+
+    /// Its name in tables and JSON: `dg`, `dg_direct`, `in_place_2n`, ..., `dg_plus`,
+    /// `dg_plus_measured_k`, ...
+    pub fn name(&self) -> String {
+        match self {
+            Self::Dg(i) if *i == Improvements::NONE => "dg".into(),
+            Self::Dg(i) if *i == Improvements::ALL => "dg_plus".into(),
+            Self::Dg(i) => {
+                let parts: Vec<&str> = Improvements::EACH
+                    .iter()
+                    .filter(|(_, one)| {
+                        (one.measured_k && i.measured_k)
+                            || (one.lift_accel && i.lift_accel)
+                            || (one.slip_response && i.slip_response)
+                            || (one.refuse_infeasible && i.refuse_infeasible)
+                    })
+                    .map(|(name, _)| *name)
+                    .collect();
+                format!("dg_plus_{}", parts.join("_"))
+            }
+            Self::DgDirect => "dg_direct".into(),
+            Self::Baseline(b) => b.name(),
+        }
+    }
+
+    /// Finds a strategy by name.
+    pub fn parse(name: &str) -> Result<Self, String> {
+        let wanted = name.trim().to_lowercase().replace('-', "_");
+        Self::all()
+            .into_iter()
+            .find(|s| s.name() == wanted)
+            .ok_or_else(|| {
+                let names: Vec<String> = Self::all().iter().map(Self::name).collect();
+                format!("unknown strategy {name:?} (one of: {})", names.join(", "))
+            })
+    }
+}
+
+/// What to run.
+#[derive(Debug, Clone)]
+pub struct BenchOptions {
+    /// Trials per object and strategy.
+    pub trials: u32,
+    /// Seed of the trials (same seed, same tables).
+    pub seed: u64,
+    /// Strategies, in report order.
+    pub strategies: Vec<BenchStrategy>,
+    /// Objects, in report order.
+    pub objects: Vec<&'static CatalogObject>,
+    /// Trial distributions.
+    pub randomisation: Randomisation,
+}
+
+impl Default for BenchOptions {
+    fn default() -> Self {
+        Self {
+            trials: 10,
+            seed: 0,
+            strategies: BenchStrategy::all(),
+            objects: calibrated_objects().iter().collect(),
+            randomisation: Randomisation::default(),
+        }
+    }
+}
+
+/// How the failed trials failed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
+pub struct Failures {
+    /// The object slid out.
+    pub slip: u32,
+    /// The object was damaged.
+    pub damage: u32,
+    /// The plan was refused as infeasible.
+    pub infeasible: u32,
+    /// A guard stopped the grasp.
+    pub aborted: u32,
+}
+
+/// One strategy's results.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct StrategyResult {
+    /// Successful trials over all trials.
+    pub success_rate: f64,
+    /// Successes per object id.
+    pub per_object: BTreeMap<String, u32>,
+    /// Failure modes, summed over objects.
+    pub failures: Failures,
+    /// Mean execution time per grasp on the simulator's bus-timed clock, s.
+    pub mean_execution_s: f64,
+}
+
+/// The paper's numbers for one strategy.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PaperResult {
+    /// Success rate over the objects run.
+    pub success_rate: f64,
+    /// Successes out of 10 per object id.
+    pub per_object: BTreeMap<String, u32>,
+}
+
+/// How the simulation compares to the paper.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Comparison {
+    /// Mean absolute difference of the six baseline columns' success rates, percentage
+    /// points (what the simulator was calibrated to).
+    pub baseline_mean_error_pp: Option<f64>,
+    /// Per strategy run that the paper has: simulated minus paper success rate, pp.
+    pub difference_pp: BTreeMap<String, f64>,
+}
+
+/// The whole benchmark.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct BenchReport {
+    /// Trials per object and strategy.
+    pub trials: u32,
+    /// The seed.
+    pub seed: u64,
+    /// The trial distributions.
+    pub randomisation: Randomisation,
+    /// Object ids and names, in order.
+    pub objects: Vec<(u32, String)>,
+    /// Strategy names, in order.
+    pub order: Vec<String>,
+    /// Results by strategy name.
+    pub strategies: BTreeMap<String, StrategyResult>,
+    /// The paper's results by strategy name, for the same objects.
+    pub paper: BTreeMap<String, PaperResult>,
+    /// Simulation against paper.
+    pub comparison: Comparison,
+}
+
+/// The outcome of one trial of one strategy.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrialOutcome {
+    /// How it ended.
+    pub outcome: Outcome,
+    /// Execution time, s.
+    pub time_s: f64,
+}
+
+/// Runs one strategy on one drawn trial.
+pub fn run_trial(
+    strategy: BenchStrategy,
+    object: &CatalogObject,
+    trial: &Trial,
+    config: &Config,
+) -> Result<TrialOutcome, Error> {
+    let mut sim = SimGripper::new(trial.object.clone(), config.sim, trial.sim_seed);
+    let width_mm = trial.perceived_width_mm;
+    let adaptive = |improvements: Improvements| ControllerConfig {
+        respond_to_slip: improvements.slip_response,
+        refuse_infeasible: improvements.refuse_infeasible,
+        measured_k_force_step: improvements.measured_k,
+        ..config.controller
+    };
+    let report: GraspReport = match strategy {
+        BenchStrategy::Dg(improvements) => {
+            let r = reference::estimates()
+                .iter()
+                .find(|r| r.id == object.id)
+                .ok_or_else(|| Error::Missing {
+                    field: "reference estimates",
+                    hint: format!("none for object {}", object.id),
+                })?;
+            let constants = PlanConstants {
+                lift_accel_m_per_s2: if improvements.lift_accel {
+                    config.controller.lift.accel_m_per_s2
+                } else {
+                    0.0
+                },
+                ..config.plan
+            };
+            let e = Estimates::new(
+                r.mass_g,
+                r.friction_coefficient,
+                r.spring_constant_n_per_m,
+                width_mm,
+                r.dx_mm,
+            );
+            let params = GraspParams::from_estimates(&e, &config.gripper, &constants)?;
+            run_adaptive(&mut sim, &params, &adaptive(improvements))?
+        }
+        BenchStrategy::DgDirect => {
+            let d = reference::lookup_direct(object.id).ok_or_else(|| Error::Missing {
+                field: "reference DG-Direct inputs",
+                hint: format!("none for object {}", object.id),
+            })?;
+            let direct = DirectEstimates {
+                min_force_n: d.min_force_n,
+                force_step_n: d.force_step_n,
+                dx_mm: d.dx_mm,
+                width_mm,
+                complete_grasp: true,
+            };
+            let params = GraspParams::from_direct(&direct, &config.gripper, &config.plan)?;
+            run_adaptive(&mut sim, &params, &adaptive(Improvements::NONE))?
+        }
+        BenchStrategy::Baseline(b) => {
+            b.run(&mut sim, width_mm, &config.gripper, &config.controller)?
+        }
+    };
+    Ok(TrialOutcome {
+        outcome: report.outcome,
+        time_s: report.timings.total_s,
+    })
+}
+
+/// Per object and strategy: the outcomes of every trial.
+pub type Outcomes = Vec<Vec<Vec<TrialOutcome>>>;
+
+/// Runs every strategy on every trial of every object, on all cores. `outcomes[o][s][t]`.
+pub fn run_all(options: &BenchOptions, config: &Config) -> Result<Outcomes, Error> {
+    let limits = (
+        config.gripper.min_aperture_mm,
+        config.gripper.max_aperture_mm,
+    );
+    let run_object = |object: &CatalogObject| -> Result<Vec<Vec<TrialOutcome>>, Error> {
+        let trials: Vec<Trial> = (0..options.trials)
+            .map(|t| Trial::draw(options.seed, object, t, &options.randomisation, limits))
+            .collect();
+        options
+            .strategies
+            .iter()
+            .map(|s| {
+                trials
+                    .iter()
+                    .map(|t| run_trial(*s, object, t, config))
+                    .collect()
+            })
+            .collect()
+    };
+    let workers = std::thread::available_parallelism()
+        .map_or(1, |n| n.get())
+        .max(1);
+    let mut results: Vec<Option<Result<Vec<Vec<TrialOutcome>>, Error>>> =
+        (0..options.objects.len()).map(|_| None).collect();
+    std::thread::scope(|scope| {
+        for (chunk_index, chunk) in results
+            .chunks_mut(options.objects.len().div_ceil(workers).max(1))
+            .enumerate()
+        {
+            let start = chunk_index * options.objects.len().div_ceil(workers).max(1);
+            let run_object = &run_object;
+            scope.spawn(move || {
+                for (i, slot) in chunk.iter_mut().enumerate() {
+                    if let Some(object) = options.objects.get(start + i) {
+                        *slot = Some(run_object(object));
+                    }
+                }
+            });
+        }
+    });
+    results
+        .into_iter()
+        .map(|r| {
+            r.unwrap_or_else(|| {
+                Err(Error::Io(std::io::Error::other(
+                    "a benchmark worker stopped",
+                )))
+            })
+        })
+        .collect()
+}
+
+/// Successes of strategy `s` on object `o`.
+pub fn successes(outcomes: &Outcomes, o: usize, s: usize) -> u32 {
+    outcomes
+        .get(o)
+        .and_then(|per| per.get(s))
+        .map_or(0, |trials| {
+            trials.iter().filter(|t| t.outcome == Outcome::Held).count() as u32
+        })
+}
+
+/// Runs the benchmark and summarises it against the paper.
+pub fn run(options: &BenchOptions, config: &Config) -> Result<BenchReport, Error> {
+    let outcomes = run_all(options, config)?;
+    Ok(summarise(options, &outcomes))
+}
+
+fn summarise(options: &BenchOptions, outcomes: &Outcomes) -> BenchReport {
+    let mut strategies = BTreeMap::new();
+    let total = (options.trials as usize * options.objects.len()).max(1) as f64;
+    for (s, strategy) in options.strategies.iter().enumerate() {
+        let mut failures = Failures::default();
+        let mut per_object = BTreeMap::new();
+        let mut time_s = 0.0;
+        let mut successes_total = 0u32;
+        for (o, object) in options.objects.iter().enumerate() {
+            let trials = outcomes
+                .get(o)
+                .and_then(|p| p.get(s))
+                .map_or(&[][..], Vec::as_slice);
+            let mut ok = 0;
+            for t in trials {
+                time_s += t.time_s;
+                match t.outcome {
+                    Outcome::Held | Outcome::Checked => ok += 1,
+                    Outcome::Slipped => failures.slip += 1,
+                    Outcome::Damaged => failures.damage += 1,
+                    Outcome::Infeasible { .. } => failures.infeasible += 1,
+                    Outcome::Aborted { .. } => failures.aborted += 1,
+                }
+            }
+            successes_total += ok;
+            per_object.insert(object.id.to_string(), ok);
+        }
+        strategies.insert(
+            strategy.name(),
+            StrategyResult {
+                success_rate: f64::from(successes_total) / total,
+                per_object,
+                failures,
+                mean_execution_s: time_s / total,
+            },
+        );
+    }
+    let table = paper::table2();
+    let mut paper_results = BTreeMap::new();
+    for (name, column) in &table {
+        let per_object: BTreeMap<String, u32> = options
+            .objects
+            .iter()
+            .filter_map(|o| column.get(&o.id).map(|v| (o.id.to_string(), *v)))
+            .collect();
+        let n = (per_object.len() * 10).max(1) as f64;
+        paper_results.insert(
+            name.clone(),
+            PaperResult {
+                success_rate: f64::from(per_object.values().sum::<u32>()) / n,
+                per_object,
+            },
+        );
+    }
+    let mut difference_pp = BTreeMap::new();
+    for (name, result) in &strategies {
+        if let Some(p) = paper_results.get(name) {
+            difference_pp.insert(name.clone(), 100.0 * (result.success_rate - p.success_rate));
+        }
+    }
+    let baseline: Vec<f64> = paper::BASELINES
+        .iter()
+        .filter_map(|b| difference_pp.get(*b))
+        .map(|d| d.abs())
+        .collect();
+    let baseline_mean_error_pp =
+        (!baseline.is_empty()).then(|| baseline.iter().sum::<f64>() / baseline.len() as f64);
+    BenchReport {
+        trials: options.trials,
+        seed: options.seed,
+        randomisation: options.randomisation,
+        objects: options
+            .objects
+            .iter()
+            .map(|o| (o.id, o.name.clone()))
+            .collect(),
+        order: options.strategies.iter().map(BenchStrategy::name).collect(),
+        strategies,
+        paper: paper_results,
+        comparison: Comparison {
+            baseline_mean_error_pp,
+            difference_pp,
+        },
+    }
+}

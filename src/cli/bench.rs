@@ -1,0 +1,141 @@
+//! `deligrasp bench`: the delicate-objects benchmark in simulation.
+
+use clap::Args;
+use deligrasp_core::catalog;
+
+use crate::bench::{self, BenchOptions, BenchStrategy};
+use crate::config::Config;
+use crate::Error;
+
+/// Arguments of `deligrasp bench`.
+#[derive(Debug, Args)]
+#[command(after_help = "\
+Runs every strategy on every object of the catalog in the simulator, TRIALS randomised
+trials each (placement, perception width error, friction and mass variation), and prints
+successes per object next to the paper's Table 2, success rates, failure modes and mean
+execution time on the simulator's bus-timed clock.
+
+The simulator's per-object parameters are fitted to the six baseline columns only
+(`deligrasp bench --fit` reproduces the fit); dg and dg_direct are predictions.
+
+Examples:
+  deligrasp bench
+  deligrasp bench --trials 2 --objects raspberry,avocado --strategies dg,visual
+  deligrasp bench --json > bench.json
+  deligrasp bench --atypical")]
+pub struct BenchArgs {
+    /// Trials per object and strategy.
+    #[arg(long, default_value_t = 10)]
+    pub trials: u32,
+
+    /// Seed of the trials (same seed, same tables).
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+
+    /// Strategies to run, comma-separated [default: all].
+    #[arg(long, value_delimiter = ',', value_name = "LIST")]
+    pub strategies: Vec<String>,
+
+    /// Objects to run, comma-separated names or ids [default: all twelve].
+    #[arg(long, value_delimiter = ',', value_name = "LIST")]
+    pub objects: Vec<String>,
+
+    /// Print JSON.
+    #[arg(long, conflicts_with = "markdown")]
+    pub json: bool,
+
+    /// Print a Markdown table.
+    #[arg(long)]
+    pub markdown: bool,
+
+    /// Refit the simulator's per-object parameters to the baseline columns and print
+    /// them with the fit's error per column.
+    #[arg(long)]
+    pub fit: bool,
+
+    /// Run the paper's four atypical objects with each of its mass estimates instead.
+    #[arg(long)]
+    pub atypical: bool,
+}
+
+/// Runs the benchmark; exit 0.
+pub fn run(args: &BenchArgs, config_path: Option<&std::path::Path>) -> Result<u8, Error> {
+    let (config, _) = Config::discover(config_path)?;
+    if args.trials == 0 {
+        return Err(Error::Input(deligrasp_core::InputError::new(
+            "trials",
+            0.0,
+            "at least 1 trial",
+        )));
+    }
+    let strategies = if args.strategies.is_empty() {
+        BenchStrategy::all()
+    } else {
+        args.strategies
+            .iter()
+            .map(|s| {
+                BenchStrategy::parse(s).map_err(|hint| Error::Missing {
+                    field: "--strategies",
+                    hint,
+                })
+            })
+            .collect::<Result<_, _>>()?
+    };
+    let objects = if args.objects.is_empty() {
+        bench::calibrated_objects().iter().collect()
+    } else {
+        args.objects
+            .iter()
+            .map(|name| {
+                catalog::find(name)
+                    .and_then(bench::calibrated)
+                    .ok_or_else(|| Error::UnknownObject {
+                        description: name.clone(),
+                        known: catalog::all()
+                            .iter()
+                            .map(|o| o.name.clone())
+                            .collect::<Vec<_>>()
+                            .join(", "),
+                    })
+            })
+            .collect::<Result<_, _>>()?
+    };
+    let options = BenchOptions {
+        trials: args.trials,
+        seed: args.seed,
+        strategies,
+        objects,
+        ..BenchOptions::default()
+    };
+    if args.fit {
+        return bench::fit::run_cli(&options, &config, args.json);
+    }
+    if args.atypical {
+        return bench::atypical::run_cli(&options, &config, args.json);
+    }
+    let started = std::time::Instant::now();
+    let report = bench::run(&options, &config)?;
+    if args.json {
+        let doc = serde_json::json!({
+            "strategies": report.strategies,
+            "paper": report.paper,
+            "comparison": report.comparison,
+            "trials": report.trials,
+            "seed": report.seed,
+            "randomisation": report.randomisation,
+            "order": report.order,
+        });
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&doc).map_err(std::io::Error::other)?
+        );
+    } else if args.markdown {
+        bench::print_markdown(&report);
+    } else {
+        bench::print_text(&report);
+    }
+    if !args.json {
+        eprintln!("bench: {:.1} s", started.elapsed().as_secs_f64());
+    }
+    Ok(super::EXIT_OK)
+}
