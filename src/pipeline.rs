@@ -95,6 +95,9 @@ pub struct Planned {
     pub sim_object: SimObject,
     /// Catalog id of the described object, if it is one.
     pub catalog_id: Option<u32>,
+    /// The LLM exchange behind the estimates, when an LLM was asked.
+    #[serde(skip)]
+    pub llm: Option<crate::planning::LlmExchange>,
     #[serde(skip)]
     strategy_kind: Strategy,
 }
@@ -240,6 +243,7 @@ pub fn plan(request: &GraspRequest, config: &Config) -> Result<Planned, Error> {
         params,
         sim_object,
         catalog_id: described.map(|o| o.id),
+        llm: estimated.as_ref().and_then(|e| e.llm.clone()),
         strategy_kind: request.strategy,
     })
 }

@@ -275,6 +275,19 @@ pub struct PlannedEstimate {
     pub target_force_override_n: Option<f64>,
     /// Where the estimates came from.
     pub source: deligrasp_planner::PlanSource,
+    /// The LLM exchange, when one was asked (for the run log's attachments).
+    pub llm: Option<LlmExchange>,
+}
+
+/// What was sent to the LLM and what came back (never the API key).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct LlmExchange {
+    /// The model asked.
+    pub model: String,
+    /// The rendered prompt.
+    pub prompt: String,
+    /// The raw replies.
+    pub replies: Vec<String>,
 }
 
 /// Estimates for `request` through the cache, then the LLM (as `deligrasp grasp` plans).
@@ -348,6 +361,11 @@ pub fn estimate_for_request(
             complete_grasp: p.complete_grasp,
             target_force_override_n: p.force_deviation.and_then(|d| d.force_n),
             source: answer.source,
+            llm: (!answer.prompt.is_empty()).then(|| LlmExchange {
+                model: answer.model.clone(),
+                prompt: answer.prompt.clone(),
+                replies: answer.replies.clone(),
+            }),
         }),
         deligrasp_planner::LlmPlan::Direct(_) => Err(crate::Error::Missing {
             field: "estimates",

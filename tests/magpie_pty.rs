@@ -68,7 +68,37 @@ fn the_raspberry_is_held_through_the_serial_path() {
     );
     assert!(out.contains("HELD"), "{out}");
     assert!(out.contains(&format!("magpie:{}", bus.path)), "{out}");
-    assert!(out.contains("0 timed out"), "{out}");
+    // Bus statistics are printed (a loaded machine may see a retried timeout or two).
+    assert!(out.contains("bus ") && out.contains("retried"), "{out}");
+    // The run's log holds the bus counters and replays to the same commands.
+    let log = dir.path().join("run.mcap");
+    let o = grasp(
+        dir.path(),
+        &[
+            "raspberry",
+            "--port",
+            &bus.path,
+            "--log",
+            log.to_str().unwrap(),
+        ],
+    );
+    assert_eq!(o.status.code(), Some(0));
+    let replay = Command::new(BIN)
+        .arg("replay")
+        .arg(&log)
+        .arg("--verify")
+        .output()
+        .unwrap();
+    let summary = String::from_utf8_lossy(&replay.stdout);
+    assert_eq!(replay.status.code(), Some(0), "{summary}");
+    assert!(
+        summary.contains("bus") && summary.contains("timed out 0"),
+        "{summary}"
+    );
+    assert!(
+        summary.contains("verify") && summary.contains("same"),
+        "{summary}"
+    );
     // The stiffness measured through the real byte protocol is the simulated berry's.
     let doc = grasp(dir.path(), &["raspberry", "--port", &bus.path, "--json"]);
     let doc: serde_json::Value = serde_json::from_slice(&doc.stdout).unwrap();

@@ -131,6 +131,29 @@ pub struct GraspArgs {
     pub perception: Option<String>,
 }
 
+/// Records the bus counters and every servo fault of a run on hardware.
+fn record_bus<T, C>(recorder: &deligrasp_log::Recorder, magpie: &Magpie<T, C>, port: &str)
+where
+    T: deligrasp_core::dynamixel::Transport,
+    C: deligrasp_core::magpie::Clock,
+{
+    use deligrasp_core::Gripper;
+    let t_s = magpie.now_s();
+    recorder.bus_counters(&deligrasp_log::messages::BusCountersMessage {
+        t_s,
+        port: port.to_string(),
+        counters: magpie.counters(),
+    });
+    for f in magpie.servo_faults() {
+        recorder.servo_error(&deligrasp_log::messages::ServoErrorMessage {
+            t_s,
+            device: format!("motor {} on {port}", f.id),
+            error_flags: f.bits,
+            detail: format!("{} (in reply to {})", f.flags, f.instruction),
+        });
+    }
+}
+
 /// Reads a MAGPIE calibration file, or the built-in MAGPIE values.
 pub fn load_calibration(path: Option<&Path>) -> Result<Calibration, Error> {
     let Some(path) = path else {
@@ -228,6 +251,12 @@ pub fn run(args: &GraspArgs, config_path: Option<&Path>) -> Result<u8, Error> {
             arm_lifts: gripper.is_none(),
         },
     )?;
+    if let (Some(log), Some(llm)) = (&run_log, &planned.llm) {
+        log.recorder().attach_prompt(&llm.prompt);
+        for reply in &llm.replies {
+            log.recorder().attach_llm_response(reply);
+        }
+    }
     let mut printer = StepPrinter::default();
     let mut recording = run_log.as_ref().map(|l| l.observer());
     let (mut no_print, mut no_log) = (NoObserver, NoObserver);
@@ -273,6 +302,9 @@ pub fn run(args: &GraspArgs, config_path: Option<&Path>) -> Result<u8, Error> {
                     }
                     magpie.set_interrupt_flag(crate::interrupt::flag());
                     let report = pipeline::run(&planned, &mut magpie, &config, observer);
+                    if let Some(log) = &run_log {
+                        record_bus(log.recorder(), &magpie, port);
+                    }
                     if !args.json {
                         output::print_bus(&magpie.counters(), magpie.servo_faults());
                     }

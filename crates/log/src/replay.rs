@@ -256,8 +256,17 @@ where
         let recorded = run.outcome.as_ref().and_then(|o| o.report.as_ref());
         first_difference = match (&result, recorded) {
             (Ok(replayed), Some(recorded)) => {
-                let a = crate::json::to_value(recorded).unwrap_or(Value::Null);
-                let b = crate::json::to_value(replayed).unwrap_or(Value::Null);
+                // Timings come from reading the clock between samples, which on hardware
+                // a replay cannot reproduce; every decision is in the rest of the report.
+                let without_timings = |r: &GraspReport| {
+                    let mut v = crate::json::to_value(r).unwrap_or(Value::Null);
+                    if let Some(map) = v.as_object_mut() {
+                        map.remove("timings");
+                    }
+                    v
+                };
+                let a = without_timings(recorded);
+                let b = without_timings(replayed);
                 first_json_difference(&a, &b).map(|d| format!("report (recorded vs replayed): {d}"))
             }
             (Ok(_), None) if run.outcome.is_some() => {

@@ -28,6 +28,8 @@ pub struct ServoFault {
     pub instruction: &'static str,
     /// The decoded error flags.
     pub flags: String,
+    /// The raw error byte (Protocol 1.0 flags, or the 2.0 error byte).
+    pub bits: u8,
 }
 
 /// The MAGPIE gripper driven over transport `T` (a serial port, or the virtual bus),
@@ -242,10 +244,15 @@ impl<T: Transport, C: Clock> Magpie<T, C> {
                 error,
             } => {
                 let flags = error.to_string();
+                let bits = match error {
+                    crate::dynamixel::bus::ServoError::Protocol1(f) => f.bits(),
+                    crate::dynamixel::bus::ServoError::Protocol2(e) => e.byte(),
+                };
                 self.faults.push(ServoFault {
                     id,
                     instruction,
                     flags: flags.clone(),
+                    bits,
                 });
                 GripperError::Servo {
                     device: format!("motor {id} on {}", self.port),
