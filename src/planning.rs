@@ -375,3 +375,45 @@ pub fn estimate_for_request(
         }),
     }
 }
+
+/// The flat JSON of a plan, as `deligrasp plan --json` prints it and the Python
+/// `deligrasp.plan` returns it: one object, field names with their units.
+pub fn plan_json(
+    plan: &deligrasp_planner::GraspPlan,
+    answer: &deligrasp_planner::Answer,
+    description: &str,
+    verb: &str,
+) -> serde_json::Value {
+    serde_json::json!({
+        "ok": true,
+        "description": description,
+        "verb": verb,
+        "variant": plan.variant.name(),
+        "source": answer.source.name(),
+        "model": answer.model,
+        "grasp_description": plan.grasp_description,
+        "complete_grasp": plan.complete_grasp,
+        "weight": plan.weight,
+        "compliance": plan.compliance,
+        "mass_g": plan.mass_g,
+        "friction_coefficient": plan.friction_coefficient,
+        "spring_constant_n_per_m": plan.spring_constant_n_per_m,
+        "goal_aperture_mm": plan.goal_aperture_mm,
+        "start_aperture_mm": plan.params.start_aperture_mm,
+        "slip_closure_mm": plan.slip_closure_mm,
+        "slip_force_increase_n": plan.slip_force_increase_n,
+        "llm_slip_force_increase_n": plan.llm_slip_force_increase_n,
+        "min_force_n": plan.min_force_n,
+        "required_force_n": plan.params.required_force_n,
+        "target_force_n": plan.target_force_n,
+        "force_deviation": plan.force_deviation,
+        "feasible": plan.feasible,
+        "clamps": plan.params.clamps,
+        "samples_requested": answer.samples_requested,
+        "samples_valid": answer.samples_valid,
+        "repairs": answer.repairs,
+        "agreement": answer.agreement,
+        "llm_ms": answer.llm_ms,
+        "warnings": plan.warnings,
+    })
+}

@@ -7,7 +7,7 @@ use deligrasp_planner::{
     derive_llm_plan, parse_reply, Answer, CachePolicy, GraspPlan, PlanQuery, PlanSource,
     ResponseFormat, Variant,
 };
-use serde_json::{json, Value};
+use serde_json::json;
 
 use crate::config::Config;
 use crate::planning;
@@ -151,7 +151,7 @@ pub fn run(args: &PlanArgs, config_path: Option<&Path>) -> Result<u8, Error> {
         plan.llm_slip_force_increase_n = None;
     }
     if args.json {
-        let doc = flat_json(&plan, &answer, &args.description, &args.verb);
+        let doc = crate::planning::plan_json(&plan, &answer, &args.description, &args.verb);
         println!(
             "{}",
             serde_json::to_string_pretty(&doc).map_err(std::io::Error::other)?
@@ -196,42 +196,6 @@ fn fail(json: bool, message: &str) -> u8 {
     }
     eprintln!("error: {message}");
     super::EXIT_ERROR
-}
-
-/// One flat object: the plan's fields, the derived forces, provenance.
-fn flat_json(plan: &GraspPlan, answer: &Answer, description: &str, verb: &str) -> Value {
-    json!({
-        "ok": true,
-        "description": description,
-        "verb": verb,
-        "variant": plan.variant.name(),
-        "source": answer.source.name(),
-        "model": answer.model,
-        "grasp_description": plan.grasp_description,
-        "complete_grasp": plan.complete_grasp,
-        "weight": plan.weight,
-        "compliance": plan.compliance,
-        "mass_g": plan.mass_g,
-        "friction_coefficient": plan.friction_coefficient,
-        "spring_constant_n_per_m": plan.spring_constant_n_per_m,
-        "goal_aperture_mm": plan.goal_aperture_mm,
-        "start_aperture_mm": plan.params.start_aperture_mm,
-        "slip_closure_mm": plan.slip_closure_mm,
-        "slip_force_increase_n": plan.slip_force_increase_n,
-        "llm_slip_force_increase_n": plan.llm_slip_force_increase_n,
-        "min_force_n": plan.min_force_n,
-        "required_force_n": plan.params.required_force_n,
-        "target_force_n": plan.target_force_n,
-        "force_deviation": plan.force_deviation,
-        "feasible": plan.feasible,
-        "clamps": plan.params.clamps,
-        "samples_requested": answer.samples_requested,
-        "samples_valid": answer.samples_valid,
-        "repairs": answer.repairs,
-        "agreement": answer.agreement,
-        "llm_ms": answer.llm_ms,
-        "warnings": plan.warnings,
-    })
 }
 
 fn num(v: Option<f64>) -> String {

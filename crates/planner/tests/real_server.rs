@@ -1,7 +1,8 @@
 //! Opt-in: against a real OpenAI-compatible server named by `DELIGRASP_LLM_TEST_URL`
-//! (e.g. llama-cpp-python's server with SmolLM2-135M; see the README). Skipped (passes
-//! without doing anything) when the variable is unset. A tiny model gives absurd values:
-//! the planner must return a valid plan or a clear error, never panic or hang.
+//! (e.g. llama-cpp-python's server with SmolLM2-135M; see the README). Ignored by default:
+//! run it with `cargo test -p deligrasp-planner --test real_server -- --ignored`. A tiny
+//! model gives absurd values: the planner must return a valid plan or a clear error,
+//! never panic or hang.
 
 use std::time::Duration;
 
@@ -10,11 +11,11 @@ use deligrasp_planner::{
 };
 
 #[tokio::test]
+#[ignore = "needs a real OpenAI-compatible server at DELIGRASP_LLM_TEST_URL"]
 async fn a_real_server_gives_a_plan_or_a_clear_error() {
-    let Ok(url) = std::env::var("DELIGRASP_LLM_TEST_URL") else {
-        eprintln!("DELIGRASP_LLM_TEST_URL not set: skipped");
-        return;
-    };
+    let url = std::env::var("DELIGRASP_LLM_TEST_URL").expect(
+        "set DELIGRASP_LLM_TEST_URL to the server's base URL, e.g. http://127.0.0.1:8080/v1",
+    );
     let model = std::env::var("DELIGRASP_LLM_TEST_MODEL").unwrap_or_else(|_| "smollm2".into());
     let config = ClientConfig {
         base_url: url,

@@ -247,47 +247,6 @@ fn synthetic_view<'py>(
     Ok((depth.into_any(), mask.into_any(), (k.fx, k.fy, k.cx, k.cy)))
 }
 
-/// The flat JSON of a plan: the same fields as `deligrasp plan --json`.
-fn flat_plan_json(
-    plan: &deligrasp_planner::GraspPlan,
-    answer: &deligrasp_planner::Answer,
-    description: &str,
-    verb: &str,
-) -> serde_json::Value {
-    serde_json::json!({
-        "ok": true,
-        "description": description,
-        "verb": verb,
-        "variant": plan.variant.name(),
-        "source": answer.source.name(),
-        "model": answer.model,
-        "grasp_description": plan.grasp_description,
-        "complete_grasp": plan.complete_grasp,
-        "weight": plan.weight,
-        "compliance": plan.compliance,
-        "mass_g": plan.mass_g,
-        "friction_coefficient": plan.friction_coefficient,
-        "spring_constant_n_per_m": plan.spring_constant_n_per_m,
-        "goal_aperture_mm": plan.goal_aperture_mm,
-        "start_aperture_mm": plan.params.start_aperture_mm,
-        "slip_closure_mm": plan.slip_closure_mm,
-        "slip_force_increase_n": plan.slip_force_increase_n,
-        "llm_slip_force_increase_n": plan.llm_slip_force_increase_n,
-        "min_force_n": plan.min_force_n,
-        "required_force_n": plan.params.required_force_n,
-        "target_force_n": plan.target_force_n,
-        "force_deviation": plan.force_deviation,
-        "feasible": plan.feasible,
-        "clamps": plan.params.clamps,
-        "samples_requested": answer.samples_requested,
-        "samples_valid": answer.samples_valid,
-        "repairs": answer.repairs,
-        "agreement": answer.agreement,
-        "llm_ms": answer.llm_ms,
-        "warnings": plan.warnings,
-    })
-}
-
 /// plan(description, verb="pick", width_mm=None, response_text=None, variant=None,
 /// format=None, config=None, llm_base_url=None, model=None, samples=None,
 /// no_cache=False, refresh=False) -> str
@@ -378,7 +337,7 @@ fn plan(
         )
         .map_err(|e| e.to_string())?;
         plan.warnings.extend(answer.warnings.iter().cloned());
-        Ok(flat_plan_json(
+        Ok(deligrasp::planning::plan_json(
             &plan,
             &answer,
             &query.description,
