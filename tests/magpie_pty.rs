@@ -18,9 +18,15 @@ struct SimBus {
 
 impl SimBus {
     fn start(dir: &Path, object: &str) -> Self {
+        Self::start_with(dir, object, &[])
+    }
+
+    fn start_with(dir: &Path, object: &str, extra: &[&str]) -> Self {
         let link = dir.join("magpie");
         let mut child = Command::new(BIN)
-            .args(["sim-bus", "--pty", "--object", object, "--link"])
+            .args(["sim-bus", "--pty", "--object", object])
+            .args(extra)
+            .arg("--link")
             .arg(&link)
             .current_dir(dir)
             .stdout(Stdio::piped())
@@ -104,6 +110,35 @@ fn the_raspberry_is_held_through_the_serial_path() {
     let doc: serde_json::Value = serde_json::from_slice(&doc.stdout).unwrap();
     let k = doc["report"]["stiffness"]["k_n_per_m"].as_f64().unwrap();
     assert!((k - 60.96).abs() < 20.0, "measured k {k}");
+}
+
+#[test]
+fn dropped_and_corrupt_replies_are_retried_over_the_pty() {
+    let dir = tempfile::tempdir().unwrap();
+    let bus = SimBus::start_with(
+        dir.path(),
+        "raspberry",
+        &["--drop-every", "23", "--corrupt-every", "7"],
+    );
+    let o = grasp(
+        dir.path(),
+        &["raspberry", "--port", &bus.path, "--json", "--no-log"],
+    );
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let doc: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(doc["report"]["outcome"]["kind"], "held");
+    // The text output prints the counters: the faults were seen and retried.
+    let o = grasp(dir.path(), &["raspberry", "--port", &bus.path, "--no-log"]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(o.status.code(), Some(0), "{out}");
+    let bus_line = out.lines().find(|l| l.starts_with("bus ")).unwrap();
+    assert!(!bus_line.contains(" 0 retried"), "{bus_line}");
+    assert!(!bus_line.contains(" 0 bad checksums"), "{bus_line}");
 }
 
 #[test]

@@ -42,6 +42,14 @@ pub struct SimBusArgs {
     /// Seed of the simulator's sensor noise.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+
+    /// Fault injection: drop every N-th reply (0: never).
+    #[arg(long, value_name = "N", default_value_t = 0)]
+    pub drop_every: u32,
+
+    /// Fault injection: corrupt the checksum of every N-th reply (0: never).
+    #[arg(long, value_name = "N", default_value_t = 0)]
+    pub corrupt_every: u32,
 }
 
 /// Serves until Ctrl-C.
@@ -58,6 +66,8 @@ pub fn run(args: &SimBusArgs, config_path: Option<&std::path::Path>) -> Result<u
     let calibration = super::grasp::load_calibration(args.calibration.as_deref())?;
     let sim = SimGripper::new(object.sim_object(), config.sim, args.seed);
     let mut magpie = VirtualMagpie::new(sim, &calibration);
+    magpie.faults.drop_every = args.drop_every;
+    magpie.faults.corrupt_every = args.corrupt_every;
     let mut server = PtyServer::open(args.link.as_deref())?;
     println!("{}", server.path().display());
     eprintln!(
