@@ -25,17 +25,21 @@ pub struct Randomisation {
     pub friction_rel_sd: f64,
     /// Relative standard deviation of the true mass.
     pub mass_rel_sd: f64,
+    /// Relative standard deviation of the damage threshold: no two raspberries are
+    /// equally ripe.
+    pub damage_rel_sd: f64,
 }
 
 impl Default for Randomisation {
     fn default() -> Self {
         Self {
             // Fitted to the baseline columns (`deligrasp bench --fit`).
-            width_bias_mm: -1.0,
+            width_bias_mm: -2.0,
             width_sd_mm: 3.0,
             placement_sd_mm: 3.0,
             friction_rel_sd: 0.1,
             mass_rel_sd: 0.05,
+            damage_rel_sd: 0.15,
         }
     }
 }
@@ -88,6 +92,8 @@ impl Trial {
             * (1.0 + normal(&mut rng, 0.0, r.friction_rel_sd)))
         .max(0.05);
         sim.mass_g = (object.mass_g * (1.0 + normal(&mut rng, 0.0, r.mass_rel_sd))).max(0.01);
+        let damage_factor = (1.0 + normal(&mut rng, 0.0, r.damage_rel_sd)).max(0.2);
+        sim.damage_force_n = object.damage_force_n * damage_factor;
         let perceived = object.width_mm + normal(&mut rng, r.width_bias_mm, r.width_sd_mm);
         Self {
             object: sim,
@@ -131,6 +137,7 @@ mod tests {
             placement_sd_mm: 0.0,
             friction_rel_sd: 0.0,
             mass_rel_sd: 0.0,
+            damage_rel_sd: 0.0,
         };
         let t = Trial::draw(3, o, 0, &r, (1.0, 105.0));
         assert_eq!(t.object, o.sim_object());
