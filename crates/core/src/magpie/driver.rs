@@ -8,8 +8,7 @@ use std::time::Duration;
 
 use super::calibration::{Calibration, SafeAction};
 use super::clock::{Clock, WallClock};
-use super::linkage::FingerServo;
-use crate::dynamixel::ax12::{self, Direction, PresentState};
+use crate::dynamixel::ax12::{self, PresentState};
 use crate::dynamixel::bus::{BusConfig, BusCounters, BusError};
 use crate::dynamixel::transport::{ftdi_latency_timer_ms, open_serial};
 use crate::dynamixel::{Bus, StatusReturnLevel, Transport};
@@ -320,16 +319,6 @@ impl<T: Transport, C: Clock> Magpie<T, C> {
     }
 }
 
-/// The load direction a finger's servo shows while pushing closed.
-fn closing_direction(finger: &FingerServo) -> Direction {
-    // Left (sign -1) closes with rising ticks: counter-clockwise; right the other way.
-    if finger.sign < 0.0 {
-        Direction::Ccw
-    } else {
-        Direction::Cw
-    }
-}
-
 impl<T: Transport, C: Clock> Gripper for Magpie<T, C> {
     fn command(&mut self, command: GripperCommand) -> Result<(), GripperError> {
         self.check_interrupt()?;
@@ -356,7 +345,7 @@ impl<T: Transport, C: Clock> Gripper for Magpie<T, C> {
             .zip(&cal.linkage.fingers)
         {
             // Load in the opening direction is the motor's own friction, not grip.
-            if state.load.direction == closing_direction(servo) {
+            if state.load.direction == servo.closing_direction() {
                 *force = cal
                     .force_curve
                     .force_n_for_load(f64::from(state.load.magnitude));

@@ -2,6 +2,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::dynamixel::ax12::Direction;
+
 /// Ticks per degree of an AX-12A: 1023 ticks over 300 degrees.
 const TICKS_PER_DEG: f64 = 1023.0 / 300.0;
 
@@ -13,6 +15,19 @@ pub struct FingerServo {
     pub zero_deg: f64,
     /// +1 or -1: the fingers close in opposite rotation directions.
     pub sign: f64,
+}
+
+impl FingerServo {
+    /// The rotation a finger's servo turns (and shows its load in) while closing: the
+    /// left finger (sign -1) closes with rising ticks, counter-clockwise; the right the
+    /// other way.
+    pub fn closing_direction(&self) -> Direction {
+        if self.sign < 0.0 {
+            Direction::Ccw
+        } else {
+            Direction::Cw
+        }
+    }
 }
 
 /// Geometry of the parallel linkage of both fingers.

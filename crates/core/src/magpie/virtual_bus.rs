@@ -95,7 +95,7 @@ impl VirtualMagpie {
                 zero_deg: 150.0,
                 sign: 1.0,
             });
-            let toward = closing_direction(&finger);
+            let toward = finger.closing_direction();
             let speed = Directional {
                 magnitude: if moving {
                     motor.get(ax12::MOVING_SPEED).clamp(1, 1023)
@@ -213,14 +213,6 @@ impl VirtualMagpie {
         self.faults
             .unplug_at_s
             .is_some_and(|t| self.sim.now_s() >= t)
-    }
-}
-
-fn closing_direction(finger: &FingerServo) -> Direction {
-    if finger.sign < 0.0 {
-        Direction::Ccw
-    } else {
-        Direction::Cw
     }
 }
 
