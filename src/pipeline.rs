@@ -112,18 +112,10 @@ pub fn is_check_verb(verb: &str) -> bool {
     deligrasp_planner::is_check_verb(verb)
 }
 
-fn known_objects() -> String {
-    catalog::all()
-        .iter()
-        .map(|o| o.description().to_string())
-        .collect::<Vec<_>>()
-        .join(", ")
-}
-
 fn catalog_object(name: &str) -> Result<&'static CatalogObject, Error> {
     catalog::find(name).ok_or_else(|| Error::UnknownObject {
         description: name.to_string(),
-        known: known_objects(),
+        known: catalog::known_descriptions(),
     })
 }
 
@@ -172,7 +164,7 @@ pub fn plan(request: &GraspRequest, config: &Config) -> Result<Planned, Error> {
         (None, _) => {
             return Err(Error::UnknownObject {
                 description: request.description.clone(),
-                known: known_objects(),
+                known: catalog::known_descriptions(),
             })
         }
     };

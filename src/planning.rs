@@ -324,11 +324,7 @@ pub fn estimate_for_request(
                 .iter()
                 .find(|(_, v)| v.is_none())
                 .map_or("estimates", |(f, _)| f);
-            let known = catalog::all()
-                .iter()
-                .map(|o| o.description().to_string())
-                .collect::<Vec<_>>()
-                .join(", ");
+            let known = catalog::known_descriptions();
             return Err(crate::Error::Missing {
                 field,
                 hint: format!(

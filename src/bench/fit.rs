@@ -6,7 +6,7 @@
 use deligrasp_core::catalog::CatalogObject;
 use serde::Serialize;
 
-use super::{paper, run_trial, BenchOptions, BenchStrategy, Randomisation, Trial};
+use super::{paper, per_object, run_trial, BenchOptions, BenchStrategy, Randomisation, Trial};
 use crate::config::Config;
 use crate::Error;
 
@@ -206,38 +206,6 @@ pub fn fit_object(
         squared_error,
         tied_candidates: tied.len(),
     })
-}
-
-/// Runs `f` on every object, on all cores, keeping the objects' order.
-fn per_object<T: Send>(
-    objects: &[&'static CatalogObject],
-    f: impl Fn(&CatalogObject) -> Result<T, Error> + Sync,
-) -> Result<Vec<T>, Error> {
-    let workers = std::thread::available_parallelism()
-        .map_or(1, |n| n.get())
-        .max(1);
-    let next = std::sync::atomic::AtomicUsize::new(0);
-    let results = std::sync::Mutex::new(Vec::new());
-    std::thread::scope(|scope| {
-        for _ in 0..workers {
-            scope.spawn(|| loop {
-                let i = next.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
-                let Some(object) = objects.get(i) else {
-                    break;
-                };
-                let r = f(object);
-                results
-                    .lock()
-                    .unwrap_or_else(std::sync::PoisonError::into_inner)
-                    .push((i, r));
-            });
-        }
-    });
-    let mut results = results
-        .into_inner()
-        .unwrap_or_else(std::sync::PoisonError::into_inner);
-    results.sort_by_key(|(i, _)| *i);
-    results.into_iter().map(|(_, r)| r).collect()
 }
 
 /// Fits the perception model (bias and spread of the width error, shared by all objects)

@@ -393,37 +393,39 @@ pub fn run_all(options: &BenchOptions, config: &Config) -> Result<Outcomes, Erro
             })
             .collect()
     };
+    per_object(&options.objects, run_object)
+}
+
+/// Runs `f` on every object, on all cores, keeping the objects' order.
+pub(crate) fn per_object<T: Send>(
+    objects: &[&'static CatalogObject],
+    f: impl Fn(&CatalogObject) -> Result<T, Error> + Sync,
+) -> Result<Vec<T>, Error> {
     let workers = std::thread::available_parallelism()
         .map_or(1, |n| n.get())
         .max(1);
-    let mut results: Vec<Option<Result<Vec<Vec<TrialOutcome>>, Error>>> =
-        (0..options.objects.len()).map(|_| None).collect();
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let results = std::sync::Mutex::new(Vec::new());
     std::thread::scope(|scope| {
-        for (chunk_index, chunk) in results
-            .chunks_mut(options.objects.len().div_ceil(workers).max(1))
-            .enumerate()
-        {
-            let start = chunk_index * options.objects.len().div_ceil(workers).max(1);
-            let run_object = &run_object;
-            scope.spawn(move || {
-                for (i, slot) in chunk.iter_mut().enumerate() {
-                    if let Some(object) = options.objects.get(start + i) {
-                        *slot = Some(run_object(object));
-                    }
-                }
+        for _ in 0..workers {
+            scope.spawn(|| loop {
+                let i = next.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+                let Some(object) = objects.get(i) else {
+                    break;
+                };
+                let r = f(object);
+                results
+                    .lock()
+                    .unwrap_or_else(std::sync::PoisonError::into_inner)
+                    .push((i, r));
             });
         }
     });
-    results
-        .into_iter()
-        .map(|r| {
-            r.unwrap_or_else(|| {
-                Err(Error::Io(std::io::Error::other(
-                    "a benchmark worker stopped",
-                )))
-            })
-        })
-        .collect()
+    let mut results = results
+        .into_inner()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
+    results.sort_by_key(|(i, _)| *i);
+    results.into_iter().map(|(_, r)| r).collect()
 }
 
 /// Successes of strategy `s` on object `o`.

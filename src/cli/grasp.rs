@@ -273,11 +273,11 @@ pub fn run(args: &GraspArgs, config_path: Option<&Path>) -> Result<u8, Error> {
     );
     let observer: &mut dyn deligrasp_core::controller::Observer = &mut tee;
     if !args.json {
-        let backend = match gripper {
-            Some(port) => format!("magpie:{port}"),
+        let shown = match gripper {
+            Some(_) => backend.clone(),
             None => format!("sim: {} [seed {}]", planned.sim_object.name, args.seed),
         };
-        output::print_plan(&planned, &config, config_file.as_deref(), &backend);
+        output::print_plan(&planned, &config, config_file.as_deref(), &shown);
     }
     let result = (|| -> Result<GraspReport, Error> {
         Ok(match gripper {
@@ -331,7 +331,7 @@ pub fn run(args: &GraspArgs, config_path: Option<&Path>) -> Result<u8, Error> {
         let doc = serde_json::json!({
             "description": planned.description,
             "verb": planned.verb,
-            "gripper": gripper.map_or("sim".to_string(), |p| format!("magpie:{p}")),
+            "gripper": backend,
             "seed": args.seed,
             "plan": planned,
             "report": report,

@@ -172,19 +172,7 @@ fn from_file(path: &Path, query: &PlanQuery, config: &Config) -> Result<Answer, 
             path.display()
         )
     })?;
-    Ok(Answer {
-        plan,
-        source: PlanSource::ResponseFile,
-        model: String::new(),
-        samples_requested: 1,
-        samples_valid: 1,
-        repairs: 0,
-        agreement: Vec::new(),
-        llm_ms: 0.0,
-        prompt: String::new(),
-        replies: vec![text],
-        warnings: Vec::new(),
-    })
+    Ok(Answer::from_saved_reply(plan, text))
 }
 
 fn fail(json: bool, message: &str) -> u8 {

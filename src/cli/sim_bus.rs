@@ -57,11 +57,7 @@ pub fn run(args: &SimBusArgs, config_path: Option<&std::path::Path>) -> Result<u
     let (config, _) = Config::discover(config_path)?;
     let object = catalog::find(&args.object).ok_or_else(|| Error::UnknownObject {
         description: args.object.clone(),
-        known: catalog::all()
-            .iter()
-            .map(|o| o.description().to_string())
-            .collect::<Vec<_>>()
-            .join(", "),
+        known: catalog::known_descriptions(),
     })?;
     let calibration = super::grasp::load_calibration(args.calibration.as_deref())?;
     let sim = SimGripper::new(object.sim_object(), config.sim, args.seed);

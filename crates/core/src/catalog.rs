@@ -75,6 +75,15 @@ pub fn all() -> &'static [CatalogObject] {
     CATALOG.get_or_init(|| parse(OBJECTS_CSV).expect("data/objects.csv is valid"))
 }
 
+/// Every object's description, comma-separated, for messages that list what is known.
+pub fn known_descriptions() -> String {
+    all()
+        .iter()
+        .map(CatalogObject::description)
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
 /// Lower-cases, trims and collapses whitespace, so descriptions compare by their words.
 pub fn normalize(description: &str) -> String {
     description

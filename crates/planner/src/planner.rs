@@ -149,6 +149,26 @@ pub struct Answer {
     pub warnings: Vec<String>,
 }
 
+impl Answer {
+    /// An answer parsed from a saved reply (a response file, or text handed in from
+    /// Python): nothing was asked, the reply is kept as the only one.
+    pub fn from_saved_reply(plan: LlmPlan, reply: String) -> Self {
+        Self {
+            plan,
+            source: PlanSource::ResponseFile,
+            model: String::new(),
+            samples_requested: 1,
+            samples_valid: 1,
+            repairs: 0,
+            agreement: Vec::new(),
+            llm_ms: 0.0,
+            prompt: String::new(),
+            replies: vec![reply],
+            warnings: Vec::new(),
+        }
+    }
+}
+
 /// Why no plan was made.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]

@@ -270,7 +270,7 @@ fn plan(
     no_cache: bool,
     refresh: bool,
 ) -> PyResult<String> {
-    use deligrasp_planner::{CachePolicy, PlanQuery, PlanSource};
+    use deligrasp_planner::{CachePolicy, PlanQuery};
     let (mut cfg, _) = Config::discover(config.as_deref()).map_err(to_py)?;
     let p = &mut cfg.planner;
     if let Some(url) = llm_base_url {
@@ -310,19 +310,7 @@ fn plan(
                 let plan =
                     deligrasp_planner::parse_reply(&text, query.variant, query.format, &apertures)
                         .map_err(|e| format!("response_text: the answer could not be used: {e}"))?;
-                deligrasp_planner::Answer {
-                    plan,
-                    source: PlanSource::ResponseFile,
-                    model: String::new(),
-                    samples_requested: 1,
-                    samples_valid: 1,
-                    repairs: 0,
-                    agreement: Vec::new(),
-                    llm_ms: 0.0,
-                    prompt: String::new(),
-                    replies: vec![text],
-                    warnings: Vec::new(),
-                }
+                deligrasp_planner::Answer::from_saved_reply(plan, text)
             }
             None => {
                 deligrasp::planning::plan_query(&query, cfg_ref, CachePolicy { no_cache, refresh })
