@@ -1,18 +1,31 @@
 //! Calibration of the simulator's per-object parameters against the paper's six baseline
-//! columns only (the DeliGrasp columns stay held out): for each object, the true friction,
-//! damage threshold and stiffening that make the simulated baselines succeed as often as
-//! the paper's did.
+//! columns only (the DeliGrasp columns stay held out).
+//!
+//! For each object every candidate (true friction, damage threshold, stiffening) on a
+//! grid is simulated under the six baselines; the paper's counts, and how its results
+//! section says those baselines failed (slip or damage, `data/paper_baseline_failures.csv`),
+//! then weigh it by their likelihood, times a prior. What the fit keeps is the posterior, not a best
+//! point: the baselines squeeze harder than DeliGrasp does, so they bound some values
+//! only from one side, and a benchmark trial should meet every value they allow in
+//! proportion (see [`super::calibration`]). One perception model (width error) is shared
+//! by all objects and chosen by the baselines' total evidence.
+
+use std::fmt::Write as _;
 
 use deligrasp_core::catalog::CatalogObject;
+use deligrasp_core::Outcome;
 use serde::Serialize;
 
+use super::calibration::{CalibratedObject, Particle};
+use super::paper::FailureMode;
 use super::{paper, per_object, run_trial, BenchOptions, BenchStrategy, Randomisation, Trial};
 use crate::config::Config;
 use crate::Error;
 
 /// Candidate true friction coefficients.
 const FRICTION: [f64; 10] = [0.2, 0.25, 0.3, 0.35, 0.4, 0.5, 0.6, 0.8, 1.0, 1.2];
-/// Candidate damage thresholds, N.
+/// Candidate damage thresholds, N (roughly log-spaced, so a flat prior over them is
+/// close to scale-free).
 const DAMAGE_N: [f64; 13] = [
     0.3,
     0.5,
@@ -34,13 +47,34 @@ const STIFFENING_MM: [f64; 4] = [f64::INFINITY, 20.0, 8.0, 4.0];
 const WIDTH_BIAS_MM: [f64; 5] = [0.0, -1.0, -2.0, -3.0, -4.0];
 /// Candidate perception spreads (width error standard deviation), mm.
 const WIDTH_SD_MM: [f64; 3] = [1.0, 2.0, 3.0];
-/// Candidates within this much squared error of the best are indistinguishable at the
-/// trial count: the fit takes a rule-based point of their region, not an arbitrary one.
-const TIE_TOLERANCE: f64 = 1.0;
+/// The final posterior simulates this many times more trials per candidate than the
+/// search for the perception model, so its likelihoods are less noisy.
+pub const POSTERIOR_TRIALS_FACTOR: u32 = 4;
+/// Particles kept per object: the heaviest, until they hold this much probability...
+const KEPT_PROBABILITY: f64 = 0.995;
+/// ...or there are this many.
+const MAX_PARTICLES: usize = 48;
+/// Friction prior: log-normal around 0.5 (pads on everyday objects; the paper's own
+/// estimates range 0.4-0.8), one standard deviation a factor of 2.
+const FRICTION_PRIOR_CENTRE: f64 = 0.5;
+const FRICTION_PRIOR_SD: f64 = std::f64::consts::LN_2;
+/// Each paper column is 10 trials.
+const PAPER_TRIALS: u32 = 10;
 
-/// One baseline column of one object: (strategy, simulated successes, paper successes),
-/// out of 10.
+/// One baseline column of one object: (strategy, simulated successes out of 10 expected
+/// under the posterior, paper successes out of 10).
 pub type Column = (String, f64, u32);
+
+/// A particle of the posterior and what the baselines did with it.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FittedParticle {
+    /// The parameters and their posterior weight.
+    #[serde(flatten)]
+    pub particle: Particle,
+    /// Simulated successes per baseline (in [`paper::BASELINES`] order), out of the
+    /// fit's trials per candidate.
+    pub successes: Vec<u32>,
+}
 
 /// The fit of one object.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -49,88 +83,158 @@ pub struct ObjectFit {
     pub id: u32,
     /// Catalog name.
     pub name: String,
-    /// Fitted true friction coefficient.
-    pub friction_coefficient: f64,
-    /// Fitted damage threshold, N.
-    pub damage_force_n: f64,
-    /// Fitted stiffening length, mm.
-    pub stiffening_mm: f64,
-    /// Per baseline column: (name, simulated successes, paper successes), out of 10.
+    /// Simulated trials per candidate.
+    pub trials: u32,
+    /// The posterior, heaviest first (weights sum to 1).
+    pub particles: Vec<FittedParticle>,
+    /// Per baseline column: posterior-expected simulated successes vs the paper's, of 10.
     pub columns: Vec<Column>,
-    /// Sum of squared differences over the six columns, in successes out of 10.
-    pub squared_error: f64,
-    /// How many candidates fitted as well as the best (their centre is the fit).
-    pub tied_candidates: usize,
+    /// Log marginal likelihood of the paper's six counts under the prior.
+    pub log_evidence: f64,
+    /// Candidates on the grid.
+    pub candidates: usize,
 }
 
-/// The whole calibration: one perception model for all objects, parameters per object.
+/// The whole calibration: one perception model for all objects, a posterior per object.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Fit {
     /// The fitted trial distributions (perception bias and spread; the rest as given).
     pub randomisation: Randomisation,
     /// Per object.
     pub objects: Vec<ObjectFit>,
-    /// Sum of the objects' squared errors.
-    pub squared_error: f64,
+    /// Sum of the objects' log evidence.
+    pub log_evidence: f64,
+    /// Trials per candidate in the search for the perception model.
+    pub search_trials: u32,
 }
 
-/// Simulated successes (out of 10) of the six baselines on `object`, and the squared
-/// error against the paper.
-fn evaluate(
+/// What one baseline did over a candidate's simulated trials.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
+pub struct Counts {
+    /// Held.
+    pub held: u32,
+    /// Slid out.
+    pub slip: u32,
+    /// Damaged.
+    pub damage: u32,
+    /// Ended otherwise (a guard stopped it).
+    pub other: u32,
+}
+
+impl Counts {
+    fn total(&self) -> u32 {
+        self.held + self.slip + self.damage + self.other
+    }
+}
+
+/// Log-likelihood of the paper's `paper` successes out of 10 when the simulator did
+/// `sim`. Where the paper says how that column failed on the object (`mode`), its
+/// failures are all of that kind; otherwise only success and failure are told apart.
+/// Probabilities are estimated with a quarter of a trial added to each of the four
+/// outcomes (half of one to each of success and failure), so sampling alone never rules a
+/// candidate out.
+///
+/// ```
+/// use deligrasp::bench::fit::{log_likelihood, Counts};
+/// use deligrasp::bench::paper::FailureMode;
+/// let crushed = Counts { damage: 10, ..Counts::default() };
+/// let dropped = Counts { slip: 10, ..Counts::default() };
+/// // The paper: 0 of 10, and they slipped.
+/// assert!(log_likelihood(&dropped, 0, Some(FailureMode::Slip))
+///     > log_likelihood(&crushed, 0, Some(FailureMode::Slip)));
+/// // Without a stated mode both fit a 0 of 10 equally.
+/// assert_eq!(log_likelihood(&dropped, 0, None), log_likelihood(&crushed, 0, None));
+/// ```
+pub fn log_likelihood(sim: &Counts, paper: u32, mode: Option<FailureMode>) -> f64 {
+    let n = f64::from(sim.total()) + 1.0;
+    let k = f64::from(paper.min(PAPER_TRIALS));
+    let failures = f64::from(PAPER_TRIALS) - k;
+    match mode {
+        None => {
+            let p = (f64::from(sim.held) + 0.5) / n;
+            k * p.ln() + failures * (1.0 - p).ln()
+        }
+        Some(mode) => {
+            let failed = match mode {
+                FailureMode::Slip => sim.slip,
+                FailureMode::Damage => sim.damage,
+            };
+            let p = (f64::from(sim.held) + 0.25) / n;
+            let q = (f64::from(failed) + 0.25) / n;
+            k * p.ln() + failures * q.ln()
+        }
+    }
+}
+
+/// Log prior of a friction coefficient (unnormalised).
+fn log_prior(mu: f64) -> f64 {
+    -0.5 * ((mu / FRICTION_PRIOR_CENTRE).ln() / FRICTION_PRIOR_SD).powi(2)
+}
+
+/// `ln(sum(exp(x)))`, stably.
+fn log_sum_exp(xs: impl Iterator<Item = f64> + Clone) -> f64 {
+    let max = xs.clone().fold(f64::NEG_INFINITY, f64::max);
+    if !max.is_finite() {
+        return max;
+    }
+    max + xs.map(|x| (x - max).exp()).sum::<f64>().ln()
+}
+
+/// What the six baselines did on `object` over `trials` trials.
+fn baseline_counts(
     object: &CatalogObject,
-    options: &BenchOptions,
+    trials: u32,
+    seed: u64,
     randomisation: &Randomisation,
     config: &Config,
-    paper_counts: &[u32],
-) -> Result<(Vec<Column>, f64), Error> {
+) -> Result<Vec<Counts>, Error> {
     let limits = (
         config.gripper.min_aperture_mm,
         config.gripper.max_aperture_mm,
     );
-    let scale = 10.0 / f64::from(options.trials.max(1));
-    let trials: Vec<Trial> = (0..options.trials)
-        .map(|t| Trial::draw(options.seed, object, t, randomisation, limits))
+    let drawn: Vec<Trial> = (0..trials)
+        .map(|t| Trial::draw(seed, object, t, randomisation, limits))
         .collect();
-    let mut columns = Vec::new();
-    let mut squared_error = 0.0;
-    for (s, paper_count) in BenchStrategy::baselines().iter().zip(paper_counts) {
-        let mut held = 0u32;
-        for t in &trials {
-            if run_trial(*s, object, t, config)?.outcome == deligrasp_core::Outcome::Held {
-                held += 1;
+    BenchStrategy::baselines()
+        .iter()
+        .map(|s| {
+            let mut counts = Counts::default();
+            for t in &drawn {
+                match run_trial(*s, object, t, config)?.outcome {
+                    Outcome::Held | Outcome::Checked => counts.held += 1,
+                    Outcome::Slipped => counts.slip += 1,
+                    Outcome::Damaged => counts.damage += 1,
+                    Outcome::Infeasible { .. } | Outcome::Aborted { .. } => counts.other += 1,
+                }
             }
-        }
-        let sim = f64::from(held) * scale;
-        squared_error += (sim - f64::from(*paper_count)).powi(2);
-        columns.push((s.name(), sim, *paper_count));
-    }
-    Ok((columns, squared_error))
+            Ok(counts)
+        })
+        .collect()
 }
 
-/// A mild prior on friction: pad-on-object coefficients are typically around 0.5 (the
-/// paper's own estimates range 0.4-0.8), so among fits the baselines cannot tell apart,
-/// ordinary friction wins. Half a squared success per e-fold away from 0.5.
-fn friction_prior(mu: f64) -> f64 {
-    0.5 * (mu / 0.5).ln().powi(2)
+/// The paper's six baseline counts for an object.
+fn paper_counts(id: u32) -> Vec<u32> {
+    let table = paper::table2();
+    paper::BASELINES
+        .iter()
+        .map(|s| table.get(*s).and_then(|c| c.get(&id)).copied().unwrap_or(0))
+        .collect()
 }
 
-/// Fits one object under one perception model.
+/// The posterior of one object under one perception model, `trials` simulated trials
+/// per candidate.
 pub fn fit_object(
     object: &CatalogObject,
-    options: &BenchOptions,
+    trials: u32,
+    seed: u64,
     randomisation: &Randomisation,
     config: &Config,
 ) -> Result<ObjectFit, Error> {
-    let table = paper::table2();
-    let paper_counts: Vec<u32> = BenchStrategy::baselines()
+    let paper = paper_counts(object.id);
+    let named = paper::failure_modes();
+    let modes: Vec<Option<FailureMode>> = paper::BASELINES
         .iter()
-        .map(|s| {
-            table
-                .get(&s.name())
-                .and_then(|c| c.get(&object.id))
-                .copied()
-                .unwrap_or(0)
-        })
+        .map(|s| named.get(&(s.to_string(), object.id)).copied())
         .collect();
     // The paper names no invalidating deformation for some objects: they cannot be damaged.
     let never_damaged = object
@@ -142,107 +246,226 @@ pub fn fit_object(
     } else {
         &DAMAGE_N
     };
-    let mut scored = Vec::new();
+    // (particle with unnormalised log posterior as weight, successes, log prior)
+    let mut scored: Vec<(Particle, Vec<u32>, f64)> = Vec::new();
     for &mu in &FRICTION {
         for &damage in damages {
             for &stiffening in &STIFFENING_MM {
-                let candidate = CatalogObject {
+                let particle = Particle {
+                    weight: 0.0,
                     friction_coefficient: mu,
                     damage_force_n: damage,
                     stiffening_mm: stiffening,
-                    ..object.clone()
                 };
-                let (_, error) =
-                    evaluate(&candidate, options, randomisation, config, &paper_counts)?;
-                scored.push((mu, damage, stiffening, error + friction_prior(mu)));
+                let counts =
+                    baseline_counts(&particle.apply(object), trials, seed, randomisation, config)?;
+                let prior = log_prior(mu);
+                let likelihood: f64 = counts
+                    .iter()
+                    .zip(paper.iter().zip(&modes))
+                    .map(|(c, (p, m))| log_likelihood(c, *p, *m))
+                    .sum();
+                let successes = counts.iter().map(|c| c.held).collect();
+                scored.push((
+                    Particle {
+                        weight: prior + likelihood,
+                        ..particle
+                    },
+                    successes,
+                    prior,
+                ));
             }
         }
     }
-    let best = scored.iter().map(|c| c.3).fold(f64::INFINITY, f64::min);
-    let tied: Vec<&(f64, f64, f64, f64)> = scored
+    let candidates = scored.len();
+    let log_joint = log_sum_exp(scored.iter().map(|c| c.0.weight));
+    let log_prior_total = log_sum_exp(scored.iter().map(|c| c.2));
+    for c in &mut scored {
+        c.0.weight = (c.0.weight - log_joint).exp();
+    }
+    scored.sort_by(|a, b| b.0.weight.total_cmp(&a.0.weight));
+    let mut kept = Vec::new();
+    let mut held = 0.0;
+    for (particle, successes, _) in scored {
+        if held >= KEPT_PROBABILITY || kept.len() >= MAX_PARTICLES {
+            break;
+        }
+        held += particle.weight;
+        kept.push(FittedParticle {
+            particle,
+            successes,
+        });
+    }
+    for k in &mut kept {
+        k.particle.weight /= held.max(f64::MIN_POSITIVE);
+    }
+    let scale = f64::from(PAPER_TRIALS) / f64::from(trials.max(1));
+    let columns = paper::BASELINES
         .iter()
-        .filter(|c| c.3 <= best + TIE_TOLERANCE)
-        .collect();
-    // A rule-based point of the tied region, and a real candidate (so its parameters are
-    // consistent with each other). Damage is only ever seen as a failure, which bounds
-    // the threshold from above: take the largest threshold the baselines allow. Among
-    // those, friction nearest the centre (geometric mean) of their range, then
-    // stiffening nearest the centre of theirs.
-    let damage = tied.iter().map(|c| c.1).fold(0.0, f64::max);
-    let at_damage: Vec<&&(f64, f64, f64, f64)> = tied.iter().filter(|c| c.1 == damage).collect();
-    let centre = |values: &mut dyn Iterator<Item = f64>| {
-        let (sum, count) = values.fold((0.0, 0usize), |(s, k), v| (s + v, k + 1));
-        sum / count.max(1) as f64
-    };
-    let mu_centre = centre(&mut at_damage.iter().map(|c| c.0.ln()));
-    let curvature = |s: f64| if s.is_finite() { 1.0 / s } else { 0.0 };
-    let curvature_centre = centre(&mut at_damage.iter().map(|c| curvature(c.2)));
-    let chosen = at_damage
-        .iter()
-        .min_by(|a, b| {
-            let key = |c: &(f64, f64, f64, f64)| {
-                ((c.0.ln() - mu_centre).abs() * 1000.0).round()
-                    + (curvature(c.2) - curvature_centre).abs()
-            };
-            key(a).total_cmp(&key(b))
+        .enumerate()
+        .map(|(c, name)| {
+            let expected: f64 = kept
+                .iter()
+                .map(|k| k.particle.weight * f64::from(k.successes[c]) * scale)
+                .sum();
+            (name.to_string(), expected, paper[c])
         })
-        .map_or((0.5, damage, f64::INFINITY), |c| (c.0, c.1, c.2));
-    let (mu, damage, stiffening) = chosen;
-    let fitted = CatalogObject {
-        friction_coefficient: mu,
-        damage_force_n: damage,
-        stiffening_mm: stiffening,
-        ..object.clone()
-    };
-    let (columns, squared_error) =
-        evaluate(&fitted, options, randomisation, config, &paper_counts)?;
+        .collect();
     Ok(ObjectFit {
         id: object.id,
         name: object.name.clone(),
-        friction_coefficient: fitted.friction_coefficient,
-        damage_force_n: fitted.damage_force_n,
-        stiffening_mm: fitted.stiffening_mm,
+        trials,
+        particles: kept,
         columns,
-        squared_error,
-        tied_candidates: tied.len(),
+        log_evidence: log_joint - log_prior_total,
+        candidates,
     })
 }
 
 /// Fits the perception model (bias and spread of the width error, shared by all objects)
-/// and then each object's parameters, to the baseline columns only.
+/// by the baselines' total evidence at `options.trials` per candidate, then each
+/// object's posterior under it at [`POSTERIOR_TRIALS_FACTOR`] times as many.
 pub fn fit(options: &BenchOptions, config: &Config) -> Result<Fit, Error> {
-    let mut best: Option<Fit> = None;
-    for &width_bias_mm in &WIDTH_BIAS_MM {
-        for &width_sd_mm in &WIDTH_SD_MM {
-            let randomisation = Randomisation {
-                width_bias_mm,
-                width_sd_mm,
-                ..options.randomisation
-            };
-            eprintln!("fit: width error N({width_bias_mm}, {width_sd_mm}) mm ...");
-            let objects = per_object(&options.objects, |o| {
-                fit_object(o, options, &randomisation, config)
-            })?;
-            let squared_error = objects.iter().map(|o| o.squared_error).sum();
-            if best
-                .as_ref()
-                .is_none_or(|b| squared_error < b.squared_error)
-            {
-                best = Some(Fit {
-                    randomisation,
-                    objects,
-                    squared_error,
-                });
-            }
+    let objects: Vec<&'static CatalogObject> = options
+        .objects
+        .iter()
+        .map(|c: &&'static CalibratedObject| &c.object)
+        .collect();
+    let trials = options.trials.max(1);
+    let mut best: Option<(f64, Randomisation)> = None;
+    let models = WIDTH_BIAS_MM.len() * WIDTH_SD_MM.len();
+    for (i, (&width_bias_mm, &width_sd_mm)) in WIDTH_BIAS_MM
+        .iter()
+        .flat_map(|b| WIDTH_SD_MM.iter().map(move |s| (b, s)))
+        .enumerate()
+    {
+        let randomisation = Randomisation {
+            width_bias_mm,
+            width_sd_mm,
+            ..options.randomisation
+        };
+        let fits = per_object(&objects, |o| {
+            fit_object(o, trials, options.seed, &randomisation, config)
+        })?;
+        let evidence: f64 = fits.iter().map(|f| f.log_evidence).sum();
+        eprintln!(
+            "fit: perception model {}/{models}: width error N({width_bias_mm}, {width_sd_mm}) mm, \
+             log evidence {evidence:.1}",
+            i + 1
+        );
+        if best.is_none_or(|(e, _)| evidence > e) {
+            best = Some((evidence, randomisation));
         }
     }
-    best.ok_or_else(|| Error::Missing {
-        field: "fit",
-        hint: "no candidate perception model".into(),
+    let Some((_, randomisation)) = best else {
+        return Err(Error::Missing {
+            field: "fit",
+            hint: "no candidate perception model".into(),
+        });
+    };
+    let posterior_trials = trials * POSTERIOR_TRIALS_FACTOR;
+    eprintln!(
+        "fit: posterior under N({}, {}) mm at {posterior_trials} trials per candidate ...",
+        randomisation.width_bias_mm, randomisation.width_sd_mm
+    );
+    let fits = per_object(&objects, |o| {
+        fit_object(o, posterior_trials, options.seed, &randomisation, config)
+    })?;
+    Ok(Fit {
+        randomisation,
+        log_evidence: fits.iter().map(|f| f.log_evidence).sum(),
+        objects: fits,
+        search_trials: trials,
     })
 }
 
-/// `deligrasp bench --fit`: prints the fitted parameters and the error per column.
+/// Expected simulated and paper success rates of baseline column `c` over all objects.
+fn column_rates(fit: &Fit, c: usize) -> (f64, f64) {
+    let (sim, paper) = fit
+        .objects
+        .iter()
+        .filter_map(|f| f.columns.get(c))
+        .fold((0.0, 0.0), |(s, p), (_, sim, pc)| {
+            (s + sim, p + f64::from(*pc))
+        });
+    let n = (fit.objects.len() as f64 * f64::from(PAPER_TRIALS)).max(1.0);
+    (sim / n, paper / n)
+}
+
+/// The calibration file `data/bench_calibration.csv`: comment lines with the perception
+/// model and the fit's error per column, then one row per particle.
+pub fn to_csv(fit: &Fit, seed: u64) -> String {
+    let r = &fit.randomisation;
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "# Written by `deligrasp bench --fit --trials {} --seed {seed}`: the posterior over each \
+         object's simulator parameters given the paper's six baseline columns (DG and DG-D held out).",
+        fit.search_trials
+    );
+    let _ = writeln!(
+        out,
+        "# perception: width error N({}, {}) mm",
+        r.width_bias_mm, r.width_sd_mm
+    );
+    let trials = fit.objects.first().map_or(0, |o| o.trials);
+    let _ = writeln!(
+        out,
+        "# successes columns: simulated, out of {trials} trials per particle, in the order {}",
+        paper::BASELINES.join(", ")
+    );
+    for (c, name) in paper::BASELINES.iter().enumerate() {
+        let (sim, paper) = column_rates(fit, c);
+        let _ = writeln!(
+            out,
+            "# {name}: posterior {:.1}% vs paper {:.1}% ({:+.1} points)",
+            100.0 * sim,
+            100.0 * paper,
+            100.0 * (sim - paper)
+        );
+    }
+    for o in &fit.objects {
+        let cols: Vec<String> = o
+            .columns
+            .iter()
+            .map(|(_, sim, p)| format!("{sim:.1}/{p}"))
+            .collect();
+        let _ = writeln!(
+            out,
+            "# {} {}: expected/paper {}; {} particles of {} candidates",
+            o.id,
+            o.name,
+            cols.join(" "),
+            o.particles.len(),
+            o.candidates
+        );
+    }
+    let _ = writeln!(
+        out,
+        "id,name,weight,friction_coefficient,damage_force_n,stiffening_mm,{}",
+        paper::BASELINES.join(",")
+    );
+    for o in &fit.objects {
+        for k in &o.particles {
+            let p = &k.particle;
+            let s: Vec<String> = k.successes.iter().map(u32::to_string).collect();
+            let _ = writeln!(
+                out,
+                "{},{},{:.6},{},{},{},{}",
+                o.id,
+                o.name,
+                p.weight,
+                p.friction_coefficient,
+                p.damage_force_n,
+                p.stiffening_mm,
+                s.join(",")
+            );
+        }
+    }
+    out
+}
+
+/// `deligrasp bench --fit`: prints the calibration file (or JSON).
 pub fn run_cli(options: &BenchOptions, config: &Config, json: bool) -> Result<u8, Error> {
     let fit = fit(options, config)?;
     if json {
@@ -250,48 +473,90 @@ pub fn run_cli(options: &BenchOptions, config: &Config, json: bool) -> Result<u8
             "{}",
             serde_json::to_string_pretty(&fit).map_err(std::io::Error::other)?
         );
-        return Ok(crate::cli::EXIT_OK);
-    }
-    let r = &fit.randomisation;
-    println!(
-        "# perception width error N({}, {}) mm; {} trials per candidate, seed {}",
-        r.width_bias_mm, r.width_sd_mm, options.trials, options.seed
-    );
-    println!(
-        "id,name,friction_coefficient,damage_force_n,stiffening_mm,{}",
-        paper::BASELINES.join(",")
-    );
-    for f in &fit.objects {
-        let cols: Vec<String> = f
-            .columns
-            .iter()
-            .map(|(_, sim, p)| format!("{sim:.0}/{p}"))
-            .collect();
-        println!(
-            "{},{},{},{},{},{}",
-            f.id,
-            f.name,
-            f.friction_coefficient,
-            f.damage_force_n,
-            f.stiffening_mm,
-            cols.join(",")
-        );
-    }
-    for (c, name) in paper::BASELINES.iter().enumerate() {
-        let (sim, paper): (f64, f64) = fit
-            .objects
-            .iter()
-            .filter_map(|f| f.columns.get(c))
-            .fold((0.0, 0.0), |(s, p), (_, sim, pc)| {
-                (s + sim, p + f64::from(*pc))
-            });
-        let n = (fit.objects.len() * 10).max(1) as f64;
-        println!(
-            "# {name}: sim {:.1}% vs paper {:.1}% ({:+.1} points)",
-            100.0 * sim / n,
-            100.0 * paper / n,
-            100.0 * (sim - paper) / n
-        );
+    } else {
+        print!("{}", to_csv(&fit, options.seed));
     }
     Ok(crate::cli::EXIT_OK)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use deligrasp_core::catalog;
+
+    #[test]
+    fn likelihood_prefers_the_matching_rate_and_never_rules_out() {
+        let held = |held, slip| Counts {
+            held,
+            slip,
+            ..Counts::default()
+        };
+        assert!(log_likelihood(&held(7, 3), 7, None) > log_likelihood(&held(4, 6), 7, None));
+        assert!(log_likelihood(&held(7, 3), 7, None) > log_likelihood(&held(10, 0), 7, None));
+        assert!(log_likelihood(&held(0, 40), 10, None).is_finite());
+        assert!(log_likelihood(&held(40, 0), 0, Some(FailureMode::Damage)).is_finite());
+        // The stated failure mode counts: damage where the paper saw slips costs.
+        let crushed = Counts {
+            held: 7,
+            damage: 3,
+            ..Counts::default()
+        };
+        let slip = Some(FailureMode::Slip);
+        assert!(log_likelihood(&held(7, 3), 7, slip) > log_likelihood(&crushed, 7, slip));
+    }
+
+    #[test]
+    fn the_prior_peaks_at_ordinary_friction() {
+        assert!(log_prior(0.5) > log_prior(0.25));
+        assert!((log_prior(0.25) - log_prior(1.0)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_posterior_is_normalised_and_weighs_the_baselines() {
+        let o = catalog::find("mandarin").unwrap();
+        let config = Config::default();
+        let f = fit_object(o, 2, 0, &Randomisation::default(), &config).unwrap();
+        let total: f64 = f.particles.iter().map(|p| p.particle.weight).sum();
+        assert!((total - 1.0).abs() < 1e-9);
+        assert!(f.particles.len() <= MAX_PARTICLES);
+        assert!(f.log_evidence.is_finite() && f.log_evidence < 0.0);
+        // Every baseline held the mandarin 10/10 in the paper: the posterior expects
+        // mostly successes where the simulator can deliver them (visual does not: it
+        // closes to a perceived width that misses half the time), and it is heavier on
+        // parameters that held more often.
+        let expected = |name: &str| f.columns.iter().find(|c| c.0 == name).unwrap().1;
+        for name in [
+            "in_place_10n",
+            "in_place_2n",
+            "in_motion_1_5n",
+            "force_limited",
+        ] {
+            assert!(expected(name) > 9.0, "{name}: {:?}", f.columns);
+        }
+        let held = |p: &FittedParticle| p.successes.iter().sum::<u32>();
+        let (first, last) = (&f.particles[0], &f.particles[f.particles.len() - 1]);
+        assert!(held(first) >= held(last), "{first:?} vs {last:?}");
+    }
+
+    #[test]
+    fn the_file_round_trips_through_the_parser() {
+        let o = catalog::find("raspberry").unwrap();
+        let config = Config::default();
+        let r = Randomisation::default();
+        let object = fit_object(o, 1, 0, &r, &config).unwrap();
+        let fit = Fit {
+            randomisation: r,
+            log_evidence: object.log_evidence,
+            objects: vec![object.clone()],
+            search_trials: 1,
+        };
+        let parsed = super::super::calibration::parse(&to_csv(&fit, 0)).unwrap();
+        assert_eq!(parsed.len(), object.particles.len());
+        for ((id, p), k) in parsed.iter().zip(&object.particles) {
+            assert_eq!(*id, 4);
+            assert!((p.weight - k.particle.weight).abs() < 1e-6);
+            assert_eq!(p.friction_coefficient, k.particle.friction_coefficient);
+            assert_eq!(p.damage_force_n, k.particle.damage_force_n);
+        }
+    }
 }

@@ -5,6 +5,7 @@
 //! only ([`fit`]); the DeliGrasp columns are predictions.
 
 pub mod atypical;
+pub mod calibration;
 pub mod fit;
 pub mod paper;
 mod report;
@@ -13,7 +14,7 @@ pub mod trial;
 use std::collections::BTreeMap;
 
 use deligrasp_core::baselines::Baseline;
-use deligrasp_core::catalog::{self, CatalogObject};
+use deligrasp_core::catalog::CatalogObject;
 use deligrasp_core::controller::{run_adaptive, ControllerConfig, GraspReport, Outcome};
 use deligrasp_core::params::{DirectEstimates, Estimates, GraspParams, PlanConstants};
 use deligrasp_core::sim::SimGripper;
@@ -22,48 +23,9 @@ use serde::Serialize;
 use crate::config::Config;
 use crate::reference;
 use crate::Error;
+pub use calibration::{calibrated, calibrated_objects, CalibratedObject};
 pub use report::{print_markdown, print_text};
 pub use trial::{Randomisation, Trial};
-
-const CALIBRATION_CSV: &str = include_str!("../../data/bench_calibration.csv");
-
-/// The catalog's objects with the simulator parameters fitted to the paper's baseline
-/// columns (`data/bench_calibration.csv`, made by `deligrasp bench --fit`): the objects
-/// the benchmark grasps. The catalog's own values are hand-set physical judgement, used
-/// by `deligrasp grasp`.
-pub fn calibrated_objects() -> &'static [CatalogObject] {
-    static OBJECTS: std::sync::OnceLock<Vec<CatalogObject>> = std::sync::OnceLock::new();
-    OBJECTS.get_or_init(|| {
-        let mut lines = CALIBRATION_CSV.lines().filter(|l| !l.trim().is_empty());
-        let header: Vec<&str> = lines.next().unwrap_or_default().split(',').collect();
-        let column = |name: &str| header.iter().position(|h| *h == name);
-        let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
-        catalog::all()
-            .iter()
-            .map(|o| {
-                let row = rows
-                    .iter()
-                    .find(|r| r.first().and_then(|c| c.parse::<u32>().ok()) == Some(o.id));
-                let value = |name: &str, default: f64| {
-                    row.and_then(|r| column(name).and_then(|i| r.get(i)))
-                        .and_then(|c| c.trim().parse::<f64>().ok())
-                        .unwrap_or(default)
-                };
-                CatalogObject {
-                    friction_coefficient: value("friction_coefficient", o.friction_coefficient),
-                    damage_force_n: value("damage_force_n", o.damage_force_n),
-                    stiffening_mm: value("stiffening_mm", o.stiffening_mm),
-                    ..o.clone()
-                }
-            })
-            .collect()
-    })
-}
-
-/// The calibrated object for a catalog object.
-pub fn calibrated(object: &CatalogObject) -> Option<&'static CatalogObject> {
-    calibrated_objects().iter().find(|c| c.id == object.id)
-}
 
 /// The improvements of `dg_plus` over the paper's DeliGrasp, each switchable.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
@@ -209,8 +171,8 @@ pub struct BenchOptions {
     pub seed: u64,
     /// Strategies, in report order.
     pub strategies: Vec<BenchStrategy>,
-    /// Objects, in report order.
-    pub objects: Vec<&'static CatalogObject>,
+    /// Objects with their calibrated posteriors, in report order.
+    pub objects: Vec<&'static CalibratedObject>,
     /// Trial distributions.
     pub randomisation: Randomisation,
 }
@@ -378,9 +340,13 @@ pub fn run_all(options: &BenchOptions, config: &Config) -> Result<Outcomes, Erro
         config.gripper.min_aperture_mm,
         config.gripper.max_aperture_mm,
     );
-    let run_object = |object: &CatalogObject| -> Result<Vec<Vec<TrialOutcome>>, Error> {
+    let run_object = |c: &CalibratedObject| -> Result<Vec<Vec<TrialOutcome>>, Error> {
+        let object = &c.object;
         let trials: Vec<Trial> = (0..options.trials)
-            .map(|t| Trial::draw(options.seed, object, t, &options.randomisation, limits))
+            .map(|t| {
+                let drawn = c.for_trial(options.seed, t, options.trials);
+                Trial::draw(options.seed, &drawn, t, &options.randomisation, limits)
+            })
             .collect();
         options
             .strategies
@@ -397,9 +363,9 @@ pub fn run_all(options: &BenchOptions, config: &Config) -> Result<Outcomes, Erro
 }
 
 /// Runs `f` on every object, on all cores, keeping the objects' order.
-pub(crate) fn per_object<T: Send>(
-    objects: &[&'static CatalogObject],
-    f: impl Fn(&CatalogObject) -> Result<T, Error> + Sync,
+pub(crate) fn per_object<O: Sync + ?Sized, T: Send>(
+    objects: &[&'static O],
+    f: impl Fn(&O) -> Result<T, Error> + Sync,
 ) -> Result<Vec<T>, Error> {
     let workers = std::thread::available_parallelism()
         .map_or(1, |n| n.get())
@@ -469,7 +435,7 @@ fn summarise(options: &BenchOptions, outcomes: &Outcomes) -> BenchReport {
                 }
             }
             successes_total += ok;
-            per_object.insert(object.id.to_string(), ok);
+            per_object.insert(object.id().to_string(), ok);
         }
         strategies.insert(
             strategy.name(),
@@ -487,7 +453,7 @@ fn summarise(options: &BenchOptions, outcomes: &Outcomes) -> BenchReport {
         let per_object: BTreeMap<String, u32> = options
             .objects
             .iter()
-            .filter_map(|o| column.get(&o.id).map(|v| (o.id.to_string(), *v)))
+            .filter_map(|o| column.get(&o.id()).map(|v| (o.id().to_string(), *v)))
             .collect();
         let n = (per_object.len() * 10).max(1) as f64;
         paper_results.insert(
@@ -518,7 +484,7 @@ fn summarise(options: &BenchOptions, outcomes: &Outcomes) -> BenchReport {
         objects: options
             .objects
             .iter()
-            .map(|o| (o.id, o.name.clone()))
+            .map(|o| (o.id(), o.object.name.clone()))
             .collect(),
         order: options.strategies.iter().map(BenchStrategy::name).collect(),
         strategies,

@@ -3,6 +3,7 @@
 use std::collections::BTreeMap;
 
 const TABLE2_CSV: &str = include_str!("../../data/paper_table2_success.csv");
+const FAILURES_CSV: &str = include_str!("../../data/paper_baseline_failures.csv");
 
 /// Successes out of 10 per object id, for one strategy column of Table 2.
 pub type PaperColumn = BTreeMap<u32, u32>;
@@ -55,9 +56,65 @@ pub fn table2() -> BTreeMap<String, PaperColumn> {
     table
 }
 
+/// How a baseline's failed grasps of an object failed, as the paper describes them.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FailureMode {
+    /// The object slid out.
+    Slip,
+    /// The object was deformed or damaged.
+    Damage,
+}
+
+/// The failure modes the paper's results section names, by (strategy, object id)
+/// (`data/paper_baseline_failures.csv`). Pairs it does not describe are absent.
+pub fn failure_modes() -> BTreeMap<(String, u32), FailureMode> {
+    let mut modes = BTreeMap::new();
+    for line in FAILURES_CSV.lines().skip(1) {
+        // The last field is quoted prose; the first three hold no commas.
+        let cells: Vec<&str> = line.splitn(4, ',').map(str::trim).collect();
+        let (Some(strategy), Some(objects), Some(failure)) =
+            (cells.first(), cells.get(1), cells.get(2))
+        else {
+            continue;
+        };
+        let mode = match *failure {
+            "slip" => FailureMode::Slip,
+            "damage" => FailureMode::Damage,
+            _ => continue,
+        };
+        let ids: Vec<u32> = if *objects == "all" {
+            (1..=12).collect()
+        } else {
+            objects
+                .split(';')
+                .filter_map(|i| i.trim().parse().ok())
+                .collect()
+        };
+        for id in ids {
+            modes.insert((strategy.to_string(), id), mode);
+        }
+    }
+    modes
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn failure_modes_cover_what_the_paper_names() {
+        let m = failure_modes();
+        assert_eq!(m[&("force_limited".to_string(), 7)], FailureMode::Damage);
+        assert_eq!(m[&("visual".to_string(), 12)], FailureMode::Slip);
+        assert_eq!(m[&("in_place_2n".to_string(), 4)], FailureMode::Damage);
+        assert_eq!(m[&("in_place_2n".to_string(), 9)], FailureMode::Slip);
+        assert_eq!(m[&("in_motion_0_5n".to_string(), 11)], FailureMode::Slip);
+        // Described with both kinds: no mode.
+        assert!(!m.contains_key(&("in_motion_1_5n".to_string(), 10)));
+        for (strategy, _) in m.keys() {
+            assert!(BASELINES.contains(&strategy.as_str()), "{strategy}");
+        }
+    }
 
     #[test]
     fn table2_has_the_papers_rates() {

@@ -57,7 +57,7 @@ pub struct Trial {
 
 /// Mixes the run's seed with the object and trial numbers (splitmix64), so every trial
 /// has its own stream and every strategy meets the same trials.
-fn mix(seed: u64, id: u32, trial: u32) -> u64 {
+pub(crate) fn mix(seed: u64, id: u32, trial: u32) -> u64 {
     let mut z = seed ^ (u64::from(id) << 32) ^ u64::from(trial);
     z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
     z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);

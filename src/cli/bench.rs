@@ -48,8 +48,9 @@ pub struct BenchArgs {
     #[arg(long)]
     pub markdown: bool,
 
-    /// Refit the simulator's per-object parameters to the baseline columns and print
-    /// them with the fit's error per column.
+    /// Refit the simulator's per-object parameters to the baseline columns and print the
+    /// calibration file (data/bench_calibration.csv) with the fit's error per column;
+    /// TRIALS per candidate in the search, 4x as many for the posterior.
     #[arg(long)]
     pub fit: bool,
 
