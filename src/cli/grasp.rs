@@ -173,6 +173,93 @@ fn parse_strategy(s: &str) -> Result<Strategy, String> {
     s.parse()
 }
 
+/// The width the `--perception` function measures, if one is given.
+fn perceive_width(args: &GraspArgs, config: &Config) -> Result<Option<f64>, Error> {
+    let Some(spec) = &args.perception else {
+        return Ok(None);
+    };
+    let seen = deligrasp_core::catalog::find(args.object.as_deref().unwrap_or(&args.description));
+    let options = deligrasp_perception::GraspOptions {
+        max_aperture_mm: config.gripper.max_aperture_mm,
+        ..Default::default()
+    };
+    let sim_width_mm = seen.map_or(args.width_mm.unwrap_or(50.0), |o| o.width_mm);
+    let target = perception_py::perceive(spec, &args.description, sim_width_mm, &options)?;
+    eprintln!(
+        "perceive {spec}: {} points, width {:.1} mm{}",
+        target.point_count,
+        target.width_mm,
+        if target.feasible {
+            ""
+        } else {
+            " (wider than the gripper opens)"
+        }
+    );
+    Ok(Some(target.width_mm))
+}
+
+/// The serial port of a real gripper, or `None` for the simulator.
+fn hardware_port(args: &GraspArgs) -> Result<Option<&str>, Error> {
+    match (args.gripper, &args.port) {
+        (Some(GripperKind::Sim), Some(_)) => Err(Error::Missing {
+            field: "--gripper",
+            hint: "--port drives real hardware; drop --gripper sim or --port".into(),
+        }),
+        (Some(GripperKind::Magpie), None) => Err(Error::Missing {
+            field: "--port",
+            hint: "--gripper magpie needs the serial port, e.g. --port /dev/ttyUSB0".into(),
+        }),
+        (_, Some(port)) => Ok(Some(port.as_str())),
+        (_, None) => Ok(None),
+    }
+}
+
+/// Where the run log goes.
+fn log_target(args: &GraspArgs) -> crate::runlog::LogTarget {
+    match (&args.log, args.no_log) {
+        (_, true) => crate::runlog::LogTarget::Off,
+        (Some(file), false) => crate::runlog::LogTarget::File(file.clone()),
+        (None, false) => crate::runlog::LogTarget::Dir(args.log_dir.clone()),
+    }
+}
+
+/// Runs the plan on the MAGPIE at `port`, recording its bus counters and faults.
+fn run_on_magpie(
+    args: &GraspArgs,
+    port: &str,
+    planned: &pipeline::Planned,
+    config: &Config,
+    run_log: Option<&crate::runlog::RunLog>,
+    observer: &mut dyn deligrasp_core::controller::Observer,
+) -> Result<GraspReport, Error> {
+    let mut calibration = load_calibration(args.calibration.as_deref())?;
+    if let Some(baud) = args.baud {
+        calibration.baud = baud;
+    }
+    let adaptive = matches!(planned.strategy_kind(), Strategy::Dg | Strategy::DgDirect);
+    if adaptive && !planned.params.feasible {
+        // Nothing may move: do not even open the port.
+        return Ok(GraspReport::infeasible(
+            &planned.strategy,
+            planned.params.required_force_n,
+            planned.params.limits.max_force_n,
+        ));
+    }
+    let mut magpie = Magpie::open(port, calibration, config.gripper)?;
+    for warning in magpie.warnings() {
+        eprintln!("warning: {warning}");
+    }
+    magpie.set_interrupt_flag(crate::interrupt::flag());
+    let report = pipeline::run(planned, &mut magpie, config, observer);
+    if let Some(log) = run_log {
+        record_bus(log.recorder(), &magpie, port);
+    }
+    if !args.json {
+        output::print_bus(&magpie.counters(), magpie.servo_faults());
+    }
+    report
+}
+
 /// Plans, runs and prints one grasp; returns the exit code.
 pub fn run(args: &GraspArgs, config_path: Option<&Path>) -> Result<u8, Error> {
     let (mut config, config_file) = Config::discover(config_path)?;
@@ -180,30 +267,7 @@ pub fn run(args: &GraspArgs, config_path: Option<&Path>) -> Result<u8, Error> {
         config.controller.hold_s = hold_s;
     }
     config.sim.realtime = args.realtime;
-    let perceived_width_mm = match &args.perception {
-        None => None,
-        Some(spec) => {
-            let seen =
-                deligrasp_core::catalog::find(args.object.as_deref().unwrap_or(&args.description));
-            let options = deligrasp_perception::GraspOptions {
-                max_aperture_mm: config.gripper.max_aperture_mm,
-                ..Default::default()
-            };
-            let sim_width_mm = seen.map_or(args.width_mm.unwrap_or(50.0), |o| o.width_mm);
-            let target = perception_py::perceive(spec, &args.description, sim_width_mm, &options)?;
-            eprintln!(
-                "perceive {spec}: {} points, width {:.1} mm{}",
-                target.point_count,
-                target.width_mm,
-                if target.feasible {
-                    ""
-                } else {
-                    " (wider than the gripper opens)"
-                }
-            );
-            Some(target.width_mm)
-        }
-    };
+    let perceived_width_mm = perceive_width(args, &config)?;
     let request = GraspRequest {
         description: args.description.clone(),
         verb: args.verb.clone(),
@@ -216,30 +280,10 @@ pub fn run(args: &GraspArgs, config_path: Option<&Path>) -> Result<u8, Error> {
         strategy: args.strategy,
     };
     let planned = pipeline::plan(&request, &config)?;
-    let gripper = match (args.gripper, &args.port) {
-        (Some(GripperKind::Sim), Some(_)) => {
-            return Err(Error::Missing {
-                field: "--gripper",
-                hint: "--port drives real hardware; drop --gripper sim or --port".into(),
-            })
-        }
-        (Some(GripperKind::Magpie), None) => {
-            return Err(Error::Missing {
-                field: "--port",
-                hint: "--gripper magpie needs the serial port, e.g. --port /dev/ttyUSB0".into(),
-            })
-        }
-        (_, Some(port)) => Some(port.as_str()),
-        (_, None) => None,
-    };
-    let log_target = match (&args.log, args.no_log) {
-        (_, true) => crate::runlog::LogTarget::Off,
-        (Some(file), false) => crate::runlog::LogTarget::File(file.clone()),
-        (None, false) => crate::runlog::LogTarget::Dir(args.log_dir.clone()),
-    };
+    let gripper = hardware_port(args)?;
     let backend = gripper.map_or("sim".to_string(), |p| format!("magpie:{p}"));
     let run_log = crate::runlog::RunLog::start(
-        &log_target,
+        &log_target(args),
         &planned,
         &config,
         &crate::runlog::RunContext {
@@ -271,7 +315,6 @@ pub fn run(args: &GraspArgs, config_path: Option<&Path>) -> Result<u8, Error> {
             None => &mut no_log,
         },
     );
-    let observer: &mut dyn deligrasp_core::controller::Observer = &mut tee;
     if !args.json {
         let shown = match gripper {
             Some(_) => backend.clone(),
@@ -279,40 +322,10 @@ pub fn run(args: &GraspArgs, config_path: Option<&Path>) -> Result<u8, Error> {
         };
         output::print_plan(&planned, &config, config_file.as_deref(), &shown);
     }
-    let result = (|| -> Result<GraspReport, Error> {
-        Ok(match gripper {
-            None => crate::runlog::run_sim_interruptible(&planned, &config, args.seed, observer)?,
-            Some(port) => {
-                let mut calibration = load_calibration(args.calibration.as_deref())?;
-                if let Some(baud) = args.baud {
-                    calibration.baud = baud;
-                }
-                let adaptive = matches!(planned.strategy_kind(), Strategy::Dg | Strategy::DgDirect);
-                if adaptive && !planned.params.feasible {
-                    // Nothing may move: do not even open the port.
-                    GraspReport::infeasible(
-                        &planned.strategy,
-                        planned.params.required_force_n,
-                        planned.params.limits.max_force_n,
-                    )
-                } else {
-                    let mut magpie = Magpie::open(port, calibration, config.gripper)?;
-                    for warning in magpie.warnings() {
-                        eprintln!("warning: {warning}");
-                    }
-                    magpie.set_interrupt_flag(crate::interrupt::flag());
-                    let report = pipeline::run(&planned, &mut magpie, &config, observer);
-                    if let Some(log) = &run_log {
-                        record_bus(log.recorder(), &magpie, port);
-                    }
-                    if !args.json {
-                        output::print_bus(&magpie.counters(), magpie.servo_faults());
-                    }
-                    report?
-                }
-            }
-        })
-    })();
+    let result = match gripper {
+        None => crate::runlog::run_sim_interruptible(&planned, &config, args.seed, &mut tee),
+        Some(port) => run_on_magpie(args, port, &planned, &config, run_log.as_ref(), &mut tee),
+    };
     let log_path = match run_log {
         Some(log) => Some(log.finish(&result)?),
         None => None,
@@ -321,12 +334,6 @@ pub fn run(args: &GraspArgs, config_path: Option<&Path>) -> Result<u8, Error> {
         eprintln!("log     {}", path.display());
     }
     let report = result?;
-    if !args.json {
-        output::print_report(&report);
-        if let Some(path) = &log_path {
-            println!("log     {}", path.display());
-        }
-    }
     if args.json {
         let doc = serde_json::json!({
             "description": planned.description,
@@ -342,6 +349,11 @@ pub fn run(args: &GraspArgs, config_path: Option<&Path>) -> Result<u8, Error> {
             "{}",
             serde_json::to_string_pretty(&doc).map_err(std::io::Error::other)?
         );
+    } else {
+        output::print_report(&report);
+        if let Some(path) = &log_path {
+            println!("log     {}", path.display());
+        }
     }
     Ok(if report.outcome.is_success() {
         super::EXIT_OK
