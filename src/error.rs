@@ -50,4 +50,7 @@ pub enum Error {
     /// Writing output failed.
     #[error("output: {0}")]
     Io(#[from] std::io::Error),
+    /// A data file built into the benchmark is malformed.
+    #[error("{0}")]
+    Data(#[from] crate::bench::calibration::DataError),
 }

@@ -103,38 +103,46 @@ impl CalibratedObject {
     }
 }
 
-/// The calibration file could not be read: a build-time file, so a bug, but reported, not
-/// panicked on.
+/// A data file built into the benchmark could not be read: a bug in the build, so
+/// reported (naming the file, line and field), not panicked on.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("data/bench_calibration.csv line {line}: {reason}")]
-pub struct CalibrationError {
+#[error("{file} line {line}: {reason}")]
+pub struct DataError {
+    /// The file, relative to the repository.
+    pub file: &'static str,
     /// 1-based line in the file.
     pub line: usize,
     /// What is wrong.
     pub reason: String,
 }
 
-/// Parses the calibration CSV: `#` lines are comments; one row per particle.
-pub fn parse(text: &str) -> Result<Vec<(u32, Particle)>, CalibrationError> {
+const CALIBRATION_FILE: &str = "data/bench_calibration.csv";
+
+fn calibration_error(line: usize, reason: impl Into<String>) -> DataError {
+    DataError {
+        file: CALIBRATION_FILE,
+        line,
+        reason: reason.into(),
+    }
+}
+
+/// Parses the calibration CSV: `#` lines are comments; one row per particle. Every
+/// value is range-checked and every id must be a catalog object's.
+pub fn parse(text: &str) -> Result<Vec<(u32, Particle)>, DataError> {
     let mut rows = text
         .lines()
         .enumerate()
+        .map(|(i, l)| (i + 1, l))
         .filter(|(_, l)| !l.trim().is_empty() && !l.starts_with('#'));
-    let Some((_, header)) = rows.next() else {
-        return Err(CalibrationError {
-            line: 1,
-            reason: "no header".into(),
-        });
+    let Some((header_line, header)) = rows.next() else {
+        return Err(calibration_error(1, "no header"));
     };
     let header: Vec<&str> = header.split(',').map(str::trim).collect();
     let column = |name: &str| {
         header
             .iter()
             .position(|h| *h == name)
-            .ok_or_else(|| CalibrationError {
-                line: 1,
-                reason: format!("no column {name}"),
-            })
+            .ok_or_else(|| calibration_error(header_line, format!("no column {name}")))
     };
     let columns = [
         column("id")?,
@@ -144,31 +152,41 @@ pub fn parse(text: &str) -> Result<Vec<(u32, Particle)>, CalibrationError> {
         column("stiffening_mm")?,
     ];
     let mut particles = Vec::new();
-    for (i, row) in rows {
+    for (line, row) in rows {
         let cells: Vec<&str> = row.split(',').map(str::trim).collect();
-        let number = |c: usize| -> Result<f64, CalibrationError> {
-            cells
-                .get(columns[c])
-                .and_then(|v| v.parse::<f64>().ok())
-                .ok_or_else(|| CalibrationError {
-                    line: i + 1,
-                    reason: format!("{} is missing or not a number", header[columns[c]]),
-                })
+        if cells.len() != header.len() {
+            return Err(calibration_error(
+                line,
+                format!("{} fields, the header has {}", cells.len(), header.len()),
+            ));
+        }
+        // (column, the value's range in words, whether it holds)
+        let number = |c: usize, range: &str, ok: fn(f64) -> bool| -> Result<f64, DataError> {
+            let name = header[columns[c]];
+            let value = cells[columns[c]]
+                .parse::<f64>()
+                .map_err(|_| calibration_error(line, format!("{name} is not a number")))?;
+            if ok(value) {
+                Ok(value)
+            } else {
+                Err(calibration_error(
+                    line,
+                    format!("{name} = {value} is out of range ({range})"),
+                ))
+            }
         };
-        let id = cells
-            .get(columns[0])
-            .and_then(|v| v.parse::<u32>().ok())
-            .ok_or_else(|| CalibrationError {
-                line: i + 1,
-                reason: "id is missing or not a whole number".into(),
-            })?;
+        let id = cells[columns[0]]
+            .parse::<u32>()
+            .ok()
+            .filter(|id| catalog::all().iter().any(|o| o.id == *id))
+            .ok_or_else(|| calibration_error(line, "id is not a catalog object's id"))?;
         particles.push((
             id,
             Particle {
-                weight: number(1)?,
-                friction_coefficient: number(2)?,
-                damage_force_n: number(3)?,
-                stiffening_mm: number(4)?,
+                weight: number(1, "0 to 1", |w| (0.0..=1.0).contains(&w))?,
+                friction_coefficient: number(2, "above 0, finite", |m| m > 0.0 && m.is_finite())?,
+                damage_force_n: number(3, "above 0; inf: never", |d| d > 0.0)?,
+                stiffening_mm: number(4, "above 0; inf: linear", |s| s > 0.0)?,
             },
         ));
     }
@@ -178,16 +196,25 @@ pub fn parse(text: &str) -> Result<Vec<(u32, Particle)>, CalibrationError> {
 /// The catalog's objects with their fitted posteriors: the objects the benchmark grasps.
 /// An object the file does not cover keeps its catalog values, with certainty.
 pub fn calibrated_objects() -> &'static [CalibratedObject] {
-    static OBJECTS: std::sync::OnceLock<Vec<CalibratedObject>> = std::sync::OnceLock::new();
-    OBJECTS.get_or_init(|| {
-        let particles = match parse(CALIBRATION_CSV) {
-            Ok(p) => p,
-            Err(e) => {
-                eprintln!("warning: {e}; the benchmark uses the catalog's own values");
-                Vec::new()
-            }
+    &loaded().0
+}
+
+/// Whether the built-in calibration file parsed: `deligrasp bench` refuses to run
+/// uncalibrated rather than quietly grasp with the catalog's hand-set values.
+pub fn check() -> Result<(), DataError> {
+    loaded().1.clone().map_or(Ok(()), Err)
+}
+
+/// The calibrated objects, and the error that left them uncalibrated if any.
+fn loaded() -> &'static (Vec<CalibratedObject>, Option<DataError>) {
+    static LOADED: std::sync::OnceLock<(Vec<CalibratedObject>, Option<DataError>)> =
+        std::sync::OnceLock::new();
+    LOADED.get_or_init(|| {
+        let (particles, error) = match parse(CALIBRATION_CSV) {
+            Ok(p) => (p, None),
+            Err(e) => (Vec::new(), Some(e)),
         };
-        catalog::all()
+        let objects = catalog::all()
             .iter()
             .map(|o| {
                 let own: Vec<Particle> = particles
@@ -204,7 +231,8 @@ pub fn calibrated_objects() -> &'static [CalibratedObject] {
                     }
                 }
             })
-            .collect()
+            .collect();
+        (objects, error)
     })
 }
 
@@ -255,8 +283,29 @@ mod tests {
         let e = parse(text).unwrap_err();
         assert_eq!(e.line, 4);
         assert!(e.reason.contains("weight"), "{e}");
-        let e = parse("id,weight\n").unwrap_err();
+        assert!(
+            e.to_string()
+                .starts_with("data/bench_calibration.csv line 4"),
+            "{e}"
+        );
+        // The header's own line, past the comments.
+        let e = parse("# one\n# two\nid,weight\n").unwrap_err();
+        assert_eq!(e.line, 3);
         assert!(e.reason.contains("friction_coefficient"), "{e}");
+        let header = "id,weight,friction_coefficient,damage_force_n,stiffening_mm\n";
+        for (row, field) in [
+            ("4,0.5,-0.3,inf,8", "friction_coefficient"),
+            ("4,0.5,NaN,inf,8", "friction_coefficient"),
+            ("4,1.5,0.3,inf,8", "weight"),
+            ("4,0.5,0.3,0,8", "damage_force_n"),
+            ("99,0.5,0.3,inf,8", "id"),
+            ("4,0.5,0.3,inf", "fields"),
+        ] {
+            let e = parse(&format!("{header}{row}\n")).unwrap_err();
+            assert_eq!(e.line, 2, "{row}");
+            assert!(e.reason.contains(field), "{row}: {e}");
+        }
+        assert!(check().is_ok(), "the shipped file parses");
     }
 
     #[test]

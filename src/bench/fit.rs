@@ -231,7 +231,7 @@ pub fn fit_object(
     config: &Config,
 ) -> Result<ObjectFit, Error> {
     let paper = paper_counts(object.id);
-    let named = paper::failure_modes();
+    let named = paper::failure_modes()?;
     let modes: Vec<Option<FailureMode>> = paper::BASELINES
         .iter()
         .map(|s| named.get(&(s.to_string(), object.id)).copied())

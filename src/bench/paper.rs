@@ -2,6 +2,10 @@
 
 use std::collections::BTreeMap;
 
+use deligrasp_core::catalog;
+
+use super::calibration::DataError;
+
 const TABLE2_CSV: &str = include_str!("../../data/paper_table2_success.csv");
 const FAILURES_CSV: &str = include_str!("../../data/paper_baseline_failures.csv");
 
@@ -65,36 +69,69 @@ pub enum FailureMode {
     Damage,
 }
 
+const FAILURES_FILE: &str = "data/paper_baseline_failures.csv";
+
 /// The failure modes the paper's results section names, by (strategy, object id)
-/// (`data/paper_baseline_failures.csv`). Pairs it does not describe are absent.
-pub fn failure_modes() -> BTreeMap<(String, u32), FailureMode> {
+/// (`data/paper_baseline_failures.csv`). Pairs it does not describe are absent; a pair
+/// named twice is an error, since it would hide which sentence counts.
+pub fn failure_modes() -> Result<BTreeMap<(String, u32), FailureMode>, DataError> {
+    parse_failure_modes(FAILURES_CSV)
+}
+
+fn parse_failure_modes(text: &str) -> Result<BTreeMap<(String, u32), FailureMode>, DataError> {
     let mut modes = BTreeMap::new();
-    for line in FAILURES_CSV.lines().skip(1) {
+    for (i, line) in text.lines().enumerate().skip(1) {
+        if line.trim().is_empty() {
+            continue;
+        }
+        let error = |reason: String| DataError {
+            file: FAILURES_FILE,
+            line: i + 1,
+            reason,
+        };
         // The last field is quoted prose; the first three hold no commas.
         let cells: Vec<&str> = line.splitn(4, ',').map(str::trim).collect();
-        let (Some(strategy), Some(objects), Some(failure)) =
-            (cells.first(), cells.get(1), cells.get(2))
-        else {
-            continue;
+        let [strategy, objects, failure, quote] = cells[..] else {
+            return Err(error(format!(
+                "{} fields, expected strategy,objects,failure,paper_says",
+                cells.len()
+            )));
         };
-        let mode = match *failure {
+        if !BASELINES.contains(&strategy) {
+            return Err(error(format!(
+                "strategy {strategy:?} is not a baseline ({})",
+                BASELINES.join(", ")
+            )));
+        }
+        let mode = match failure {
             "slip" => FailureMode::Slip,
             "damage" => FailureMode::Damage,
-            _ => continue,
+            other => return Err(error(format!("failure {other:?} is not slip or damage"))),
         };
-        let ids: Vec<u32> = if *objects == "all" {
-            (1..=12).collect()
+        if quote.trim_matches('"').trim().is_empty() {
+            return Err(error("paper_says is empty: quote the paper".into()));
+        }
+        let ids: Vec<u32> = if objects == "all" {
+            catalog::all().iter().map(|o| o.id).collect()
         } else {
             objects
                 .split(';')
-                .filter_map(|i| i.trim().parse().ok())
-                .collect()
+                .map(|id| {
+                    id.trim()
+                        .parse()
+                        .ok()
+                        .filter(|id| catalog::all().iter().any(|o| o.id == *id))
+                        .ok_or_else(|| error(format!("objects: {id:?} is not a catalog id")))
+                })
+                .collect::<Result<_, _>>()?
         };
         for id in ids {
-            modes.insert((strategy.to_string(), id), mode);
+            if modes.insert((strategy.to_string(), id), mode).is_some() {
+                return Err(error(format!("{strategy} on object {id} is named twice")));
+            }
         }
     }
-    modes
+    Ok(modes)
 }
 
 #[cfg(test)]
@@ -103,17 +140,40 @@ mod tests {
 
     #[test]
     fn failure_modes_cover_what_the_paper_names() {
-        let m = failure_modes();
-        assert_eq!(m[&("force_limited".to_string(), 7)], FailureMode::Damage);
+        let m = failure_modes().unwrap();
+        assert_eq!(m[&("force_limited".to_string(), 8)], FailureMode::Damage);
+        // The rice bag cannot be damaged: its force-limited failures are not named.
+        assert!(!m.contains_key(&("force_limited".to_string(), 12)));
         assert_eq!(m[&("visual".to_string(), 12)], FailureMode::Slip);
         assert_eq!(m[&("in_place_2n".to_string(), 4)], FailureMode::Damage);
         assert_eq!(m[&("in_place_2n".to_string(), 9)], FailureMode::Slip);
         assert_eq!(m[&("in_motion_0_5n".to_string(), 11)], FailureMode::Slip);
-        // Described with both kinds: no mode.
+        // The avocado is named for both kinds under In Motion: no mode.
         assert!(!m.contains_key(&("in_motion_1_5n".to_string(), 10)));
-        for (strategy, _) in m.keys() {
-            assert!(BASELINES.contains(&strategy.as_str()), "{strategy}");
+        // Nor the taco under In Place 10 N: the paper's "lighter objects" are 1-4.
+        assert!(!m.contains_key(&("in_place_10n".to_string(), 5)));
+    }
+
+    #[test]
+    fn bad_failure_rows_name_their_line() {
+        let header = "strategy,objects,failure,paper_says\n";
+        for (rows, reason) in [
+            ("visual,all,slip,\"q\"\nvisual,3,slip,\"q\"", "named twice"),
+            ("dg,all,slip,\"q\"", "not a baseline"),
+            ("visual,all,crush,\"q\"", "not slip or damage"),
+            ("visual,1;x,slip,\"q\"", "not a catalog id"),
+            ("visual,1,slip,\"\"", "paper_says is empty"),
+            ("visual,1", "2 fields"),
+        ] {
+            let e = parse_failure_modes(&format!("{header}{rows}\n")).unwrap_err();
+            assert!(e.reason.contains(reason), "{rows}: {e}");
+            assert!(e.to_string().starts_with(FAILURES_FILE), "{e}");
         }
+        let e = parse_failure_modes(&format!(
+            "{header}visual,1,slip,\"q\"\nvisual,1,slip,\"q\"\n"
+        ))
+        .unwrap_err();
+        assert_eq!(e.line, 3);
     }
 
     #[test]

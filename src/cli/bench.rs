@@ -114,6 +114,7 @@ pub fn run(args: &BenchArgs, config_path: Option<&std::path::Path>) -> Result<u8
     if args.atypical {
         return bench::atypical::run_cli(&options, &config, args.json);
     }
+    bench::calibration::check()?;
     let started = std::time::Instant::now();
     let report = bench::run(&options, &config)?;
     if args.json {
