@@ -7,8 +7,9 @@
 //! then weigh it by their likelihood, times a prior. What the fit keeps is the posterior, not a best
 //! point: the baselines squeeze harder than DeliGrasp does, so they bound some values
 //! only from one side, and a benchmark trial should meet every value they allow in
-//! proportion (see [`super::calibration`]). One perception model (width error) is shared
-//! by all objects and chosen by the baselines' total evidence.
+//! proportion (see [`super::calibration`]). One perception model (width error), shared
+//! by all objects, and how far the paper's failure-mode prose is to be trusted are chosen
+//! together by the baselines' total evidence.
 
 use std::fmt::Write as _;
 
@@ -22,11 +23,13 @@ use super::{paper, per_object, run_trial, BenchOptions, BenchStrategy, Randomisa
 use crate::config::Config;
 use crate::Error;
 
-/// Candidate true friction coefficients.
-const FRICTION: [f64; 10] = [0.2, 0.25, 0.3, 0.35, 0.4, 0.5, 0.6, 0.8, 1.0, 1.2];
-/// Candidate damage thresholds, N (roughly log-spaced, so a flat prior over them is
-/// close to scale-free).
-const DAMAGE_N: [f64; 13] = [
+/// Candidate true friction coefficients (uneven: finer where the paper's objects sit; the
+/// log-normal prior below carries the weighting, not the spacing).
+const FRICTION: [f64; 11] = [0.15, 0.2, 0.25, 0.3, 0.35, 0.4, 0.5, 0.6, 0.8, 1.0, 1.2];
+/// Candidate damage thresholds, N, from below the raspberry's 0.18 N pick-up force to
+/// never (infinity); steps grow with the value (ratios 1.25-1.7), flat prior over them.
+const DAMAGE_N: [f64; 14] = [
+    0.2,
     0.3,
     0.5,
     0.8,
@@ -60,6 +63,11 @@ const FRICTION_PRIOR_CENTRE: f64 = 0.5;
 const FRICTION_PRIOR_SD: f64 = std::f64::consts::LN_2;
 /// Each paper column is 10 trials.
 const PAPER_TRIALS: u32 = 10;
+/// Candidate reliabilities of the paper's prose about failure modes: the weight with which
+/// a simulated failure of the named kind, rather than of another kind, explains a failed
+/// trial (0.5: the prose tells nothing; 1: it is exact). Chosen with the perception model
+/// by the baselines' total evidence; it needs no extra simulation.
+const MODE_RELIABILITY: [f64; 6] = [0.5, 0.8, 0.9, 0.95, 0.99, 1.0];
 
 /// One baseline column of one object: (strategy, simulated successes out of 10 expected
 /// under the posterior, paper successes out of 10).
@@ -93,6 +101,8 @@ pub struct ObjectFit {
     pub log_evidence: f64,
     /// Candidates on the grid.
     pub candidates: usize,
+    /// Posterior probability the kept particles held before they were renormalised.
+    pub retained_probability: f64,
 }
 
 /// The whole calibration: one perception model for all objects, a posterior per object.
@@ -100,6 +110,8 @@ pub struct ObjectFit {
 pub struct Fit {
     /// The fitted trial distributions (perception bias and spread; the rest as given).
     pub randomisation: Randomisation,
+    /// The chosen reliability of the paper's failure-mode prose (see [`log_likelihood`]).
+    pub mode_reliability: f64,
     /// Per object.
     pub objects: Vec<ObjectFit>,
     /// Sum of the objects' log evidence.
@@ -128,24 +140,29 @@ impl Counts {
 }
 
 /// Log-likelihood of the paper's `paper` successes out of 10 when the simulator did
-/// `sim`. Where the paper says how that column failed on the object (`mode`), its
-/// failures are all of that kind; otherwise only success and failure are told apart.
-/// Probabilities are estimated with a quarter of a trial added to each of the four
-/// outcomes (half of one to each of success and failure), so sampling alone never rules a
-/// candidate out.
+/// `sim`. Where the paper says how that column failed on the object (`mode`), each failed
+/// trial is explained by a simulated failure of that kind with weight `reliability` and by
+/// one of another kind with the rest; otherwise only success and failure are told apart. Probabilities are estimated with a quarter of a trial added
+/// to each of the four outcomes (half of one to each of success and failure), so sampling
+/// alone never rules a candidate out.
 ///
 /// ```
 /// use deligrasp::bench::fit::{log_likelihood, Counts};
 /// use deligrasp::bench::paper::FailureMode;
 /// let crushed = Counts { damage: 10, ..Counts::default() };
 /// let dropped = Counts { slip: 10, ..Counts::default() };
-/// // The paper: 0 of 10, and they slipped.
-/// assert!(log_likelihood(&dropped, 0, Some(FailureMode::Slip))
-///     > log_likelihood(&crushed, 0, Some(FailureMode::Slip)));
+/// // The paper: 0 of 10, and they slipped (a statement we trust at 0.9).
+/// let slip = Some(FailureMode::Slip);
+/// assert!(log_likelihood(&dropped, 0, slip, 0.9) > log_likelihood(&crushed, 0, slip, 0.9));
 /// // Without a stated mode both fit a 0 of 10 equally.
-/// assert_eq!(log_likelihood(&dropped, 0, None), log_likelihood(&crushed, 0, None));
+/// assert_eq!(log_likelihood(&dropped, 0, None, 0.9), log_likelihood(&crushed, 0, None, 0.9));
 /// ```
-pub fn log_likelihood(sim: &Counts, paper: u32, mode: Option<FailureMode>) -> f64 {
+pub fn log_likelihood(
+    sim: &Counts,
+    paper: u32,
+    mode: Option<FailureMode>,
+    reliability: f64,
+) -> f64 {
     let n = f64::from(sim.total()) + 1.0;
     let k = f64::from(paper.min(PAPER_TRIALS));
     let failures = f64::from(PAPER_TRIALS) - k;
@@ -160,7 +177,9 @@ pub fn log_likelihood(sim: &Counts, paper: u32, mode: Option<FailureMode>) -> f6
                 FailureMode::Damage => sim.damage,
             };
             let p = (f64::from(sim.held) + 0.25) / n;
-            let q = (f64::from(failed) + 0.25) / n;
+            let named = (f64::from(failed) + 0.25) / n;
+            let rest = (f64::from(sim.total() - sim.held - failed) + 0.5) / n;
+            let q = reliability * named + (1.0 - reliability) * rest;
             k * p.ln() + failures * q.ln()
         }
     }
@@ -221,21 +240,24 @@ fn paper_counts(id: u32) -> Vec<u32> {
         .collect()
 }
 
-/// The posterior of one object under one perception model, `trials` simulated trials
-/// per candidate.
-pub fn fit_object(
+/// One point of an object's parameter grid and what the six baselines did with it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Candidate {
+    /// The parameters (weight unused).
+    pub particle: Particle,
+    /// Per baseline, in [`paper::BASELINES`] order.
+    pub counts: Vec<Counts>,
+}
+
+/// Runs the six baselines on every candidate of `object`'s grid, `trials` simulated
+/// trials each, under one perception model.
+pub fn simulate_candidates(
     object: &CatalogObject,
     trials: u32,
     seed: u64,
     randomisation: &Randomisation,
     config: &Config,
-) -> Result<ObjectFit, Error> {
-    let paper = paper_counts(object.id);
-    let named = paper::failure_modes()?;
-    let modes: Vec<Option<FailureMode>> = paper::BASELINES
-        .iter()
-        .map(|s| named.get(&(s.to_string(), object.id)).copied())
-        .collect();
+) -> Result<Vec<Candidate>, Error> {
     // The paper names no invalidating deformation for some objects: they cannot be damaged.
     let never_damaged = object
         .invalidating_deformation
@@ -246,8 +268,7 @@ pub fn fit_object(
     } else {
         &DAMAGE_N
     };
-    // (particle with unnormalised log posterior as weight, successes, log prior)
-    let mut scored: Vec<(Particle, Vec<u32>, f64)> = Vec::new();
+    let mut candidates = Vec::new();
     for &mu in &FRICTION {
         for &damage in damages {
             for &stiffening in &STIFFENING_MM {
@@ -259,24 +280,45 @@ pub fn fit_object(
                 };
                 let counts =
                     baseline_counts(&particle.apply(object), trials, seed, randomisation, config)?;
-                let prior = log_prior(mu);
-                let likelihood: f64 = counts
-                    .iter()
-                    .zip(paper.iter().zip(&modes))
-                    .map(|(c, (p, m))| log_likelihood(c, *p, *m))
-                    .sum();
-                let successes = counts.iter().map(|c| c.held).collect();
-                scored.push((
-                    Particle {
-                        weight: prior + likelihood,
-                        ..particle
-                    },
-                    successes,
-                    prior,
-                ));
+                candidates.push(Candidate { particle, counts });
             }
         }
     }
+    Ok(candidates)
+}
+
+/// The posterior of one object from its simulated candidates, trusting the paper's
+/// failure-mode prose at `reliability`.
+pub fn score_object(
+    object: &CatalogObject,
+    simulated: &[Candidate],
+    trials: u32,
+    reliability: f64,
+) -> Result<ObjectFit, Error> {
+    let paper = paper_counts(object.id);
+    let named = paper::failure_modes()?;
+    let modes: Vec<Option<FailureMode>> = paper::BASELINES
+        .iter()
+        .map(|s| named.get(&(s.to_string(), object.id)).copied())
+        .collect();
+    // (particle with unnormalised log posterior as weight, successes, log prior)
+    let mut scored: Vec<(Particle, Vec<u32>, f64)> = simulated
+        .iter()
+        .map(|c| {
+            let prior = log_prior(c.particle.friction_coefficient);
+            let likelihood: f64 = c
+                .counts
+                .iter()
+                .zip(paper.iter().zip(&modes))
+                .map(|(c, (p, m))| log_likelihood(c, *p, *m, reliability))
+                .sum();
+            let particle = Particle {
+                weight: prior + likelihood,
+                ..c.particle
+            };
+            (particle, c.counts.iter().map(|c| c.held).collect(), prior)
+        })
+        .collect();
     let candidates = scored.len();
     let log_joint = log_sum_exp(scored.iter().map(|c| c.0.weight));
     let log_prior_total = log_sum_exp(scored.iter().map(|c| c.2));
@@ -319,7 +361,29 @@ pub fn fit_object(
         columns,
         log_evidence: log_joint - log_prior_total,
         candidates,
+        retained_probability: held,
     })
+}
+
+/// The posterior of one object under one perception model, `trials` simulated trials
+/// per candidate, trusting the failure-mode prose at `reliability`.
+pub fn fit_object(
+    object: &CatalogObject,
+    trials: u32,
+    seed: u64,
+    randomisation: &Randomisation,
+    reliability: f64,
+    config: &Config,
+) -> Result<ObjectFit, Error> {
+    let simulated = simulate_candidates(object, trials, seed, randomisation, config)?;
+    score_object(object, &simulated, trials, reliability)
+}
+
+/// The seed of the fit's simulated trials for `--seed seed`: a stream apart from the
+/// benchmark's own trials at that seed, so the baseline error `deligrasp bench` reports
+/// is measured on trials the fit did not see.
+pub fn fit_seed(seed: u64) -> u64 {
+    super::trial::mix(seed, 0, u32::MAX)
 }
 
 /// Fits the perception model (bias and spread of the width error, shared by all objects)
@@ -332,7 +396,9 @@ pub fn fit(options: &BenchOptions, config: &Config) -> Result<Fit, Error> {
         .map(|c: &&'static CalibratedObject| &c.object)
         .collect();
     let trials = options.trials.max(1);
-    let mut best: Option<(f64, Randomisation)> = None;
+    let seed = fit_seed(options.seed);
+    // (log evidence, perception model, failure-mode reliability)
+    let mut best: Option<(f64, Randomisation, f64)> = None;
     let models = WIDTH_BIAS_MM.len() * WIDTH_SD_MM.len();
     for (i, (&width_bias_mm, &width_sd_mm)) in WIDTH_BIAS_MM
         .iter()
@@ -344,35 +410,51 @@ pub fn fit(options: &BenchOptions, config: &Config) -> Result<Fit, Error> {
             width_sd_mm,
             ..options.randomisation
         };
-        let fits = per_object(&objects, |o| {
-            fit_object(o, trials, options.seed, &randomisation, config)
+        let simulated = per_object(&objects, |o| {
+            simulate_candidates(o, trials, seed, &randomisation, config)
         })?;
-        let evidence: f64 = fits.iter().map(|f| f.log_evidence).sum();
+        let mut line = String::new();
+        for reliability in MODE_RELIABILITY {
+            let mut evidence = 0.0;
+            for (o, candidates) in objects.iter().zip(&simulated) {
+                evidence += score_object(o, candidates, trials, reliability)?.log_evidence;
+            }
+            let _ = write!(line, " {reliability}: {evidence:.1}");
+            if best.is_none_or(|(e, _, _)| evidence > e) {
+                best = Some((evidence, randomisation, reliability));
+            }
+        }
         eprintln!(
             "fit: perception model {}/{models}: width error N({width_bias_mm}, {width_sd_mm}) mm, \
-             log evidence {evidence:.1}",
+             log evidence by failure-mode reliability{line}",
             i + 1
         );
-        if best.is_none_or(|(e, _)| evidence > e) {
-            best = Some((evidence, randomisation));
-        }
     }
-    let Some((_, randomisation)) = best else {
+    let Some((_, randomisation, reliability)) = best else {
         return Err(Error::Missing {
             field: "fit",
             hint: "no candidate perception model".into(),
         });
     };
-    let posterior_trials = trials * POSTERIOR_TRIALS_FACTOR;
+    let posterior_trials = trials.saturating_mul(POSTERIOR_TRIALS_FACTOR);
     eprintln!(
-        "fit: posterior under N({}, {}) mm at {posterior_trials} trials per candidate ...",
+        "fit: posterior under N({}, {}) mm, failure-mode reliability {reliability}, at \
+         {posterior_trials} trials per candidate ...",
         randomisation.width_bias_mm, randomisation.width_sd_mm
     );
     let fits = per_object(&objects, |o| {
-        fit_object(o, posterior_trials, options.seed, &randomisation, config)
+        fit_object(
+            o,
+            posterior_trials,
+            seed,
+            &randomisation,
+            reliability,
+            config,
+        )
     })?;
     Ok(Fit {
         randomisation,
+        mode_reliability: reliability,
         log_evidence: fits.iter().map(|f| f.log_evidence).sum(),
         objects: fits,
         search_trials: trials,
@@ -400,13 +482,19 @@ pub fn to_csv(fit: &Fit, seed: u64) -> String {
     let _ = writeln!(
         out,
         "# Written by `deligrasp bench --fit --trials {} --seed {seed}`: the posterior over each \
-         object's simulator parameters given the paper's six baseline columns (DG and DG-D held out).",
+         object's simulator parameters given the paper's six baseline columns (DG and DG-D held out), \
+         on simulated trials apart from the benchmark's.",
         fit.search_trials
     );
     let _ = writeln!(
         out,
         "# perception: width error N({}, {}) mm",
         r.width_bias_mm, r.width_sd_mm
+    );
+    let _ = writeln!(
+        out,
+        "# failure modes: the paper's prose trusted at {} (a failed trial explained by the named kind with that weight)",
+        fit.mode_reliability
     );
     let trials = fit.objects.first().map_or(0, |o| o.trials);
     let _ = writeln!(
@@ -432,12 +520,13 @@ pub fn to_csv(fit: &Fit, seed: u64) -> String {
             .collect();
         let _ = writeln!(
             out,
-            "# {} {}: expected/paper {}; {} particles of {} candidates",
+            "# {} {}: expected/paper {}; {} particles of {} candidates, holding {:.1}% of the posterior",
             o.id,
             o.name,
             cols.join(" "),
             o.particles.len(),
-            o.candidates
+            o.candidates,
+            100.0 * o.retained_probability
         );
     }
     let _ = writeln!(
@@ -467,6 +556,15 @@ pub fn to_csv(fit: &Fit, seed: u64) -> String {
 
 /// `deligrasp bench --fit`: prints the calibration file (or JSON).
 pub fn run_cli(options: &BenchOptions, config: &Config, json: bool) -> Result<u8, Error> {
+    let all = deligrasp_core::catalog::all().len();
+    if options.objects.len() < all {
+        eprintln!(
+            "note: fitting {} of the {all} objects, with a perception model chosen by them \
+             alone; this is not a whole calibration file, so do not write it over \
+             data/bench_calibration.csv",
+            options.objects.len()
+        );
+    }
     let fit = fit(options, config)?;
     if json {
         println!(
@@ -491,10 +589,11 @@ mod tests {
             slip,
             ..Counts::default()
         };
-        assert!(log_likelihood(&held(7, 3), 7, None) > log_likelihood(&held(4, 6), 7, None));
-        assert!(log_likelihood(&held(7, 3), 7, None) > log_likelihood(&held(10, 0), 7, None));
-        assert!(log_likelihood(&held(0, 40), 10, None).is_finite());
-        assert!(log_likelihood(&held(40, 0), 0, Some(FailureMode::Damage)).is_finite());
+        let ll = |c: &Counts, paper, mode| log_likelihood(c, paper, mode, 0.8);
+        assert!(ll(&held(7, 3), 7, None) > ll(&held(4, 6), 7, None));
+        assert!(ll(&held(7, 3), 7, None) > ll(&held(10, 0), 7, None));
+        assert!(ll(&held(0, 40), 10, None).is_finite());
+        assert!(ll(&held(40, 0), 0, Some(FailureMode::Damage)).is_finite());
         // The stated failure mode counts: damage where the paper saw slips costs.
         let crushed = Counts {
             held: 7,
@@ -502,7 +601,20 @@ mod tests {
             ..Counts::default()
         };
         let slip = Some(FailureMode::Slip);
-        assert!(log_likelihood(&held(7, 3), 7, slip) > log_likelihood(&crushed, 7, slip));
+        assert!(ll(&held(7, 3), 7, slip) > ll(&crushed, 7, slip));
+        // ... but prose weighs, it does not rule out: with the counts matched, the wrong
+        // kind costs at most ln(0.8 / 0.2) per failed trial.
+        let penalty = ll(&held(7, 3), 7, slip) - ll(&crushed, 7, slip);
+        let bound = 3.0 * (0.8_f64 / 0.2).ln();
+        assert!(
+            penalty > 0.5 * bound && penalty <= bound + 1e-9,
+            "{penalty} vs {bound}"
+        );
+        // Exact prose (1.0) stays finite; uninformative prose (0.5) tells the kinds apart
+        // no more than the counts do.
+        assert!(log_likelihood(&crushed, 7, slip, 1.0).is_finite());
+        let half = |c: &Counts| log_likelihood(c, 7, slip, 0.5);
+        assert!((half(&held(7, 3)) - half(&crushed)).abs() < 1e-12);
     }
 
     #[test]
@@ -515,7 +627,7 @@ mod tests {
     fn a_posterior_is_normalised_and_weighs_the_baselines() {
         let o = catalog::find("mandarin").unwrap();
         let config = Config::default();
-        let f = fit_object(o, 2, 0, &Randomisation::default(), &config).unwrap();
+        let f = fit_object(o, 2, 0, &Randomisation::default(), 0.9, &config).unwrap();
         let total: f64 = f.particles.iter().map(|p| p.particle.weight).sum();
         assert!((total - 1.0).abs() < 1e-9);
         assert!(f.particles.len() <= MAX_PARTICLES);
@@ -543,9 +655,10 @@ mod tests {
         let o = catalog::find("raspberry").unwrap();
         let config = Config::default();
         let r = Randomisation::default();
-        let object = fit_object(o, 1, 0, &r, &config).unwrap();
+        let object = fit_object(o, 1, 0, &r, 0.9, &config).unwrap();
         let fit = Fit {
             randomisation: r,
+            mode_reliability: 0.9,
             log_evidence: object.log_evidence,
             objects: vec![object.clone()],
             search_trials: 1,
