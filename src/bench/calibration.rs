@@ -163,9 +163,12 @@ pub fn parse(text: &str) -> Result<Vec<(u32, Particle)>, DataError> {
         // (column, the value's range in words, whether it holds)
         let number = |c: usize, range: &str, ok: fn(f64) -> bool| -> Result<f64, DataError> {
             let name = header[columns[c]];
-            let value = cells[columns[c]]
-                .parse::<f64>()
-                .map_err(|_| calibration_error(line, format!("{name} is not a number")))?;
+            let value = cells[columns[c]].parse::<f64>().map_err(|_| {
+                calibration_error(
+                    line,
+                    format!("{name} is {:?}, not a number", cells[columns[c]]),
+                )
+            })?;
             if ok(value) {
                 Ok(value)
             } else {
@@ -199,8 +202,9 @@ pub fn calibrated_objects() -> &'static [CalibratedObject] {
     &loaded().0
 }
 
-/// Whether the built-in calibration file parsed: `deligrasp bench` refuses to run
-/// uncalibrated rather than quietly grasp with the catalog's hand-set values.
+/// Whether the built-in calibration file parsed and covers every catalog object:
+/// `deligrasp bench` refuses to run uncalibrated rather than quietly grasp with the
+/// catalog's hand-set values.
 pub fn check() -> Result<(), DataError> {
     loaded().1.clone().map_or(Ok(()), Err)
 }
@@ -210,10 +214,21 @@ fn loaded() -> &'static (Vec<CalibratedObject>, Option<DataError>) {
     static LOADED: std::sync::OnceLock<(Vec<CalibratedObject>, Option<DataError>)> =
         std::sync::OnceLock::new();
     LOADED.get_or_init(|| {
-        let (particles, error) = match parse(CALIBRATION_CSV) {
+        let (particles, mut error) = match parse(CALIBRATION_CSV) {
             Ok(p) => (p, None),
             Err(e) => (Vec::new(), Some(e)),
         };
+        // Every object needs a posterior: one left out would be grasped with its
+        // hand-set values, unannounced.
+        if error.is_none() {
+            let lines = CALIBRATION_CSV.lines().count();
+            error = uncovered(&particles).map(|o| {
+                calibration_error(
+                    lines,
+                    format!("no particle with weight for object {} ({})", o.id, o.name),
+                )
+            });
+        }
         let objects = catalog::all()
             .iter()
             .map(|o| {
@@ -233,6 +248,15 @@ fn loaded() -> &'static (Vec<CalibratedObject>, Option<DataError>) {
             })
             .collect();
         (objects, error)
+    })
+}
+
+/// The first catalog object without a particle of positive weight in `particles`.
+fn uncovered(particles: &[(u32, Particle)]) -> Option<&'static CatalogObject> {
+    catalog::all().iter().find(|o| {
+        !particles
+            .iter()
+            .any(|(id, p)| *id == o.id && p.weight > 0.0)
     })
 }
 
@@ -305,7 +329,14 @@ mod tests {
             assert_eq!(e.line, 2, "{row}");
             assert!(e.reason.contains(field), "{row}: {e}");
         }
-        assert!(check().is_ok(), "the shipped file parses");
+        assert!(
+            check().is_ok(),
+            "the shipped file parses and covers every object"
+        );
+        let mut all = parse(CALIBRATION_CSV).unwrap();
+        assert!(uncovered(&all).is_none());
+        all.retain(|(id, _)| *id != 7);
+        assert_eq!(uncovered(&all).map(|o| o.id), Some(7));
     }
 
     #[test]

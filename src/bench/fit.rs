@@ -163,6 +163,10 @@ pub fn log_likelihood(
     mode: Option<FailureMode>,
     reliability: f64,
 ) -> f64 {
+    debug_assert!(
+        (0.0..=1.0).contains(&reliability),
+        "reliability {reliability}"
+    );
     let n = f64::from(sim.total()) + 1.0;
     let k = f64::from(paper.min(PAPER_TRIALS));
     let failures = f64::from(PAPER_TRIALS) - k;
@@ -232,11 +236,20 @@ fn baseline_counts(
 }
 
 /// The paper's six baseline counts for an object.
-fn paper_counts(id: u32) -> Vec<u32> {
-    let table = paper::table2();
+fn paper_counts(id: u32) -> Result<Vec<u32>, Error> {
+    let table = paper::table2()?;
     paper::BASELINES
         .iter()
-        .map(|s| table.get(*s).and_then(|c| c.get(&id)).copied().unwrap_or(0))
+        .map(|s| {
+            table
+                .get(*s)
+                .and_then(|c| c.get(&id))
+                .copied()
+                .ok_or_else(|| Error::Missing {
+                    field: "paper Table 2",
+                    hint: format!("no {s} count for object {id}"),
+                })
+        })
         .collect()
 }
 
@@ -295,7 +308,7 @@ pub fn score_object(
     trials: u32,
     reliability: f64,
 ) -> Result<ObjectFit, Error> {
-    let paper = paper_counts(object.id);
+    let paper = paper_counts(object.id)?;
     let named = paper::failure_modes()?;
     let modes: Vec<Option<FailureMode>> = paper::BASELINES
         .iter()
@@ -557,12 +570,13 @@ pub fn to_csv(fit: &Fit, seed: u64) -> String {
 /// `deligrasp bench --fit`: prints the calibration file (or JSON).
 pub fn run_cli(options: &BenchOptions, config: &Config, json: bool) -> Result<u8, Error> {
     let all = deligrasp_core::catalog::all().len();
-    if options.objects.len() < all {
+    let fitted: std::collections::BTreeSet<u32> = options.objects.iter().map(|o| o.id()).collect();
+    if fitted.len() < all {
         eprintln!(
             "note: fitting {} of the {all} objects, with a perception model chosen by them \
              alone; this is not a whole calibration file, so do not write it over \
              data/bench_calibration.csv",
-            options.objects.len()
+            fitted.len()
         );
     }
     let fit = fit(options, config)?;

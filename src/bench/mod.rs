@@ -407,10 +407,10 @@ pub fn successes(outcomes: &Outcomes, o: usize, s: usize) -> u32 {
 /// Runs the benchmark and summarises it against the paper.
 pub fn run(options: &BenchOptions, config: &Config) -> Result<BenchReport, Error> {
     let outcomes = run_all(options, config)?;
-    Ok(summarise(options, &outcomes))
+    summarise(options, &outcomes)
 }
 
-fn summarise(options: &BenchOptions, outcomes: &Outcomes) -> BenchReport {
+fn summarise(options: &BenchOptions, outcomes: &Outcomes) -> Result<BenchReport, Error> {
     let mut strategies = BTreeMap::new();
     let total = (options.trials as usize * options.objects.len()).max(1) as f64;
     for (s, strategy) in options.strategies.iter().enumerate() {
@@ -447,7 +447,7 @@ fn summarise(options: &BenchOptions, outcomes: &Outcomes) -> BenchReport {
             },
         );
     }
-    let table = paper::table2();
+    let table = paper::table2()?;
     let mut paper_results = BTreeMap::new();
     for (name, column) in &table {
         let per_object: BTreeMap<String, u32> = options
@@ -477,7 +477,7 @@ fn summarise(options: &BenchOptions, outcomes: &Outcomes) -> BenchReport {
         .collect();
     let baseline_mean_error_pp =
         (!baseline.is_empty()).then(|| baseline.iter().sum::<f64>() / baseline.len() as f64);
-    BenchReport {
+    Ok(BenchReport {
         trials: options.trials,
         seed: options.seed,
         randomisation: options.randomisation,
@@ -493,5 +493,5 @@ fn summarise(options: &BenchOptions, outcomes: &Outcomes) -> BenchReport {
             baseline_mean_error_pp,
             difference_pp,
         },
-    }
+    })
 }

@@ -36,28 +36,79 @@ pub const BASELINES: [&str; 6] = [
     "force_limited",
 ];
 
-/// Table 2 by strategy name.
-pub fn table2() -> BTreeMap<String, PaperColumn> {
-    let mut lines = TABLE2_CSV.lines().filter(|l| !l.trim().is_empty());
-    let header: Vec<&str> = lines.next().unwrap_or_default().split(',').collect();
-    let mut table: BTreeMap<String, PaperColumn> = BTreeMap::new();
-    for line in lines {
-        let cells: Vec<&str> = line.split(',').collect();
-        let Some(id) = cells.first().and_then(|c| c.trim().parse::<u32>().ok()) else {
-            continue;
-        };
-        for (paper, ours) in COLUMNS {
-            let value = header
+const TABLE2_FILE: &str = "data/paper_table2_success.csv";
+
+/// Table 2 by strategy name: every column for every catalog object.
+pub fn table2() -> Result<BTreeMap<String, PaperColumn>, DataError> {
+    parse_table2(TABLE2_CSV)
+}
+
+fn parse_table2(text: &str) -> Result<BTreeMap<String, PaperColumn>, DataError> {
+    let error = |line: usize, reason: String| DataError {
+        file: TABLE2_FILE,
+        line,
+        reason,
+    };
+    let mut lines = text
+        .lines()
+        .enumerate()
+        .map(|(i, l)| (i + 1, l))
+        .filter(|(_, l)| !l.trim().is_empty());
+    let header: Vec<&str> = lines
+        .next()
+        .map(|(_, h)| h.split(',').map(str::trim).collect())
+        .unwrap_or_default();
+    let positions = COLUMNS
+        .iter()
+        .map(|(paper, ours)| {
+            header
                 .iter()
-                .position(|h| h.trim() == paper)
-                .and_then(|i| cells.get(i))
-                .and_then(|c| c.trim().parse::<u32>().ok());
-            if let Some(v) = value {
-                table.entry(ours.to_string()).or_default().insert(id, v);
-            }
+                .position(|h| h == paper)
+                .map(|i| (i, *ours))
+                .ok_or_else(|| error(1, format!("no column {paper}")))
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let mut table: BTreeMap<String, PaperColumn> = BTreeMap::new();
+    for (line, row) in lines {
+        let cells: Vec<&str> = row.split(',').map(str::trim).collect();
+        if cells.len() != header.len() {
+            return Err(error(
+                line,
+                format!("{} fields, the header has {}", cells.len(), header.len()),
+            ));
+        }
+        let id = cells[0]
+            .parse::<u32>()
+            .ok()
+            .filter(|id| catalog::all().iter().any(|o| o.id == *id))
+            .ok_or_else(|| error(line, format!("id {:?} is not a catalog id", cells[0])))?;
+        for (i, ours) in &positions {
+            let successes = cells[*i]
+                .parse::<u32>()
+                .ok()
+                .filter(|v| *v <= 10)
+                .ok_or_else(|| {
+                    error(
+                        line,
+                        format!("{} is {:?}, not successes out of 10", header[*i], cells[*i]),
+                    )
+                })?;
+            table
+                .entry(ours.to_string())
+                .or_default()
+                .insert(id, successes);
         }
     }
-    table
+    let last = text.lines().count();
+    for o in catalog::all() {
+        if !table.values().all(|column| column.contains_key(&o.id)) {
+            return Err(error(
+                last,
+                format!("no row for object {} ({})", o.id, o.name),
+            ));
+        }
+    }
+    Ok(table)
 }
 
 /// How a baseline's failed grasps of an object failed, as the paper describes them.
@@ -79,6 +130,15 @@ pub fn failure_modes() -> Result<BTreeMap<(String, u32), FailureMode>, DataError
 }
 
 fn parse_failure_modes(text: &str) -> Result<BTreeMap<(String, u32), FailureMode>, DataError> {
+    const HEADER: &str = "strategy,objects,failure,paper_says";
+    let header = text.lines().next().unwrap_or_default().trim();
+    if header != HEADER {
+        return Err(DataError {
+            file: FAILURES_FILE,
+            line: 1,
+            reason: format!("header is {header:?}, expected {HEADER:?}"),
+        });
+    }
     let mut modes = BTreeMap::new();
     for (i, line) in text.lines().enumerate().skip(1) {
         if line.trim().is_empty() {
@@ -178,12 +238,25 @@ mod tests {
 
     #[test]
     fn table2_has_the_papers_rates() {
-        let t = table2();
+        let t = table2().unwrap();
         let rate = |name: &str| t[name].values().sum::<u32>() as f64 / 120.0;
         assert!((rate("dg") - 0.792).abs() < 0.01);
         assert!((rate("dg_direct") - 0.70).abs() < 0.01);
         assert!((rate("in_motion_0_5n") - 0.55).abs() < 0.01);
         assert!((rate("force_limited") - 0.283).abs() < 0.01);
         assert_eq!(t["visual"][&2], 10);
+        let bad = TABLE2_CSV.replacen("1,Paper Airplane,10", "1,Paper Airplane,12", 1);
+        let e = parse_table2(&bad).unwrap_err();
+        assert_eq!(e.line, 2);
+        assert!(e.reason.contains("dg is \"12\""), "{e}");
+        let short: String = TABLE2_CSV
+            .lines()
+            .take(12)
+            .map(|l| format!("{l}\n"))
+            .collect();
+        assert!(parse_table2(&short)
+            .unwrap_err()
+            .reason
+            .contains("object 12"));
     }
 }
