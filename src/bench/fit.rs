@@ -55,8 +55,9 @@ const WIDTH_SD_MM: [f64; 3] = [1.0, 2.0, 3.0];
 pub const POSTERIOR_TRIALS_FACTOR: u32 = 4;
 /// Particles kept per object: the heaviest, until they hold this much probability...
 const KEPT_PROBABILITY: f64 = 0.995;
-/// ...or there are this many.
-const MAX_PARTICLES: usize = 48;
+/// ...or there are this many (a bound on the file, set well above what the posteriors
+/// need: 48 left a quarter of the raspberry's posterior out).
+const MAX_PARTICLES: usize = 256;
 /// Friction prior: log-normal around 0.5 (pads on everyday objects; the paper's own
 /// estimates range 0.4-0.8), one standard deviation a factor of 2.
 const FRICTION_PRIOR_CENTRE: f64 = 0.5;
