@@ -178,10 +178,7 @@ pub fn parse(text: &str) -> Result<Vec<(u32, Particle)>, DataError> {
                 ))
             }
         };
-        let id = cells[columns[0]]
-            .parse::<u32>()
-            .ok()
-            .filter(|id| catalog::all().iter().any(|o| o.id == *id))
+        let id = catalog_id(cells[columns[0]])
             .ok_or_else(|| calibration_error(line, "id is not a catalog object's id"))?;
         particles.push((
             id,
@@ -249,6 +246,14 @@ fn loaded() -> &'static (Vec<CalibratedObject>, Option<DataError>) {
             .collect();
         (objects, error)
     })
+}
+
+/// `text` read as the id of a catalog object, as the benchmark's data files write it.
+pub(crate) fn catalog_id(text: &str) -> Option<u32> {
+    text.trim()
+        .parse::<u32>()
+        .ok()
+        .filter(|id| catalog::all().iter().any(|o| o.id == *id))
 }
 
 /// The first catalog object without a particle of positive weight in `particles`.

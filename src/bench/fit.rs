@@ -143,9 +143,10 @@ impl Counts {
 /// Log-likelihood of the paper's `paper` successes out of 10 when the simulator did
 /// `sim`. Where the paper says how that column failed on the object (`mode`), each failed
 /// trial is explained by a simulated failure of that kind with weight `reliability` and by
-/// one of another kind with the rest; otherwise only success and failure are told apart. Probabilities are estimated with a quarter of a trial added
-/// to each of the four outcomes (half of one to each of success and failure), so sampling
-/// alone never rules a candidate out.
+/// one of another kind with the rest; otherwise only success and failure are told apart.
+/// Probabilities are estimated with a quarter of a trial added to each of the four
+/// outcomes (half of one to each of success and failure), so sampling alone never rules a
+/// candidate out.
 ///
 /// ```
 /// use deligrasp::bench::fit::{log_likelihood, Counts};

@@ -449,7 +449,7 @@ fn summarise(options: &BenchOptions, outcomes: &Outcomes) -> Result<BenchReport,
     }
     let table = paper::table2()?;
     let mut paper_results = BTreeMap::new();
-    for (name, column) in &table {
+    for (name, column) in table {
         let per_object: BTreeMap<String, u32> = options
             .objects
             .iter()

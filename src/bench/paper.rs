@@ -1,10 +1,11 @@
 //! The paper's Table 2 (successes out of 10 per object and strategy), for comparison.
 
 use std::collections::BTreeMap;
+use std::sync::OnceLock;
 
 use deligrasp_core::catalog;
 
-use super::calibration::DataError;
+use super::calibration::{catalog_id, DataError};
 
 const TABLE2_CSV: &str = include_str!("../../data/paper_table2_success.csv");
 const FAILURES_CSV: &str = include_str!("../../data/paper_baseline_failures.csv");
@@ -38,9 +39,13 @@ pub const BASELINES: [&str; 6] = [
 
 const TABLE2_FILE: &str = "data/paper_table2_success.csv";
 
-/// Table 2 by strategy name: every column for every catalog object.
-pub fn table2() -> Result<BTreeMap<String, PaperColumn>, DataError> {
-    parse_table2(TABLE2_CSV)
+/// Table 2 by strategy name: every column for every catalog object (read once).
+pub fn table2() -> Result<&'static BTreeMap<String, PaperColumn>, DataError> {
+    static TABLE: OnceLock<Result<BTreeMap<String, PaperColumn>, DataError>> = OnceLock::new();
+    TABLE
+        .get_or_init(|| parse_table2(TABLE2_CSV))
+        .as_ref()
+        .map_err(Clone::clone)
 }
 
 fn parse_table2(text: &str) -> Result<BTreeMap<String, PaperColumn>, DataError> {
@@ -77,10 +82,7 @@ fn parse_table2(text: &str) -> Result<BTreeMap<String, PaperColumn>, DataError> 
                 format!("{} fields, the header has {}", cells.len(), header.len()),
             ));
         }
-        let id = cells[0]
-            .parse::<u32>()
-            .ok()
-            .filter(|id| catalog::all().iter().any(|o| o.id == *id))
+        let id = catalog_id(cells[0])
             .ok_or_else(|| error(line, format!("id {:?} is not a catalog id", cells[0])))?;
         for (i, ours) in &positions {
             let successes = cells[*i]
@@ -111,6 +113,9 @@ fn parse_table2(text: &str) -> Result<BTreeMap<String, PaperColumn>, DataError> 
     Ok(table)
 }
 
+/// The failure modes by (strategy, object id).
+pub type FailureModes = BTreeMap<(String, u32), FailureMode>;
+
 /// How a baseline's failed grasps of an object failed, as the paper describes them.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum FailureMode {
@@ -124,12 +129,16 @@ const FAILURES_FILE: &str = "data/paper_baseline_failures.csv";
 
 /// The failure modes the paper's results section names, by (strategy, object id)
 /// (`data/paper_baseline_failures.csv`). Pairs it does not describe are absent; a pair
-/// named twice is an error, since it would hide which sentence counts.
-pub fn failure_modes() -> Result<BTreeMap<(String, u32), FailureMode>, DataError> {
-    parse_failure_modes(FAILURES_CSV)
+/// named twice is an error, since it would hide which sentence counts. Read once.
+pub fn failure_modes() -> Result<&'static FailureModes, DataError> {
+    static MODES: OnceLock<Result<FailureModes, DataError>> = OnceLock::new();
+    MODES
+        .get_or_init(|| parse_failure_modes(FAILURES_CSV))
+        .as_ref()
+        .map_err(Clone::clone)
 }
 
-fn parse_failure_modes(text: &str) -> Result<BTreeMap<(String, u32), FailureMode>, DataError> {
+fn parse_failure_modes(text: &str) -> Result<FailureModes, DataError> {
     const HEADER: &str = "strategy,objects,failure,paper_says";
     let header = text.lines().next().unwrap_or_default().trim();
     if header != HEADER {
@@ -177,10 +186,7 @@ fn parse_failure_modes(text: &str) -> Result<BTreeMap<(String, u32), FailureMode
             objects
                 .split(';')
                 .map(|id| {
-                    id.trim()
-                        .parse()
-                        .ok()
-                        .filter(|id| catalog::all().iter().any(|o| o.id == *id))
+                    catalog_id(id)
                         .ok_or_else(|| error(format!("objects: {id:?} is not a catalog id")))
                 })
                 .collect::<Result<_, _>>()?
