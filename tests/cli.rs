@@ -219,3 +219,22 @@ fn help_is_the_manual() {
     assert_eq!(o.status.code(), Some(0));
     assert!(stdout(&o).contains("Raspberry"));
 }
+
+#[test]
+fn json_keeps_infinite_values_apart_from_absent_ones() {
+    // A linear spring has stiffening_mm = inf: JSON spells it as the logs do, not null.
+    let o = deligrasp(&["objects", "--json"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let doc: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    let objects = doc.as_array().unwrap();
+    let spelled = |field: &str| objects.iter().filter(|x| x[field] == "Infinity").count();
+    assert!(spelled("stiffening_mm") > 0, "{doc}");
+    assert!(objects.iter().all(|x| !x["stiffening_mm"].is_null()));
+    // The same in a grasp's document: the bag of rice is never damaged.
+    let o = deligrasp(&["grasp", "bag of rice", "--json"]);
+    let doc: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(
+        doc["plan"]["sim_object"]["damage_force_n"], "Infinity",
+        "{doc}"
+    );
+}

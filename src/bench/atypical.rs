@@ -145,10 +145,7 @@ pub fn run(options: &BenchOptions, config: &Config) -> Result<Vec<AtypicalResult
 pub fn run_cli(options: &BenchOptions, config: &Config, json: bool) -> Result<u8, Error> {
     let results = run(options, config)?;
     if json {
-        println!(
-            "{}",
-            serde_json::to_string_pretty(&results).map_err(std::io::Error::other)?
-        );
+        crate::cli::print_json(&results)?;
         return Ok(crate::cli::EXIT_OK);
     }
     println!(

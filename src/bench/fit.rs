@@ -583,10 +583,7 @@ pub fn run_cli(options: &BenchOptions, config: &Config, json: bool) -> Result<u8
     }
     let fit = fit(options, config)?;
     if json {
-        println!(
-            "{}",
-            serde_json::to_string_pretty(&fit).map_err(std::io::Error::other)?
-        );
+        crate::cli::print_json(&fit)?;
     } else {
         print!("{}", to_csv(&fit, options.seed));
     }

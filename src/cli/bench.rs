@@ -119,7 +119,7 @@ pub fn run(args: &BenchArgs, config_path: Option<&std::path::Path>) -> Result<u8
     let started = std::time::Instant::now();
     let report = bench::run(&options, &config)?;
     if args.json {
-        let doc = serde_json::json!({
+        let doc = json_doc! {
             "strategies": report.strategies,
             "paper": report.paper,
             "comparison": report.comparison,
@@ -127,11 +127,8 @@ pub fn run(args: &BenchArgs, config_path: Option<&std::path::Path>) -> Result<u8
             "seed": report.seed,
             "randomisation": report.randomisation,
             "order": report.order,
-        });
-        println!(
-            "{}",
-            serde_json::to_string_pretty(&doc).map_err(std::io::Error::other)?
-        );
+        };
+        super::print_json(&doc)?;
     } else if args.markdown {
         bench::print_markdown(&report);
     } else {

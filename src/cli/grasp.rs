@@ -335,7 +335,7 @@ pub fn run(args: &GraspArgs, config_path: Option<&Path>) -> Result<u8, Error> {
     }
     let report = result?;
     if args.json {
-        let doc = serde_json::json!({
+        let doc = json_doc! {
             "description": planned.description,
             "verb": planned.verb,
             "gripper": backend,
@@ -344,11 +344,8 @@ pub fn run(args: &GraspArgs, config_path: Option<&Path>) -> Result<u8, Error> {
             "report": report,
             "held": report.outcome.is_success(),
             "log_path": log_path.as_ref().map(|p| p.display().to_string()),
-        });
-        println!(
-            "{}",
-            serde_json::to_string_pretty(&doc).map_err(std::io::Error::other)?
-        );
+        };
+        super::print_json(&doc)?;
     } else {
         output::print_report(&report);
         if let Some(path) = &log_path {

@@ -1,5 +1,13 @@
 //! The command-line interface: argument definitions and dispatch. `--help` is the manual.
 
+/// A JSON object whose non-finite numbers survive (see [`print_json`]), in a function
+/// returning `Result<_, crate::Error>`.
+macro_rules! json_doc {
+    ($($body:tt)*) => {
+        deligrasp_log::json_object! { $($body)* }.map_err(std::io::Error::other)?
+    };
+}
+
 mod bench;
 mod grasp;
 mod objects;
@@ -14,6 +22,18 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
+
+/// Prints `value` as pretty JSON on stdout, with non-finite numbers spelled `"Infinity"`,
+/// `"-Infinity"` and `"NaN"` as the run logs spell them: JSON has no number for them, and
+/// serde_json's `null` would read as "absent" where it means "never damaged" or "a linear
+/// spring".
+pub(crate) fn print_json<T: serde::Serialize + ?Sized>(value: &T) -> Result<(), crate::Error> {
+    let text = deligrasp_log::json::to_value(value)
+        .and_then(|v| serde_json::to_string_pretty(&v))
+        .map_err(std::io::Error::other)?;
+    println!("{text}");
+    Ok(())
+}
 
 /// Exit code for success: the object was held, or a check completed.
 pub const EXIT_OK: u8 = 0;

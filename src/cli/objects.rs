@@ -17,10 +17,7 @@ pub struct ObjectsArgs {
 pub fn run(args: &ObjectsArgs) -> Result<u8, Error> {
     let objects = deligrasp_core::catalog::all();
     if args.json {
-        println!(
-            "{}",
-            serde_json::to_string_pretty(objects).map_err(std::io::Error::other)?
-        );
+        super::print_json(objects)?;
         return Ok(super::EXIT_OK);
     }
     println!(

@@ -66,7 +66,17 @@ pub fn run(args: &ReplayArgs) -> Result<u8, Error> {
         .is_none_or(|c| c.iter().all(|(_, v)| v.passed()));
     if args.json {
         let report = run.outcome.as_ref().and_then(|o| o.report.as_ref());
-        let doc = serde_json::json!({
+        let verify = match &checks {
+            Some(c) => Some(
+                c.iter()
+                    .map(|(name, v)| {
+                        Ok(json_doc! {"check": name, "passed": v.passed(), "result": v})
+                    })
+                    .collect::<Result<Vec<_>, Error>>()?,
+            ),
+            None => None,
+        };
+        let doc = json_doc! {
             "file": args.file.display().to_string(),
             "truncated": run.truncated,
             "warnings": run.warnings,
@@ -76,19 +86,14 @@ pub fn run(args: &ReplayArgs) -> Result<u8, Error> {
             "plan": run.plan,
             "outcome": run.outcome,
             "measured_k_n_per_m": report.and_then(GraspReport::measured_k_n_per_m),
-            "counts": {"commands": run.commands.len(), "samples": run.samples.len(),
-                       "steps": run.steps.len()},
+            "counts": serde_json::json!({"commands": run.commands.len(),
+                "samples": run.samples.len(), "steps": run.steps.len()}),
             "bus_counters": run.bus_counters.last(),
             "recorder": run.recorder,
             "plot": args.plot.as_ref().map(|p| p.display().to_string()),
-            "verify": checks.as_ref().map(|c| c.iter().map(|(name, v)| {
-                serde_json::json!({"check": name, "passed": v.passed(), "result": v})
-            }).collect::<Vec<_>>()),
-        });
-        let text = deligrasp_log::json::to_value(&doc)
-            .and_then(|v| serde_json::to_string_pretty(&v))
-            .map_err(std::io::Error::other)?;
-        println!("{text}");
+            "verify": verify,
+        };
+        super::print_json(&doc)?;
     } else {
         print_summary(&run, &args.file);
         if let Some(out) = &args.plot {

@@ -4,7 +4,6 @@ use std::path::{Path, PathBuf};
 
 use clap::Args;
 use deligrasp_planner::{parse_ripeness, RipenessRanking, StiffnessMeasurement};
-use serde_json::json;
 
 use crate::config::Config;
 use crate::planning;
@@ -127,15 +126,16 @@ pub fn run(args: &RipenessArgs, config_path: Option<&Path>) -> Result<u8, Error>
             .iter()
             .enumerate()
             .map(|(i, it)| {
-                json!({"rank": i + 1, "label": it.label, "spring_constant_n_per_m": k_of(&it.label),
-                       "days_until_eating": it.days_until_eating})
+                Ok(json_doc! {
+                    "rank": i + 1,
+                    "label": it.label,
+                    "spring_constant_n_per_m": k_of(&it.label),
+                    "days_until_eating": it.days_until_eating,
+                })
             })
-            .collect();
-        let doc = json!({"item": args.item, "ranking": items, "warnings": ranking.warnings});
-        println!(
-            "{}",
-            serde_json::to_string_pretty(&doc).map_err(std::io::Error::other)?
-        );
+            .collect::<Result<_, Error>>()?;
+        let doc = json_doc! {"item": args.item, "ranking": items, "warnings": ranking.warnings};
+        super::print_json(&doc)?;
     } else {
         println!("ripeness {} items, ripest first", args.item);
         for (i, it) in ranking.items.iter().enumerate() {

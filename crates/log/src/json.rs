@@ -20,6 +20,42 @@ use serde::de::{self, DeserializeOwned, IntoDeserializer, Visitor};
 use serde::ser::{self, Serialize};
 use serde_json::{Map, Number, Value};
 
+#[doc(hidden)]
+pub use serde_json::{Map as __Map, Value as __Value};
+
+/// Builds a JSON object like `serde_json::json!({...})`, each value encoded with
+/// [`to_value`](crate::json::to_value) so that non-finite floats survive as strings
+/// (`json!` turns them into `null` while it builds the tree). Gives
+/// `Result<serde_json::Value, serde_json::Error>`; keys come out sorted, as from `json!`.
+///
+/// ```
+/// let doc = deligrasp_log::json_object! {"damage_force_n": f64::INFINITY, "mass_g": 5.0}
+///     .unwrap();
+/// assert_eq!(doc["damage_force_n"], "Infinity");
+/// assert_eq!(doc["mass_g"], 5.0);
+/// ```
+#[macro_export]
+macro_rules! json_object {
+    ($($key:literal : $value:expr),* $(,)?) => {{
+        let mut map = $crate::json::__Map::new();
+        let mut failed = None;
+        $(
+            if failed.is_none() {
+                match $crate::json::to_value(&$value) {
+                    Ok(v) => {
+                        map.insert(::std::string::String::from($key), v);
+                    }
+                    Err(e) => failed = Some(e),
+                }
+            }
+        )*
+        match failed {
+            Some(e) => Err(e),
+            None => Ok($crate::json::__Value::Object(map)),
+        }
+    }};
+}
+
 /// Encodes `value` as a JSON tree, non-finite floats as strings.
 pub fn to_value<T: Serialize + ?Sized>(value: &T) -> Result<Value, serde_json::Error> {
     value.serialize(ValueSerializer)

@@ -714,7 +714,8 @@ fn grasp(
                 return Ok((serde_json::Value::Null, Some(e)));
             }
             let report = result?;
-            let doc = serde_json::json!({
+            // Non-finite numbers (a never-damaged object) as "Infinity", as in the logs.
+            let doc = deligrasp_log::json_object! {
                 "description": planned.description,
                 "verb": planned.verb,
                 "gripper": backend,
@@ -725,7 +726,8 @@ fn grasp(
                 "outcome": report.outcome.name(),
                 "log_path": log_path.as_ref().map(|p| p.display().to_string()),
                 "target": perceived.as_ref().map(|(t, _)| t),
-            });
+            }
+            .map_err(std::io::Error::other)?;
             Ok((doc, None))
         },
     );
