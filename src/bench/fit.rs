@@ -25,7 +25,9 @@ use crate::Error;
 
 /// Candidate true friction coefficients (uneven: finer where the paper's objects sit; the
 /// log-normal prior below carries the weighting, not the spacing).
-const FRICTION: [f64; 11] = [0.15, 0.2, 0.25, 0.3, 0.35, 0.4, 0.5, 0.6, 0.8, 1.0, 1.2];
+const FRICTION: [f64; 12] = [
+    0.15, 0.2, 0.25, 0.3, 0.35, 0.4, 0.5, 0.6, 0.8, 1.0, 1.2, 1.5,
+];
 /// Candidate damage thresholds, N, from below the raspberry's 0.18 N pick-up force to
 /// never (infinity); steps grow with the value (ratios 1.25-1.7), flat prior over them.
 const DAMAGE_N: [f64; 14] = [
@@ -64,11 +66,11 @@ const FRICTION_PRIOR_CENTRE: f64 = 0.5;
 const FRICTION_PRIOR_SD: f64 = std::f64::consts::LN_2;
 /// Each paper column is 10 trials.
 const PAPER_TRIALS: u32 = 10;
-/// Candidate reliabilities of the paper's prose about failure modes: the weight with which
-/// a simulated failure of the named kind, rather than of another kind, explains a failed
-/// trial (0.5: the prose tells nothing; 1: it is exact). Chosen with the perception model
-/// by the baselines' total evidence; it needs no extra simulation.
-const MODE_RELIABILITY: [f64; 6] = [0.5, 0.8, 0.9, 0.95, 0.99, 1.0];
+/// Candidate reliabilities of the paper's prose about failure modes: the probability that
+/// a sentence is right about whether all the failures of a (strategy, object) row it
+/// covers were of the named kind (0.5: it tells nothing; 1: it is exact). Chosen with the
+/// perception model by the baselines' total evidence; it needs no extra simulation.
+const MODE_RELIABILITY: [f64; 6] = [0.5, 0.75, 0.9, 0.95, 0.99, 1.0];
 
 /// One baseline column of one object: (strategy, simulated successes out of 10 expected
 /// under the posterior, paper successes out of 10).
@@ -141,12 +143,15 @@ impl Counts {
 }
 
 /// Log-likelihood of the paper's `paper` successes out of 10 when the simulator did
-/// `sim`. Where the paper says how that column failed on the object (`mode`), each failed
-/// trial is explained by a simulated failure of that kind with weight `reliability` and by
-/// one of another kind with the rest; otherwise only success and failure are told apart.
-/// Probabilities are estimated with a quarter of a trial added to each of the four
-/// outcomes (half of one to each of success and failure), so sampling alone never rules a
-/// candidate out.
+/// `sim`. Where the paper says how that column failed on the object (`mode`), its sentence
+/// is read as a report, right with probability `reliability`, of whether every failed
+/// trial of the row was of the named kind: one sentence is one statement about a row, not
+/// one label per failed trial, so a row whose failures the simulator gets wrong costs at
+/// most about `ln(reliability / (1 - reliability))` beyond its counts, however many
+/// failed. Without a mode (or with no failures to describe) only success and failure are
+/// told apart. Probabilities are estimated with a quarter of a trial added to each of the
+/// four outcomes (half of one to each of success and failure), so sampling alone never
+/// rules a candidate out.
 ///
 /// ```
 /// use deligrasp::bench::fit::{log_likelihood, Counts};
@@ -172,7 +177,7 @@ pub fn log_likelihood(
     let n = f64::from(sim.total()) + 1.0;
     let k = f64::from(paper.min(PAPER_TRIALS));
     let failures = f64::from(PAPER_TRIALS) - k;
-    match mode {
+    match mode.filter(|_| failures > 0.0) {
         None => {
             let p = (f64::from(sim.held) + 0.5) / n;
             k * p.ln() + failures * (1.0 - p).ln()
@@ -185,8 +190,20 @@ pub fn log_likelihood(
             let p = (f64::from(sim.held) + 0.25) / n;
             let named = (f64::from(failed) + 0.25) / n;
             let rest = (f64::from(sim.total() - sim.held - failed) + 0.5) / n;
-            let q = reliability * named + (1.0 - reliability) * rest;
-            k * p.ln() + failures * q.ln()
+            let failure = named + rest;
+            // ln P(every failure named), and ln P(some not) = ln(failure^f - named^f),
+            // written so that it does not cancel when nearly every failure is named.
+            let all_named = failures * named.ln();
+            let some_not =
+                failures * failure.ln() + (-(all_named - failures * failure.ln()).exp_m1()).ln();
+            k * p.ln()
+                + log_sum_exp(
+                    [
+                        reliability.ln() + all_named,
+                        (1.0 - reliability).ln() + some_not,
+                    ]
+                    .into_iter(),
+                )
         }
     }
 }
@@ -508,7 +525,7 @@ pub fn to_csv(fit: &Fit, seed: u64) -> String {
     );
     let _ = writeln!(
         out,
-        "# failure modes: the paper's prose trusted at {} (a failed trial explained by the named kind with that weight)",
+        "# failure modes: each of the paper's sentences right about a row it covers with probability {}",
         fit.mode_reliability
     );
     let trials = fit.objects.first().map_or(0, |o| o.trials);
@@ -616,18 +633,26 @@ mod tests {
         let slip = Some(FailureMode::Slip);
         assert!(ll(&held(7, 3), 7, slip) > ll(&crushed, 7, slip));
         // ... but prose weighs, it does not rule out: with the counts matched, the wrong
-        // kind costs at most ln(0.8 / 0.2) per failed trial.
+        // kind costs at most ln(0.8 / 0.2), once for the row however many trials failed.
         let penalty = ll(&held(7, 3), 7, slip) - ll(&crushed, 7, slip);
-        let bound = 3.0 * (0.8_f64 / 0.2).ln();
+        let bound = (0.8_f64 / 0.2).ln();
         assert!(
             penalty > 0.5 * bound && penalty <= bound + 1e-9,
             "{penalty} vs {bound}"
         );
-        // Exact prose (1.0) stays finite; uninformative prose (0.5) tells the kinds apart
+        let wrong_many = Counts {
+            damage: 10,
+            ..Counts::default()
+        };
+        let many = ll(&held(0, 10), 0, slip) - ll(&wrong_many, 0, slip);
+        assert!(many > 0.5 * bound && many <= bound + 1e-9, "{many}");
+        // Exact prose (1.0) stays finite; prose right half the time tells the kinds apart
         // no more than the counts do.
         assert!(log_likelihood(&crushed, 7, slip, 1.0).is_finite());
         let half = |c: &Counts| log_likelihood(c, 7, slip, 0.5);
         assert!((half(&held(7, 3)) - half(&crushed)).abs() < 1e-12);
+        // A row that never failed has nothing for the prose to describe.
+        assert_eq!(ll(&held(10, 0), 10, slip), ll(&held(10, 0), 10, None));
     }
 
     #[test]
