@@ -373,14 +373,15 @@ pub fn estimate_for_request(
 }
 
 /// The flat JSON of a plan, as `deligrasp plan --json` prints it and the Python
-/// `deligrasp.plan` returns it: one object, field names with their units.
+/// `deligrasp.plan` returns it: one object, field names with their units, non-finite
+/// numbers spelled as the logs spell them.
 pub fn plan_json(
     plan: &deligrasp_planner::GraspPlan,
     answer: &deligrasp_planner::Answer,
     description: &str,
     verb: &str,
-) -> serde_json::Value {
-    serde_json::json!({
+) -> Result<serde_json::Value, serde_json::Error> {
+    deligrasp_log::json_object! {
         "ok": true,
         "description": description,
         "verb": verb,
@@ -411,5 +412,5 @@ pub fn plan_json(
         "agreement": answer.agreement,
         "llm_ms": answer.llm_ms,
         "warnings": plan.warnings,
-    })
+    }
 }

@@ -94,7 +94,7 @@ class GraspResult:
 
 
 def _num(v: Any) -> float:
-    """A JSON number, NaN for ``null`` (nothing measured, e.g. an infeasible plan)."""
+    """A JSON number (``"NaN"`` and ``"Infinity"`` arrive as strings), NaN for ``null``."""
     return float("nan") if v is None else float(v)
 
 

@@ -151,11 +151,9 @@ pub fn run(args: &PlanArgs, config_path: Option<&Path>) -> Result<u8, Error> {
         plan.llm_slip_force_increase_n = None;
     }
     if args.json {
-        let doc = crate::planning::plan_json(&plan, &answer, &args.description, &args.verb);
-        println!(
-            "{}",
-            serde_json::to_string_pretty(&doc).map_err(std::io::Error::other)?
-        );
+        let doc = crate::planning::plan_json(&plan, &answer, &args.description, &args.verb)
+            .map_err(std::io::Error::other)?;
+        super::print_json(&doc)?;
     } else {
         print_text(&plan, &answer, &args.description, &args.verb);
     }

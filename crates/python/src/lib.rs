@@ -87,6 +87,12 @@ fn perception_err(e: PerceptionError) -> PyErr {
     PyValueError::new_err(e.to_string())
 }
 
+/// JSON text with non-finite numbers spelled `"Infinity"`, `"-Infinity"` and `"NaN"`, as
+/// in the CLI's documents and the run logs (serde_json alone writes `null`).
+fn json_text<T: serde::Serialize + ?Sized>(value: &T) -> Result<String, serde_json::Error> {
+    serde_json::to_string(&deligrasp_log::json::to_value(value)?)
+}
+
 fn json_err(e: serde_json::Error) -> PyErr {
     PyValueError::new_err(format!("internal JSON: {e}"))
 }
@@ -150,7 +156,7 @@ fn grasp_from_points(
     let target = py
         .detach(|| deligrasp_perception::grasp_from_xyz(flat, &o))
         .map_err(perception_err)?;
-    serde_json::to_string(&target).map_err(json_err)
+    json_text(&target).map_err(json_err)
 }
 
 /// points_from_depth(depth, fx, fy, cx, cy, mask=None) -> ndarray (N, 3)
@@ -325,15 +331,11 @@ fn plan(
         )
         .map_err(|e| e.to_string())?;
         plan.warnings.extend(answer.warnings.iter().cloned());
-        Ok(deligrasp::planning::plan_json(
-            &plan,
-            &answer,
-            &query.description,
-            &query.verb,
-        ))
+        deligrasp::planning::plan_json(&plan, &answer, &query.description, &query.verb)
+            .map_err(|e| e.to_string())
     });
     let doc = result.map_err(PyValueError::new_err)?;
-    serde_json::to_string(&doc).map_err(json_err)
+    json_text(&doc).map_err(json_err)
 }
 
 /// A simulated MAGPIE holding one catalog object (see `deligrasp objects`).
@@ -733,7 +735,7 @@ fn grasp(
     );
     match result.map_err(to_py)? {
         (_, Some(e)) => Err(e),
-        (doc, None) => serde_json::to_string(&doc).map_err(json_err),
+        (doc, None) => json_text(&doc).map_err(json_err),
     }
 }
 
@@ -849,7 +851,7 @@ mod erased {
     }
     impl<T: serde::Serialize> Ser for T {
         fn json(&self) -> Result<String, serde_json::Error> {
-            serde_json::to_string(self)
+            super::json_text(self)
         }
     }
 }
@@ -865,7 +867,7 @@ fn perceive_simulated(py: Python<'_>, description: &str, width_mm: f64) -> PyRes
             deligrasp_perception::perceive_simulated(&d, width_mm, &GraspOptions::default())
         })
         .map_err(perception_err)?;
-    serde_json::to_string(&t).map_err(json_err)
+    json_text(&t).map_err(json_err)
 }
 
 /// The catalog as JSON: name, aliases, width_mm of each object.
@@ -875,7 +877,7 @@ fn catalog() -> PyResult<String> {
         .iter()
         .map(|o| serde_json::json!({"id": o.id, "name": o.name, "aliases": o.aliases, "width_mm": o.width_mm}))
         .collect();
-    serde_json::to_string(&v).map_err(json_err)
+    json_text(&v).map_err(json_err)
 }
 
 /// The extension module.
