@@ -25,12 +25,13 @@ use crate::Error;
 
 /// Candidate true friction coefficients (uneven: finer where the paper's objects sit; the
 /// log-normal prior below carries the weighting, not the spacing).
-const FRICTION: [f64; 12] = [
-    0.15, 0.2, 0.25, 0.3, 0.35, 0.4, 0.5, 0.6, 0.8, 1.0, 1.2, 1.5,
+const FRICTION: [f64; 13] = [
+    0.15, 0.2, 0.25, 0.3, 0.35, 0.4, 0.5, 0.6, 0.8, 1.0, 1.2, 1.5, 2.0,
 ];
 /// Candidate damage thresholds, N, from below the raspberry's 0.18 N pick-up force to
 /// never (infinity); steps grow with the value (ratios 1.25-1.7), flat prior over them.
-const DAMAGE_N: [f64; 14] = [
+const DAMAGE_N: [f64; 15] = [
+    0.15,
     0.2,
     0.3,
     0.5,
@@ -149,9 +150,12 @@ impl Counts {
 /// one label per failed trial, so a row whose failures the simulator gets wrong costs at
 /// most about `ln(reliability / (1 - reliability))` beyond its counts, however many
 /// failed. Without a mode (or with no failures to describe) only success and failure are
-/// told apart. Probabilities are estimated with a quarter of a trial added to each of the
-/// four outcomes (half of one to each of success and failure), so sampling alone never
-/// rules a candidate out.
+/// told apart. The simulator's outcome probabilities are not taken at their sampled
+/// frequencies: the paper's ten trials are scored by their predictive probability under a
+/// Dirichlet with a quarter of a trial on each of the four outcomes (half of one on each
+/// of success and failure) plus the simulated counts. So a candidate simulated a few times
+/// is judged with the uncertainty of its few trials, and sampling alone never rules it
+/// out.
 ///
 /// ```
 /// use deligrasp::bench::fit::{log_likelihood, Counts};
@@ -175,37 +179,45 @@ pub fn log_likelihood(
         "reliability {reliability}"
     );
     let n = f64::from(sim.total()) + 1.0;
-    let k = f64::from(paper.min(PAPER_TRIALS));
-    let failures = f64::from(PAPER_TRIALS) - k;
-    match mode.filter(|_| failures > 0.0) {
-        None => {
-            let p = (f64::from(sim.held) + 0.5) / n;
-            k * p.ln() + failures * (1.0 - p).ln()
-        }
+    let held = paper.min(PAPER_TRIALS);
+    let failures = PAPER_TRIALS - held;
+    // ln of the predictive probability of one sequence: held trials, then failures.
+    let sequence = |a_held: f64, a_failed: f64| {
+        rising_ln(a_held, held) + rising_ln(a_failed, failures) - rising_ln(n, PAPER_TRIALS)
+    };
+    match mode.filter(|_| failures > 0) {
+        None => sequence(
+            f64::from(sim.held) + 0.5,
+            f64::from(sim.total() - sim.held) + 0.5,
+        ),
         Some(mode) => {
             let failed = match mode {
                 FailureMode::Slip => sim.slip,
                 FailureMode::Damage => sim.damage,
             };
-            let p = (f64::from(sim.held) + 0.25) / n;
-            let named = (f64::from(failed) + 0.25) / n;
-            let rest = (f64::from(sim.total() - sim.held - failed) + 0.5) / n;
-            let failure = named + rest;
-            // ln P(every failure named), and ln P(some not) = ln(failure^f - named^f),
+            let a_held = f64::from(sim.held) + 0.25;
+            let a_named = f64::from(failed) + 0.25;
+            let a_rest = f64::from(sim.total() - sim.held - failed) + 0.5;
+            // ln P(every failure named), and ln P(some not) = ln(P(failed) - P(all named)),
             // written so that it does not cancel when nearly every failure is named.
-            let all_named = failures * named.ln();
-            let some_not =
-                failures * failure.ln() + (-(all_named - failures * failure.ln()).exp_m1()).ln();
-            k * p.ln()
-                + log_sum_exp(
-                    [
-                        reliability.ln() + all_named,
-                        (1.0 - reliability).ln() + some_not,
-                    ]
-                    .into_iter(),
-                )
+            let all_named = sequence(a_held, a_named);
+            let any = sequence(a_held, a_named + a_rest);
+            let some_not = any + (-(all_named - any).exp_m1()).ln();
+            log_sum_exp(
+                [
+                    reliability.ln() + all_named,
+                    (1.0 - reliability).ln() + some_not,
+                ]
+                .into_iter(),
+            )
         }
     }
+}
+
+/// `ln(a (a + 1) ... (a + m - 1))`: the log of a rising factorial, for the Dirichlet
+/// predictive probabilities of [`log_likelihood`].
+fn rising_ln(a: f64, m: u32) -> f64 {
+    (0..m).map(|i| (a + f64::from(i)).ln()).sum()
 }
 
 /// Log prior of a friction coefficient (unnormalised).

@@ -34,8 +34,8 @@ impl Default for Randomisation {
     fn default() -> Self {
         Self {
             // Fitted to the baseline columns (`deligrasp bench --fit`).
-            width_bias_mm: -3.0,
-            width_sd_mm: 3.0,
+            width_bias_mm: -1.0,
+            width_sd_mm: 1.0,
             placement_sd_mm: 3.0,
             friction_rel_sd: 0.1,
             mass_rel_sd: 0.05,
