@@ -25,12 +25,13 @@ use crate::Error;
 
 /// Candidate true friction coefficients (uneven: finer where the paper's objects sit; the
 /// log-normal prior below carries the weighting, not the spacing).
-const FRICTION: [f64; 13] = [
-    0.15, 0.2, 0.25, 0.3, 0.35, 0.4, 0.5, 0.6, 0.8, 1.0, 1.2, 1.5, 2.0,
+const FRICTION: [f64; 14] = [
+    0.1, 0.15, 0.2, 0.25, 0.3, 0.35, 0.4, 0.5, 0.6, 0.8, 1.0, 1.2, 1.5, 2.0,
 ];
-/// Candidate damage thresholds, N, from below the raspberry's 0.18 N pick-up force to
+/// Candidate damage thresholds, N, from below what DeliGrasp applies to a raspberry to
 /// never (infinity); steps grow with the value (ratios 1.25-1.7), flat prior over them.
-const DAMAGE_N: [f64; 15] = [
+const DAMAGE_N: [f64; 17] = [
+    0.1,
     0.15,
     0.2,
     0.3,
@@ -45,6 +46,7 @@ const DAMAGE_N: [f64; 15] = [
     7.0,
     10.0,
     14.0,
+    20.0,
     f64::INFINITY,
 ];
 /// Candidate stiffening lengths, mm (infinite: linear).
@@ -152,10 +154,10 @@ impl Counts {
 /// failed. Without a mode (or with no failures to describe) only success and failure are
 /// told apart. The simulator's outcome probabilities are not taken at their sampled
 /// frequencies: the paper's ten trials are scored by their predictive probability under a
-/// Dirichlet with a quarter of a trial on each of the four outcomes (half of one on each
-/// of success and failure) plus the simulated counts. So a candidate simulated a few times
-/// is judged with the uncertainty of its few trials, and sampling alone never rules it
-/// out.
+/// Dirichlet with a quarter of a trial on each of the four outcomes (held, slip, damage,
+/// other) plus the simulated counts. So a candidate simulated a few times is judged with
+/// the uncertainty of its few trials, and sampling alone never rules it out. The prior is
+/// the same whether or not a mode is stated, so prose trusted at 0.5 changes no ranking.
 ///
 /// ```
 /// use deligrasp::bench::fit::{log_likelihood, Counts};
@@ -187,8 +189,8 @@ pub fn log_likelihood(
     };
     match mode.filter(|_| failures > 0) {
         None => sequence(
-            f64::from(sim.held) + 0.5,
-            f64::from(sim.total() - sim.held) + 0.5,
+            f64::from(sim.held) + 0.25,
+            f64::from(sim.total() - sim.held) + 0.75,
         ),
         Some(mode) => {
             let failed = match mode {
@@ -663,6 +665,11 @@ mod tests {
         assert!(log_likelihood(&crushed, 7, slip, 1.0).is_finite());
         let half = |c: &Counts| log_likelihood(c, 7, slip, 0.5);
         assert!((half(&held(7, 3)) - half(&crushed)).abs() < 1e-12);
+        // Prose trusted at 0.5 is a constant factor: it reorders nothing.
+        for c in [held(7, 3), crushed, held(2, 8), held(0, 10)] {
+            let gap = log_likelihood(&c, 7, slip, 0.5) - log_likelihood(&c, 7, None, 0.5);
+            assert!((gap - 0.5_f64.ln()).abs() < 1e-9, "{c:?}: {gap}");
+        }
         // A row that never failed has nothing for the prose to describe.
         assert_eq!(ll(&held(10, 0), 10, slip), ll(&held(10, 0), 10, None));
     }
@@ -683,8 +690,8 @@ mod tests {
         assert!(f.particles.len() <= MAX_PARTICLES);
         assert!(f.log_evidence.is_finite() && f.log_evidence < 0.0);
         // Every baseline held the mandarin 10/10 in the paper: the posterior expects
-        // mostly successes where the simulator can deliver them (visual does not: it
-        // closes to a perceived width that misses half the time), and it is heavier on
+        // mostly successes where the simulator can deliver them (visual does not: a
+        // perceived width too wide leaves the fingers short of it), and it is heavier on
         // parameters that held more often.
         let expected = |name: &str| f.columns.iter().find(|c| c.0 == name).unwrap().1;
         for name in [

@@ -51,7 +51,7 @@ pub struct BenchArgs {
     /// Refit the simulator's per-object parameters to the baseline columns and print the
     /// calibration file (data/bench_calibration.csv) with the fit's error per column;
     /// TRIALS per candidate in the search for the perception model and the failure-mode
-    /// reliability, 4x as many for the posterior (at 10: about 15 minutes on 2 cores).
+    /// reliability, 4x as many for the posterior (at 10: about 20 minutes on 2 cores).
     #[arg(long)]
     pub fit: bool,
 

@@ -332,7 +332,7 @@ fn plan(
         .map_err(|e| e.to_string())?;
         plan.warnings.extend(answer.warnings.iter().cloned());
         deligrasp::planning::plan_json(&plan, &answer, &query.description, &query.verb)
-            .map_err(|e| e.to_string())
+            .map_err(|e| format!("internal JSON: {e}"))
     });
     let doc = result.map_err(PyValueError::new_err)?;
     json_text(&doc).map_err(json_err)
@@ -873,10 +873,15 @@ fn perceive_simulated(py: Python<'_>, description: &str, width_mm: f64) -> PyRes
 /// The catalog as JSON: name, aliases, width_mm of each object.
 #[pyfunction]
 fn catalog() -> PyResult<String> {
-    let v: Vec<serde_json::Value> = deligrasp_core::catalog::all()
+    let v = deligrasp_core::catalog::all()
         .iter()
-        .map(|o| serde_json::json!({"id": o.id, "name": o.name, "aliases": o.aliases, "width_mm": o.width_mm}))
-        .collect();
+        .map(|o| {
+            deligrasp_log::json_object! {
+                "id": o.id, "name": o.name, "aliases": o.aliases, "width_mm": o.width_mm,
+            }
+        })
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(json_err)?;
     json_text(&v).map_err(json_err)
 }
 
