@@ -116,24 +116,56 @@ pub struct DataError {
     pub reason: String,
 }
 
+impl DataError {
+    /// What is wrong at `line` of `file`.
+    pub(crate) fn new(file: &'static str, line: usize, reason: impl Into<String>) -> Self {
+        Self {
+            file,
+            line,
+            reason: reason.into(),
+        }
+    }
+}
+
+/// The rows of a built-in CSV file with their 1-based line numbers, blank lines and `#`
+/// comments left out; the first is the header.
+pub(crate) fn numbered_rows(text: &str) -> impl Iterator<Item = (usize, &str)> {
+    text.lines()
+        .enumerate()
+        .map(|(i, l)| (i + 1, l))
+        .filter(|(_, l)| !l.trim().is_empty() && !l.starts_with('#'))
+}
+
+/// Row `line` of `file` split at its commas and trimmed: an error unless it has the
+/// header's `fields` fields.
+pub(crate) fn cells<'a>(
+    file: &'static str,
+    line: usize,
+    row: &'a str,
+    fields: usize,
+) -> Result<Vec<&'a str>, DataError> {
+    let cells: Vec<&str> = row.split(',').map(str::trim).collect();
+    if cells.len() == fields {
+        Ok(cells)
+    } else {
+        Err(DataError::new(
+            file,
+            line,
+            format!("{} fields, the header has {fields}", cells.len()),
+        ))
+    }
+}
+
 const CALIBRATION_FILE: &str = "data/bench_calibration.csv";
 
 fn calibration_error(line: usize, reason: impl Into<String>) -> DataError {
-    DataError {
-        file: CALIBRATION_FILE,
-        line,
-        reason: reason.into(),
-    }
+    DataError::new(CALIBRATION_FILE, line, reason)
 }
 
 /// Parses the calibration CSV: `#` lines are comments; one row per particle. Every
 /// value is range-checked and every id must be a catalog object's.
 pub fn parse(text: &str) -> Result<Vec<(u32, Particle)>, DataError> {
-    let mut rows = text
-        .lines()
-        .enumerate()
-        .map(|(i, l)| (i + 1, l))
-        .filter(|(_, l)| !l.trim().is_empty() && !l.starts_with('#'));
+    let mut rows = numbered_rows(text);
     let Some((header_line, header)) = rows.next() else {
         return Err(calibration_error(1, "no header"));
     };
@@ -153,13 +185,7 @@ pub fn parse(text: &str) -> Result<Vec<(u32, Particle)>, DataError> {
     ];
     let mut particles = Vec::new();
     for (line, row) in rows {
-        let cells: Vec<&str> = row.split(',').map(str::trim).collect();
-        if cells.len() != header.len() {
-            return Err(calibration_error(
-                line,
-                format!("{} fields, the header has {}", cells.len(), header.len()),
-            ));
-        }
+        let cells = cells(CALIBRATION_FILE, line, row, header.len())?;
         // (column, the value's range in words, whether it holds)
         let number = |c: usize, range: &str, ok: fn(f64) -> bool| -> Result<f64, DataError> {
             let name = header[columns[c]];

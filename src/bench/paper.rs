@@ -5,7 +5,7 @@ use std::sync::OnceLock;
 
 use deligrasp_core::catalog;
 
-use super::calibration::{catalog_id, DataError};
+use super::calibration::{catalog_id, cells, numbered_rows, DataError};
 
 const TABLE2_CSV: &str = include_str!("../../data/paper_table2_success.csv");
 const FAILURES_CSV: &str = include_str!("../../data/paper_baseline_failures.csv");
@@ -49,16 +49,8 @@ pub fn table2() -> Result<&'static BTreeMap<String, PaperColumn>, DataError> {
 }
 
 fn parse_table2(text: &str) -> Result<BTreeMap<String, PaperColumn>, DataError> {
-    let error = |line: usize, reason: String| DataError {
-        file: TABLE2_FILE,
-        line,
-        reason,
-    };
-    let mut lines = text
-        .lines()
-        .enumerate()
-        .map(|(i, l)| (i + 1, l))
-        .filter(|(_, l)| !l.trim().is_empty());
+    let error = |line: usize, reason: String| DataError::new(TABLE2_FILE, line, reason);
+    let mut lines = numbered_rows(text);
     let header: Vec<&str> = lines
         .next()
         .map(|(_, h)| h.split(',').map(str::trim).collect())
@@ -75,13 +67,7 @@ fn parse_table2(text: &str) -> Result<BTreeMap<String, PaperColumn>, DataError> 
         .collect::<Result<Vec<_>, _>>()?;
     let mut table: BTreeMap<String, PaperColumn> = BTreeMap::new();
     for (line, row) in lines {
-        let cells: Vec<&str> = row.split(',').map(str::trim).collect();
-        if cells.len() != header.len() {
-            return Err(error(
-                line,
-                format!("{} fields, the header has {}", cells.len(), header.len()),
-            ));
-        }
+        let cells = cells(TABLE2_FILE, line, row, header.len())?;
         let id = catalog_id(cells[0])
             .ok_or_else(|| error(line, format!("id {:?} is not a catalog id", cells[0])))?;
         for (i, ours) in &positions {
@@ -142,22 +128,18 @@ fn parse_failure_modes(text: &str) -> Result<FailureModes, DataError> {
     const HEADER: &str = "strategy,objects,failure,paper_says";
     let header = text.lines().next().unwrap_or_default().trim();
     if header != HEADER {
-        return Err(DataError {
-            file: FAILURES_FILE,
-            line: 1,
-            reason: format!("header is {header:?}, expected {HEADER:?}"),
-        });
+        return Err(DataError::new(
+            FAILURES_FILE,
+            1,
+            format!("header is {header:?}, expected {HEADER:?}"),
+        ));
     }
     let mut modes = BTreeMap::new();
     for (i, line) in text.lines().enumerate().skip(1) {
         if line.trim().is_empty() {
             continue;
         }
-        let error = |reason: String| DataError {
-            file: FAILURES_FILE,
-            line: i + 1,
-            reason,
-        };
+        let error = |reason: String| DataError::new(FAILURES_FILE, i + 1, reason);
         // The last field is quoted prose; the first three hold no commas.
         let cells: Vec<&str> = line.splitn(4, ',').map(str::trim).collect();
         let [strategy, objects, failure, quote] = cells[..] else {
