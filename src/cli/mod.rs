@@ -28,9 +28,7 @@ use clap::{Parser, Subcommand};
 /// serde_json's `null` would read as "absent" where it means "never damaged" or "a linear
 /// spring".
 pub(crate) fn print_json<T: serde::Serialize + ?Sized>(value: &T) -> Result<(), crate::Error> {
-    let text = deligrasp_log::json::to_value(value)
-        .and_then(|v| serde_json::to_string_pretty(&v))
-        .map_err(std::io::Error::other)?;
+    let text = deligrasp_log::json::to_string_pretty(value).map_err(std::io::Error::other)?;
     println!("{text}");
     Ok(())
 }

@@ -66,6 +66,16 @@ pub fn to_vec<T: Serialize + ?Sized>(value: &T) -> Result<Vec<u8>, serde_json::E
     serde_json::to_vec(&to_value(value)?)
 }
 
+/// Encodes `value` as compact JSON text, non-finite floats as strings.
+pub fn to_string<T: Serialize + ?Sized>(value: &T) -> Result<String, serde_json::Error> {
+    serde_json::to_string(&to_value(value)?)
+}
+
+/// Encodes `value` as indented JSON text, non-finite floats as strings.
+pub fn to_string_pretty<T: Serialize + ?Sized>(value: &T) -> Result<String, serde_json::Error> {
+    serde_json::to_string_pretty(&to_value(value)?)
+}
+
 /// Decodes a JSON tree, accepting `"NaN"`, `"Infinity"` and `"-Infinity"` (and `null`, as
 /// NaN) wherever a float is expected.
 pub fn from_value<T: DeserializeOwned>(value: Value) -> Result<T, serde_json::Error> {

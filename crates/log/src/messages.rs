@@ -553,10 +553,7 @@ mod erased {
     }
     impl<T: serde::Serialize> Json for T {
         fn json(&self) -> String {
-            crate::json::to_vec(self)
-                .ok()
-                .and_then(|b| String::from_utf8(b).ok())
-                .unwrap_or_else(|| "null".into())
+            crate::json::to_string(self).unwrap_or_else(|_| "null".into())
         }
     }
 }

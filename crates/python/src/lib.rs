@@ -87,12 +87,6 @@ fn perception_err(e: PerceptionError) -> PyErr {
     PyValueError::new_err(e.to_string())
 }
 
-/// JSON text with non-finite numbers spelled `"Infinity"`, `"-Infinity"` and `"NaN"`, as
-/// in the CLI's documents and the run logs (serde_json alone writes `null`).
-fn json_text<T: serde::Serialize + ?Sized>(value: &T) -> Result<String, serde_json::Error> {
-    serde_json::to_string(&deligrasp_log::json::to_value(value)?)
-}
-
 fn json_err(e: serde_json::Error) -> PyErr {
     PyValueError::new_err(format!("internal JSON: {e}"))
 }
@@ -156,7 +150,7 @@ fn grasp_from_points(
     let target = py
         .detach(|| deligrasp_perception::grasp_from_xyz(flat, &o))
         .map_err(perception_err)?;
-    json_text(&target).map_err(json_err)
+    deligrasp_log::json::to_string(&target).map_err(json_err)
 }
 
 /// points_from_depth(depth, fx, fy, cx, cy, mask=None) -> ndarray (N, 3)
@@ -335,7 +329,7 @@ fn plan(
             .map_err(|e| format!("internal JSON: {e}"))
     });
     let doc = result.map_err(PyValueError::new_err)?;
-    json_text(&doc).map_err(json_err)
+    deligrasp_log::json::to_string(&doc).map_err(json_err)
 }
 
 /// A simulated MAGPIE holding one catalog object (see `deligrasp objects`).
@@ -735,7 +729,7 @@ fn grasp(
     );
     match result.map_err(to_py)? {
         (_, Some(e)) => Err(e),
-        (doc, None) => json_text(&doc).map_err(json_err),
+        (doc, None) => deligrasp_log::json::to_string(&doc).map_err(json_err),
     }
 }
 
@@ -845,13 +839,14 @@ fn read_log<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Bound<'py, PyDict>>
 }
 
 mod erased {
-    /// Anything serialisable, as JSON text (keeps `read_log` short).
+    /// Anything serialisable, as JSON text with non-finite numbers spelled as in the logs
+    /// (keeps `read_log` short).
     pub trait Ser {
         fn json(&self) -> Result<String, serde_json::Error>;
     }
     impl<T: serde::Serialize> Ser for T {
         fn json(&self) -> Result<String, serde_json::Error> {
-            super::json_text(self)
+            deligrasp_log::json::to_string(self)
         }
     }
 }
@@ -867,7 +862,7 @@ fn perceive_simulated(py: Python<'_>, description: &str, width_mm: f64) -> PyRes
             deligrasp_perception::perceive_simulated(&d, width_mm, &GraspOptions::default())
         })
         .map_err(perception_err)?;
-    json_text(&t).map_err(json_err)
+    deligrasp_log::json::to_string(&t).map_err(json_err)
 }
 
 /// The catalog as JSON: name, aliases, width_mm of each object.
@@ -882,7 +877,7 @@ fn catalog() -> PyResult<String> {
         })
         .collect::<Result<Vec<_>, _>>()
         .map_err(json_err)?;
-    json_text(&v).map_err(json_err)
+    deligrasp_log::json::to_string(&v).map_err(json_err)
 }
 
 /// The extension module.
