@@ -53,8 +53,9 @@ const DAMAGE_N: [f64; 17] = [
 const STIFFENING_MM: [f64; 4] = [f64::INFINITY, 20.0, 8.0, 4.0];
 /// Candidate perception biases (mean width error), mm: fitted once for all objects.
 const WIDTH_BIAS_MM: [f64; 5] = [0.0, -1.0, -2.0, -3.0, -4.0];
-/// Candidate perception spreads (width error standard deviation), mm.
-const WIDTH_SD_MM: [f64; 3] = [1.0, 2.0, 3.0];
+/// Candidate perception spreads (width error standard deviation), mm (down to 0.5:
+/// a fit on a grid starting at 1 mm chose 1 mm, its edge).
+const WIDTH_SD_MM: [f64; 4] = [0.5, 1.0, 2.0, 3.0];
 /// The final posterior simulates this many times more trials per candidate than the
 /// search for the perception model, so its likelihoods are less noisy.
 pub const POSTERIOR_TRIALS_FACTOR: u32 = 4;
