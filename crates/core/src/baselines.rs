@@ -71,7 +71,8 @@ impl Baseline {
         threshold_n: 10.0,
         step_mm: 1.0,
     };
-    /// In-Motion from 1.5 N with the paper's gains for it (kp_F 0.5, kp_x 10).
+    /// In-Motion from 1.5 N. The gains are ours: the paper tuned a pair per strategy and
+    /// does not give them.
     pub const IN_MOTION_1_5N: Self = Self::InMotion {
         initial_force_n: 1.5,
         kp_force: 0.5,
@@ -79,7 +80,8 @@ impl Baseline {
         deadband_n: 0.05,
         step_mm: 1.0,
     };
-    /// In-Motion from 0.5 N with the paper's more aggressive gains (kp_F 0.8, kp_x 15).
+    /// In-Motion from 0.5 N, with higher gains than [`Baseline::IN_MOTION_1_5N`], as the
+    /// paper says its 0.5 N strategy had (it does not give the values).
     pub const IN_MOTION_0_5N: Self = Self::InMotion {
         initial_force_n: 0.5,
         kp_force: 0.8,
