@@ -252,6 +252,10 @@ pub struct LlmClient {
     n_unsupported: Arc<AtomicBool>,
 }
 
+/// Largest response body read, bytes (16 MiB: a chat completion is a few KiB; this
+/// bounds memory against a server that never stops sending).
+const MAX_BODY_BYTES: usize = 16 << 20;
+
 /// Longest body excerpt quoted in an error.
 const SNIPPET_CHARS: usize = 200;
 
@@ -259,7 +263,12 @@ fn snippet(s: &str) -> String {
     s.chars().take(SNIPPET_CHARS).collect()
 }
 
-/// `retry-after-ms` (milliseconds) or `Retry-After` (seconds; an HTTP date is ignored).
+/// Longest wait a server's retry header is read as, s (a day): anything longer is
+/// already far past `max_retry_after`, and `Duration` cannot hold every `f64`.
+const RETRY_AFTER_CAP_S: f64 = 86_400.0;
+
+/// `retry-after-ms` (milliseconds) or `Retry-After` (seconds; an HTTP date is ignored),
+/// capped at a day.
 fn retry_after(headers: &reqwest::header::HeaderMap) -> Option<Duration> {
     let num = |name: &str| {
         headers
@@ -268,10 +277,10 @@ fn retry_after(headers: &reqwest::header::HeaderMap) -> Option<Duration> {
             .and_then(|v| v.trim().parse::<f64>().ok())
             .filter(|v| v.is_finite() && *v >= 0.0)
     };
-    if let Some(ms) = num("retry-after-ms") {
-        return Some(Duration::from_secs_f64(ms / 1000.0));
-    }
-    num("retry-after").map(|s| Duration::from_secs_f64(s.min(86_400.0)))
+    let seconds = num("retry-after-ms")
+        .map(|ms| ms / 1000.0)
+        .or_else(|| num("retry-after"))?;
+    Some(Duration::from_secs_f64(seconds.min(RETRY_AFTER_CAP_S)))
 }
 
 impl LlmClient {
@@ -402,7 +411,7 @@ impl LlmClient {
         if let Some(k) = &self.key {
             req = req.bearer_auth(k.expose());
         }
-        let resp = match req.send().await {
+        let mut resp = match req.send().await {
             Ok(r) => r,
             Err(e) => {
                 let kind = if e.is_timeout() {
@@ -420,20 +429,33 @@ impl LlmClient {
         };
         let status = resp.status().as_u16();
         let after = retry_after(resp.headers());
-        let text = match resp.text().await {
-            Ok(t) => t,
-            Err(e) => {
-                return Attempt::Retry {
-                    reason: format!(
-                        "reading the body failed ({}): {}",
-                        if e.is_timeout() { "timed out" } else { "error" },
-                        self.scrub(&e.without_url().to_string())
-                    ),
-                    after: None,
+        let mut body = Vec::new();
+        loop {
+            match resp.chunk().await {
+                Ok(Some(chunk)) => {
+                    if body.len() + chunk.len() > MAX_BODY_BYTES {
+                        return Attempt::Fail(LlmError::InvalidBody {
+                            url: self.url.to_string(),
+                            message: format!("the body is longer than {MAX_BODY_BYTES} bytes"),
+                            snippet: snippet(&self.scrub(&String::from_utf8_lossy(&body))),
+                        });
+                    }
+                    body.extend_from_slice(&chunk);
+                }
+                Ok(None) => break,
+                Err(e) => {
+                    return Attempt::Retry {
+                        reason: format!(
+                            "reading the body failed ({}): {}",
+                            if e.is_timeout() { "timed out" } else { "error" },
+                            self.scrub(&e.without_url().to_string())
+                        ),
+                        after: None,
+                    }
                 }
             }
-        };
-        let text = self.scrub(&text);
+        }
+        let text = self.scrub(&String::from_utf8_lossy(&body));
         if status == 200 {
             return match serde_json::from_str::<WireResponse>(&text) {
                 Ok(w) => Attempt::Done(Completion {

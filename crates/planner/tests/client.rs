@@ -114,6 +114,37 @@ async fn retry_after_ms_is_honoured() {
 }
 
 #[tokio::test]
+async fn an_absurd_retry_after_ms_is_an_error_not_a_panic() {
+    // 1e30 ms does not fit a Duration; it must read as "too long", not abort the process.
+    let server = MockServer::start().await;
+    Mock::given(method("POST"))
+        .respond_with(ResponseTemplate::new(429).insert_header("retry-after-ms", "1e30"))
+        .mount(&server)
+        .await;
+    let client = LlmClient::new(config(&server), None).unwrap();
+    let err = client.chat(&msgs(), 1, None).await.unwrap_err();
+    assert!(
+        matches!(err, LlmError::RetryTooLate { wait_ms, .. } if wait_ms == 86_400_000),
+        "{err}"
+    );
+}
+
+#[tokio::test]
+async fn a_body_past_the_size_bound_is_refused() {
+    let server = MockServer::start().await;
+    Mock::given(method("POST"))
+        .respond_with(ResponseTemplate::new(200).set_body_string("x".repeat(17 << 20)))
+        .mount(&server)
+        .await;
+    let client = LlmClient::new(config(&server), None).unwrap();
+    let err = client.chat(&msgs(), 1, None).await.unwrap_err();
+    assert!(
+        err.to_string().contains("longer than 16777216 bytes"),
+        "{err}"
+    );
+}
+
+#[tokio::test]
 async fn server_errors_give_up_within_the_bound() {
     let server = MockServer::start().await;
     Mock::given(method("POST"))
