@@ -148,8 +148,8 @@ impl Calibration {
             check_range("finger_angle_limits_deg", lo, 0.0, false, 300.0, " degrees")?;
             check_range("finger_angle_limits_deg", hi, lo, false, 300.0, " degrees")?;
         }
-        check_range("crank_mm", self.linkage.crank_mm, 0.0, true, 1000.0, " mm")?;
-        Ok(())
+        self.linkage.validate()?;
+        self.force_curve.validate()
     }
 }
 
@@ -173,5 +173,15 @@ mod tests {
             .unwrap_err()
             .contains("ids"));
         assert!(Calibration::from_toml("retries = -1").is_err());
+        let nan_zero = "[[linkage.fingers]]\nzero_deg = nan\nsign = -1.0\n\
+                        [[linkage.fingers]]\nzero_deg = 155.0\nsign = 1.0\n";
+        assert!(Calibration::from_toml(nan_zero)
+            .unwrap_err()
+            .contains("linkage.fingers.zero_deg"));
+        assert!(
+            Calibration::from_toml("[force_curve]\nhigh = [-1.9e-5, -0.038, -3.4]")
+                .unwrap_err()
+                .contains("force_curve.high")
+        );
     }
 }

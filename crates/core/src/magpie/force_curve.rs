@@ -2,6 +2,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::error::{check_range, InputError};
+
 /// The fitted relation between an AX-12A load register value `L` (0..1023) and one
 /// finger's force in N.
 ///
@@ -64,21 +66,86 @@ impl ForceCurve {
         } else {
             (self.high[0], self.high[1], self.high[2] - force_n)
         };
-        let disc = b * b - 4.0 * a * c;
-        if disc <= 0.0 {
-            return self.peak_load();
-        }
-        // The smaller root: the rising side of a downward-opening parabola.
-        ((-b + disc.sqrt()) / (2.0 * a)).clamp(0.0, self.peak_load())
+        let load = if a == 0.0 {
+            // A straight-line fit: no parabola to take a root of.
+            -c / b
+        } else {
+            let disc = b * b - 4.0 * a * c;
+            if disc <= 0.0 {
+                return self.peak_load();
+            }
+            // The smaller root: the rising side of a downward-opening parabola.
+            (-b + disc.sqrt()) / (2.0 * a)
+        };
+        load.max(0.0).min(self.peak_load())
     }
 
-    /// The load register value where the curve peaks (about 1016).
+    /// The load register value where the curve peaks (about 1016; 1023, the register's
+    /// top, for a curve that does not bend over).
     pub fn peak_load(&self) -> f64 {
         if self.high[0] < 0.0 {
-            (-self.high[1] / (2.0 * self.high[0])).min(1023.0)
+            // An unvalidated curve (NaN coefficients) must still give a usable bound.
+            let peak = -self.high[1] / (2.0 * self.high[0]);
+            if peak.is_nan() {
+                0.0
+            } else {
+                peak.clamp(0.0, 1023.0)
+            }
         } else {
             1023.0
         }
+    }
+
+    /// Checks the curve can be inverted: finite coefficients, both pieces rising from
+    /// zero load and bending down (or straight), meeting inside the register's range
+    /// below the peak. Names the field at fault (`force_curve.high`, ...).
+    ///
+    /// ```
+    /// use deligrasp_core::magpie::ForceCurve;
+    /// assert!(ForceCurve::default().validate().is_ok());
+    /// let flipped = ForceCurve { high: [1.9e-5, -0.038, -3.4], ..ForceCurve::default() };
+    /// assert_eq!(flipped.validate().unwrap_err().field, "force_curve.high");
+    /// ```
+    pub fn validate(&self) -> Result<(), InputError> {
+        let bends = "finite, with the L² coefficient <= 0 (a curve that flattens with load)";
+        let rises = "a number > 0 (force rises with load)";
+        for (field, squared, linear) in [
+            ("force_curve.high", self.high[0], self.high[1]),
+            ("force_curve.low", self.low[0], self.low[1]),
+        ] {
+            if !(squared.is_finite() && squared <= 0.0) {
+                return Err(InputError::new(field, squared, bends));
+            }
+            if !(linear.is_finite() && linear > 0.0) {
+                return Err(InputError::new(field, linear, rises));
+            }
+        }
+        check_range("force_curve.high", self.high[2], -1e3, false, 1e3, " N")?;
+        check_range(
+            "force_curve.switch_load",
+            self.switch_load,
+            0.0,
+            true,
+            self.peak_load(),
+            " (below the curve's peak load)",
+        )?;
+        check_range(
+            "force_curve.switch_force_n",
+            self.switch_force_n,
+            0.0,
+            true,
+            self.peak_force_n(),
+            " N (below the curve's peak force)",
+        )?;
+        check_range(
+            "force_curve.min_finger_force_n",
+            self.min_finger_force_n,
+            0.0,
+            false,
+            self.peak_force_n(),
+            " N",
+        )?;
+        Ok(())
     }
 
     /// The largest force one finger can produce, N (about 16.1).
@@ -122,6 +189,43 @@ mod tests {
             let back = curve.force_n_for_load(curve.load_for_force_n(f));
             assert!((back - f).abs() < 0.01, "{f} -> {back}");
         }
+    }
+
+    #[test]
+    fn curves_that_cannot_be_inverted_are_named_and_do_not_panic() {
+        let sign_typo = ForceCurve {
+            high: [-1.9e-5, -0.038, -3.4],
+            ..ForceCurve::default()
+        };
+        assert_eq!(sign_typo.validate().unwrap_err().field, "force_curve.high");
+        // Unvalidated, it still reads without panicking.
+        assert_eq!(sign_typo.peak_load(), 0.0);
+        assert_eq!(sign_typo.load_for_force_n(1.0), 0.0);
+        let nan = ForceCurve {
+            low: [f64::NAN, 0.0025],
+            ..ForceCurve::default()
+        };
+        assert_eq!(nan.validate().unwrap_err().field, "force_curve.low");
+        let late_switch = ForceCurve {
+            switch_load: 1020.0,
+            ..ForceCurve::default()
+        };
+        assert_eq!(
+            late_switch.validate().unwrap_err().field,
+            "force_curve.switch_load"
+        );
+    }
+
+    #[test]
+    fn a_straight_line_fit_inverts() {
+        let line = ForceCurve {
+            low: [0.0, 0.0025],
+            ..ForceCurve::default()
+        };
+        assert!(line.validate().is_ok());
+        let load = line.load_for_force_n(0.2);
+        assert!((load - 80.0).abs() < 1e-9, "{load}");
+        assert!((line.force_n_for_load(load) - 0.2).abs() < 1e-12);
     }
 
     #[test]

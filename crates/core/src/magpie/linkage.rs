@@ -3,6 +3,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::dynamixel::ax12::Direction;
+use crate::error::{check_range, InputError};
 
 /// Ticks per degree of an AX-12A: 1023 ticks over 300 degrees.
 const TICKS_PER_DEG: f64 = 1023.0 / 300.0;
@@ -82,6 +83,48 @@ impl Default for Linkage {
 }
 
 impl Linkage {
+    /// Checks the geometry and the finger servos, naming the field at fault: lengths
+    /// and offsets finite (the crank longer than zero), each finger's `zero_deg` on the
+    /// servo's 0-300 degree dial and its `sign` exactly +1 or -1.
+    ///
+    /// ```
+    /// use deligrasp_core::magpie::Linkage;
+    /// let mut l = Linkage::default();
+    /// assert!(l.validate().is_ok());
+    /// l.fingers[1].sign = f64::NAN;
+    /// assert_eq!(l.validate().unwrap_err().field, "linkage.fingers.sign");
+    /// ```
+    pub fn validate(&self) -> Result<(), InputError> {
+        check_range("linkage.crank_mm", self.crank_mm, 0.0, true, 1000.0, " mm")?;
+        for (field, value) in [
+            ("linkage.finger_mm", self.finger_mm),
+            ("linkage.servo_x_offset_mm", self.servo_x_offset_mm),
+            ("linkage.finger_x_offset_mm", self.finger_x_offset_mm),
+            ("linkage.servo_y_offset_mm", self.servo_y_offset_mm),
+            ("linkage.finger_y_offset_mm", self.finger_y_offset_mm),
+        ] {
+            check_range(field, value, -1000.0, false, 1000.0, " mm")?;
+        }
+        for finger in &self.fingers {
+            check_range(
+                "linkage.fingers.zero_deg",
+                finger.zero_deg,
+                0.0,
+                false,
+                300.0,
+                " degrees",
+            )?;
+            if finger.sign.abs() != 1.0 {
+                return Err(InputError::new(
+                    "linkage.fingers.sign",
+                    finger.sign,
+                    "+1 or -1",
+                ));
+            }
+        }
+        Ok(())
+    }
+
     /// Crank angle for one finger's half-aperture, degrees; `None` outside the linkage's reach.
     pub fn crank_deg_for_half_aperture_mm(&self, half_mm: f64) -> Option<f64> {
         let s = (half_mm - self.finger_x_offset_mm - self.servo_x_offset_mm) / self.crank_mm;

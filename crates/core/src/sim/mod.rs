@@ -68,6 +68,7 @@ impl SimConfig {
     /// Checks the settings, naming the field at fault.
     pub fn validate(&self) -> Result<(), InputError> {
         check_range("tick_hz", self.tick_hz, 10.0, false, 1e6, " Hz")?;
+        self.force_curve.validate()?;
         check_range(
             "closing_speed_mm_per_s",
             self.closing_speed_mm_per_s,
