@@ -131,6 +131,42 @@ fn tamper(from: &Path, to: &Path, n: usize) {
     writer.finish().unwrap();
 }
 
+/// Copies `from` to `to` with the run metadata's recorded config passed through `edit`.
+fn tamper_config(from: &Path, to: &Path, edit: impl Fn(&mut serde_json::Value)) {
+    let bytes = std::fs::read(from).unwrap();
+    let mut writer = mcap::WriteOptions::new()
+        .create(std::io::BufWriter::new(std::fs::File::create(to).unwrap()))
+        .unwrap();
+    for message in mcap::MessageStream::new(&bytes).unwrap() {
+        writer.write(&message.unwrap()).unwrap();
+    }
+    for index in mcap::read::LinearReader::new(&bytes).unwrap() {
+        if let Ok(mcap::records::Record::Metadata(mut m)) = index {
+            if m.name == deligrasp_log::messages::RUN_METADATA {
+                let mut config: serde_json::Value =
+                    serde_json::from_str(&m.metadata["config"]).unwrap();
+                edit(&mut config);
+                m.metadata.insert("config".into(), config.to_string());
+            }
+            writer.write_metadata(&m).unwrap();
+        }
+    }
+    writer.finish().unwrap();
+}
+
+#[test]
+fn verify_refuses_a_recorded_config_no_config_file_could_give() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = record(dir.path(), &["raspberry"]);
+    let copy = dir.path().join("edited.mcap");
+    // A zero tick rate would stop the simulated clock: the re-simulation would never end.
+    tamper_config(&path, &copy, |c| c["sim"]["tick_hz"] = 0.0.into());
+    let out = replay(&["--verify"], &copy);
+    let t = text(&out);
+    assert_eq!(out.status.code(), Some(1), "{t}");
+    assert!(t.contains("edited.mcap") && t.contains("tick_hz"), "{t}");
+}
+
 #[test]
 fn verify_fails_on_a_tampered_run() {
     let dir = tempfile::tempdir().unwrap();

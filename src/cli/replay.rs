@@ -215,8 +215,19 @@ fn recorded_config(run: &Run, file: &Path) -> Result<Config, Error> {
         .metadata
         .as_ref()
         .ok_or_else(|| bad(file, "no run metadata: cannot verify".into()))?;
-    deligrasp_log::json::from_value(meta.config.clone())
-        .map_err(|e| bad(file, format!("recorded config: {e}")))
+    let config: Config = deligrasp_log::json::from_value(meta.config.clone())
+        .map_err(|e| bad(file, format!("recorded config: {e}")))?;
+    // A damaged or hand-edited log must not drive the simulator with values no config
+    // file could give it.
+    config
+        .validate()
+        .map_err(|e| bad(file, format!("recorded config: {e}")))?;
+    if let Some(plan) = &run.plan {
+        plan.params
+            .validate()
+            .map_err(|e| bad(file, format!("recorded plan: {e}")))?;
+    }
+    Ok(config)
 }
 
 /// Runs the recorded strategy with the recorded plan on `gripper`.
@@ -261,6 +272,9 @@ fn verify_all(run: &Run, file: &Path) -> Result<Vec<(&'static str, Verification)
         meta.and_then(|m| m.seed),
         meta.and_then(|m| m.sim_object.clone()),
     ) {
+        object
+            .validate()
+            .map_err(|e| bad(file, format!("recorded sim object: {e}")))?;
         checks.push(("re-simulation", resimulate(run, &config, seed, object)));
     }
     Ok(checks)
@@ -296,12 +310,15 @@ fn resimulate(
         })
     });
     if let (Some(req), Some(plan)) = (replanned, &run.plan) {
-        if let Ok(p) = pipeline::plan(&req, &config) {
-            let a = deligrasp_log::json::to_value(&plan.params).unwrap_or_default();
-            let b = deligrasp_log::json::to_value(&p.params).unwrap_or_default();
-            difference = replay::first_json_difference(&a, &b)
-                .map(|d| format!("plan (recorded vs re-planned): {d}"));
-        }
+        difference = match pipeline::plan(&req, &config) {
+            Ok(p) => {
+                let a = deligrasp_log::json::to_value(&plan.params).unwrap_or_default();
+                let b = deligrasp_log::json::to_value(&p.params).unwrap_or_default();
+                replay::first_json_difference(&a, &b)
+                    .map(|d| format!("plan (recorded vs re-planned): {d}"))
+            }
+            Err(e) => Some(format!("the recorded request does not plan again: {e}")),
+        };
     }
     let mut sim = deligrasp_core::sim::SimGripper::new(object, config.sim, seed);
     let result = rerun(run, &config, &mut sim, &mut seen);
@@ -402,7 +419,14 @@ fn draw<DB: DrawingBackend>(
     let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
     root.fill(&WHITE).map_err(e)?;
     let (top, bottom) = root.split_vertically(480);
-    let t_max = run.last_sample_t_s().max(1e-3);
+    // Finite values only, like the force and aperture axes: a damaged log's "Infinity"
+    // must not become an axis range.
+    let t_max = run
+        .samples
+        .iter()
+        .map(|s| s.t_s)
+        .filter(|t| t.is_finite())
+        .fold(1e-3f64, f64::max);
     let f_max = run
         .samples
         .iter()

@@ -197,6 +197,66 @@ pub struct GraspParams {
 }
 
 impl GraspParams {
+    /// Checks parameters that did not come from [`GraspParams::from_estimates`] or
+    /// [`GraspParams::from_direct`] (a run log, a file): the limits make sense and every
+    /// value the controller uses is finite and in range. Names the field at fault.
+    ///
+    /// ```
+    /// use deligrasp_core::params::{Estimates, GraspParams};
+    /// let e = Estimates::new(6.0, 0.6, 60.0, 20.0, 1.0);
+    /// let mut p = GraspParams::from_estimates(&e, &Default::default(), &Default::default()).unwrap();
+    /// assert!(p.validate().is_ok());
+    /// p.dx_mm = f64::NAN;
+    /// assert_eq!(p.validate().unwrap_err().field, "dx_mm");
+    /// ```
+    pub fn validate(&self) -> Result<(), InputError> {
+        self.limits.validate()?;
+        let (lo, hi) = (self.limits.min_aperture_mm, self.limits.max_aperture_mm);
+        let max_force_n = self.limits.max_force_n;
+        // (field, value, lowest, lowest excluded, highest, unit)
+        for (field, value, low, open, high, unit) in [
+            (
+                "goal_aperture_mm",
+                self.goal_aperture_mm,
+                0.0,
+                false,
+                1e3,
+                " mm",
+            ),
+            (
+                "start_aperture_mm",
+                self.start_aperture_mm,
+                lo,
+                false,
+                hi,
+                " mm",
+            ),
+            ("dx_mm", self.dx_mm, 0.0, true, hi, " mm"),
+            ("df_n", self.df_n, 0.0, false, max_force_n, " N"),
+            (
+                "required_force_n",
+                self.required_force_n,
+                0.0,
+                false,
+                1e6,
+                " N",
+            ),
+            ("target_force_n", self.target_force_n, 0.0, false, 1e6, " N"),
+            ("damping", self.damping, 0.0, false, 10.0, ""),
+            (
+                "min_force_step_n",
+                self.min_force_step_n,
+                0.0,
+                false,
+                10.0,
+                " N",
+            ),
+        ] {
+            check_range(field, value, low, open, high, unit)?;
+        }
+        Ok(())
+    }
+
     /// Derives the controller's inputs from physical estimates:
     /// `F_min = m (g + a_lift) / mu` (or the override) and `dF = max(floor, c k dx)`.
     pub fn from_estimates(
