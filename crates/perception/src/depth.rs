@@ -102,7 +102,11 @@ impl<'a> DepthImage<'a> {
         if width.checked_mul(height) != Some(data.len()) {
             return Err(PerceptionError::Shape {
                 field: "depth",
-                expected: format!("{} values ({height} x {width})", width * height),
+                // u128: the product that did not fit a usize must not overflow here.
+                expected: format!(
+                    "{} values ({height} x {width})",
+                    width as u128 * height as u128
+                ),
                 found: format!("{} values", data.len()),
             });
         }

@@ -5,11 +5,15 @@ use std::collections::{BinaryHeap, HashMap};
 use crate::error::{check_above, PerceptionError};
 use crate::grasp::check_points;
 
+/// Largest voxel index along an axis (2^53: every integer below is exact in an f64).
+const MAX_CELL_INDEX: f64 = 9_007_199_254_740_992.0;
+
 /// The centroid of the points in each occupied voxel (cubes of side `voxel_m`, metres),
 /// in the order each voxel was first seen.
 ///
 /// # Errors
-/// `voxel_m` not a positive finite length; `points` empty or not finite.
+/// `voxel_m` not a positive finite length, or too small to index the points' extent;
+/// `points` empty or not finite.
 ///
 /// ```
 /// use deligrasp_perception::voxel_downsample;
@@ -24,6 +28,22 @@ pub fn voxel_downsample(
 ) -> Result<Vec<[f64; 3]>, PerceptionError> {
     check_above("voxel_size_m", voxel_m, 0.0, true, " m")?;
     check_points(points.as_flattened())?;
+    // Cell indices must fit an i64 exactly; past that, casts saturate and far-apart
+    // points would share a cell.
+    let reach_m = points
+        .as_flattened()
+        .iter()
+        .fold(0.0f64, |m, c| m.max(c.abs()));
+    if reach_m / voxel_m > MAX_CELL_INDEX {
+        return Err(PerceptionError::Invalid {
+            field: "voxel_size_m",
+            value: voxel_m,
+            expected: format!(
+                "at least {} m for points reaching {reach_m} m",
+                reach_m / MAX_CELL_INDEX
+            ),
+        });
+    }
     let mut cells: HashMap<[i64; 3], usize> = HashMap::new();
     let mut sums: Vec<([f64; 3], u32)> = Vec::new();
     for p in points {
@@ -212,6 +232,12 @@ mod tests {
         let pts = [[0.0; 3]; 4];
         assert_eq!(
             voxel_downsample(&pts, 0.0).unwrap_err().field(),
+            "voxel_size_m"
+        );
+        // 1 m with 1e-20 m voxels: indices past what an i64 holds exactly.
+        let far = [[0.0; 3], [1.0, 0.0, 0.0]];
+        assert_eq!(
+            voxel_downsample(&far, 1e-20).unwrap_err().field(),
             "voxel_size_m"
         );
         assert_eq!(

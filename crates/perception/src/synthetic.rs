@@ -15,6 +15,9 @@ use crate::depth::{points_from_depth, DepthImage, Intrinsics};
 use crate::error::{check_above, PerceptionError};
 use crate::grasp::{grasp_from_points, GraspOptions, GraspTarget};
 
+/// Most pixels a synthetic view may have (4096 x 4096): its depth buffer is then 128 MiB.
+pub const MAX_PIXELS: usize = 4096 * 4096;
+
 /// A solid resting on the table. Sizes in metres.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
@@ -194,6 +197,16 @@ impl SyntheticScene {
                 detail: format!("{} x {} pixels", self.height, self.width),
             });
         }
+        // Checked before any buffer is sized: a product that wraps would index out of
+        // bounds, and one that does not would ask for more memory than there is.
+        let pixels = self.width.checked_mul(self.height);
+        if pixels.is_none_or(|p| p > MAX_PIXELS) {
+            return Err(PerceptionError::Invalid {
+                field: "image size",
+                value: self.width as f64 * self.height as f64,
+                expected: format!("at most {MAX_PIXELS} pixels (width x height)"),
+            });
+        }
         let sizes: Vec<f64> = match self.shape {
             Shape::Box { size_m } => size_m.to_vec(),
             Shape::Cylinder {
@@ -331,6 +344,16 @@ pub fn perceive_simulated(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn an_image_too_large_to_allocate_is_refused_by_name() {
+        for (width, height) in [(1 << 32, 1 << 32), (100_000, 100_000)] {
+            let mut scene = SyntheticScene::new(Shape::Sphere { radius_m: 0.01 });
+            (scene.width, scene.height) = (width, height);
+            let err = scene.render().unwrap_err();
+            assert_eq!(err.field(), "image size", "{width} x {height}");
+        }
+    }
 
     #[test]
     fn rendered_shapes_measure_their_width() {
