@@ -372,6 +372,26 @@ pub fn estimate_for_request(
     }
 }
 
+/// The plan an answer gives: derived for the gripper, with the answer's warnings, as
+/// `deligrasp plan` and the Python `deligrasp.plan` both show it.
+///
+/// # Errors
+/// The answer's values do not make a grasp (the field is named).
+pub fn derive_answer(
+    variant: Variant,
+    answer: &Answer,
+    config: &Config,
+) -> Result<deligrasp_planner::GraspPlan, InputError> {
+    let mut plan =
+        deligrasp_planner::derive_llm_plan(variant, &answer.plan, &config.gripper, &config.plan)?;
+    plan.warnings.extend(answer.warnings.iter().cloned());
+    if answer.source == deligrasp_planner::PlanSource::Seed {
+        // The paper's table states no force step: none came from an LLM.
+        plan.llm_slip_force_increase_n = None;
+    }
+    Ok(plan)
+}
+
 /// The flat JSON of a plan, as `deligrasp plan --json` prints it and the Python
 /// `deligrasp.plan` returns it: one object, field names with their units, non-finite
 /// numbers spelled as the logs spell them.

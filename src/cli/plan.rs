@@ -4,8 +4,7 @@ use std::path::{Path, PathBuf};
 
 use clap::Args;
 use deligrasp_planner::{
-    derive_llm_plan, parse_reply, Answer, CachePolicy, GraspPlan, PlanQuery, PlanSource,
-    ResponseFormat, Variant,
+    parse_reply, Answer, CachePolicy, GraspPlan, PlanQuery, ResponseFormat, Variant,
 };
 use serde_json::json;
 
@@ -140,16 +139,10 @@ pub fn run(args: &PlanArgs, config_path: Option<&Path>) -> Result<u8, Error> {
         Ok(a) => a,
         Err(message) => return Ok(fail(args.json, &message)),
     };
-    let mut plan = match derive_llm_plan(query.variant, &answer.plan, &config.gripper, &config.plan)
-    {
+    let plan = match crate::planning::derive_answer(query.variant, &answer, &config) {
         Ok(p) => p,
         Err(e) => return Ok(fail(args.json, &e.to_string())),
     };
-    plan.warnings.extend(answer.warnings.iter().cloned());
-    if answer.source == PlanSource::Seed {
-        // The paper's table has no stated force step.
-        plan.llm_slip_force_increase_n = None;
-    }
     if args.json {
         let doc = crate::planning::plan_json(&plan, &answer, &args.description, &args.verb)
             .map_err(std::io::Error::other)?;

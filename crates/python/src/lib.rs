@@ -317,14 +317,8 @@ fn plan(
                     .map_err(|e| e.to_string())?
             }
         };
-        let mut plan = deligrasp_planner::derive_llm_plan(
-            query.variant,
-            &answer.plan,
-            &cfg_ref.gripper,
-            &cfg_ref.plan,
-        )
-        .map_err(|e| e.to_string())?;
-        plan.warnings.extend(answer.warnings.iter().cloned());
+        let plan = deligrasp::planning::derive_answer(query.variant, &answer, cfg_ref)
+            .map_err(|e| e.to_string())?;
         deligrasp::planning::plan_json(&plan, &answer, &query.description, &query.verb)
             .map_err(|e| format!("internal JSON: {e}"))
     });
