@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import json
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import Any, Dict, List, Optional, Sequence, Union
 
 import numpy as np
@@ -78,8 +78,10 @@ class GraspResult:
             when too few samples were in contact).
         plan: The plan that ran: estimates, controller inputs, clamps (a dict).
         report: The controller's full report (steps, timings, ...; a dict).
-        target: What perception measured (from ``points``, or the simulated camera),
-            or ``None`` when the width was given or known.
+        target: What perception measured: from ``points``, or, in simulation without
+            ``width_mm``, from a synthetic camera view of the catalog object. ``None``
+            when ``width_mm`` was given, on hardware without ``points``, or for an object
+            the catalog does not know.
     """
 
     held: bool
@@ -96,6 +98,11 @@ class GraspResult:
 def _num(v: Any) -> float:
     """A JSON number (``"NaN"`` and ``"Infinity"`` arrive as strings), NaN for ``null``."""
     return float("nan") if v is None else float(v)
+
+
+def _opt_num(v: Any) -> Optional[float]:
+    """A JSON number as :func:`_num` reads it, but ``None`` stays ``None`` (absent)."""
+    return None if v is None else float(v)
 
 
 def _floats(points: Any, name: str, ndim: int) -> np.ndarray:
@@ -234,6 +241,12 @@ class GraspPlan:
     raw: Dict[str, Any] = field(repr=False, default_factory=dict)
 
 
+# GraspPlan's number fields: decoded with _opt_num, so "Infinity" arrives as a float.
+_PLAN_NUMBERS = frozenset(
+    f.name for f in fields(GraspPlan) if f.type in ("float", "Optional[float]")
+)
+
+
 def plan(
     description: str,
     *,
@@ -293,8 +306,12 @@ def plan(
             refresh=refresh,
         )
     )
-    fields = {k: doc.get(k) for k in GraspPlan.__dataclass_fields__ if k != "raw"}
-    return GraspPlan(**fields, raw=doc)
+    values = {
+        f.name: _opt_num(doc.get(f.name)) if f.name in _PLAN_NUMBERS else doc.get(f.name)
+        for f in fields(GraspPlan)
+        if f.name != "raw"
+    }
+    return GraspPlan(**values, raw=doc)
 
 
 @dataclass(frozen=True)

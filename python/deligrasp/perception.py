@@ -112,8 +112,8 @@ class GraspTarget:
             width_mm=float(d["width_mm"]),
             length_mm=float(d["length_mm"]),
             depth_mm=float(d["depth_mm"]),
-            position=tuple(d["position"]),  # type: ignore[arg-type]
-            orientation=tuple(d["orientation"]),  # type: ignore[arg-type]
+            position=tuple(float(v) for v in d["position"]),  # type: ignore[arg-type]
+            orientation=tuple(float(v) for v in d["orientation"]),  # type: ignore[arg-type]
             axes=np.asarray(d["axes"], dtype=np.float64),
             feasible=bool(d["feasible"]),
             max_aperture_mm=float(d["max_aperture_mm"]),

@@ -51,12 +51,12 @@ pub struct BenchArgs {
     /// Refit the simulator's per-object parameters to the baseline columns and print the
     /// calibration file (data/bench_calibration.csv) with the fit's error per column;
     /// TRIALS per candidate in the search for the perception model and the failure-mode
-    /// reliability, 4x as many for the posterior (at 10: about 20 minutes on 2 cores).
-    #[arg(long)]
+    /// reliability, 4x as many for the posterior (at 10: about 25 minutes on 2 cores).
+    #[arg(long, conflicts_with_all = ["atypical", "markdown", "strategies"])]
     pub fit: bool,
 
     /// Run the paper's four atypical objects with each of its mass estimates instead.
-    #[arg(long)]
+    #[arg(long, conflicts_with_all = ["markdown", "strategies", "objects"])]
     pub atypical: bool,
 }
 

@@ -98,7 +98,8 @@ pub struct GraspArgs {
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
 
-    /// Pace the simulation at wall-clock speed.
+    /// Pace the simulation at wall-clock speed [default: the config's `[sim] realtime`,
+    /// off]
     #[arg(long)]
     pub realtime: bool,
 
@@ -124,9 +125,9 @@ pub struct GraspArgs {
 
     /// Measure the object's width with a Python perception function called through the
     /// embedded interpreter: python:MODULE:FUNCTION, called as FUNCTION(description,
-    /// depth, intrinsics) on the palm camera's (in simulation: synthetic) depth image,
-    /// returning (N, 3) points in metres or a mask. Needs a build with
-    /// `--features embed-python`.
+    /// depth, intrinsics) on a synthetic depth image of the simulated object (there is
+    /// no camera driver yet, so also with --port), returning (N, 3) points in metres or
+    /// a mask. Needs a build with `--features embed-python`.
     #[arg(long, value_name = "python:MODULE:FUNCTION")]
     pub perception: Option<String>,
 }
@@ -266,7 +267,8 @@ pub fn run(args: &GraspArgs, config_path: Option<&Path>) -> Result<u8, Error> {
     if let Some(hold_s) = args.hold_s {
         config.controller.hold_s = hold_s;
     }
-    config.sim.realtime = args.realtime;
+    // The flag turns real time on; without it the config file's `[sim] realtime` holds.
+    config.sim.realtime |= args.realtime;
     let perceived_width_mm = perceive_width(args, &config)?;
     let request = GraspRequest {
         description: args.description.clone(),
@@ -339,7 +341,8 @@ pub fn run(args: &GraspArgs, config_path: Option<&Path>) -> Result<u8, Error> {
             "description": planned.description,
             "verb": planned.verb,
             "gripper": backend,
-            "seed": args.seed,
+            // As the log: a seed only where there is a simulator to seed.
+            "seed": gripper.is_none().then_some(args.seed),
             "plan": planned,
             "report": report,
             "held": report.outcome.is_success(),

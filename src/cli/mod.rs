@@ -42,9 +42,13 @@ pub const EXIT_GRASP_FAILED: u8 = 2;
 
 const AFTER_HELP: &str = "\
 Exit codes:
-  0  the object was held (or a check completed)
-  1  bad input or an error: nothing was grasped
-  2  the grasp failed (slipped, damaged, aborted by a guard) or the plan is infeasible
+  0    done: the object was held (or a check completed)
+  1    bad input or an error (a fault or a first Ctrl-C mid-grasp leaves the gripper in
+       its safe state); for plan and ripeness, no valid answer; for replay --verify,
+       a difference
+  2    grasp only: the grasp failed (slipped, damaged, aborted by a guard) or the plan
+       is infeasible (nothing moved)
+  130  a second Ctrl-C: the process ends at once
 
 Configuration is read from --config FILE, else ./deligrasp.toml if present, else the
 built-in defaults (the MAGPIE gripper and the paper's constants).";

@@ -2,6 +2,7 @@
 and their errors."""
 
 import json
+import math
 import os
 import subprocess
 import sys
@@ -95,6 +96,8 @@ def test_plan_matches_the_cli_fields():
     assert (p.mass_g, p.friction_coefficient, p.spring_constant_n_per_m) == (5.0, 0.8, 50.0)
     assert p.feasible and p.target_force_n >= p.min_force_n
     assert p.raw["ok"] is True
+    # The paper's table (the seed answer) states no force step, in Python as in the CLI.
+    assert p.llm_slip_force_increase_n is None
     expected = {
         "ok", "description", "verb", "variant", "source", "model", "grasp_description",
         "complete_grasp", "weight", "compliance", "mass_g", "friction_coefficient",
@@ -106,6 +109,28 @@ def test_plan_matches_the_cli_fields():
     assert set(p.raw) == expected
     with pytest.raises(ValueError, match="response_text"):
         deligrasp.plan("wet sponge", response_text="no idea", no_cache=True)
+
+
+def test_plan_numbers_are_floats_with_infinity_spelled_as_in_the_json():
+    p = deligrasp.plan("raspberry")
+    assert {"mass_g", "min_force_n", "target_force_n", "goal_aperture_mm"} <= deligrasp._PLAN_NUMBERS
+    assert "description" not in deligrasp._PLAN_NUMBERS
+    for name in deligrasp._PLAN_NUMBERS:
+        value = getattr(p, name)
+        assert value is None or isinstance(value, float), name
+    # The JSON spells non-finite numbers as strings; absent stays None.
+    assert deligrasp._opt_num("Infinity") == math.inf
+    assert math.isnan(deligrasp._opt_num("NaN"))
+    assert deligrasp._opt_num(None) is None
+
+
+def test_negative_counts_are_value_errors_naming_the_argument():
+    with pytest.raises(ValueError, match="seed: expected a whole number"):
+        deligrasp.SimGripper(seed=-1)
+    with pytest.raises(ValueError, match="seed"):
+        deligrasp.grasp("raspberry", seed=-1, log=False)
+    with pytest.raises(ValueError, match="samples"):
+        deligrasp.plan("raspberry", samples=2**40)
 
 
 def test_examples_run(tmp_path):

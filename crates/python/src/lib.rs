@@ -73,6 +73,17 @@ fn gripper_err(e: &CoreGripperError, message: String) -> PyErr {
 }
 
 /// The runtime's error as the Python exception with the CLI's message.
+/// A Python int as an unsigned Rust integer, or a `ValueError` naming the argument (pyo3's
+/// own conversion raises an `OverflowError` that names nothing).
+fn whole<T: TryFrom<i128>>(value: i128, name: &str) -> PyResult<T> {
+    T::try_from(value).map_err(|_| {
+        PyValueError::new_err(format!(
+            "{name}: expected a whole number from 0 to 2^{} - 1, got {value}",
+            std::mem::size_of::<T>() * 8
+        ))
+    })
+}
+
 fn to_py(e: Error) -> PyErr {
     let message = e.to_string();
     match &e {
@@ -266,7 +277,7 @@ fn plan(
     config: Option<PathBuf>,
     llm_base_url: Option<String>,
     model: Option<String>,
-    samples: Option<u32>,
+    samples: Option<i128>,
     no_cache: bool,
     refresh: bool,
 ) -> PyResult<String> {
@@ -280,7 +291,7 @@ fn plan(
         p.model = m;
     }
     if let Some(n) = samples {
-        p.samples = n;
+        p.samples = whole(n, "samples")?;
     }
     if let Some(v) = variant {
         p.variant = v
@@ -341,7 +352,8 @@ struct SimGripper {
 impl SimGripper {
     #[new]
     #[pyo3(signature = (object=None, seed=0, realtime=false))]
-    fn new(object: Option<String>, seed: u64, realtime: bool) -> PyResult<Self> {
+    fn new(object: Option<String>, seed: i128, realtime: bool) -> PyResult<Self> {
+        let seed = whole(seed, "seed")?;
         if let Some(o) = &object {
             if deligrasp_core::catalog::find(o).is_none() {
                 let known: Vec<String> = deligrasp_core::catalog::all()
@@ -540,7 +552,7 @@ fn grasp(
     width_mm: Option<f64>,
     log_dir: Option<PathBuf>,
     log: bool,
-    seed: Option<u64>,
+    seed: Option<i128>,
     config: Option<PathBuf>,
     hold_s: Option<f64>,
     approach: (f64, f64, f64),
@@ -558,11 +570,13 @@ fn grasp(
         })?),
         _ => None,
     };
+    let seed: Option<u64> = seed.map(|s| whole(s, "seed")).transpose()?;
     let (mut cfg, config_file) = Config::discover(config.as_deref()).map_err(to_py)?;
     if let Some(h) = hold_s {
         cfg.controller.hold_s = h;
     }
-    cfg.sim.realtime = sim.is_some_and(|s| s.realtime);
+    // As the CLI's --realtime: on when asked for, else the config file's `[sim] realtime`.
+    cfg.sim.realtime |= sim.is_some_and(|s| s.realtime);
     let seed = seed.or(sim.map(|s| s.seed)).unwrap_or(0);
     let object = sim.and_then(|s| s.object.clone());
     let flat = match &points {
@@ -709,7 +723,8 @@ fn grasp(
                 "description": planned.description,
                 "verb": planned.verb,
                 "gripper": backend,
-                "seed": seed,
+                // As the log: a seed only where there is a simulator to seed.
+                "seed": is_sim.then_some(seed),
                 "plan": planned,
                 "report": report,
                 "held": report.outcome.is_success(),
