@@ -310,15 +310,14 @@ fn resimulate(
         })
     });
     if let (Some(req), Some(plan)) = (replanned, &run.plan) {
-        difference = match pipeline::plan(&req, &config) {
-            Ok(p) => {
-                let a = deligrasp_log::json::to_value(&plan.params).unwrap_or_default();
-                let b = deligrasp_log::json::to_value(&p.params).unwrap_or_default();
-                replay::first_json_difference(&a, &b)
-                    .map(|d| format!("plan (recorded vs re-planned): {d}"))
-            }
-            Err(e) => Some(format!("the recorded request does not plan again: {e}")),
-        };
+        // A request that cannot be planned here (an LLM answer not in this machine's
+        // cache) is not a difference: the recorded plan is still re-run below.
+        if let Ok(p) = pipeline::plan(&req, &config) {
+            let a = deligrasp_log::json::to_value(&plan.params).unwrap_or_default();
+            let b = deligrasp_log::json::to_value(&p.params).unwrap_or_default();
+            difference = replay::first_json_difference(&a, &b)
+                .map(|d| format!("plan (recorded vs re-planned): {d}"));
+        }
     }
     let mut sim = deligrasp_core::sim::SimGripper::new(object, config.sim, seed);
     let result = rerun(run, &config, &mut sim, &mut seen);

@@ -210,9 +210,18 @@ impl GraspParams {
     /// assert_eq!(p.validate().unwrap_err().field, "dx_mm");
     /// ```
     pub fn validate(&self) -> Result<(), InputError> {
-        self.limits.validate()?;
+        self.limits.validate().map_err(|e| InputError {
+            field: match e.field {
+                "min_force_n" => "limits.min_force_n",
+                "max_force_n" => "limits.max_force_n",
+                "min_aperture_mm" => "limits.min_aperture_mm",
+                "max_aperture_mm" => "limits.max_aperture_mm",
+                "default_force_n" => "limits.default_force_n",
+                other => other,
+            },
+            ..e
+        })?;
         let (lo, hi) = (self.limits.min_aperture_mm, self.limits.max_aperture_mm);
-        let max_force_n = self.limits.max_force_n;
         // (field, value, lowest, lowest excluded, highest, unit)
         for (field, value, low, open, high, unit) in [
             (
@@ -232,16 +241,6 @@ impl GraspParams {
                 " mm",
             ),
             ("dx_mm", self.dx_mm, 0.0, true, hi, " mm"),
-            ("df_n", self.df_n, 0.0, false, max_force_n, " N"),
-            (
-                "required_force_n",
-                self.required_force_n,
-                0.0,
-                false,
-                1e6,
-                " N",
-            ),
-            ("target_force_n", self.target_force_n, 0.0, false, 1e6, " N"),
             ("damping", self.damping, 0.0, false, 10.0, ""),
             (
                 "min_force_step_n",
@@ -253,6 +252,17 @@ impl GraspParams {
             ),
         ] {
             check_range(field, value, low, open, high, unit)?;
+        }
+        // Forces are only required finite: the controller caps what it sends, an
+        // infeasible plan may ask for any force, and a stiff object makes any step.
+        for (field, value) in [
+            ("df_n", self.df_n),
+            ("required_force_n", self.required_force_n),
+            ("target_force_n", self.target_force_n),
+        ] {
+            if !(value.is_finite() && value >= 0.0) {
+                return Err(InputError::new(field, value, "a finite force >= 0 N"));
+            }
         }
         Ok(())
     }
@@ -408,6 +418,24 @@ mod tests {
         let e = Estimates::new(mass_g, mu, k, 50.0, dx_mm);
         GraspParams::from_estimates(&e, &GripperLimits::magpie(), &PlanConstants::default())
             .unwrap()
+    }
+
+    #[test]
+    fn every_derived_plan_passes_validate_and_corruption_is_named() {
+        // A stiff object's step passes the force limit; an infeasible plan asks for
+        // more than the gripper has. Both are plans a log may hold.
+        let stiff = params(780.0, 0.5, 100_000.0, 2.0);
+        assert!(stiff.df_n > stiff.limits.max_force_n);
+        let infeasible = params(5000.0, 0.1, 1000.0, 1.0);
+        assert!(!infeasible.feasible);
+        for p in [stiff, infeasible, params(5.0, 0.5, 20.0, 2.0)] {
+            assert_eq!(p.validate(), Ok(()));
+        }
+        let mut p = params(5.0, 0.5, 20.0, 2.0);
+        p.target_force_n = f64::INFINITY;
+        assert_eq!(p.validate().unwrap_err().field, "target_force_n");
+        p.limits.min_force_n = f64::NAN;
+        assert_eq!(p.validate().unwrap_err().field, "limits.min_force_n");
     }
 
     #[test]

@@ -72,7 +72,6 @@ fn gripper_err(e: &CoreGripperError, message: String) -> PyErr {
     }
 }
 
-/// The runtime's error as the Python exception with the CLI's message.
 /// A Python int as an unsigned Rust integer, or a `ValueError` naming the argument (pyo3's
 /// own conversion raises an `OverflowError` that names nothing).
 fn whole<T: TryFrom<i128>>(value: i128, name: &str) -> PyResult<T> {
@@ -84,6 +83,7 @@ fn whole<T: TryFrom<i128>>(value: i128, name: &str) -> PyResult<T> {
     })
 }
 
+/// The runtime's error as the Python exception with the CLI's message.
 fn to_py(e: Error) -> PyErr {
     let message = e.to_string();
     match &e {

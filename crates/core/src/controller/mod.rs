@@ -106,7 +106,7 @@ impl ControllerConfig {
             " N",
         )?;
         check_range("min_settle_s", self.min_settle_s, 0.0, false, 10.0, " s")?;
-        // Bounded well under the settle timeout: a long poll is a sleep Ctrl-C cannot cut.
+        // Bounded: a long poll is a sleep that Ctrl-C cannot cut short.
         check_range("poll_period_s", self.poll_period_s, 0.0, true, 1.0, " s")?;
         check_range("hold_s", self.hold_s, 0.0, false, 3600.0, " s")?;
         check_range(

@@ -4,6 +4,10 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{check_range, InputError};
 
+/// How far apart the two pieces of a [`ForceCurve`] may be at `switch_load`, N (the
+/// MAGPIE's: 0.243 and 0.244 N against a stated 0.25 N).
+pub const SWITCH_TOLERANCE_N: f64 = 0.05;
+
 /// The fitted relation between an AX-12A load register value `L` (0..1023) and one
 /// finger's force in N.
 ///
@@ -96,9 +100,10 @@ impl ForceCurve {
         }
     }
 
-    /// Checks the curve can be inverted: finite coefficients, both pieces rising from
-    /// zero load and bending down (or straight), meeting inside the register's range
-    /// below the peak. Names the field at fault (`force_curve.high`, ...).
+    /// Checks the curve can be inverted: finite coefficients; force rising with load
+    /// from zero through `switch_load` (where both pieces must give `switch_force_n`
+    /// within [`SWITCH_TOLERANCE_N`]) and on to the peak. Names the field at fault
+    /// (`force_curve.high`, ...).
     ///
     /// ```
     /// use deligrasp_core::magpie::ForceCurve;
@@ -107,28 +112,54 @@ impl ForceCurve {
     /// assert_eq!(flipped.validate().unwrap_err().field, "force_curve.high");
     /// ```
     pub fn validate(&self) -> Result<(), InputError> {
-        let bends = "finite, with the L² coefficient <= 0 (a curve that flattens with load)";
-        let rises = "a number > 0 (force rises with load)";
-        for (field, squared, linear) in [
-            ("force_curve.high", self.high[0], self.high[1]),
-            ("force_curve.low", self.low[0], self.low[1]),
+        for (field, coefficients) in [
+            ("force_curve.high", &self.high[..]),
+            ("force_curve.low", &self.low[..]),
         ] {
-            if !(squared.is_finite() && squared <= 0.0) {
-                return Err(InputError::new(field, squared, bends));
-            }
-            if !(linear.is_finite() && linear > 0.0) {
-                return Err(InputError::new(field, linear, rises));
+            if let Some(&bad) = coefficients.iter().find(|c| !c.is_finite()) {
+                return Err(InputError::new(field, bad, "finite coefficients"));
             }
         }
-        check_range("force_curve.high", self.high[2], -1e3, false, 1e3, " N")?;
         check_range(
             "force_curve.switch_load",
             self.switch_load,
             0.0,
             true,
-            self.peak_load(),
-            " (below the curve's peak load)",
+            1023.0,
+            "",
         )?;
+        let s = self.switch_load;
+        let rising = "force rising with load up to switch_load (slope > 0)";
+        if self.low[1] <= 0.0 {
+            return Err(InputError::new("force_curve.low", self.low[1], rising));
+        }
+        for (field, slope) in [
+            ("force_curve.low", 2.0 * self.low[0] * s + self.low[1]),
+            ("force_curve.high", 2.0 * self.high[0] * s + self.high[1]),
+        ] {
+            if slope <= 0.0 {
+                return Err(InputError::new(
+                    field,
+                    slope,
+                    "force rising with load at switch_load (slope > 0)",
+                ));
+            }
+        }
+        let low_n = (self.low[0] * s + self.low[1]) * s;
+        let high_n = (self.high[0] * s + self.high[1]) * s + self.high[2];
+        for (field, at_switch_n) in [("force_curve.low", low_n), ("force_curve.high", high_n)] {
+            if (at_switch_n - self.switch_force_n).abs() > SWITCH_TOLERANCE_N {
+                return Err(InputError::new(
+                    field,
+                    at_switch_n,
+                    format!(
+                        "the force at switch_load within {SWITCH_TOLERANCE_N} N of \
+                         switch_force_n, {} N",
+                        self.switch_force_n
+                    ),
+                ));
+            }
+        }
         check_range(
             "force_curve.switch_force_n",
             self.switch_force_n,
@@ -206,12 +237,33 @@ mod tests {
             ..ForceCurve::default()
         };
         assert_eq!(nan.validate().unwrap_err().field, "force_curve.low");
+        // The low piece peaks at L = 62.5, before the switch at 100: forces between its
+        // peak and the switch would have no load to map to.
+        let early_peak = ForceCurve {
+            low: [-2e-5, 0.0025],
+            ..ForceCurve::default()
+        };
+        assert_eq!(early_peak.validate().unwrap_err().field, "force_curve.low");
+        // Past the high piece's peak, force falls with load.
         let late_switch = ForceCurve {
             switch_load: 1020.0,
             ..ForceCurve::default()
         };
         assert_eq!(
             late_switch.validate().unwrap_err().field,
+            "force_curve.high"
+        );
+        let off_switch = ForceCurve {
+            switch_force_n: 0.5,
+            ..ForceCurve::default()
+        };
+        assert_eq!(off_switch.validate().unwrap_err().field, "force_curve.low");
+        let bad_switch = ForceCurve {
+            switch_load: f64::NAN,
+            ..ForceCurve::default()
+        };
+        assert_eq!(
+            bad_switch.validate().unwrap_err().field,
             "force_curve.switch_load"
         );
     }

@@ -12,5 +12,5 @@ pub mod virtual_bus;
 pub use calibration::{Calibration, SafeAction};
 pub use clock::{Clock, WallClock};
 pub use driver::Magpie;
-pub use force_curve::ForceCurve;
+pub use force_curve::{ForceCurve, SWITCH_TOLERANCE_N};
 pub use linkage::Linkage;
