@@ -41,7 +41,8 @@ if [[ -f pyproject.toml ]]; then
     python3 -m venv "$venv"
     "$venv/bin/pip" install --quiet --upgrade pip
     "$venv/bin/pip" install --quiet ".[test]"
-    "$venv/bin/python" -m pytest -q tests/python
+    # The CLI binary cargo test just built serves a virtual MAGPIE for the serial tests.
+    DELIGRASP_BIN="$PWD/target/debug/deligrasp" "$venv/bin/python" -m pytest -q tests/python
 fi
 
 step "all tests passed"

@@ -247,6 +247,21 @@ impl Planned {
     }
 }
 
+/// The report of a plan that real hardware must not start: an adaptive plan (dg,
+/// dg_direct) that needs more force than the gripper has. On hardware this holds
+/// whatever `controller.refuse_infeasible` says (that switch is the benchmark's
+/// ablation, for the simulator); `None`: the plan may run.
+pub fn refused_on_hardware(planned: &Planned) -> Option<GraspReport> {
+    let adaptive = matches!(planned.strategy_kind, Strategy::Dg | Strategy::DgDirect);
+    (adaptive && !planned.params.feasible).then(|| {
+        GraspReport::infeasible(
+            &planned.strategy,
+            planned.params.required_force_n,
+            planned.params.limits.max_force_n,
+        )
+    })
+}
+
 /// Runs the planned strategy on any gripper.
 pub fn run<G: Gripper>(
     planned: &Planned,

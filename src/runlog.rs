@@ -345,3 +345,30 @@ fn deligrasp_log_version() -> &'static str {
     // The workspace shares one version.
     env!("CARGO_PKG_VERSION")
 }
+
+/// Records the bus counters and every servo fault of a run on a MAGPIE in its log, so
+/// `deligrasp replay` shows them (the CLI and the Python bindings both call this after
+/// a hardware run).
+pub fn record_bus<T, C>(
+    recorder: &Recorder,
+    magpie: &deligrasp_core::magpie::Magpie<T, C>,
+    port: &str,
+) where
+    T: deligrasp_core::dynamixel::Transport,
+    C: deligrasp_core::magpie::Clock,
+{
+    let t_s = magpie.now_s();
+    recorder.bus_counters(&deligrasp_log::messages::BusCountersMessage {
+        t_s,
+        port: port.to_string(),
+        counters: magpie.counters(),
+    });
+    for f in magpie.servo_faults() {
+        recorder.servo_error(&deligrasp_log::messages::ServoErrorMessage {
+            t_s,
+            device: format!("motor {} on {port}", f.id),
+            error_flags: f.bits,
+            detail: format!("{} (in reply to {})", f.flags, f.instruction),
+        });
+    }
+}

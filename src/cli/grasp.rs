@@ -132,29 +132,6 @@ pub struct GraspArgs {
     pub perception: Option<String>,
 }
 
-/// Records the bus counters and every servo fault of a run on hardware.
-fn record_bus<T, C>(recorder: &deligrasp_log::Recorder, magpie: &Magpie<T, C>, port: &str)
-where
-    T: deligrasp_core::dynamixel::Transport,
-    C: deligrasp_core::magpie::Clock,
-{
-    use deligrasp_core::Gripper;
-    let t_s = magpie.now_s();
-    recorder.bus_counters(&deligrasp_log::messages::BusCountersMessage {
-        t_s,
-        port: port.to_string(),
-        counters: magpie.counters(),
-    });
-    for f in magpie.servo_faults() {
-        recorder.servo_error(&deligrasp_log::messages::ServoErrorMessage {
-            t_s,
-            device: format!("motor {} on {port}", f.id),
-            error_flags: f.bits,
-            detail: format!("{} (in reply to {})", f.flags, f.instruction),
-        });
-    }
-}
-
 /// Reads a MAGPIE calibration file, or the built-in MAGPIE values.
 pub fn load_calibration(path: Option<&Path>) -> Result<Calibration, Error> {
     let Some(path) = path else {
@@ -237,14 +214,9 @@ fn run_on_magpie(
     if let Some(baud) = args.baud {
         calibration.baud = baud;
     }
-    let adaptive = matches!(planned.strategy_kind(), Strategy::Dg | Strategy::DgDirect);
-    if adaptive && !planned.params.feasible {
+    if let Some(refused) = pipeline::refused_on_hardware(planned) {
         // Nothing may move: do not even open the port.
-        return Ok(GraspReport::infeasible(
-            &planned.strategy,
-            planned.params.required_force_n,
-            planned.params.limits.max_force_n,
-        ));
+        return Ok(refused);
     }
     let mut magpie = Magpie::open(port, calibration, config.gripper)?;
     for warning in magpie.warnings() {
@@ -253,7 +225,7 @@ fn run_on_magpie(
     magpie.set_interrupt_flag(crate::interrupt::flag());
     let report = pipeline::run(planned, &mut magpie, config, observer);
     if let Some(log) = run_log {
-        record_bus(log.recorder(), &magpie, port);
+        crate::runlog::record_bus(log.recorder(), &magpie, port);
     }
     if !args.json {
         output::print_bus(&magpie.counters(), magpie.servo_faults());

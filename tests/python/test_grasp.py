@@ -91,6 +91,34 @@ def test_magpie_on_a_missing_port_is_a_gripper_error():
     assert "/dev/deligrasp-no-such-port: connection failed" in str(e.value)
 
 
+@pytest.mark.skipif(
+    not os.environ.get("DELIGRASP_BIN") or sys.platform == "win32",
+    reason="needs the deligrasp CLI (DELIGRASP_BIN, set by scripts/test.sh) and a pty",
+)
+def test_a_grasp_on_a_magpie_logs_its_bus_counters_like_the_cli(tmp_path):
+    # `deligrasp sim-bus --pty` serves a simulated MAGPIE on a pseudo-terminal: the real
+    # serial path, bytes and all.
+    binary = os.environ["DELIGRASP_BIN"]
+    bus = subprocess.Popen(
+        [binary, "sim-bus", "--pty", "--object", "raspberry", "--link", str(tmp_path / "magpie")],
+        stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True,
+    )
+    try:
+        port = bus.stdout.readline().strip()
+        assert port, "sim-bus printed no port"
+        r = deligrasp.grasp("raspberry", gripper=deligrasp.Magpie(port), log_dir=tmp_path)
+        assert r.held, r.outcome
+        replay = subprocess.run(
+            [binary, "replay", r.log_path], capture_output=True, text=True, timeout=60
+        )
+        assert replay.returncode == 0, replay.stderr
+        bus_line = [line for line in replay.stdout.splitlines() if line.startswith("bus ")]
+        assert bus_line and f"{port}: sent" in bus_line[0], replay.stdout
+    finally:
+        bus.kill()
+        bus.wait()
+
+
 def test_plan_matches_the_cli_fields():
     p = deligrasp.plan("raspberry")
     assert (p.mass_g, p.friction_coefficient, p.spring_constant_n_per_m) == (5.0, 0.8, 50.0)

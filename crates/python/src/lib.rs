@@ -689,25 +689,20 @@ fn grasp(
                         device: "Magpie".into(),
                         detail: "closed; create a new deligrasp.Magpie".into(),
                     })),
-                    Some(m) => {
-                        let adaptive = matches!(
-                            planned.strategy_kind(),
-                            deligrasp::strategy::Strategy::Dg
-                                | deligrasp::strategy::Strategy::DgDirect
-                        );
-                        if adaptive && !planned.params.feasible {
-                            Ok(GraspReport::infeasible(
-                                &planned.strategy,
-                                planned.params.required_force_n,
-                                planned.params.limits.max_force_n,
-                            ))
-                        } else {
-                            let mut g = SignalChecked::new(m);
+                    Some(m) => match pipeline::refused_on_hardware(&planned) {
+                        Some(refused) => Ok(refused),
+                        None => {
+                            let mut g = SignalChecked::new(&mut *m);
                             let r = pipeline::run(&planned, &mut g, &cfg, observer);
                             interrupted = g.error.take();
+                            drop(g);
+                            // As the CLI: the bus counters and servo faults into the log.
+                            if let (Some(l), Some(port)) = (&run_log, &magpie_port) {
+                                deligrasp::runlog::record_bus(l.recorder(), m, port);
+                            }
                             r
                         }
-                    }
+                    },
                 },
             };
             let log_path = match run_log {

@@ -54,7 +54,8 @@ pub struct ControllerConfig {
     /// Slide (in simulation) beyond which a held object counts as slipped, mm.
     pub slip_tolerance_mm: f64,
     /// Refuse plans whose required force exceeds the gripper's maximum before anything
-    /// moves. Off, the controller tries anyway at the maximum force, as the paper did.
+    /// moves. Off, the controller tries anyway at the maximum force, as the paper did
+    /// (the benchmark's ablation). The CLI and Python refuse on real hardware either way.
     pub refuse_infeasible: bool,
     /// Once two samples after contact are in, derive the force step from the measured
     /// stiffness instead of the estimated one (`dF = max(floor, c k_measured dx)`).
