@@ -221,6 +221,26 @@ fn help_is_the_manual() {
 }
 
 #[test]
+fn json_errors_are_documents_on_stdout_too() {
+    for args in [
+        &["grasp", "wet sponge", "--json", "--no-log"][..],
+        &["replay", "no-such-log.mcap", "--json"][..],
+    ] {
+        let o = deligrasp(args);
+        assert_eq!(o.status.code(), Some(1), "{args:?}: {}", stderr(&o));
+        let doc: serde_json::Value = serde_json::from_slice(&o.stdout)
+            .unwrap_or_else(|e| panic!("{args:?}: {e}: {}", stdout(&o)));
+        assert_eq!(doc["ok"], false, "{doc}");
+        let message = doc["error"].as_str().unwrap();
+        assert!(stderr(&o).contains(message), "{args:?}: {}", stderr(&o));
+    }
+    // Without --json, stdout stays empty on an error.
+    let o = deligrasp(&["grasp", "wet sponge", "--no-log"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(o.stdout.is_empty(), "{}", stdout(&o));
+}
+
+#[test]
 fn json_keeps_infinite_values_apart_from_absent_ones() {
     // A linear spring has stiffening_mm = inf: JSON spells it as the logs do, not null.
     let o = deligrasp(&["objects", "--json"]);

@@ -49,6 +49,7 @@ Exit codes:
   2    grasp only: the grasp failed (slipped, damaged, aborted by a guard) or the plan
        is infeasible (nothing moved)
   130  a second Ctrl-C: the process ends at once
+With --json, an error also prints {\"ok\": false, \"error\": MESSAGE} on stdout.
 
 Configuration is read from --config FILE, else ./deligrasp.toml if present, else the
 built-in defaults (the MAGPIE gripper and the paper's constants).";
@@ -112,8 +113,31 @@ pub fn main() -> ExitCode {
     match result {
         Ok(code) => ExitCode::from(code),
         Err(e) => {
+            if cli.command.json() {
+                // A script reading stdout gets a document either way, as `plan --json`
+                // gives on a failed plan.
+                println!(
+                    "{}",
+                    serde_json::json!({"ok": false, "error": e.to_string()})
+                );
+            }
             eprintln!("error: {e}");
             ExitCode::from(EXIT_ERROR)
+        }
+    }
+}
+
+impl Command {
+    /// Whether the subcommand was asked for JSON output.
+    fn json(&self) -> bool {
+        match self {
+            Command::Grasp(a) => a.json,
+            Command::Objects(a) => a.json,
+            Command::Replay(a) => a.json,
+            Command::Plan(a) => a.json,
+            Command::Ripeness(a) => a.json,
+            Command::Bench(a) => a.json,
+            Command::Scan(_) | Command::SimBus(_) => false,
         }
     }
 }
