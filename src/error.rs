@@ -28,6 +28,15 @@ pub enum Error {
         /// How to provide it.
         hint: String,
     },
+    /// A value was given but cannot be used (an unknown name, a conflicting flag, a
+    /// perception function that failed), naming the flag or field.
+    #[error("{field}: {hint}")]
+    Invalid {
+        /// The flag's or field's name.
+        field: &'static str,
+        /// What was wrong and what to give instead.
+        hint: String,
+    },
     /// The configuration file could not be read or parsed.
     #[error("config {path}: {message}")]
     Config {
@@ -50,6 +59,10 @@ pub enum Error {
     /// Writing output failed.
     #[error("output: {0}")]
     Io(#[from] std::io::Error),
+    /// Points, a depth image or a perception setting that cannot be used (the message
+    /// names the array or field).
+    #[error("{0}")]
+    Perception(#[from] deligrasp_perception::PerceptionError),
     /// A data file built into the benchmark is malformed.
     #[error("{0}")]
     Data(#[from] crate::bench::calibration::DataError),

@@ -338,7 +338,7 @@ pub fn estimate_for_request(
             });
         }
         Err(e) => {
-            return Err(crate::Error::Missing {
+            return Err(crate::Error::Invalid {
                 field: "estimates",
                 hint: format!("planning {:?} failed: {e}", request.description),
             })

@@ -76,7 +76,7 @@ pub fn run(args: &BenchArgs, config_path: Option<&std::path::Path>) -> Result<u8
         args.strategies
             .iter()
             .map(|s| {
-                BenchStrategy::parse(s).map_err(|hint| Error::Missing {
+                BenchStrategy::parse(s).map_err(|hint| Error::Invalid {
                     field: "--strategies",
                     hint,
                 })

@@ -179,7 +179,7 @@ fn perceive_width(args: &GraspArgs, config: &Config) -> Result<Option<f64>, Erro
 /// The serial port of a real gripper, or `None` for the simulator.
 fn hardware_port(args: &GraspArgs) -> Result<Option<&str>, Error> {
     match (args.gripper, &args.port) {
-        (Some(GripperKind::Sim), Some(_)) => Err(Error::Missing {
+        (Some(GripperKind::Sim), Some(_)) => Err(Error::Invalid {
             field: "--gripper",
             hint: "--port drives real hardware; drop --gripper sim or --port".into(),
         }),

@@ -15,7 +15,7 @@ use deligrasp_perception::{GraspOptions, GraspTarget};
 
 /// `MODULE` and `FUNCTION` of `python:MODULE:FUNCTION`.
 pub fn parse_spec(spec: &str) -> Result<(String, String), Error> {
-    let bad = || Error::Missing {
+    let bad = || Error::Invalid {
         field: "--perception",
         hint: format!(
             "{spec:?}: expected python:MODULE:FUNCTION (e.g. python:my_perception:find_object)"
@@ -30,7 +30,7 @@ pub fn parse_spec(spec: &str) -> Result<(String, String), Error> {
 }
 
 fn perception_error(e: deligrasp_perception::PerceptionError) -> Error {
-    Error::Missing {
+    Error::Invalid {
         field: "--perception",
         hint: format!("the Python function's result: {e}"),
     }
@@ -61,7 +61,7 @@ fn call(
     _description: &str,
     _view: &deligrasp_perception::SyntheticView,
 ) -> Result<Vec<[f64; 3]>, Error> {
-    Err(Error::Missing {
+    Err(Error::Invalid {
         field: "--perception",
         hint: "this deligrasp was built without embedded Python; rebuild it with \
                `cargo build --release --features embed-python` (needs python3-dev and numpy)"
@@ -92,7 +92,7 @@ fn call(
             .and_then(|lines| lines.extract::<Vec<String>>())
             .map(|lines| lines.concat())
             .unwrap_or_else(|_| e.to_string());
-        Error::Missing {
+        Error::Invalid {
             field: "--perception",
             hint: format!("python:{module}:{function} failed:\n{}", text.trim_end()),
         }
@@ -112,14 +112,14 @@ fn call(
                 .unbind())
         })()
         .map_err(|e| traceback(py, e))?;
-        let array: PyReadonlyArray2<'_, f64> = result.bind(py).extract().map_err(|_| Error::Missing {
+        let array: PyReadonlyArray2<'_, f64> = result.bind(py).extract().map_err(|_| Error::Invalid {
             field: "--perception",
             hint: format!(
                 "python:{module}:{function} must return (N, 3) points in metres or an ({h}, {w}) mask"
             ),
         })?;
         let shape = array.shape().to_vec();
-        let data = array.as_slice().map_err(|e| Error::Missing {
+        let data = array.as_slice().map_err(|e| Error::Invalid {
             field: "--perception",
             hint: e.to_string(),
         })?;
@@ -132,7 +132,7 @@ fn call(
         } else if shape.len() == 2 && shape[1] == 3 {
             Ok(data.chunks_exact(3).map(|p| [p[0], p[1], p[2]]).collect())
         } else {
-            Err(Error::Missing {
+            Err(Error::Invalid {
                 field: "--perception",
                 hint: format!(
                     "python:{module}:{function} returned shape {shape:?}; expected (N, 3) points or an ({h}, {w}) mask"

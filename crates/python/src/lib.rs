@@ -738,10 +738,7 @@ fn grasp(
 }
 
 fn perception_input(e: PerceptionError) -> Error {
-    Error::Missing {
-        field: e.field(),
-        hint: e.to_string(),
-    }
+    Error::Perception(e)
 }
 
 /// read_log(path) -> dict
