@@ -132,6 +132,11 @@ def grasp(
     config: Optional[PathLike] = None,
     hold_s: Optional[float] = None,
     approach: Sequence[float] = (0.0, 0.0, 1.0),
+    strategy: str = "dg",
+    mass_g: Optional[float] = None,
+    friction_coefficient: Optional[float] = None,
+    spring_constant_n_per_m: Optional[float] = None,
+    dx_mm: Optional[float] = None,
 ) -> GraspResult:
     """Plans and runs one grasp of ``description``, like ``deligrasp grasp``.
 
@@ -149,6 +154,13 @@ def grasp(
         config: A ``deligrasp.toml`` (default: ``./deligrasp.toml`` if present).
         hold_s: How long to hold after lifting, s.
         approach: The approach direction in the points' frame.
+        strategy: ``"dg"`` (DeliGrasp), ``"dg_direct"`` or one of the paper's baselines
+            (``"in_place_2n"``, ...), as ``deligrasp grasp --strategy``.
+        mass_g: Estimated mass, g (overrides the catalog's, as ``--mass-g``).
+        friction_coefficient: Estimated friction coefficient (``--mu``).
+        spring_constant_n_per_m: Estimated spring constant, N/m (``--k``).
+        dx_mm: Closing step, mm (``--dx-mm``). For an object the catalog does not know,
+            give the three estimates and ``width_mm``.
 
     Returns:
         A :class:`GraspResult`.
@@ -178,6 +190,11 @@ def grasp(
             config=None if config is None else os.fspath(config),
             hold_s=hold_s,
             approach=tuple(float(v) for v in approach),
+            strategy=strategy,
+            mass_g=mass_g,
+            friction_coefficient=friction_coefficient,
+            spring_constant_n_per_m=spring_constant_n_per_m,
+            dx_mm=dx_mm,
         )
     )
     report = doc["report"]

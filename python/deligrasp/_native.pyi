@@ -90,6 +90,11 @@ def grasp(
     config: Optional[str] = None,
     hold_s: Optional[float] = None,
     approach: Tuple[float, float, float] = ...,
+    strategy: str = "dg",
+    mass_g: Optional[float] = None,
+    friction_coefficient: Optional[float] = None,
+    spring_constant_n_per_m: Optional[float] = None,
+    dx_mm: Optional[float] = None,
 ) -> str: ...
 def read_log(path: str) -> Dict[str, Any]: ...
 def catalog() -> str: ...

@@ -119,6 +119,20 @@ def test_a_grasp_on_a_magpie_logs_its_bus_counters_like_the_cli(tmp_path):
         bus.wait()
 
 
+def test_strategy_and_estimates_as_the_cli_flags():
+    mug = deligrasp.grasp(
+        "ceramic mug", mass_g=350.0, friction_coefficient=0.5,
+        spring_constant_n_per_m=5000.0, width_mm=80.0, dx_mm=1.0, log=False,
+    )
+    assert mug.plan["estimates"]["mass_g"] == 350.0, mug.plan
+    baseline = deligrasp.grasp("raspberry", strategy="in_place_2n", log=False)
+    assert baseline.report["strategy"] == "in_place_2n"
+    # In-Place at 2 N crushes the raspberry, as in the paper.
+    assert baseline.outcome == "damaged"
+    with pytest.raises(ValueError, match="strategy: unknown strategy"):
+        deligrasp.grasp("raspberry", strategy="yolo", log=False)
+
+
 def test_plan_matches_the_cli_fields():
     p = deligrasp.plan("raspberry")
     assert (p.mass_g, p.friction_coefficient, p.spring_constant_n_per_m) == (5.0, 0.8, 50.0)

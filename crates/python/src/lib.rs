@@ -536,12 +536,14 @@ fn record_perception(recorder: &deligrasp_log::Recorder, points: &[f64], target:
 }
 
 /// grasp(description, verb="pick", gripper=None, points=None, width_mm=None,
-/// log_dir=None, log=True, seed=None, config=None, hold_s=None, approach=(0, 0, 1)) -> str
+/// log_dir=None, log=True, seed=None, config=None, hold_s=None, approach=(0, 0, 1),
+/// strategy="dg", mass_g=None, friction_coefficient=None, spring_constant_n_per_m=None,
+/// dx_mm=None) -> str
 ///
 /// Perceives (points, else the synthetic view of a simulated object), plans and runs one
 /// grasp like `deligrasp grasp --json`, writing the run log; returns the JSON document.
 #[pyfunction]
-#[pyo3(signature = (description, verb="pick", gripper=None, points=None, width_mm=None, log_dir=None, log=true, seed=None, config=None, hold_s=None, approach=(0.0, 0.0, 1.0)))]
+#[pyo3(signature = (description, verb="pick", gripper=None, points=None, width_mm=None, log_dir=None, log=true, seed=None, config=None, hold_s=None, approach=(0.0, 0.0, 1.0), strategy="dg", mass_g=None, friction_coefficient=None, spring_constant_n_per_m=None, dx_mm=None))]
 #[allow(clippy::too_many_arguments)]
 fn grasp(
     py: Python<'_>,
@@ -556,7 +558,15 @@ fn grasp(
     config: Option<PathBuf>,
     hold_s: Option<f64>,
     approach: (f64, f64, f64),
+    strategy: &str,
+    mass_g: Option<f64>,
+    friction_coefficient: Option<f64>,
+    spring_constant_n_per_m: Option<f64>,
+    dx_mm: Option<f64>,
 ) -> PyResult<String> {
+    let strategy: deligrasp::strategy::Strategy = strategy
+        .parse()
+        .map_err(|e: String| PyValueError::new_err(format!("strategy: {e}")))?;
     let sim = match gripper {
         None => None,
         Some(g) => match g.cast::<SimGripper>() {
@@ -636,7 +646,11 @@ fn grasp(
                     .filter(|_| flat.is_some())
                     .map(|(t, _)| t.width_mm)),
                 object: object.clone(),
-                ..GraspRequest::new(&description)
+                mass_g,
+                friction_coefficient,
+                spring_constant_n_per_m,
+                dx_mm,
+                strategy,
             };
             let planned = pipeline::plan(&request, &cfg)?;
             let target = match (&log_dir, log) {
