@@ -56,6 +56,10 @@ pub enum Error {
         /// Why the safe state was not reached.
         safe_state: GripperError,
     },
+    /// A run log could not be read or does not hold what is asked of it (the message
+    /// starts with the file).
+    #[error("{0}")]
+    Log(String),
     /// Writing output failed.
     #[error("output: {0}")]
     Io(#[from] std::io::Error),

@@ -65,7 +65,7 @@ fn get(row: &[(String, String)], key: &str) -> Option<String> {
 fn num(row: &[(String, String)], key: &str) -> Result<f64, Error> {
     get(row, key)
         .and_then(|v| v.parse().ok())
-        .ok_or_else(|| Error::Missing {
+        .ok_or_else(|| Error::Invalid {
             field: "atypical object data",
             hint: format!("column {key} is missing or not a number"),
         })

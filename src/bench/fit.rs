@@ -478,7 +478,7 @@ pub fn fit(options: &BenchOptions, config: &Config) -> Result<Fit, Error> {
         );
     }
     let Some((_, randomisation, reliability)) = best else {
-        return Err(Error::Missing {
+        return Err(Error::Invalid {
             field: "fit",
             hint: "no candidate perception model".into(),
         });

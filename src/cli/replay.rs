@@ -41,15 +41,13 @@ pub struct ReplayArgs {
 }
 
 fn bad(path: &Path, message: String) -> Error {
-    Error::Config {
-        path: path.display().to_string(),
-        message,
-    }
+    Error::Log(format!("{}: {message}", path.display()))
 }
 
 /// Reads, summarises, plots and verifies; returns the exit code.
 pub fn run(args: &ReplayArgs) -> Result<u8, Error> {
-    let run = Run::read_file(&args.file).map_err(|e| Error::Io(std::io::Error::other(e)))?;
+    // The reader's message starts with the file.
+    let run = Run::read_file(&args.file).map_err(|e| Error::Log(e.to_string()))?;
     for w in &run.warnings {
         eprintln!("warning: {w}");
     }
@@ -403,10 +401,10 @@ fn plot(run: &Run, out: &Path) -> Result<(), Error> {
             draw(run, &root, text).map_err(failed)?;
             root.present().map_err(|e| failed(e.to_string()))
         }
-        _ => Err(bad(
-            out,
-            "--plot needs a file ending in .svg or .png".to_string(),
-        )),
+        _ => Err(Error::Invalid {
+            field: "--plot",
+            hint: format!("{}: needs a file ending in .svg or .png", out.display()),
+        }),
     }
 }
 
