@@ -42,7 +42,8 @@ if [[ -f pyproject.toml ]]; then
     "$venv/bin/pip" install --quiet --upgrade pip
     "$venv/bin/pip" install --quiet ".[test]"
     # The CLI binary cargo test just built serves a virtual MAGPIE for the serial tests.
-    DELIGRASP_BIN="$PWD/target/debug/deligrasp" "$venv/bin/python" -m pytest -q tests/python
+    DELIGRASP_BIN="${CARGO_TARGET_DIR:-$PWD/target}/debug/deligrasp" \
+        "$venv/bin/python" -m pytest -q tests/python
 fi
 
 step "all tests passed"

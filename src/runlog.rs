@@ -346,13 +346,37 @@ fn deligrasp_log_version() -> &'static str {
     env!("CARGO_PKG_VERSION")
 }
 
-/// Records the bus counters and every servo fault of a run on a MAGPIE in its log, so
-/// `deligrasp replay` shows them (the CLI and the Python bindings both call this after
-/// a hardware run).
+/// Where a MAGPIE's bus counters and servo faults stood before a run. The CLI opens the
+/// port for each run and records from the default (zero) mark; a Python
+/// `deligrasp.Magpie` serves many grasps, and the log of each holds only its own.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct BusMark {
+    counters: deligrasp_core::dynamixel::BusCounters,
+    faults: usize,
+}
+
+impl BusMark {
+    /// The mark now.
+    pub fn of<T, C>(magpie: &deligrasp_core::magpie::Magpie<T, C>) -> Self
+    where
+        T: deligrasp_core::dynamixel::Transport,
+        C: deligrasp_core::magpie::Clock,
+    {
+        Self {
+            counters: magpie.counters(),
+            faults: magpie.servo_faults().len(),
+        }
+    }
+}
+
+/// Records the bus counters and the servo faults of a run on a MAGPIE since `since` in
+/// its log, so `deligrasp replay` shows them (the CLI and the Python bindings both call
+/// this after a hardware run).
 pub fn record_bus<T, C>(
     recorder: &Recorder,
     magpie: &deligrasp_core::magpie::Magpie<T, C>,
     port: &str,
+    since: &BusMark,
 ) where
     T: deligrasp_core::dynamixel::Transport,
     C: deligrasp_core::magpie::Clock,
@@ -361,9 +385,9 @@ pub fn record_bus<T, C>(
     recorder.bus_counters(&deligrasp_log::messages::BusCountersMessage {
         t_s,
         port: port.to_string(),
-        counters: magpie.counters(),
+        counters: magpie.counters().since(&since.counters),
     });
-    for f in magpie.servo_faults() {
+    for f in magpie.servo_faults().iter().skip(since.faults) {
         recorder.servo_error(&deligrasp_log::messages::ServoErrorMessage {
             t_s,
             device: format!("motor {} on {port}", f.id),

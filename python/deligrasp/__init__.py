@@ -159,8 +159,9 @@ def grasp(
         mass_g: Estimated mass, g (overrides the catalog's, as ``--mass-g``).
         friction_coefficient: Estimated friction coefficient (``--mu``).
         spring_constant_n_per_m: Estimated spring constant, N/m (``--k``).
-        dx_mm: Closing step, mm (``--dx-mm``). For an object the catalog does not know,
-            give the three estimates and ``width_mm``.
+        dx_mm: Closing step, mm (``--dx-mm``; :func:`plan` calls it
+            ``slip_closure_mm``). For an object the catalog does not know, give the three
+            estimates and ``width_mm``.
 
     Returns:
         A :class:`GraspResult`.

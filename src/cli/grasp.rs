@@ -225,7 +225,9 @@ fn run_on_magpie(
     magpie.set_interrupt_flag(crate::interrupt::flag());
     let report = pipeline::run(planned, &mut magpie, config, observer);
     if let Some(log) = run_log {
-        crate::runlog::record_bus(log.recorder(), &magpie, port);
+        // One run per open port: everything since it opened, as printed below.
+        let since = crate::runlog::BusMark::default();
+        crate::runlog::record_bus(log.recorder(), &magpie, port, &since);
     }
     if !args.json {
         output::print_bus(&magpie.counters(), magpie.servo_faults());

@@ -59,9 +59,11 @@ def test_the_log_reads_into_numpy(tmp_path):
 
 def test_grasp_from_a_point_cloud(rng):
     pts = yaw(box_surface(rng, (0.045, 0.07, 0.03), 20000), 0.7)
-    # An object the catalog does not know needs estimates: the error says how.
-    with pytest.raises(ValueError, match="--mass-g"):
+    # An object the catalog does not know needs estimates: the error says how, in the
+    # words of grasp()'s arguments.
+    with pytest.raises(ValueError, match=r"mass_g=M friction_coefficient=MU") as e:
         deligrasp.grasp("foam block", points=pts, log=False)
+    assert "--mass-g" not in str(e.value)
     r = deligrasp.grasp("avocado", points=pts, log=False)
     assert abs(r.target.width_mm - 45) < 1
     assert r.plan["estimates"]["width_mm"] == pytest.approx(r.target.width_mm)
@@ -92,7 +94,7 @@ def test_magpie_on_a_missing_port_is_a_gripper_error():
 
 
 @pytest.mark.skipif(
-    not os.environ.get("DELIGRASP_BIN") or sys.platform == "win32",
+    not os.path.isfile(os.environ.get("DELIGRASP_BIN", "")) or sys.platform == "win32",
     reason="needs the deligrasp CLI (DELIGRASP_BIN, set by scripts/test.sh) and a pty",
 )
 def test_a_grasp_on_a_magpie_logs_its_bus_counters_like_the_cli(tmp_path):
@@ -106,14 +108,20 @@ def test_a_grasp_on_a_magpie_logs_its_bus_counters_like_the_cli(tmp_path):
     try:
         port = bus.stdout.readline().strip()
         assert port, "sim-bus printed no port"
-        r = deligrasp.grasp("raspberry", gripper=deligrasp.Magpie(port), log_dir=tmp_path)
-        assert r.held, r.outcome
-        replay = subprocess.run(
-            [binary, "replay", r.log_path], capture_output=True, text=True, timeout=60
-        )
-        assert replay.returncode == 0, replay.stderr
-        bus_line = [line for line in replay.stdout.splitlines() if line.startswith("bus ")]
-        assert bus_line and f"{port}: sent" in bus_line[0], replay.stdout
+        magpie = deligrasp.Magpie(port)
+        sent = []
+        for _ in range(2):
+            r = deligrasp.grasp("raspberry", gripper=magpie, log_dir=tmp_path)
+            assert r.held, r.outcome
+            replay = subprocess.run(
+                [binary, "replay", r.log_path], capture_output=True, text=True, timeout=60
+            )
+            assert replay.returncode == 0, replay.stderr
+            lines = [line for line in replay.stdout.splitlines() if line.startswith("bus ")]
+            assert lines and f"{port}: sent" in lines[0], replay.stdout
+            sent.append(int(lines[0].split("sent ")[1].split(",")[0]))
+        # One Magpie, two grasps: each log counts its own grasp's requests, not the total.
+        assert 0 < sent[1] < 1.5 * sent[0], sent
     finally:
         bus.kill()
         bus.wait()
@@ -124,7 +132,12 @@ def test_strategy_and_estimates_as_the_cli_flags():
         "ceramic mug", mass_g=350.0, friction_coefficient=0.5,
         spring_constant_n_per_m=5000.0, width_mm=80.0, dx_mm=1.0, log=False,
     )
-    assert mug.plan["estimates"]["mass_g"] == 350.0, mug.plan
+    estimates = mug.plan["estimates"]
+    assert (
+        estimates["mass_g"], estimates["friction_coefficient"],
+        estimates["spring_constant_n_per_m"], estimates["dx_mm"], estimates["width_mm"],
+    ) == (350.0, 0.5, 5000.0, 1.0, 80.0), mug.plan
+    assert mug.plan["source"] == "user" and mug.held
     baseline = deligrasp.grasp("raspberry", strategy="in_place_2n", log=False)
     assert baseline.report["strategy"] == "in_place_2n"
     # In-Place at 2 N crushes the raspberry, as in the paper.

@@ -83,9 +83,35 @@ fn whole<T: TryFrom<i128>>(value: i128, name: &str) -> PyResult<T> {
     })
 }
 
-/// The runtime's error as the Python exception with the CLI's message.
+/// The CLI's flags in the runtime's messages and the `grasp()` arguments they are,
+/// longest first (so `--mass-g` is not read as a prefix of something else).
+const FLAG_ARGUMENTS: [(&str, &str); 10] = [
+    ("--mass-g M", "mass_g=M"),
+    ("--mu MU", "friction_coefficient=MU"),
+    ("--k K", "spring_constant_n_per_m=K"),
+    ("--dx-mm DX", "dx_mm=DX"),
+    ("--width-mm W", "width_mm=W"),
+    ("--width-mm", "width_mm"),
+    ("--mass-g", "mass_g"),
+    ("--dx-mm", "dx_mm"),
+    ("--mu:", "friction_coefficient:"),
+    ("--k:", "spring_constant_n_per_m:"),
+];
+
+/// A runtime message in the words of the Python API: `grasp(mass_g=...)`, not
+/// `--mass-g`.
+fn python_words(message: &str) -> String {
+    FLAG_ARGUMENTS
+        .iter()
+        .fold(message.to_string(), |m, (flag, argument)| {
+            m.replace(flag, argument)
+        })
+}
+
+/// The runtime's error as the Python exception with the CLI's message, in the Python
+/// API's words.
 fn to_py(e: Error) -> PyErr {
-    let message = e.to_string();
+    let message = python_words(&e.to_string());
     match &e {
         Error::Gripper(g) => gripper_err(g, message),
         Error::Unsafe { safe_state, .. } => gripper_err(safe_state, message),
@@ -706,13 +732,14 @@ fn grasp(
                     Some(m) => match pipeline::refused_on_hardware(&planned) {
                         Some(refused) => Ok(refused),
                         None => {
+                            let since = deligrasp::runlog::BusMark::of(m);
                             let mut g = SignalChecked::new(&mut *m);
                             let r = pipeline::run(&planned, &mut g, &cfg, observer);
                             interrupted = g.error.take();
                             drop(g);
                             // As the CLI: the bus counters and servo faults into the log.
                             if let (Some(l), Some(port)) = (&run_log, &magpie_port) {
-                                deligrasp::runlog::record_bus(l.recorder(), m, port);
+                                deligrasp::runlog::record_bus(l.recorder(), m, port, &since);
                             }
                             r
                         }

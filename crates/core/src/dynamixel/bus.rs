@@ -249,6 +249,36 @@ pub struct BusCounters {
     pub failed: u64,
 }
 
+impl BusCounters {
+    /// What happened since `earlier` was read from the same bus (field by field; a
+    /// reset in between counts from zero).
+    ///
+    /// ```
+    /// use deligrasp_core::dynamixel::BusCounters;
+    /// let before = BusCounters { sent: 10, retried: 1, ..Default::default() };
+    /// let after = BusCounters { sent: 25, retried: 1, ..Default::default() };
+    /// assert_eq!(after.since(&before), BusCounters { sent: 15, ..Default::default() });
+    /// ```
+    pub fn since(&self, earlier: &BusCounters) -> BusCounters {
+        let d = |now: u64, then: u64| now.checked_sub(then).unwrap_or(now);
+        BusCounters {
+            sent: d(self.sent, earlier.sent),
+            received: d(self.received, earlier.received),
+            retried: d(self.retried, earlier.retried),
+            timed_out: d(self.timed_out, earlier.timed_out),
+            bad_checksum: d(self.bad_checksum, earlier.bad_checksum),
+            bad_length: d(self.bad_length, earlier.bad_length),
+            wrong_id: d(self.wrong_id, earlier.wrong_id),
+            malformed: d(self.malformed, earlier.malformed),
+            garbage_bytes: d(self.garbage_bytes, earlier.garbage_bytes),
+            echo_discarded: d(self.echo_discarded, earlier.echo_discarded),
+            echo_mismatch: d(self.echo_mismatch, earlier.echo_mismatch),
+            servo_errors: d(self.servo_errors, earlier.servo_errors),
+            failed: d(self.failed, earlier.failed),
+        }
+    }
+}
+
 enum Outcome {
     Reply(RawStatus),
     Failed {
