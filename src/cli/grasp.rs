@@ -306,10 +306,21 @@ pub fn run(args: &GraspArgs, config_path: Option<&Path>) -> Result<u8, Error> {
         Some(log) => Some(log.finish(&result)?),
         None => None,
     };
-    if let (Err(_), Some(path)) = (&result, &log_path) {
-        eprintln!("log     {}", path.display());
-    }
-    let report = result?;
+    let report = match result {
+        Ok(report) => report,
+        Err(e) => {
+            if let Some(path) = &log_path {
+                eprintln!("log     {}", path.display());
+            }
+            // After a fault the log is what a script needs: its path is in the document.
+            let mut extra = serde_json::Map::new();
+            extra.insert(
+                "log_path".into(),
+                log_path.map(|p| p.display().to_string()).into(),
+            );
+            return Ok(super::fail(args.json, &e.to_string(), extra));
+        }
+    };
     if args.json {
         let doc = json_doc! {
             "description": planned.description,

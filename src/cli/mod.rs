@@ -96,6 +96,19 @@ pub fn main() -> ExitCode {
             // Help and version are successes; usage errors are bad input (exit 1, since
             // exit 2 means a failed grasp).
             let code = if e.use_stderr() { EXIT_ERROR } else { EXIT_OK };
+            if e.use_stderr() && std::env::args().any(|a| a == "--json") {
+                // Asked for JSON: the usage error as the document too.
+                let rendered = e.render().to_string();
+                // The first paragraph (the message and what it lists), on one line.
+                let paragraph: Vec<&str> = rendered
+                    .lines()
+                    .map(str::trim)
+                    .take_while(|l| !l.is_empty())
+                    .collect();
+                let joined = paragraph.join(" ");
+                let message = joined.strip_prefix("error: ").unwrap_or(&joined);
+                println!("{}", serde_json::json!({"ok": false, "error": message}));
+            }
             let _ = e.print();
             return ExitCode::from(code);
         }
@@ -112,19 +125,23 @@ pub fn main() -> ExitCode {
     };
     match result {
         Ok(code) => ExitCode::from(code),
-        Err(e) => {
-            if cli.command.json() {
-                // A script reading stdout gets a document either way, as `plan --json`
-                // gives on a failed plan.
-                println!(
-                    "{}",
-                    serde_json::json!({"ok": false, "error": e.to_string()})
-                );
-            }
-            eprintln!("error: {e}");
-            ExitCode::from(EXIT_ERROR)
-        }
+        Err(e) => ExitCode::from(fail(cli.command.json(), &e.to_string(), Default::default())),
     }
+}
+
+/// Reports an error and returns its exit code: the message on stderr and, with `--json`,
+/// `{"ok": false, "error": MESSAGE}` plus `extra` on stdout, so a script reading stdout
+/// gets one document either way.
+pub fn fail(json: bool, message: &str, extra: serde_json::Map<String, serde_json::Value>) -> u8 {
+    if json {
+        let mut doc = serde_json::Map::new();
+        doc.insert("ok".into(), false.into());
+        doc.insert("error".into(), message.into());
+        doc.extend(extra);
+        println!("{}", serde_json::Value::Object(doc));
+    }
+    eprintln!("error: {message}");
+    EXIT_ERROR
 }
 
 impl Command {

@@ -105,7 +105,12 @@ fn call(
             let f = py.import(module)?.getattr(function)?;
             let depth = PyArray1::from_slice(py, &view.depth).reshape([h, w])?;
             let k = view.intrinsics;
-            let out = f.call1((description, depth, (k.fx, k.fy, k.cx, k.cy)))?;
+            // Its prints go to stderr: stdout is the CLI's (one document with --json).
+            let stdout = sys.getattr("stdout")?;
+            sys.setattr("stdout", sys.getattr("stderr")?)?;
+            let out = f.call1((description, depth, (k.fx, k.fy, k.cx, k.cy)));
+            sys.setattr("stdout", stdout)?;
+            let out = out?;
             let np = py.import("numpy")?;
             Ok(np
                 .call_method1("ascontiguousarray", (out, "float64"))?

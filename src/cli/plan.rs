@@ -6,7 +6,6 @@ use clap::Args;
 use deligrasp_planner::{
     parse_reply, Answer, CachePolicy, GraspPlan, PlanQuery, ResponseFormat, Variant,
 };
-use serde_json::json;
 
 use crate::config::Config;
 use crate::planning;
@@ -167,14 +166,7 @@ fn from_file(path: &Path, query: &PlanQuery, config: &Config) -> Result<Answer, 
 }
 
 fn fail(json: bool, message: &str) -> u8 {
-    if json {
-        println!(
-            "{}",
-            json!({"ok": false, "error": message, "feasible": false})
-        );
-    }
-    eprintln!("error: {message}");
-    super::EXIT_ERROR
+    super::fail(json, message, Default::default())
 }
 
 fn num(v: Option<f64>) -> String {

@@ -109,10 +109,7 @@ pub fn run(args: &RipenessArgs, config_path: Option<&Path>) -> Result<u8, Error>
     };
     let ranking = match ranking {
         Ok(r) => r,
-        Err(message) => {
-            eprintln!("error: {message}");
-            return Ok(super::EXIT_ERROR);
-        }
+        Err(message) => return Ok(super::fail(args.json, &message, Default::default())),
     };
     let k_of = |label: &str| {
         measurements
