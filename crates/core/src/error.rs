@@ -1,5 +1,6 @@
 //! Errors for bad input: a value that cannot describe a real object or grasp.
 
+use std::borrow::Cow;
 use std::fmt;
 
 /// A value rejected before anything moves, naming the field it came from.
@@ -12,7 +13,7 @@ use std::fmt;
 #[derive(Debug, Clone, PartialEq)]
 pub struct InputError {
     /// The field's name, as used in the CLI, config and JSON (`mass_g`, `friction_coefficient`, ...).
-    pub field: &'static str,
+    pub field: Cow<'static, str>,
     /// The rejected value, as given.
     pub value: f64,
     /// What a valid value looks like.
@@ -23,9 +24,24 @@ impl InputError {
     /// Builds an error for `field` holding `value`, with the valid range in words.
     pub fn new(field: &'static str, value: f64, expected: impl Into<String>) -> Self {
         Self {
-            field,
+            field: Cow::Borrowed(field),
             value,
             expected: expected.into(),
+        }
+    }
+
+    /// The same error for a field inside `section`: `force_curve.high` checked as part of
+    /// `[sim]` is `sim.force_curve.high`.
+    ///
+    /// ```
+    /// use deligrasp_core::InputError;
+    /// let e = InputError::new("max_force_n", -1.0, "a number > 0").within("limits");
+    /// assert_eq!(e.field, "limits.max_force_n");
+    /// ```
+    pub fn within(self, section: &str) -> Self {
+        Self {
+            field: Cow::Owned(format!("{section}.{}", self.field)),
+            ..self
         }
     }
 }

@@ -210,17 +210,7 @@ impl GraspParams {
     /// assert_eq!(p.validate().unwrap_err().field, "dx_mm");
     /// ```
     pub fn validate(&self) -> Result<(), InputError> {
-        self.limits.validate().map_err(|e| InputError {
-            field: match e.field {
-                "min_force_n" => "limits.min_force_n",
-                "max_force_n" => "limits.max_force_n",
-                "min_aperture_mm" => "limits.min_aperture_mm",
-                "max_aperture_mm" => "limits.max_aperture_mm",
-                "default_force_n" => "limits.default_force_n",
-                other => other,
-            },
-            ..e
-        })?;
+        self.limits.validate().map_err(|e| e.within("limits"))?;
         let (lo, hi) = (self.limits.min_aperture_mm, self.limits.max_aperture_mm);
         // (field, value, lowest, lowest excluded, highest, unit)
         for (field, value, low, open, high, unit) in [

@@ -69,17 +69,7 @@ impl SimConfig {
     pub fn validate(&self) -> Result<(), InputError> {
         check_range("tick_hz", self.tick_hz, 10.0, false, 1e6, " Hz")?;
         // The same curve sits under [sim] in deligrasp.toml: name it where it is.
-        self.force_curve.validate().map_err(|e| InputError {
-            field: match e.field {
-                "force_curve.high" => "sim.force_curve.high",
-                "force_curve.low" => "sim.force_curve.low",
-                "force_curve.switch_load" => "sim.force_curve.switch_load",
-                "force_curve.switch_force_n" => "sim.force_curve.switch_force_n",
-                "force_curve.min_finger_force_n" => "sim.force_curve.min_finger_force_n",
-                other => other,
-            },
-            ..e
-        })?;
+        self.force_curve.validate().map_err(|e| e.within("sim"))?;
         check_range(
             "closing_speed_mm_per_s",
             self.closing_speed_mm_per_s,
