@@ -107,7 +107,7 @@ pub fn main() -> ExitCode {
                     .collect();
                 let joined = paragraph.join(" ");
                 let message = joined.strip_prefix("error: ").unwrap_or(&joined);
-                println!("{}", serde_json::json!({"ok": false, "error": message}));
+                print_error_doc(message, Default::default());
             }
             let _ = e.print();
             return ExitCode::from(code);
@@ -134,14 +134,19 @@ pub fn main() -> ExitCode {
 /// gets one document either way.
 pub fn fail(json: bool, message: &str, extra: serde_json::Map<String, serde_json::Value>) -> u8 {
     if json {
-        let mut doc = serde_json::Map::new();
-        doc.insert("ok".into(), false.into());
-        doc.insert("error".into(), message.into());
-        doc.extend(extra);
-        println!("{}", serde_json::Value::Object(doc));
+        print_error_doc(message, extra);
     }
     eprintln!("error: {message}");
     EXIT_ERROR
+}
+
+/// Prints the `--json` error document: `{"ok": false, "error": MESSAGE}` plus `extra`.
+fn print_error_doc(message: &str, extra: serde_json::Map<String, serde_json::Value>) {
+    let mut doc = serde_json::Map::new();
+    doc.insert("ok".into(), false.into());
+    doc.insert("error".into(), message.into());
+    doc.extend(extra);
+    println!("{}", serde_json::Value::Object(doc));
 }
 
 impl Command {
