@@ -83,9 +83,16 @@ pub struct StepPrinter {
 impl Observer for StepPrinter {
     fn step(&mut self, s: &StepRecord) {
         if !self.header_done {
+            // The columns are named as the JSON and the log name the fields.
             println!(
-                "{:>5}  {:<13} {:>7} {:>9} {:>9} {:>11} {:>9}",
-                "step", "phase", "t_s", "goal_mm", "limit_n", "aperture_mm", "contact_n"
+                "{:>5}  {:<13} {:>7} {:>19} {:>13} {:>11} {:>15}",
+                "step",
+                "phase",
+                "t_s",
+                "command_aperture_mm",
+                "force_limit_n",
+                "aperture_mm",
+                "contact_force_n"
             );
             self.header_done = true;
         }
@@ -97,7 +104,7 @@ impl Observer for StepPrinter {
             Phase::Release => "release",
         };
         println!(
-            "{:>5}  {:<13} {:>7.3} {:>9.2} {:>9.3} {:>11.2} {:>9.3}",
+            "{:>5}  {:<13} {:>7.3} {:>19.2} {:>13.3} {:>11.2} {:>15.3}",
             s.index,
             phase,
             s.t_s,
