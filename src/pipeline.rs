@@ -208,7 +208,7 @@ pub fn plan(request: &GraspRequest, config: &Config) -> Result<Planned, Error> {
                 })?;
             GraspParams::from_direct(
                 &DirectEstimates {
-                    min_force_n: direct.min_force_n,
+                    f_min_n: direct.f_min_n,
                     force_step_n: direct.force_step_n,
                     dx_mm: request.dx_mm.unwrap_or(direct.dx_mm),
                     width_mm,

@@ -420,7 +420,7 @@ pub fn plan_json(
         "slip_closure_mm": plan.slip_closure_mm,
         "slip_force_increase_n": plan.slip_force_increase_n,
         "llm_slip_force_increase_n": plan.llm_slip_force_increase_n,
-        "min_force_n": plan.min_force_n,
+        "f_min_n": plan.f_min_n,
         "required_force_n": plan.params.required_force_n,
         "target_force_n": plan.target_force_n,
         "force_deviation": plan.force_deviation,

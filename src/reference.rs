@@ -30,7 +30,7 @@ pub struct ReferenceDirect {
     /// Catalog id.
     pub id: u32,
     /// Minimum force, N.
-    pub min_force_n: f64,
+    pub f_min_n: f64,
     /// Force step, N.
     pub force_step_n: f64,
     /// Closing step, mm.
@@ -81,9 +81,9 @@ pub fn direct() -> &'static [ReferenceDirect] {
         rows(DIRECT_CSV)
             .into_iter()
             .filter_map(|(id, n)| match n[..] {
-                [min_force_n, force_step_n, dx_mm] => Some(ReferenceDirect {
+                [f_min_n, force_step_n, dx_mm] => Some(ReferenceDirect {
                     id,
-                    min_force_n,
+                    f_min_n,
                     force_step_n,
                     dx_mm,
                 }),

@@ -141,7 +141,7 @@ fn reference_estimates_match_the_papers_policies() {
         let d = direct.iter().find(|r| r[0] == o.id.to_string()).unwrap();
         let r = deligrasp::reference::lookup_direct(o.id).unwrap();
         assert_eq!(
-            (r.min_force_n, r.force_step_n, r.dx_mm),
+            (r.f_min_n, r.force_step_n, r.dx_mm),
             (num(d, 2), num(d, 3), num(d, 4))
         );
     }

@@ -47,7 +47,7 @@ const KEYS: [&str; 12] = [
     "goal_aperture_mm",
     "slip_closure_mm",
     "slip_force_increase_n",
-    "min_force_n",
+    "f_min_n",
     "target_force_n",
     "complete_grasp",
     "feasible",
@@ -70,7 +70,7 @@ fn catalog_objects_plan_from_the_seed_with_no_llm() {
     assert_eq!(d["slip_force_increase_n"], 0.01);
     let o = run_in(dir.path(), &["plan", "raspberry"]);
     assert_eq!(o.status.code(), Some(0));
-    assert!(out(&o).contains("min_force_n"), "{}", out(&o));
+    assert!(out(&o).contains("f_min_n"), "{}", out(&o));
 }
 
 #[test]
@@ -103,7 +103,7 @@ fn response_files_from_the_corpus() {
         let mass = d["mass_g"].as_f64().unwrap();
         let mu = d["friction_coefficient"].as_f64().unwrap();
         if d["force_deviation"].is_null() {
-            assert!((d["min_force_n"].as_f64().unwrap() - mass / 1000.0 * 9.81 / mu).abs() < 1e-9);
+            assert!((d["f_min_n"].as_f64().unwrap() - mass / 1000.0 * 9.81 / mu).abs() < 1e-9);
         }
     }
     let f = fixture("direct.txt");

@@ -221,7 +221,7 @@ class GraspPlan:
     Estimates: ``mass_g``, ``friction_coefficient``, ``spring_constant_n_per_m`` (``None``
     for a direct plan), ``weight`` and ``compliance`` classes; controller inputs:
     ``goal_aperture_mm``, ``start_aperture_mm``, ``slip_closure_mm``,
-    ``slip_force_increase_n``, ``min_force_n`` (``F_min = m g / mu``),
+    ``slip_force_increase_n``, ``f_min_n`` (``F_min = m g / mu``),
     ``required_force_n``, ``target_force_n``; ``feasible``; every ``clamps`` entry;
     provenance (``source``, ``variant``, ``model``, ensemble counts) and ``warnings``.
     ``raw`` is the whole JSON object.
@@ -244,7 +244,7 @@ class GraspPlan:
     slip_closure_mm: float
     slip_force_increase_n: float
     llm_slip_force_increase_n: Optional[float]
-    min_force_n: Optional[float]
+    f_min_n: Optional[float]
     required_force_n: float
     target_force_n: float
     force_deviation: Any

@@ -312,7 +312,7 @@ pub fn run_trial(
                 hint: format!("none for object {}", object.id),
             })?;
             let direct = DirectEstimates {
-                min_force_n: d.min_force_n,
+                f_min_n: d.f_min_n,
                 force_step_n: d.force_step_n,
                 dx_mm: d.dx_mm,
                 width_mm,

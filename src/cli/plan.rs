@@ -196,8 +196,8 @@ fn print_text(plan: &GraspPlan, answer: &Answer, description: &str, verb: &str) 
         plan.slip_closure_mm
     );
     println!(
-        "        min_force_n {}, target_force_n {:.3}, slip_force_increase_n {:.3} (the model said {})",
-        plan.min_force_n.map_or("-".to_string(), |f| format!("{f:.3}")),
+        "        f_min_n {}, target_force_n {:.3}, slip_force_increase_n {:.3} (the model said {})",
+        plan.f_min_n.map_or("-".to_string(), |f| format!("{f:.3}")),
         plan.target_force_n,
         plan.slip_force_increase_n,
         num(plan.llm_slip_force_increase_n)

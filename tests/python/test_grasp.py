@@ -149,7 +149,7 @@ def test_strategy_and_estimates_as_the_cli_flags():
 def test_plan_matches_the_cli_fields():
     p = deligrasp.plan("raspberry")
     assert (p.mass_g, p.friction_coefficient, p.spring_constant_n_per_m) == (5.0, 0.8, 50.0)
-    assert p.feasible and p.target_force_n >= p.min_force_n
+    assert p.feasible and p.target_force_n >= p.f_min_n
     assert p.raw["ok"] is True
     # The paper's table (the seed answer) states no force step, in Python as in the CLI.
     assert p.llm_slip_force_increase_n is None
@@ -157,7 +157,7 @@ def test_plan_matches_the_cli_fields():
         "ok", "description", "verb", "variant", "source", "model", "grasp_description",
         "complete_grasp", "weight", "compliance", "mass_g", "friction_coefficient",
         "spring_constant_n_per_m", "goal_aperture_mm", "start_aperture_mm", "slip_closure_mm",
-        "slip_force_increase_n", "llm_slip_force_increase_n", "min_force_n", "required_force_n",
+        "slip_force_increase_n", "llm_slip_force_increase_n", "f_min_n", "required_force_n",
         "target_force_n", "force_deviation", "feasible", "clamps", "samples_requested",
         "samples_valid", "repairs", "agreement", "llm_ms", "warnings",
     }
@@ -168,7 +168,7 @@ def test_plan_matches_the_cli_fields():
 
 def test_plan_numbers_are_floats_with_infinity_spelled_as_in_the_json():
     p = deligrasp.plan("raspberry")
-    assert {"mass_g", "min_force_n", "target_force_n", "goal_aperture_mm"} <= deligrasp._PLAN_NUMBERS
+    assert {"mass_g", "f_min_n", "target_force_n", "goal_aperture_mm"} <= deligrasp._PLAN_NUMBERS
     assert "description" not in deligrasp._PLAN_NUMBERS
     for name in deligrasp._PLAN_NUMBERS:
         value = getattr(p, name)

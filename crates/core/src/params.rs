@@ -87,7 +87,8 @@ impl Estimates {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct DirectEstimates {
     /// Minimum grip force to reach, N.
-    pub min_force_n: f64,
+    #[serde(alias = "min_force_n")] // the old name: files written with it still load
+    pub f_min_n: f64,
     /// Force increment per closing step, N.
     pub force_step_n: f64,
     /// Closing step, mm.
@@ -268,7 +269,7 @@ impl GraspParams {
         constants.validate()?;
         estimates.validate(limits)?;
         let required_force_n = estimates.target_force_override_n.unwrap_or_else(|| {
-            physics::min_force_n(
+            physics::f_min_n(
                 estimates.mass_g,
                 estimates.friction_coefficient,
                 constants.lift_accel_m_per_s2,
@@ -299,11 +300,11 @@ impl GraspParams {
     ) -> Result<Self, InputError> {
         limits.validate()?;
         constants.validate()?;
-        check_range("min_force_n", direct.min_force_n, 0.0, true, 1e4, " N")?;
+        check_range("f_min_n", direct.f_min_n, 0.0, true, 1e4, " N")?;
         check_range("force_step_n", direct.force_step_n, 0.0, false, 1e3, " N")?;
         validate_geometry(direct.width_mm, direct.dx_mm, limits)?;
         Ok(Self::finish(
-            direct.min_force_n,
+            direct.f_min_n,
             direct.force_step_n,
             direct.dx_mm,
             direct.width_mm,
@@ -504,7 +505,7 @@ mod tests {
     #[test]
     fn direct_plans_use_the_same_clamps() {
         let d = DirectEstimates {
-            min_force_n: 0.1,
+            f_min_n: 0.1,
             force_step_n: 0.005,
             dx_mm: 1.0,
             width_mm: 20.0,

@@ -11,11 +11,11 @@ pub const GRAVITY_M_PER_S2: f64 = 9.81;
 /// (0 at rest), `mu` the Coulomb friction coefficient between fingers and object.
 ///
 /// ```
-/// use deligrasp_core::physics::min_force_n;
+/// use deligrasp_core::physics::f_min_n;
 /// // The paper's paper airplane: 5 g, mu 0.5 -> 0.098 N.
-/// assert!((min_force_n(5.0, 0.5, 0.0) - 0.0981).abs() < 1e-9);
+/// assert!((f_min_n(5.0, 0.5, 0.0) - 0.0981).abs() < 1e-9);
 /// ```
-pub fn min_force_n(mass_g: f64, mu: f64, lift_accel_m_per_s2: f64) -> f64 {
+pub fn f_min_n(mass_g: f64, mu: f64, lift_accel_m_per_s2: f64) -> f64 {
     mass_g / 1000.0 * (GRAVITY_M_PER_S2 + lift_accel_m_per_s2) / mu
 }
 
@@ -23,8 +23,8 @@ pub fn min_force_n(mass_g: f64, mu: f64, lift_accel_m_per_s2: f64) -> f64 {
 /// `slip_accel_m_per_s2`, in N: `m (g - a_slip) / mu`.
 ///
 /// ```
-/// use deligrasp_core::physics::{min_force_n, slipping_force_n};
-/// assert!(slipping_force_n(100.0, 0.5, 1.0) < min_force_n(100.0, 0.5, 0.0));
+/// use deligrasp_core::physics::{f_min_n, slipping_force_n};
+/// assert!(slipping_force_n(100.0, 0.5, 1.0) < f_min_n(100.0, 0.5, 0.0));
 /// ```
 pub fn slipping_force_n(mass_g: f64, mu: f64, slip_accel_m_per_s2: f64) -> f64 {
     mass_g / 1000.0 * (GRAVITY_M_PER_S2 - slip_accel_m_per_s2) / mu

@@ -1,6 +1,6 @@
 //! From a parsed LLM answer to what the controller executes.
 //!
-//! The derivation is the paper's: `min_force_n = m g / mu` (plus the configured lift
+//! The derivation is the paper's: `f_min_n = m g / mu` (plus the configured lift
 //! acceleration, 0 by default), or the force the model states when it deviates from
 //! that, and `slip_force_increase_n = max(0.01 N, 0.1 k dx)`. Clamping to the gripper
 //! and the feasibility decision are not repeated here: they happen in
@@ -112,7 +112,7 @@ impl LlmPlan {
 /// [end of description]";
 /// let parsed = parse_descriptor(reply, &ApertureRange::default())?;
 /// let plan = derive(&parsed, &Default::default(), &Default::default())?;
-/// assert!((plan.min_force_n.unwrap() - 0.15 * 9.81 / 0.8).abs() < 1e-9);
+/// assert!((plan.f_min_n.unwrap() - 0.15 * 9.81 / 0.8).abs() < 1e-9);
 /// assert!((plan.slip_force_increase_n - 0.1).abs() < 1e-12); // 0.1 * 500 N/m * 2 mm
 /// assert_eq!(plan.llm_slip_force_increase_n, Some(0.5));    // what the model said
 /// assert!(plan.feasible);
@@ -146,8 +146,9 @@ pub struct GraspPlan {
     /// The force step the model itself stated, N (kept for comparison, not used).
     pub llm_slip_force_increase_n: Option<f64>,
     /// `m (g + a_lift) / mu`, N, before clamping (DG-D: the stated minimum force).
-    pub min_force_n: Option<f64>,
-    /// The contact force the controller closes until it exceeds, N: `min_force_n` or
+    #[serde(alias = "min_force_n")] // the old name: files written with it still load
+    pub f_min_n: Option<f64>,
+    /// The contact force the controller closes until it exceeds, N: `f_min_n` or
     /// the deviation's stated force, clamped to the gripper.
     pub target_force_n: f64,
     /// The model's deviation from `m g / mu`, when it made one.
@@ -210,7 +211,7 @@ pub fn derive_as(
         target_force_override_n: stated_force_n,
     };
     let params = GraspParams::from_estimates(&estimates, limits, constants)?;
-    let min_force_n = physics::min_force_n(
+    let f_min_n = physics::f_min_n(
         parsed.mass_g,
         parsed.friction_coefficient,
         constants.lift_accel_m_per_s2,
@@ -228,7 +229,7 @@ pub fn derive_as(
         slip_closure_mm: parsed.slip_closure_mm,
         slip_force_increase_n: params.df_n,
         llm_slip_force_increase_n: Some(parsed.slip_force_increase_n),
-        min_force_n: Some(min_force_n),
+        f_min_n: Some(f_min_n),
         target_force_n: params.target_force_n,
         force_deviation: parsed.force_deviation.clone(),
         feasible: params.feasible,
@@ -249,7 +250,7 @@ pub fn derive_direct(
 ) -> Result<GraspPlan, InputError> {
     let params = GraspParams::from_direct(
         &DirectEstimates {
-            min_force_n: direct.min_force_n,
+            f_min_n: direct.f_min_n,
             force_step_n: direct.force_step_n,
             dx_mm: direct.closure_step_mm,
             width_mm: direct.goal_aperture_mm,
@@ -271,7 +272,7 @@ pub fn derive_direct(
         slip_closure_mm: direct.closure_step_mm,
         slip_force_increase_n: params.df_n,
         llm_slip_force_increase_n: Some(direct.force_step_n),
-        min_force_n: Some(direct.min_force_n),
+        f_min_n: Some(direct.f_min_n),
         target_force_n: params.target_force_n,
         force_deviation: None,
         feasible: params.feasible,

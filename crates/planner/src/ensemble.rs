@@ -234,7 +234,7 @@ fn combine_direct(plans: &[&DirectPlan], acc: &mut Acc) -> Option<DirectPlan> {
             "complete_grasp",
             plans.iter().map(|p| p.complete_grasp).collect(),
         ),
-        min_force_n: acc.num("min_force_n", pick(|p| p.min_force_n)),
+        f_min_n: acc.num("f_min_n", pick(|p| p.f_min_n)),
         force_step_n: acc.num("force_step_n", pick(|p| p.force_step_n)),
         closure_step_mm: acc.num("closure_step_mm", pick(|p| p.closure_step_mm)),
         warnings,

@@ -34,8 +34,8 @@ pub enum Field {
     TypicalMassG,
     /// `user_mass`: CoT mass of the object as the user described it.
     UserMass,
-    /// `min_force_n`: DG-D minimum grasp force in N.
-    MinForceN,
+    /// `f_min_n`: DG-D minimum grasp force in N.
+    FMinN,
     /// `force_step_n`: DG-D force step in N.
     ForceStepN,
     /// `closure_step_mm`: DG-D closure step in mm.
@@ -64,7 +64,7 @@ impl Field {
             Field::MassBounds => "mass_bounds",
             Field::TypicalMassG => "typical_mass_g",
             Field::UserMass => "user_mass",
-            Field::MinForceN => "min_force_n",
+            Field::FMinN => "f_min_n",
             Field::ForceStepN => "force_step_n",
             Field::ClosureStepMm => "closure_step_mm",
             Field::Ranking => "ranking",

@@ -118,7 +118,8 @@ pub struct DirectPlan {
     /// True to hold and lift the object; false to only squeeze and release it.
     pub complete_grasp: bool,
     /// Minimum grasp force in N, > 0.
-    pub min_force_n: f64,
+    #[serde(alias = "min_force_n")] // the old name: caches written with it still load
+    pub f_min_n: f64,
     /// Output force added per step and on slip, in N, >= 0.
     pub force_step_n: f64,
     /// Closing per step and on slip, in mm, in (0, max aperture).

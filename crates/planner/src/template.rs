@@ -103,7 +103,7 @@ impl Kind {
             Kind::Closure => Field::SlipClosureMm,
             Kind::ForceInc if mode == Mode::Direct => Field::ForceStepN,
             Kind::ForceInc => Field::SlipForceIncreaseN,
-            Kind::MinForce => Field::MinForceN,
+            Kind::MinForce => Field::FMinN,
             Kind::Complete => Field::CompleteGrasp,
         }
     }
@@ -153,7 +153,7 @@ fn expected(field: Field) -> &'static str {
         Field::SlipForceIncreaseN | Field::ForceStepN => {
             "a line \"If the gripper slips, this grasp should increase the output force by N Newtons.\""
         }
-        Field::MinForceN => "a line \"The minimum grasp force for this object is N Newtons.\"",
+        Field::FMinN => "a line \"The minimum grasp force for this object is N Newtons.\"",
         Field::Ranking => "a line \"Ripest to least ripe: a, b, c\"",
         _ => "the template's line for it",
     }
@@ -765,7 +765,7 @@ fn cot_consistency(c: &MassComparisons, mass_g: f64, warnings: &mut Vec<String>)
 /// Parses a response to the `direct` (DG-D ablation) prompt.
 ///
 /// # Errors
-/// As [`parse_descriptor`]; the fields are `min_force_n`, `force_step_n`,
+/// As [`parse_descriptor`]; the fields are `f_min_n`, `force_step_n`,
 /// `closure_step_mm`, `goal_aperture_mm` and `complete_grasp`.
 ///
 /// # Example
@@ -779,20 +779,20 @@ fn cot_consistency(c: &MassComparisons, mass_g: f64, warnings: &mut Vec<String>)
 /// * If the gripper slips, this grasp should increase the output force by 0.1 Newtons.
 /// [end of description]";
 /// let plan = parse_direct(response, &ApertureRange::default())?;
-/// assert_eq!(plan.min_force_n, 0.2);
+/// assert_eq!(plan.f_min_n, 0.2);
 /// # Ok::<(), deligrasp_planner::ParseError>(())
 /// ```
 pub fn parse_direct(text: &str, apertures: &ApertureRange) -> Result<DirectPlan, ParseError> {
     let mut r = read_block(text, Mode::Direct, apertures)?;
     let complete_grasp = r.require_bool(Kind::Complete)?;
     let goal_aperture_mm = r.require_num(Kind::Goal)?;
-    let min_force_n = r.require_num(Kind::MinForce)?;
+    let f_min_n = r.require_num(Kind::MinForce)?;
     let closure_step_mm = r.require_num(Kind::Closure)?;
     let force_step_n = r.require_num(Kind::ForceInc)?;
     Ok(DirectPlan {
         goal_aperture_mm,
         complete_grasp,
-        min_force_n,
+        f_min_n,
         force_step_n,
         closure_step_mm,
         warnings: r.warnings,

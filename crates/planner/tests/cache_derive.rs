@@ -112,7 +112,7 @@ fn derivation_uses_core_clamping_and_keeps_the_stated_step() {
         panic!()
     };
     let plan = derive(&p, &Default::default(), &Default::default()).unwrap();
-    assert!((plan.min_force_n.unwrap() - 0.15 * 9.81 / 0.8).abs() < 1e-9);
+    assert!((plan.f_min_n.unwrap() - 0.15 * 9.81 / 0.8).abs() < 1e-9);
     assert_eq!(plan.target_force_n, plan.params.target_force_n);
     assert!((plan.slip_force_increase_n - 0.1 * 500.0 * 2.0 / 1000.0).abs() < 1e-12);
     assert_eq!(
@@ -136,7 +136,7 @@ fn derivation_uses_core_clamping_and_keeps_the_stated_step() {
     let d = DirectPlan {
         goal_aperture_mm: 20.0,
         complete_grasp: true,
-        min_force_n: 0.05,
+        f_min_n: 0.05,
         force_step_n: 0.001,
         closure_step_mm: 1.0,
         warnings: vec![],
@@ -172,4 +172,19 @@ fn ensembles_take_the_mode_and_need_half_valid() {
     assert_eq!((mass.agreeing, mass.valid), (2, 3));
     let err = combine(&answers[2..], 4).unwrap_err();
     assert_eq!((err.valid, err.needed), (1, 2));
+}
+
+#[test]
+fn a_direct_answer_cached_under_the_old_field_name_still_loads() {
+    // `f_min_n` was written `min_force_n`, the gripper limit's name, until the two were
+    // told apart; caches on users' disks still hold it.
+    let old = r#"{"kind": "direct", "goal_aperture_mm": 20.0, "complete_grasp": true,
+        "min_force_n": 0.3, "force_step_n": 0.02, "closure_step_mm": 1.0, "warnings": []}"#;
+    let LlmPlan::Direct(d) = serde_json::from_str::<LlmPlan>(old).unwrap() else {
+        panic!("not read as a direct plan");
+    };
+    assert_eq!(d.f_min_n, 0.3);
+    let new = serde_json::to_value(LlmPlan::Direct(d)).unwrap();
+    assert_eq!(new["f_min_n"], 0.3);
+    assert!(new.get("min_force_n").is_none());
 }

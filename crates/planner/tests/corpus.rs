@@ -194,7 +194,7 @@ fn direct_cases() {
     assert_eq!(
         (
             p.goal_aperture_mm,
-            p.min_force_n,
+            p.f_min_n,
             p.closure_step_mm,
             p.force_step_n,
             p.complete_grasp
@@ -205,7 +205,7 @@ fn direct_cases() {
     assert_eq!(
         (
             p.goal_aperture_mm,
-            p.min_force_n,
+            p.f_min_n,
             p.closure_step_mm,
             p.force_step_n
         ),
@@ -286,8 +286,8 @@ const ERROR_CASES: &[(&str, Parser, &str, Option<Field>, &str)] = &[
     ("err_deviation_negative.txt", Parser::Descriptor, "OutOfRange", Some(Field::ForceDeviation), "at −0.2 Newtons"),
     ("err_cot_placeholder.txt", Parser::Descriptor, "PlaceholderLeft", Some(Field::MassBounds), "[example object: <str>]"),
     ("err_cot_negative_mass.txt", Parser::Descriptor, "OutOfRange", Some(Field::MassG), "greater mass of -300 grams"),
-    ("err_direct_min_force_zero.txt", Parser::Direct, "OutOfRange", Some(Field::MinForceN), "is 0 Newtons"),
-    ("err_direct_missing_min_force.txt", Parser::Direct, "MissingField", Some(Field::MinForceN), "minimum grasp force"),
+    ("err_direct_min_force_zero.txt", Parser::Direct, "OutOfRange", Some(Field::FMinN), "is 0 Newtons"),
+    ("err_direct_missing_min_force.txt", Parser::Direct, "MissingField", Some(Field::FMinN), "minimum grasp force"),
     ("err_json_mass_negative.json", Parser::Json, "OutOfRange", Some(Field::MassG), "\"mass_g\": -5"),
     ("err_json_missing_k.json", Parser::Json, "MissingField", Some(Field::SpringConstantNPerM), ""),
     ("err_json_invalid.json", Parser::Json, "InvalidJson", None, ""),
