@@ -133,6 +133,11 @@ fn tamper(from: &Path, to: &Path, n: usize) {
 
 /// Copies `from` to `to` with the run metadata's recorded config passed through `edit`.
 fn tamper_config(from: &Path, to: &Path, edit: impl Fn(&mut serde_json::Value)) {
+    tamper_metadata(from, to, "config", edit);
+}
+
+/// Copies `from` to `to` with the run metadata's JSON entry `key` passed through `edit`.
+fn tamper_metadata(from: &Path, to: &Path, key: &str, edit: impl Fn(&mut serde_json::Value)) {
     let bytes = std::fs::read(from).unwrap();
     let mut writer = mcap::WriteOptions::new()
         .create(std::io::BufWriter::new(std::fs::File::create(to).unwrap()))
@@ -143,10 +148,9 @@ fn tamper_config(from: &Path, to: &Path, edit: impl Fn(&mut serde_json::Value)) 
     for index in mcap::read::LinearReader::new(&bytes).unwrap() {
         if let Ok(mcap::records::Record::Metadata(mut m)) = index {
             if m.name == deligrasp_log::messages::RUN_METADATA {
-                let mut config: serde_json::Value =
-                    serde_json::from_str(&m.metadata["config"]).unwrap();
-                edit(&mut config);
-                m.metadata.insert("config".into(), config.to_string());
+                let mut value: serde_json::Value = serde_json::from_str(&m.metadata[key]).unwrap();
+                edit(&mut value);
+                m.metadata.insert(key.into(), value.to_string());
             }
             writer.write_metadata(&m).unwrap();
         }
@@ -165,6 +169,59 @@ fn verify_refuses_a_recorded_config_no_config_file_could_give() {
     let t = text(&out);
     assert_eq!(out.status.code(), Some(1), "{t}");
     assert!(t.contains("edited.mcap") && t.contains("tick_hz"), "{t}");
+}
+
+#[test]
+fn verify_never_asks_the_llm_the_recorded_config_names() {
+    // A run planned from an LLM answer cached where it was recorded: here the request
+    // has no estimates and the config names an LLM on a loopback port that counts every
+    // connection. Re-planning must not reach it; the recorded plan is re-run instead.
+    let listener = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let url = format!("http://{}/v1", listener.local_addr().unwrap());
+    listener.set_nonblocking(true).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let path = record(
+        dir.path(),
+        &[
+            "foam block",
+            "--mass-g",
+            "30",
+            "--mu",
+            "0.5",
+            "--k",
+            "300",
+            "--width-mm",
+            "40",
+        ],
+    );
+    let planner_config = dir.path().join("planner.mcap");
+    tamper_config(&path, &planner_config, |c| {
+        c["planner"]["base_url"] = url.clone().into();
+        c["planner"]["max_retries"] = 0.into();
+        c["planner"]["timeout_s"] = 2.0.into();
+    });
+    let copy = dir.path().join("from_the_llm.mcap");
+    tamper_metadata(&planner_config, &copy, "request", |r| {
+        for k in ["mass_g", "friction_coefficient", "spring_constant_n_per_m"] {
+            r[k] = serde_json::Value::Null;
+        }
+    });
+    let out = bin()
+        .arg("replay")
+        .arg(&copy)
+        .arg("--verify")
+        .env("XDG_CACHE_HOME", dir.path().join("cache"))
+        .env("HOME", dir.path())
+        .env("OPENAI_API_KEY", "sk-test-not-a-key")
+        .output()
+        .unwrap();
+    let t = text(&out);
+    assert_eq!(out.status.code(), Some(0), "{t}");
+    assert!(t.contains("verify  re-simulation: same"), "{t}");
+    assert!(
+        matches!(listener.accept(), Err(e) if e.kind() == std::io::ErrorKind::WouldBlock),
+        "replay --verify connected to the recorded LLM endpoint"
+    );
 }
 
 #[test]
