@@ -121,6 +121,28 @@ fn catalog_object(name: &str) -> Result<&'static CatalogObject, Error> {
 
 /// Builds estimates and controller inputs for a request.
 pub fn plan(request: &GraspRequest, config: &Config) -> Result<Planned, Error> {
+    plan_with(request, config, deligrasp_planner::CachePolicy::default())
+}
+
+/// [`plan`] without ever asking an LLM, even one `config` names: estimates come from the
+/// request, the catalog's seeds and the property cache (keyed by the configured model)
+/// only. `replay --verify` re-plans this way.
+///
+/// # Errors
+/// As [`plan`]; a request only an LLM could answer is [`Error::Missing`].
+pub fn plan_offline(request: &GraspRequest, config: &Config) -> Result<Planned, Error> {
+    let policy = deligrasp_planner::CachePolicy {
+        offline: true,
+        ..Default::default()
+    };
+    plan_with(request, config, policy)
+}
+
+fn plan_with(
+    request: &GraspRequest,
+    config: &Config,
+    policy: deligrasp_planner::CachePolicy,
+) -> Result<Planned, Error> {
     config.validate()?;
     let found = reference::lookup(&request.description);
     let user = [
@@ -133,7 +155,9 @@ pub fn plan(request: &GraspRequest, config: &Config) -> Result<Planned, Error> {
     // unless the user gave all three for an object the catalog does not know.
     let estimated = match (found, user) {
         (None, [Some(_), Some(_), Some(_)]) => None,
-        _ => Some(crate::planning::estimate_for_request(request, config)?),
+        _ => Some(crate::planning::estimate_for_request(
+            request, config, policy,
+        )?),
     };
     let planned_source = |e: &crate::planning::PlannedEstimate, with_user: bool| {
         use deligrasp_planner::PlanSource;

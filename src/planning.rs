@@ -290,8 +290,8 @@ pub struct LlmExchange {
     pub replies: Vec<String>,
 }
 
-/// Estimates for `request` through the cache, then the LLM (as `deligrasp grasp` plans).
-/// Warnings (a corrupt cache file, ...) go to stderr.
+/// Estimates for `request` through the cache, then the LLM (as `deligrasp grasp` plans)
+/// unless `policy` is offline. Warnings (a corrupt cache file, ...) go to stderr.
 ///
 /// # Errors
 /// [`crate::Error::Missing`] saying how to give estimates or configure an LLM when the
@@ -299,6 +299,7 @@ pub struct LlmExchange {
 pub fn estimate_for_request(
     request: &crate::pipeline::GraspRequest,
     config: &Config,
+    policy: CachePolicy,
 ) -> Result<PlannedEstimate, crate::Error> {
     let variant = match config.planner.variant {
         Variant::Direct => Variant::Dg,
@@ -312,7 +313,7 @@ pub fn estimate_for_request(
         format: config.planner.format,
         samples: config.planner.samples,
     };
-    let answer = match plan_query(&query, config, CachePolicy::default()) {
+    let answer = match plan_query(&query, config, policy) {
         Ok(a) => a,
         Err(PlanError::NotConfigured { .. }) => {
             let given = [

@@ -173,9 +173,9 @@ fn verify_refuses_a_recorded_config_no_config_file_could_give() {
 
 #[test]
 fn verify_never_asks_the_llm_the_recorded_config_names() {
-    // A run planned from an LLM answer cached where it was recorded: here the request
-    // has no estimates and the config names an LLM on a loopback port that counts every
-    // connection. Re-planning must not reach it; the recorded plan is re-run instead.
+    // A run planned from an LLM answer: here the request has no estimates and the config
+    // names an LLM on a loopback port that counts every connection. Re-planning must not
+    // reach it, with or without that answer in this machine's cache.
     let listener = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
     let url = format!("http://{}/v1", listener.local_addr().unwrap());
     listener.set_nonblocking(true).unwrap();
@@ -197,6 +197,7 @@ fn verify_never_asks_the_llm_the_recorded_config_names() {
     let planner_config = dir.path().join("planner.mcap");
     tamper_config(&path, &planner_config, |c| {
         c["planner"]["base_url"] = url.clone().into();
+        c["planner"]["model"] = "mock-model".into();
         c["planner"]["max_retries"] = 0.into();
         c["planner"]["timeout_s"] = 2.0.into();
     });
@@ -206,21 +207,57 @@ fn verify_never_asks_the_llm_the_recorded_config_names() {
             r[k] = serde_json::Value::Null;
         }
     });
-    let out = bin()
-        .arg("replay")
-        .arg(&copy)
-        .arg("--verify")
-        .env("XDG_CACHE_HOME", dir.path().join("cache"))
-        .env("HOME", dir.path())
-        .env("OPENAI_API_KEY", "sk-test-not-a-key")
-        .output()
-        .unwrap();
+    let cache_home = dir.path().join("cache");
+    let verify = || {
+        let out = bin()
+            .arg("replay")
+            .arg(&copy)
+            .arg("--verify")
+            .env("XDG_CACHE_HOME", &cache_home)
+            .env("HOME", dir.path())
+            .env("OPENAI_API_KEY", "sk-test-not-a-key")
+            .output()
+            .unwrap();
+        assert!(
+            matches!(listener.accept(), Err(e) if e.kind() == std::io::ErrorKind::WouldBlock),
+            "replay --verify connected to the recorded LLM endpoint"
+        );
+        out
+    };
+    // Not cached here: the plan cannot be checked, the recorded one is re-simulated.
+    let out = verify();
     let t = text(&out);
     assert_eq!(out.status.code(), Some(0), "{t}");
     assert!(t.contains("verify  re-simulation: same"), "{t}");
+    // Cached here under the recorded model, with another mass than the run was planned
+    // with: the plan is checked against that answer, and differs.
+    let answer = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/crates/planner/tests/fixtures/code_fence.txt"
+    ))
+    .unwrap();
+    let parsed =
+        deligrasp_planner::parse_descriptor(&answer, &deligrasp_planner::ApertureRange::default())
+            .unwrap();
+    let mut cache = deligrasp_planner::PropertyCache::open(
+        &cache_home.join("deligrasp/properties.json"),
+        vec![],
+    )
+    .unwrap();
+    let key = deligrasp_planner::CacheKey::new(
+        "foam block",
+        "pick",
+        deligrasp_planner::Variant::Dg,
+        "mock-model",
+    );
+    cache.insert(key, deligrasp_planner::LlmPlan::Descriptor(parsed));
+    cache.save().unwrap();
+    let out = verify();
+    let t = text(&out);
+    assert_eq!(out.status.code(), Some(1), "{t}");
     assert!(
-        matches!(listener.accept(), Err(e) if e.kind() == std::io::ErrorKind::WouldBlock),
-        "replay --verify connected to the recorded LLM endpoint"
+        t.contains("DIFFERENT: plan (recorded vs re-planned)"),
+        "{t}"
     );
 }
 

@@ -130,6 +130,7 @@ pub fn run(args: &PlanArgs, config_path: Option<&Path>) -> Result<u8, Error> {
             CachePolicy {
                 no_cache: args.no_cache,
                 refresh: args.refresh,
+                offline: false,
             },
         )
         .map_err(|e| e.to_string()),

@@ -25,8 +25,8 @@ Examples:
 the same commands (exit 1 and the first difference if not); for simulated runs it also
 re-runs the simulation from the recorded seed, config and object and checks that the run
 reproduces exactly, the plan too when the request can be planned here without an LLM
-(its own estimates, the catalog, this machine's property cache). It never asks an LLM,
-whatever the recorded config names.")]
+(its own estimates, the catalog, or the property cache the recorded config names, keyed
+by its model). It never asks an LLM, whatever the recorded config names.")]
 pub struct ReplayArgs {
     /// The run log (MCAP) to read.
     pub file: PathBuf,
@@ -310,13 +310,11 @@ fn resimulate(
         })
     });
     if let (Some(req), Some(plan)) = (replanned, &run.plan) {
-        // Verifying a file never reaches out to the network: re-plan from the cache and
-        // the seeds only, whatever LLM the recorded config names. A request that cannot
-        // be planned that way (an LLM answer not in this machine's cache) is not a
+        // Verifying a file never reaches out to the network: re-plan without asking the
+        // LLM the recorded config names (its model still keys the cache). A request that
+        // cannot be planned that way (an LLM answer not in this machine's cache) is not a
         // difference: the recorded plan is still re-run below.
-        let mut offline = config.clone();
-        offline.planner.base_url = None;
-        if let Ok(p) = pipeline::plan(&req, &offline) {
+        if let Ok(p) = pipeline::plan_offline(&req, &config) {
             let a = deligrasp_log::json::to_value(&plan.params).unwrap_or_default();
             let b = deligrasp_log::json::to_value(&p.params).unwrap_or_default();
             difference = replay::first_json_difference(&a, &b)

@@ -294,6 +294,9 @@ pub struct CachePolicy {
     pub no_cache: bool,
     /// Ask the LLM even on a hit, and store the new answer (`--refresh`).
     pub refresh: bool,
+    /// Never ask the LLM, even one configured: a miss is [`PlanError::NotConfigured`].
+    /// The cache is still keyed by the configured model (`replay --verify`).
+    pub offline: bool,
 }
 
 impl Planner {
@@ -337,7 +340,7 @@ impl Planner {
             .map(|c| c.warnings.clone())
             .unwrap_or_default();
         if let Some(c) = cache.as_deref() {
-            let hit = if policy.refresh && self.client.is_some() {
+            let hit = if policy.refresh && self.client.is_some() && !policy.offline {
                 None
             } else {
                 c.get(&key)
@@ -361,7 +364,7 @@ impl Planner {
                 });
             }
         }
-        if self.client.is_none() {
+        if self.client.is_none() || policy.offline {
             return Err(PlanError::NotConfigured {
                 description: query.description.clone(),
             });

@@ -350,7 +350,12 @@ fn plan(
                 deligrasp_planner::Answer::from_saved_reply(plan, text)
             }
             None => {
-                deligrasp::planning::plan_query(&query, cfg_ref, CachePolicy { no_cache, refresh })
+                let policy = CachePolicy {
+                    no_cache,
+                    refresh,
+                    offline: false,
+                };
+                deligrasp::planning::plan_query(&query, cfg_ref, policy)
                     .map_err(|e| e.to_string())?
             }
         };
