@@ -78,7 +78,7 @@ regexes! {
     /// Slip force increase.
     K_FORCE_INC = r"(?i)\bincrease\s+(?:the\s+)?(?:output\s+|gripper\s+|grasp\s+)?force\s+by\b";
     /// DG-D minimum grasp force.
-    K_MIN_FORCE = r"(?i)\bminimum\s+(?:grasp(?:ing)?\s+)?force\b";
+    K_F_MIN = r"(?i)\bminimum\s+(?:grasp(?:ing)?\s+)?force\b";
     /// Complete / incomplete grasp.
     K_COMPLETE = r"(?i)\b(?:in)?complete\b";
 

@@ -42,7 +42,7 @@ enum Kind {
     Goal,
     Closure,
     ForceInc,
-    MinForce,
+    FMin,
     Complete,
 }
 
@@ -64,14 +64,14 @@ static KINDS: [(Kind, &LazyLock<Regex>); 17] = [
     (Kind::Goal, &re::K_GOAL),
     (Kind::Closure, &re::K_CLOSURE),
     (Kind::ForceInc, &re::K_FORCE_INC),
-    (Kind::MinForce, &re::K_MIN_FORCE),
+    (Kind::FMin, &re::K_F_MIN),
     (Kind::Complete, &re::K_COMPLETE),
 ];
 
 impl Kind {
     fn allowed(self, mode: Mode) -> bool {
         match mode {
-            Mode::Descriptor => self != Kind::MinForce,
+            Mode::Descriptor => self != Kind::FMin,
             Mode::Direct => matches!(
                 self,
                 Kind::Description
@@ -79,7 +79,7 @@ impl Kind {
                     | Kind::Multiple
                     | Kind::Complete
                     | Kind::Goal
-                    | Kind::MinForce
+                    | Kind::FMin
                     | Kind::Closure
                     | Kind::ForceInc
             ),
@@ -103,7 +103,7 @@ impl Kind {
             Kind::Closure => Field::SlipClosureMm,
             Kind::ForceInc if mode == Mode::Direct => Field::ForceStepN,
             Kind::ForceInc => Field::SlipForceIncreaseN,
-            Kind::MinForce => Field::FMinN,
+            Kind::FMin => Field::FMinN,
             Kind::Complete => Field::CompleteGrasp,
         }
     }
@@ -358,7 +358,7 @@ impl Reader<'_> {
                 let v = self.newtons(field, rest, raw)?;
                 Val::Num(validate::force_step(field, v, raw)?)
             }
-            Kind::MinForce => {
+            Kind::FMin => {
                 let v = self.newtons(field, rest, raw)?;
                 Val::Num(validate::positive_force(field, v, raw)?)
             }
@@ -786,7 +786,7 @@ pub fn parse_direct(text: &str, apertures: &ApertureRange) -> Result<DirectPlan,
     let mut r = read_block(text, Mode::Direct, apertures)?;
     let complete_grasp = r.require_bool(Kind::Complete)?;
     let goal_aperture_mm = r.require_num(Kind::Goal)?;
-    let f_min_n = r.require_num(Kind::MinForce)?;
+    let f_min_n = r.require_num(Kind::FMin)?;
     let closure_step_mm = r.require_num(Kind::Closure)?;
     let force_step_n = r.require_num(Kind::ForceInc)?;
     Ok(DirectPlan {
