@@ -644,21 +644,16 @@ fn grasp(
             // Perceive: the given points, else (simulation without a width) the synthetic
             // view of the simulated object.
             let perceived = match flat {
-                Some(xyz) => Some((
-                    deligrasp_perception::grasp_from_xyz(xyz, &o).map_err(perception_input)?,
-                    xyz.to_vec(),
-                )),
+                Some(xyz) => Some((deligrasp_perception::grasp_from_xyz(xyz, &o)?, xyz.to_vec())),
                 None if is_sim && width_mm.is_none() => {
                     match deligrasp_core::catalog::find(object.as_deref().unwrap_or(&description)) {
                         Some(c) => {
                             let view = deligrasp_perception::SyntheticScene::new(
                                 deligrasp_perception::Shape::for_object(&c.name, c.width_mm),
                             )
-                            .render()
-                            .map_err(perception_input)?;
-                            let pts = view.object_points().map_err(perception_input)?;
-                            let t = deligrasp_perception::grasp_from_points(&pts, &o)
-                                .map_err(perception_input)?;
+                            .render()?;
+                            let pts = view.object_points()?;
+                            let t = deligrasp_perception::grasp_from_points(&pts, &o)?;
                             Some((t, pts.as_flattened().to_vec()))
                         }
                         None => None,
@@ -781,10 +776,6 @@ fn grasp(
         (_, Some(e)) => Err(e),
         (doc, None) => deligrasp_log::json::to_string(&doc).map_err(json_err),
     }
-}
-
-fn perception_input(e: PerceptionError) -> Error {
-    Error::Perception(e)
 }
 
 /// read_log(path) -> dict
