@@ -3,7 +3,9 @@
 //! The physics: fingers travel at the closing speed until they reach the goal or the
 //! object pushes back with the force limit (the servos stall); the object is a linear
 //! spring (`F_c = k * compression`); once the arm lifts, Coulomb friction `mu F_c` holds
-//! the weight `m (g + a)` or the object slides, narrowing where it is tapered; the object
+//! the weight `m (g + a)` or the object slides, narrowing where it is tapered. The table
+//! holds it up: it never sits lower than it started, so a grip too weak for its weight
+//! leaves it on the table while the fingers slide up it at the arm's speed. The object
 //! is damaged when `F_c` passes its threshold. Sensing goes through the servos' load
 //! register: the force curve, integer quantisation and noise. Every bus transaction
 //! advances the clock by what it would cost on the wire, so simulated grasps take real
@@ -130,6 +132,10 @@ struct ObjectState {
     slip_mm: f64,
     /// Its downward speed relative to the fingers, m/s.
     slip_speed_m_per_s: f64,
+    /// How far the fingers have risen since the lift began, mm.
+    lift_mm: f64,
+    /// The fingers' upward speed, m/s.
+    lift_speed_m_per_s: f64,
     damaged: bool,
     dropped: bool,
     peak_contact_force_n: f64,
@@ -190,6 +196,8 @@ impl SimGripper {
             state: ObjectState {
                 slip_mm: 0.0,
                 slip_speed_m_per_s: 0.0,
+                lift_mm: 0.0,
+                lift_speed_m_per_s: 0.0,
                 damaged: false,
                 dropped: false,
                 peak_contact_force_n: 0.0,
@@ -300,12 +308,20 @@ impl SimGripper {
         let needed_n = mass_kg * (GRAVITY_M_PER_S2 + accel);
         let friction_n = self.object.friction_coefficient * contact_n;
         let st = &mut self.state;
+        st.lift_speed_m_per_s = (st.lift_speed_m_per_s + accel * dt_s).max(0.0);
+        st.lift_mm += st.lift_speed_m_per_s * dt_s * 1000.0;
         if st.slip_speed_m_per_s <= 0.0 && !slips(friction_n, needed_n) {
             st.slip_speed_m_per_s = 0.0;
         } else {
             let rel_accel = (needed_n - friction_n) / mass_kg;
             st.slip_speed_m_per_s = (st.slip_speed_m_per_s + rel_accel * dt_s).max(0.0);
             st.slip_mm += st.slip_speed_m_per_s * dt_s * 1000.0;
+        }
+        // The table: an object cannot slide lower than where it rested. Resting there,
+        // it moves against the fingers at their own speed.
+        if st.slip_mm > st.lift_mm {
+            st.slip_mm = st.lift_mm;
+            st.slip_speed_m_per_s = st.lift_speed_m_per_s;
         }
         if contact_n <= 0.0 || st.slip_mm >= self.object.grip_length_mm {
             st.dropped = true;
@@ -535,6 +551,31 @@ mod tests {
         sim.begin_lift(&LiftProfile::default()).unwrap();
         sim.wait(2.0);
         assert!(sim.ground_truth().unwrap().dropped);
+    }
+
+    #[test]
+    fn a_grip_too_weak_for_the_weight_leaves_the_object_on_the_table() {
+        // 200 g at 0.5 N and mu 0.5: friction carries an eighth of the weight.
+        let mut sim = SimGripper::new(SimObject::new("o", 50.0, 200.0, 1000.0, 0.5), quiet(), 0);
+        settle(&mut sim, 0.0, 0.5);
+        let slow = LiftProfile {
+            accel_m_per_s2: 1.0,
+            speed_mm_per_s: 10.0,
+            height_mm: 50.0,
+        };
+        sim.begin_lift(&slow).unwrap();
+        sim.wait(0.3);
+        let truth = sim.ground_truth().unwrap();
+        // The fingers rose 0.05 mm ramping up to 10 mm/s, then 10 mm/s for 0.29 s: the
+        // object, resting on the table, slid exactly that far, no more.
+        assert!((truth.slip_mm - 2.95).abs() < 0.05, "{truth:?}");
+        assert!(!truth.dropped);
+        // It was never lifted: a grip made firm now picks it up where it is.
+        settle(&mut sim, 0.0, 8.0);
+        let before = sim.ground_truth().unwrap().slip_mm;
+        sim.wait(0.5);
+        let after = sim.ground_truth().unwrap().slip_mm;
+        assert!(after - before < 0.5, "slid {before} -> {after} mm");
     }
 
     #[test]
