@@ -278,6 +278,22 @@ fn verify_fails_on_a_tampered_run() {
     assert!(t.contains("verify  re-simulation: DIFFERENT"), "{t}");
 }
 
+/// A real log with one byte of a zstd chunk flipped (found by the test below on a CI
+/// machine): the decoder stops making progress inside the chunk, and mcap 0.24 looped on
+/// it forever. It must be an error naming the file.
+#[test]
+fn a_chunk_the_decoder_stalls_on_is_an_error_not_a_hang() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/zstd_stall.mcap");
+    let e = Run::read_file(&path).unwrap_err().to_string();
+    assert!(
+        e.contains("zstd_stall.mcap") && e.contains("decompress"),
+        "{e}"
+    );
+    let out = replay(&["--verify"], &path);
+    assert_eq!(out.status.code(), Some(1), "{}", text(&out));
+    assert!(text(&out).contains("zstd_stall.mcap"), "{}", text(&out));
+}
+
 #[test]
 fn truncated_and_corrupt_files_are_reported() {
     let dir = tempfile::tempdir().unwrap();
