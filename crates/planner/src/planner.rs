@@ -335,12 +335,13 @@ impl Planner {
     ) -> Result<Answer, PlanError> {
         let key = CacheKey::new(&query.description, &query.verb, query.variant, self.model());
         let cache = if policy.no_cache { None } else { cache };
+        let may_ask = self.client.is_some() && !policy.offline;
         let mut cache_warnings = cache
             .as_ref()
             .map(|c| c.warnings.clone())
             .unwrap_or_default();
         if let Some(c) = cache.as_deref() {
-            let hit = if policy.refresh && self.client.is_some() && !policy.offline {
+            let hit = if policy.refresh && may_ask {
                 None
             } else {
                 c.get(&key)
@@ -364,7 +365,7 @@ impl Planner {
                 });
             }
         }
-        if self.client.is_none() || policy.offline {
+        if !may_ask {
             return Err(PlanError::NotConfigured {
                 description: query.description.clone(),
             });
