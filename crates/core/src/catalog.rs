@@ -30,7 +30,7 @@ pub struct CatalogObject {
     pub friction_coefficient: f64,
     /// Damage threshold in the simulator, N (infinite: never damaged).
     pub damage_force_n: f64,
-    /// Width lost per mm of slip, mm/mm.
+    /// Width lost per mm of slip, mm/mm (negative: widens, as a cup toward its rim).
     pub taper: f64,
     /// Slide distance before the object leaves the fingers, mm.
     pub grip_length_mm: f64,

@@ -3,7 +3,8 @@
 //! The physics: fingers travel at the closing speed until they reach the goal or the
 //! object pushes back with the force limit (the servos stall); the object is a linear
 //! spring (`F_c = k * compression`); once the arm lifts, Coulomb friction `mu F_c` holds
-//! the weight `m (g + a)` or the object slides, narrowing where it is tapered. The table
+//! the weight `m (g + a)` or the object slides, narrowing where it is tapered (or
+//! widening, as a cup does toward its rim, which squeezes it harder). The table
 //! holds it up: it never sits lower than it started, so a grip too weak for its weight
 //! leaves it on the table while the fingers slide up it at the arm's speed. The object
 //! is damaged when `F_c` passes its threshold. Sensing goes through the servos' load
@@ -576,6 +577,35 @@ mod tests {
         sim.wait(0.5);
         let after = sim.ground_truth().unwrap().slip_mm;
         assert!(after - before < 0.5, "slid {before} -> {after} mm");
+    }
+
+    #[test]
+    fn a_cup_sliding_down_is_squeezed_harder_until_it_holds() {
+        // 100 g, mu 0.5, held 3 mm into a 75 mm cup at 400 N/m (1.2 N: friction carries
+        // 0.6 N of its 0.98 N). It widens 0.25 mm per mm toward the rim, so sliding down
+        // through the fingers adds compression until friction carries the weight.
+        let run = |taper: f64| {
+            let mut cup = SimObject::new("cup", 75.0, 100.0, 400.0, 0.5);
+            cup.taper = taper;
+            let mut sim = SimGripper::new(cup, quiet(), 0);
+            settle(&mut sim, 72.0, 16.0);
+            let slow = LiftProfile {
+                accel_m_per_s2: 1.0,
+                speed_mm_per_s: 10.0,
+                height_mm: 50.0,
+            };
+            sim.begin_lift(&slow).unwrap();
+            sim.wait(3.0);
+            (sim.ground_truth().unwrap(), sim.true_contact_force_n())
+        };
+        let (cup, force_n) = run(-0.25);
+        assert!(!cup.dropped, "{cup:?}");
+        // Wedged where 0.5 F = m g (a little past it, from the slide's momentum).
+        assert!((1.96..2.1).contains(&force_n), "{force_n} N");
+        assert!((7.8..8.5).contains(&cup.slip_mm), "{cup:?}");
+        // Straight-sided, the same grip leaves it on the table.
+        let (straight, _) = run(0.0);
+        assert!(straight.dropped, "{straight:?}");
     }
 
     #[test]

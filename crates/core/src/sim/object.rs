@@ -27,7 +27,9 @@ pub struct SimObject {
     /// Contact force beyond which the object counts as damaged, N (infinite: never).
     pub damage_force_n: f64,
     /// Width lost per mm the object slides down through the fingers (0 for a box,
-    /// about 0.3 for a sphere held near its equator), mm/mm.
+    /// about 0.3 for a sphere held near its equator), mm/mm. Negative where the object
+    /// widens above the grasp, as a cup does toward its rim: sliding down then squeezes
+    /// it harder.
     pub taper: f64,
     /// How far the object can slide before it leaves the fingers, mm.
     pub grip_length_mm: f64,
@@ -122,7 +124,7 @@ impl SimObject {
                 "a positive force in N, or inf",
             ));
         }
-        check_range("taper", self.taper, 0.0, false, 10.0, " mm/mm")?;
+        check_range("taper", self.taper, -1.0, false, 10.0, " mm/mm")?;
         check_range(
             "grip_length_mm",
             self.grip_length_mm,
