@@ -71,8 +71,11 @@ impl Baseline {
         threshold_n: 10.0,
         step_mm: 1.0,
     };
-    /// In-Motion from 1.5 N. The gains are ours: the paper tuned a pair per strategy and
-    /// does not give them.
+    /// In-Motion from 1.5 N. The paper does not give its gains; these are the ones the
+    /// authors' gripper notebook records for it (correlllab/MAGPIE,
+    /// `tests/test_gripper.ipynb`). The law is not quite theirs: their code reacts to the
+    /// change since the previous cycle, which fits the paper's baselines worse in this
+    /// simulator (see the README's benchmark section).
     pub const IN_MOTION_1_5N: Self = Self::InMotion {
         initial_force_n: 1.5,
         kp_force: 0.5,
@@ -80,8 +83,8 @@ impl Baseline {
         deadband_n: 0.05,
         step_mm: 1.0,
     };
-    /// In-Motion from 0.5 N, with higher gains than [`Baseline::IN_MOTION_1_5N`], as the
-    /// paper says its 0.5 N strategy had (it does not give the values).
+    /// In-Motion from 0.5 N, with the higher gains the same notebook records for it (the
+    /// paper: "more aggressive gain terms").
     pub const IN_MOTION_0_5N: Self = Self::InMotion {
         initial_force_n: 0.5,
         kp_force: 0.8,
