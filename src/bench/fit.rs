@@ -136,6 +136,8 @@ pub struct Counts {
     pub slip: u32,
     /// Damaged.
     pub damage: u32,
+    /// Of those damaged, how many first after the lift began.
+    pub damage_in_hold: u32,
     /// Ended otherwise (a guard stopped it).
     pub other: u32,
 }
@@ -197,6 +199,7 @@ pub fn log_likelihood(
             let failed = match mode {
                 FailureMode::Slip => sim.slip,
                 FailureMode::Damage => sim.damage,
+                FailureMode::DamageInHold => sim.damage_in_hold,
             };
             let a_held = f64::from(sim.held) + 0.25;
             let a_named = f64::from(failed) + 0.25;
@@ -257,10 +260,14 @@ fn baseline_counts(
         .map(|s| {
             let mut counts = Counts::default();
             for t in &drawn {
-                match run_trial(*s, object, t, config)?.outcome {
+                let trial = run_trial(*s, object, t, config)?;
+                match trial.outcome {
                     Outcome::Held | Outcome::Checked => counts.held += 1,
                     Outcome::Slipped => counts.slip += 1,
-                    Outcome::Damaged => counts.damage += 1,
+                    Outcome::Damaged => {
+                        counts.damage += 1;
+                        counts.damage_in_hold += u32::from(trial.damaged_in_hold);
+                    }
                     Outcome::Infeasible { .. } | Outcome::Aborted { .. } => counts.other += 1,
                 }
             }
@@ -673,6 +680,28 @@ mod tests {
         }
         // A row that never failed has nothing for the prose to describe.
         assert_eq!(ll(&held(10, 0), 10, slip), ll(&held(10, 0), 10, None));
+    }
+
+    #[test]
+    fn damage_in_hold_tells_a_crush_while_closing_from_one_in_the_loop() {
+        // Ten crushed each: one while closing, one after the lift began.
+        let closing = Counts {
+            damage: 10,
+            ..Counts::default()
+        };
+        let in_hold = Counts {
+            damage: 10,
+            damage_in_hold: 10,
+            ..Counts::default()
+        };
+        let mode = Some(FailureMode::DamageInHold);
+        assert!(log_likelihood(&in_hold, 0, mode, 0.95) > log_likelihood(&closing, 0, mode, 0.95));
+        // Read only as damage, the two are the same.
+        let damage = Some(FailureMode::Damage);
+        assert_eq!(
+            log_likelihood(&in_hold, 0, damage, 0.95),
+            log_likelihood(&closing, 0, damage, 0.95)
+        );
     }
 
     #[test]

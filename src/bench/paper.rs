@@ -109,6 +109,9 @@ pub enum FailureMode {
     Slip,
     /// The object was deformed or damaged.
     Damage,
+    /// Damaged after the lift began, in the closed loop of the hold, not by the closing
+    /// force (the paper says so of the 0.5 N In-Motion grasp on the raspberry).
+    DamageInHold,
 }
 
 const FAILURES_FILE: &str = "data/paper_baseline_failures.csv";
@@ -157,7 +160,12 @@ fn parse_failure_modes(text: &str) -> Result<FailureModes, DataError> {
         let mode = match failure {
             "slip" => FailureMode::Slip,
             "damage" => FailureMode::Damage,
-            other => return Err(error(format!("failure {other:?} is not slip or damage"))),
+            "damage_in_hold" => FailureMode::DamageInHold,
+            other => {
+                return Err(error(format!(
+                    "failure {other:?} is not slip, damage or damage_in_hold"
+                )))
+            }
         };
         if quote.trim_matches('"').trim().is_empty() {
             return Err(error("paper_says is empty: quote the paper".into()));
@@ -194,6 +202,10 @@ mod tests {
         assert!(!m.contains_key(&("force_limited".to_string(), 12)));
         assert_eq!(m[&("visual".to_string(), 12)], FailureMode::Slip);
         assert_eq!(m[&("in_place_2n".to_string(), 4)], FailureMode::Damage);
+        assert_eq!(
+            m[&("in_motion_0_5n".to_string(), 4)],
+            FailureMode::DamageInHold
+        );
         assert_eq!(m[&("in_place_2n".to_string(), 9)], FailureMode::Slip);
         assert_eq!(m[&("in_motion_0_5n".to_string(), 11)], FailureMode::Slip);
         // The avocado is named for both kinds under In Motion: no mode.
@@ -208,7 +220,10 @@ mod tests {
         for (rows, reason) in [
             ("visual,all,slip,\"q\"\nvisual,3,slip,\"q\"", "named twice"),
             ("dg,all,slip,\"q\"", "not a baseline"),
-            ("visual,all,crush,\"q\"", "not slip or damage"),
+            (
+                "visual,all,crush,\"q\"",
+                "not slip, damage or damage_in_hold",
+            ),
             ("visual,1;x,slip,\"q\"", "not a catalog id"),
             ("visual,1,slip,\"\"", "paper_says is empty"),
             ("visual,1", "2 fields"),

@@ -180,7 +180,11 @@ pub fn print_report(r: &GraspReport) {
             "        simulator: peak contact {:.3} N, slid {:.1} mm{}{}",
             t.peak_contact_force_n,
             t.slip_mm,
-            if t.damaged { ", damaged" } else { "" },
+            match (t.damaged, t.damaged_in_hold) {
+                (true, true) => ", damaged in the hold",
+                (true, false) => ", damaged while closing",
+                _ => "",
+            },
             if t.dropped { ", dropped" } else { "" }
         );
     }

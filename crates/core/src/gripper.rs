@@ -96,6 +96,10 @@ impl LiftProfile {
 pub struct GroundTruth {
     /// The contact force passed the object's damage threshold at some point.
     pub damaged: bool,
+    /// The damage first happened after the lift began, in the hold, rather than while
+    /// closing. (Logs written before this field read as `false`.)
+    #[serde(default)]
+    pub damaged_in_hold: bool,
     /// The object has left the fingers.
     pub dropped: bool,
     /// How far the object slid down through the fingers in total, mm.

@@ -138,6 +138,8 @@ struct ObjectState {
     /// The fingers' upward speed, m/s.
     lift_speed_m_per_s: f64,
     damaged: bool,
+    /// The damage first happened after the lift began.
+    damaged_in_hold: bool,
     dropped: bool,
     peak_contact_force_n: f64,
 }
@@ -200,6 +202,7 @@ impl SimGripper {
                 lift_mm: 0.0,
                 lift_speed_m_per_s: 0.0,
                 damaged: false,
+                damaged_in_hold: false,
                 dropped: false,
                 peak_contact_force_n: 0.0,
             },
@@ -272,8 +275,9 @@ impl SimGripper {
         self.move_fingers(dt_s);
         let contact_n = self.true_contact_force_n();
         self.state.peak_contact_force_n = self.state.peak_contact_force_n.max(contact_n);
-        if contact_n > self.object.damage_force_n {
+        if contact_n > self.object.damage_force_n && !self.state.damaged {
             self.state.damaged = true;
+            self.state.damaged_in_hold = self.lift.is_some();
         }
         self.step_object(dt_s, contact_n);
     }
@@ -448,6 +452,7 @@ impl Gripper for SimGripper {
     fn ground_truth(&self) -> Option<GroundTruth> {
         Some(GroundTruth {
             damaged: self.state.damaged,
+            damaged_in_hold: self.state.damaged_in_hold,
             dropped: self.state.dropped,
             slip_mm: self.state.slip_mm,
             peak_contact_force_n: self.state.peak_contact_force_n,
@@ -627,7 +632,20 @@ mod tests {
         settle(&mut sim, 0.0, 0.65);
         let truth = sim.ground_truth().unwrap();
         assert!(truth.damaged);
+        assert!(
+            !truth.damaged_in_hold,
+            "crushed while closing, before any lift"
+        );
         assert!((truth.peak_contact_force_n - 0.65).abs() < 1e-9);
+        // Held safely, lifted, then squeezed past it: the damage is the hold's.
+        let mut sim = SimGripper::new(object, quiet(), 0);
+        settle(&mut sim, 0.0, 0.55);
+        sim.begin_lift(&LiftProfile::default()).unwrap();
+        sim.wait(0.1);
+        assert!(!sim.ground_truth().unwrap().damaged);
+        settle(&mut sim, 0.0, 0.65);
+        let truth = sim.ground_truth().unwrap();
+        assert!(truth.damaged && truth.damaged_in_hold, "{truth:?}");
     }
 
     #[test]
