@@ -16,7 +16,6 @@ use std::collections::BTreeMap;
 use deligrasp_core::baselines::Baseline;
 use deligrasp_core::catalog::CatalogObject;
 use deligrasp_core::controller::{run_adaptive, ControllerConfig, GraspReport, Outcome};
-use deligrasp_core::gripper::Gripper;
 use deligrasp_core::params::{DirectEstimates, Estimates, GraspParams, PlanConstants};
 use deligrasp_core::sim::SimGripper;
 use serde::Serialize;
@@ -328,11 +327,10 @@ pub fn run_trial(
             b.run(&mut sim, width_mm, &config.gripper, &config.controller)?
         }
     };
-    let damaged_in_hold = sim.ground_truth().is_some_and(|t| t.damaged_in_hold);
     Ok(TrialOutcome {
         outcome: report.outcome,
         time_s: report.timings.total_s,
-        damaged_in_hold,
+        damaged_in_hold: report.ground_truth.is_some_and(|t| t.damaged_in_hold),
     })
 }
 
