@@ -475,6 +475,15 @@ mod tests {
         }
     }
 
+    /// The In-Motion baselines' lift: 10 mm/s, reached at 1 m/s^2.
+    fn slow_lift() -> LiftProfile {
+        LiftProfile {
+            accel_m_per_s2: 1.0,
+            speed_mm_per_s: 10.0,
+            height_mm: 50.0,
+        }
+    }
+
     fn settle(sim: &mut SimGripper, aperture_mm: f64, force_limit_n: f64) -> GripperState {
         sim.command(GripperCommand {
             aperture_mm,
@@ -564,12 +573,7 @@ mod tests {
         // 200 g at 0.5 N and mu 0.5: friction carries an eighth of the weight.
         let mut sim = SimGripper::new(SimObject::new("o", 50.0, 200.0, 1000.0, 0.5), quiet(), 0);
         settle(&mut sim, 0.0, 0.5);
-        let slow = LiftProfile {
-            accel_m_per_s2: 1.0,
-            speed_mm_per_s: 10.0,
-            height_mm: 50.0,
-        };
-        sim.begin_lift(&slow).unwrap();
+        sim.begin_lift(&slow_lift()).unwrap();
         sim.wait(0.3);
         let truth = sim.ground_truth().unwrap();
         // The fingers rose 0.05 mm ramping up to 10 mm/s, then 10 mm/s for 0.29 s: the
@@ -594,12 +598,7 @@ mod tests {
             cup.taper = taper;
             let mut sim = SimGripper::new(cup, quiet(), 0);
             settle(&mut sim, 72.0, 16.0);
-            let slow = LiftProfile {
-                accel_m_per_s2: 1.0,
-                speed_mm_per_s: 10.0,
-                height_mm: 50.0,
-            };
-            sim.begin_lift(&slow).unwrap();
+            sim.begin_lift(&slow_lift()).unwrap();
             sim.wait(3.0);
             (sim.ground_truth().unwrap(), sim.true_contact_force_n())
         };
