@@ -9,23 +9,14 @@ use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use deligrasp_core::controller::{run_adaptive_observed, ControllerConfig, NoObserver, Phase};
 use deligrasp_core::params::{Estimates, GraspParams};
 use deligrasp_core::sim::{SimConfig, SimGripper, SimObject};
-use deligrasp_core::GripperState;
 use deligrasp_log::{RecorderOptions, RecordingObserver};
+
+mod common;
+use common::state;
 
 const MESSAGES: u64 = 50_000;
 /// Interleaved grasps for the on/off ratio.
 const REPS: u32 = 400;
-
-fn state(i: u64) -> GripperState {
-    GripperState {
-        t_s: i as f64 * 1e-3,
-        aperture_mm: 20.0 - (i % 100) as f64 * 0.01,
-        finger_force_n: [0.1, 0.1 + (i % 7) as f64 * 0.001],
-        contact_force_n: 0.2,
-        force_limit_n: 0.3,
-        moving: i & 1 == 0,
-    }
-}
 
 /// Sends `MESSAGES` samples and finishes the file: sustained messages per second.
 fn throughput(c: &mut Criterion) {

@@ -1,0 +1,111 @@
+//! The MCAP writer under the mcap release the recorder uses (0.26) and the one before it
+//! (0.24), side by side in one process on the same messages: did the upgrade that fixed
+//! a reader hang cost write throughput?
+//!
+//! `cargo bench -p deligrasp-log --bench mcap_versions`; the interleaved ratio is
+//! printed at the end. Both write into memory with the recorder's settings (zstd level
+//! 3, 512 KiB chunks, no seeking), so the disk is not part of the figure.
+
+use std::collections::BTreeMap;
+use std::io::Cursor;
+use std::time::{Duration, Instant};
+
+use criterion::{criterion_group, criterion_main, Criterion, Throughput};
+use deligrasp_core::controller::Phase;
+use deligrasp_log::messages::SampleMessage;
+
+mod common;
+use common::state;
+
+const MESSAGES: u64 = 50_000;
+/// Interleaved rounds for the ratio.
+const ROUNDS: u32 = 20;
+const CHUNK_BYTES: u64 = 512 * 1024;
+const ZSTD_LEVEL: u32 = 3;
+
+/// The JSON payloads of `MESSAGES` hold-phase samples, as the recorder encodes them.
+fn payloads() -> Vec<Vec<u8>> {
+    (0..MESSAGES)
+        .map(|i| {
+            deligrasp_log::json::to_vec(&SampleMessage::new(Phase::Hold, &state(i)))
+                .expect("a sample encodes")
+        })
+        .collect()
+}
+
+/// Writes every payload on one channel with the given mcap crate and finishes the file;
+/// returns its size. A macro, because the two releases are two different crates.
+macro_rules! write_all {
+    ($mcap:ident, $payloads:expr) => {{
+        let mut writer = $mcap::WriteOptions::new()
+            .compression(Some($mcap::Compression::Zstd))
+            .compression_level(ZSTD_LEVEL)
+            .chunk_size(Some(CHUNK_BYTES))
+            .disable_seeking(true)
+            .create(Cursor::new(Vec::new()))
+            .expect("writer");
+        let schema = writer
+            .add_schema("deligrasp.Sample", "jsonschema", b"{}")
+            .expect("schema");
+        let channel = writer
+            .add_channel(schema, "/gripper/sample", "json", &BTreeMap::new())
+            .expect("channel");
+        for (i, data) in $payloads.iter().enumerate() {
+            let time = i as u64 * 1_000_000;
+            writer
+                .write_to_known_channel(
+                    &$mcap::records::MessageHeader {
+                        channel_id: channel,
+                        sequence: i as u32,
+                        log_time: time,
+                        publish_time: time,
+                    },
+                    data,
+                )
+                .expect("message");
+        }
+        writer.finish().expect("finish");
+        writer.into_inner().into_inner().len()
+    }};
+}
+
+fn write_0_26(payloads: &[Vec<u8>]) -> usize {
+    write_all!(mcap, payloads)
+}
+
+fn write_0_24(payloads: &[Vec<u8>]) -> usize {
+    write_all!(mcap024, payloads)
+}
+
+fn writers(c: &mut Criterion) {
+    let payloads = payloads();
+    let mut group = c.benchmark_group("mcap_writer");
+    group.throughput(Throughput::Elements(MESSAGES));
+    group.sample_size(10);
+    group.bench_function("mcap_0_24", |b| b.iter(|| write_0_24(&payloads)));
+    group.bench_function("mcap_0_26", |b| b.iter(|| write_0_26(&payloads)));
+    group.finish();
+
+    // Interleaved, so both releases meet the same machine load.
+    let (mut old, mut new) = (Duration::ZERO, Duration::ZERO);
+    let (mut old_bytes, mut new_bytes) = (0, 0);
+    for _ in 0..ROUNDS {
+        let t = Instant::now();
+        old_bytes = write_0_24(&payloads);
+        old += t.elapsed();
+        let t = Instant::now();
+        new_bytes = write_0_26(&payloads);
+        new += t.elapsed();
+    }
+    let rate = |d: Duration| MESSAGES as f64 * f64::from(ROUNDS) / d.as_secs_f64() / 1e3;
+    println!(
+        "mcap writer, interleaved over {ROUNDS} rounds: 0.24 {:.0} k msg/s ({old_bytes} bytes), \
+         0.26 {:.0} k msg/s ({new_bytes} bytes): 0.26 takes {:.2}x the time of 0.24",
+        rate(old),
+        rate(new),
+        new.as_secs_f64() / old.as_secs_f64()
+    );
+}
+
+criterion_group!(benches, writers);
+criterion_main!(benches);
