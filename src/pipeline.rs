@@ -34,7 +34,7 @@ pub struct GraspRequest {
     /// Friction coefficient estimate (overrides the reference).
     pub friction_coefficient: Option<f64>,
     /// Spring constant estimate, N/m (overrides the reference).
-    pub spring_constant_n_per_m: Option<f64>,
+    pub k_n_per_m: Option<f64>,
     /// Closing step, mm (overrides the reference).
     pub dx_mm: Option<f64>,
     /// Which strategy to run.
@@ -51,7 +51,7 @@ impl GraspRequest {
             object: None,
             mass_g: None,
             friction_coefficient: None,
-            spring_constant_n_per_m: None,
+            k_n_per_m: None,
             dx_mm: None,
             strategy: Strategy::Dg,
         }
@@ -148,7 +148,7 @@ fn plan_with(
     let user = [
         request.mass_g,
         request.friction_coefficient,
-        request.spring_constant_n_per_m,
+        request.k_n_per_m,
     ];
     // Estimates come through the planning path (the property cache, seeded with the
     // paper's estimates for the catalog's objects; then the LLM when one is configured),
@@ -173,14 +173,14 @@ fn plan_with(
         (Some(r), [None, None, None]) if request.dx_mm.is_none() => (
             r.mass_g,
             r.friction_coefficient,
-            r.spring_constant_n_per_m,
+            r.k_n_per_m,
             r.dx_mm,
             planned_source(r, false),
         ),
         (Some(r), [m, mu, k]) => (
             m.unwrap_or(r.mass_g),
             mu.unwrap_or(r.friction_coefficient),
-            k.unwrap_or(r.spring_constant_n_per_m),
+            k.unwrap_or(r.k_n_per_m),
             r.dx_mm,
             planned_source(r, true),
         ),
@@ -213,7 +213,7 @@ fn plan_with(
     let estimates = Estimates {
         mass_g,
         friction_coefficient: mu,
-        spring_constant_n_per_m: k,
+        k_n_per_m: k,
         width_mm,
         dx_mm: request.dx_mm.unwrap_or(dx_default),
         complete_grasp: estimated
@@ -233,7 +233,7 @@ fn plan_with(
             GraspParams::from_direct(
                 &DirectEstimates {
                     f_min_n: direct.f_min_n,
-                    force_step_n: direct.force_step_n,
+                    df_n: direct.df_n,
                     dx_mm: request.dx_mm.unwrap_or(direct.dx_mm),
                     width_mm,
                     complete_grasp: estimates.complete_grasp,
@@ -384,7 +384,7 @@ mod tests {
             .unwrap_err()
             .to_string()
             .contains("--k"));
-        r.spring_constant_n_per_m = Some(500.0);
+        r.k_n_per_m = Some(500.0);
         assert!(plan(&r, &Config::default())
             .unwrap_err()
             .to_string()

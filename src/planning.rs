@@ -189,7 +189,7 @@ pub fn seeds() -> Vec<Seed> {
                 names,
                 mass_g: r.mass_g,
                 friction_coefficient: r.friction_coefficient,
-                spring_constant_n_per_m: r.spring_constant_n_per_m,
+                k_n_per_m: r.k_n_per_m,
                 width_mm: o.width_mm,
                 dx_mm: r.dx_mm,
                 source: "the paper's GPT-4 estimates".to_string(),
@@ -264,7 +264,7 @@ pub struct PlannedEstimate {
     /// Friction coefficient.
     pub friction_coefficient: f64,
     /// Spring constant, N/m.
-    pub spring_constant_n_per_m: f64,
+    pub k_n_per_m: f64,
     /// Closing step, mm.
     pub dx_mm: f64,
     /// The planned goal aperture, mm (the seed: the catalog width).
@@ -319,7 +319,7 @@ pub fn estimate_for_request(
             let given = [
                 ("--mass-g", request.mass_g),
                 ("--mu", request.friction_coefficient),
-                ("--k", request.spring_constant_n_per_m),
+                ("--k", request.k_n_per_m),
             ];
             let field = given
                 .iter()
@@ -352,8 +352,8 @@ pub fn estimate_for_request(
         deligrasp_planner::LlmPlan::Descriptor(p) => Ok(PlannedEstimate {
             mass_g: p.mass_g,
             friction_coefficient: p.friction_coefficient,
-            spring_constant_n_per_m: p.spring_constant_n_per_m,
-            dx_mm: p.slip_closure_mm,
+            k_n_per_m: p.k_n_per_m,
+            dx_mm: p.dx_mm,
             goal_aperture_mm: p.goal_aperture_mm,
             complete_grasp: p.complete_grasp,
             target_force_override_n: p.force_deviation.and_then(|d| d.force_n),
@@ -388,7 +388,7 @@ pub fn derive_answer(
     plan.warnings.extend(answer.warnings.iter().cloned());
     if answer.source == deligrasp_planner::PlanSource::Seed {
         // The paper's table states no force step: none came from an LLM.
-        plan.llm_slip_force_increase_n = None;
+        plan.llm_df_n = None;
     }
     Ok(plan)
 }
@@ -415,12 +415,12 @@ pub fn plan_json(
         "compliance": plan.compliance,
         "mass_g": plan.mass_g,
         "friction_coefficient": plan.friction_coefficient,
-        "spring_constant_n_per_m": plan.spring_constant_n_per_m,
+        "k_n_per_m": plan.k_n_per_m,
         "goal_aperture_mm": plan.goal_aperture_mm,
         "start_aperture_mm": plan.params.start_aperture_mm,
-        "slip_closure_mm": plan.slip_closure_mm,
-        "slip_force_increase_n": plan.slip_force_increase_n,
-        "llm_slip_force_increase_n": plan.llm_slip_force_increase_n,
+        "dx_mm": plan.dx_mm,
+        "df_n": plan.df_n,
+        "llm_df_n": plan.llm_df_n,
         "f_min_n": plan.f_min_n,
         "required_force_n": plan.params.required_force_n,
         "target_force_n": plan.target_force_n,

@@ -19,7 +19,7 @@ pub struct ReferenceEstimate {
     /// Estimated friction coefficient.
     pub friction_coefficient: f64,
     /// Estimated spring constant, N/m.
-    pub spring_constant_n_per_m: f64,
+    pub k_n_per_m: f64,
     /// Closing step, mm.
     pub dx_mm: f64,
 }
@@ -32,7 +32,7 @@ pub struct ReferenceDirect {
     /// Minimum force, N.
     pub f_min_n: f64,
     /// Force step, N.
-    pub force_step_n: f64,
+    pub df_n: f64,
     /// Closing step, mm.
     pub dx_mm: f64,
 }
@@ -59,15 +59,13 @@ pub fn estimates() -> &'static [ReferenceEstimate] {
         rows(ESTIMATES_CSV)
             .into_iter()
             .filter_map(|(id, n)| match n[..] {
-                [mass_g, friction_coefficient, spring_constant_n_per_m, dx_mm] => {
-                    Some(ReferenceEstimate {
-                        id,
-                        mass_g,
-                        friction_coefficient,
-                        spring_constant_n_per_m,
-                        dx_mm,
-                    })
-                }
+                [mass_g, friction_coefficient, k_n_per_m, dx_mm] => Some(ReferenceEstimate {
+                    id,
+                    mass_g,
+                    friction_coefficient,
+                    k_n_per_m,
+                    dx_mm,
+                }),
                 _ => None,
             })
             .collect()
@@ -81,10 +79,10 @@ pub fn direct() -> &'static [ReferenceDirect] {
         rows(DIRECT_CSV)
             .into_iter()
             .filter_map(|(id, n)| match n[..] {
-                [f_min_n, force_step_n, dx_mm] => Some(ReferenceDirect {
+                [f_min_n, df_n, dx_mm] => Some(ReferenceDirect {
                     id,
                     f_min_n,
-                    force_step_n,
+                    df_n,
                     dx_mm,
                 }),
                 _ => None,

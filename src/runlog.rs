@@ -231,7 +231,7 @@ impl RunLog {
             "object": r.object,
             "mass_g": r.mass_g,
             "friction_coefficient": r.friction_coefficient,
-            "spring_constant_n_per_m": r.spring_constant_n_per_m,
+            "k_n_per_m": r.k_n_per_m,
             "dx_mm": r.dx_mm,
             "strategy": r.strategy.name(),
         });

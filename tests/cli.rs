@@ -103,14 +103,8 @@ fn bad_input_exits_1_naming_the_field() {
         (&["grasp", "raspberry", "--mass-g", "NaN"], "mass_g"),
         (&["grasp", "raspberry", "--mu", "3"], "friction_coefficient"),
         (&["grasp", "raspberry", "--mu", "0"], "friction_coefficient"),
-        (
-            &["grasp", "raspberry", "--k", "0"],
-            "spring_constant_n_per_m",
-        ),
-        (
-            &["grasp", "raspberry", "--k", "-10"],
-            "spring_constant_n_per_m",
-        ),
+        (&["grasp", "raspberry", "--k", "0"], "k_n_per_m"),
+        (&["grasp", "raspberry", "--k", "-10"], "k_n_per_m"),
         (&["grasp", "raspberry", "--dx-mm", "0"], "dx_mm"),
         (&["grasp", "raspberry", "--width-mm", "200"], "width_mm"),
         (&["grasp", "raspberry", "--width-mm", "inf"], "width_mm"),

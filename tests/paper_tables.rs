@@ -131,17 +131,12 @@ fn reference_estimates_match_the_papers_policies() {
         let row = dg.iter().find(|r| r[0] == o.id.to_string()).unwrap();
         assert_eq!(p.estimates.mass_g, num(row, 2), "{}", o.name);
         assert_eq!(p.estimates.friction_coefficient, num(row, 3), "{}", o.name);
-        assert_eq!(
-            p.estimates.spring_constant_n_per_m,
-            num(row, 4),
-            "{}",
-            o.name
-        );
+        assert_eq!(p.estimates.k_n_per_m, num(row, 4), "{}", o.name);
         assert_eq!(p.estimates.dx_mm, num(row, 8), "{}", o.name);
         let d = direct.iter().find(|r| r[0] == o.id.to_string()).unwrap();
         let r = deligrasp::reference::lookup_direct(o.id).unwrap();
         assert_eq!(
-            (r.f_min_n, r.force_step_n, r.dx_mm),
+            (r.f_min_n, r.df_n, r.dx_mm),
             (num(d, 2), num(d, 3), num(d, 4))
         );
     }

@@ -43,10 +43,10 @@ fn doc(o: &Output) -> Value {
 const KEYS: [&str; 12] = [
     "mass_g",
     "friction_coefficient",
-    "spring_constant_n_per_m",
+    "k_n_per_m",
     "goal_aperture_mm",
-    "slip_closure_mm",
-    "slip_force_increase_n",
+    "dx_mm",
+    "df_n",
     "f_min_n",
     "target_force_n",
     "complete_grasp",
@@ -67,7 +67,7 @@ fn catalog_objects_plan_from_the_seed_with_no_llm() {
     assert_eq!(d["source"], "seed");
     assert_eq!(d["mass_g"], 5.0);
     assert_eq!(d["target_force_n"], 0.15);
-    assert_eq!(d["slip_force_increase_n"], 0.01);
+    assert_eq!(d["df_n"], 0.01);
     let o = run_in(dir.path(), &["plan", "raspberry"]);
     assert_eq!(o.status.code(), Some(0));
     assert!(out(&o).contains("f_min_n"), "{}", out(&o));
@@ -204,7 +204,7 @@ fn unknown_objects_without_an_llm_say_how_to_configure_one() {
     assert_eq!(o.status.code(), Some(0), "{}", err(&o));
     let d = doc(&o);
     assert_eq!(d["ranking"][0]["label"], "k1");
-    assert_eq!(d["ranking"][0]["spring_constant_n_per_m"], 65.0);
+    assert_eq!(d["ranking"][0]["k_n_per_m"], 65.0);
     assert_eq!(d["ranking"][1]["days_until_eating"], 3.0);
 }
 

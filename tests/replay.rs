@@ -203,7 +203,7 @@ fn verify_never_asks_the_llm_the_recorded_config_names() {
     });
     let copy = dir.path().join("from_the_llm.mcap");
     tamper_metadata(&planner_config, &copy, "request", |r| {
-        for k in ["mass_g", "friction_coefficient", "spring_constant_n_per_m"] {
+        for k in ["mass_g", "friction_coefficient", "k_n_per_m"] {
             r[k] = serde_json::Value::Null;
         }
     });

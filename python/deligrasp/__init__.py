@@ -135,7 +135,7 @@ def grasp(
     strategy: str = "dg",
     mass_g: Optional[float] = None,
     friction_coefficient: Optional[float] = None,
-    spring_constant_n_per_m: Optional[float] = None,
+    k_n_per_m: Optional[float] = None,
     dx_mm: Optional[float] = None,
 ) -> GraspResult:
     """Plans and runs one grasp of ``description``, like ``deligrasp grasp``.
@@ -158,10 +158,9 @@ def grasp(
             (``"in_place_2n"``, ...), as ``deligrasp grasp --strategy``.
         mass_g: Estimated mass, g (overrides the catalog's, as ``--mass-g``).
         friction_coefficient: Estimated friction coefficient (``--mu``).
-        spring_constant_n_per_m: Estimated spring constant, N/m (``--k``).
-        dx_mm: Closing step, mm (``--dx-mm``; :func:`plan` calls it
-            ``slip_closure_mm``). For an object the catalog does not know, give the three
-            estimates and ``width_mm``.
+        k_n_per_m: Estimated spring constant, N/m (``--k``).
+        dx_mm: Closing step, mm (``--dx-mm``). For an object the catalog does not
+            know, give the three estimates and ``width_mm``.
 
     Returns:
         A :class:`GraspResult`.
@@ -194,7 +193,7 @@ def grasp(
             strategy=strategy,
             mass_g=mass_g,
             friction_coefficient=friction_coefficient,
-            spring_constant_n_per_m=spring_constant_n_per_m,
+            k_n_per_m=k_n_per_m,
             dx_mm=dx_mm,
         )
     )
@@ -218,10 +217,10 @@ def grasp(
 class GraspPlan:
     """A plan, with the same fields as ``deligrasp plan --json``.
 
-    Estimates: ``mass_g``, ``friction_coefficient``, ``spring_constant_n_per_m`` (``None``
+    Estimates: ``mass_g``, ``friction_coefficient``, ``k_n_per_m`` (``None``
     for a direct plan), ``weight`` and ``compliance`` classes; controller inputs:
-    ``goal_aperture_mm``, ``start_aperture_mm``, ``slip_closure_mm``,
-    ``slip_force_increase_n``, ``f_min_n`` (``F_min = m g / mu``),
+    ``goal_aperture_mm``, ``start_aperture_mm``, ``dx_mm``,
+    ``df_n``, ``f_min_n`` (``F_min = m g / mu``),
     ``required_force_n``, ``target_force_n``; ``feasible``; every ``clamps`` entry;
     provenance (``source``, ``variant``, ``model``, ensemble counts) and ``warnings``.
     ``raw`` is the whole JSON object.
@@ -238,12 +237,12 @@ class GraspPlan:
     compliance: Any
     mass_g: Optional[float]
     friction_coefficient: Optional[float]
-    spring_constant_n_per_m: Optional[float]
+    k_n_per_m: Optional[float]
     goal_aperture_mm: float
     start_aperture_mm: float
-    slip_closure_mm: float
-    slip_force_increase_n: float
-    llm_slip_force_increase_n: Optional[float]
+    dx_mm: float
+    df_n: float
+    llm_df_n: Optional[float]
     f_min_n: Optional[float]
     required_force_n: float
     target_force_n: float

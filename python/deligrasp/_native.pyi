@@ -93,7 +93,7 @@ def grasp(
     strategy: str = "dg",
     mass_g: Optional[float] = None,
     friction_coefficient: Optional[float] = None,
-    spring_constant_n_per_m: Optional[float] = None,
+    k_n_per_m: Optional[float] = None,
     dx_mm: Optional[float] = None,
 ) -> str: ...
 def read_log(path: str) -> Dict[str, Any]: ...

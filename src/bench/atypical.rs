@@ -89,7 +89,7 @@ pub fn run(options: &BenchOptions, config: &Config) -> Result<Vec<AtypicalResult
             aliases: vec![name.clone()],
             width_mm: num(row, "width_mm")?,
             mass_g: num(row, "mass_g")?,
-            measured_k_n_per_m: num(row, "spring_constant_n_per_m")?,
+            measured_k_n_per_m: num(row, "k_n_per_m")?,
             invalidating_deformation: String::new(),
             friction_coefficient: num(row, "friction_coefficient")?,
             damage_force_n: num(row, "damage_force_n")?,

@@ -301,7 +301,7 @@ pub fn run_trial(
             let e = Estimates::new(
                 r.mass_g,
                 r.friction_coefficient,
-                r.spring_constant_n_per_m,
+                r.k_n_per_m,
                 width_mm,
                 r.dx_mm,
             );
@@ -315,7 +315,7 @@ pub fn run_trial(
             })?;
             let direct = DirectEstimates {
                 f_min_n: d.f_min_n,
-                force_step_n: d.force_step_n,
+                df_n: d.df_n,
                 dx_mm: d.dx_mm,
                 width_mm,
                 complete_grasp: true,

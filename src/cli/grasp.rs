@@ -78,11 +78,21 @@ pub struct GraspArgs {
     pub mass_g: Option<f64>,
 
     /// Estimated friction coefficient between fingers and object, in (0, 2].
-    #[arg(long, value_name = "MU", allow_negative_numbers = true)]
+    #[arg(
+        long = "friction-coefficient",
+        visible_alias = "mu",
+        value_name = "MU",
+        allow_negative_numbers = true
+    )]
     pub mu: Option<f64>,
 
     /// Estimated spring constant of the object, N/m.
-    #[arg(long, value_name = "K", allow_negative_numbers = true)]
+    #[arg(
+        long = "k-n-per-m",
+        visible_alias = "k",
+        value_name = "K",
+        allow_negative_numbers = true
+    )]
     pub k: Option<f64>,
 
     /// Closing step (and slip closure), mm [default: the reference's, else 2].
@@ -251,7 +261,7 @@ pub fn run(args: &GraspArgs, config_path: Option<&Path>) -> Result<u8, Error> {
         object: args.object.clone(),
         mass_g: args.mass_g,
         friction_coefficient: args.mu,
-        spring_constant_n_per_m: args.k,
+        k_n_per_m: args.k,
         dx_mm: args.dx_mm,
         strategy: args.strategy,
     };

@@ -27,7 +27,7 @@ pub fn run(args: &ObjectsArgs) -> Result<u8, Error> {
     for o in objects {
         let (m, mu, k) = reference::lookup(&o.name)
             .map_or((f64::NAN, f64::NAN, f64::NAN), |(_, r)| {
-                (r.mass_g, r.friction_coefficient, r.spring_constant_n_per_m)
+                (r.mass_g, r.friction_coefficient, r.k_n_per_m)
             });
         println!(
             "{:>2}  {:<28} {:>8} {:>7}  {:>10} {:>5} {:>8}  {}",

@@ -31,7 +31,7 @@ pub fn print_plan(p: &Planned, config: &Config, config_file: Option<&Path>, back
     );
     println!(
         "plan    mass {} g, mu {}, k {} N/m, width {} mm, dx {} mm  ({source})",
-        e.mass_g, e.friction_coefficient, e.spring_constant_n_per_m, e.width_mm, q.dx_mm
+        e.mass_g, e.friction_coefficient, e.k_n_per_m, e.width_mm, q.dx_mm
     );
     if p.strategy == "dg" {
         println!(
@@ -43,7 +43,7 @@ pub fn print_plan(p: &Planned, config: &Config, config_file: Option<&Path>, back
         );
         println!(
             "        dF = max({} N, {} k dx) = {:.3} N",
-            config.plan.min_force_step_n, config.plan.damping, q.df_n
+            config.plan.min_df_n, config.plan.damping, q.df_n
         );
     } else if p.strategy == "dg_direct" {
         println!(

@@ -192,16 +192,16 @@ fn print_text(plan: &GraspPlan, answer: &Answer, description: &str, verb: &str) 
         "        mass {} g, mu {}, k {} N/m, goal aperture {} mm, slip closure {} mm",
         num(plan.mass_g),
         num(plan.friction_coefficient),
-        num(plan.spring_constant_n_per_m),
+        num(plan.k_n_per_m),
         plan.goal_aperture_mm,
-        plan.slip_closure_mm
+        plan.dx_mm
     );
     println!(
-        "        f_min_n {}, target_force_n {:.3}, slip_force_increase_n {:.3} (the model said {})",
+        "        f_min_n {}, target_force_n {:.3}, df_n {:.3} (the model said {})",
         plan.f_min_n.map_or("-".to_string(), |f| format!("{f:.3}")),
         plan.target_force_n,
-        plan.slip_force_increase_n,
-        num(plan.llm_slip_force_increase_n)
+        plan.df_n,
+        num(plan.llm_df_n)
     );
     if let Some(d) = &plan.force_deviation {
         println!(

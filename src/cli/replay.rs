@@ -132,12 +132,7 @@ fn print_summary(run: &Run, file: &Path) {
         let e = &p.estimates;
         println!(
             "plan    mass {} g, mu {}, k {} N/m, width {} mm, dx {} mm ({})",
-            e.mass_g,
-            e.friction_coefficient,
-            e.spring_constant_n_per_m,
-            e.width_mm,
-            e.dx_mm,
-            p.source
+            e.mass_g, e.friction_coefficient, e.k_n_per_m, e.width_mm, e.dx_mm, p.source
         );
         println!(
             "        target {:.3} N (required {:.3} N), dF {:.3} N, start {:.1} mm, {} clamps{}",
@@ -304,7 +299,8 @@ fn resimulate(
             object: s("object"),
             mass_g: f("mass_g"),
             friction_coefficient: f("friction_coefficient"),
-            spring_constant_n_per_m: f("spring_constant_n_per_m"),
+            // Logs written before the spring constant took its one name use the old key.
+            k_n_per_m: f("k_n_per_m").or_else(|| f("spring_constant_n_per_m")),
             dx_mm: f("dx_mm"),
             strategy: s("strategy")?.parse().ok()?,
         })

@@ -26,7 +26,8 @@ pub struct RipenessArgs {
 
     /// Measured spring constant of one item, N/m (repeat per item).
     #[arg(
-        long = "k",
+        long = "k-n-per-m",
+        visible_alias = "k",
         value_name = "K",
         required = true,
         allow_negative_numbers = true
@@ -73,7 +74,7 @@ pub fn run(args: &RipenessArgs, config_path: Option<&Path>) -> Result<u8, Error>
         .find(|m| !(m.k_n_per_m.is_finite() && m.k_n_per_m > 0.0))
     {
         return Err(deligrasp_core::InputError::new(
-            "spring_constant_n_per_m",
+            "k_n_per_m",
             bad.k_n_per_m,
             "a positive number of N/m (--k)",
         )
@@ -126,7 +127,7 @@ pub fn run(args: &RipenessArgs, config_path: Option<&Path>) -> Result<u8, Error>
                 Ok(json_doc! {
                     "rank": i + 1,
                     "label": it.label,
-                    "spring_constant_n_per_m": k_of(&it.label),
+                    "k_n_per_m": k_of(&it.label),
                     "days_until_eating": it.days_until_eating,
                 })
             })

@@ -130,12 +130,12 @@ def test_a_grasp_on_a_magpie_logs_its_bus_counters_like_the_cli(tmp_path):
 def test_strategy_and_estimates_as_the_cli_flags():
     mug = deligrasp.grasp(
         "ceramic mug", mass_g=350.0, friction_coefficient=0.5,
-        spring_constant_n_per_m=5000.0, width_mm=80.0, dx_mm=1.0, log=False,
+        k_n_per_m=5000.0, width_mm=80.0, dx_mm=1.0, log=False,
     )
     estimates = mug.plan["estimates"]
     assert (
         estimates["mass_g"], estimates["friction_coefficient"],
-        estimates["spring_constant_n_per_m"], estimates["dx_mm"], estimates["width_mm"],
+        estimates["k_n_per_m"], estimates["dx_mm"], estimates["width_mm"],
     ) == (350.0, 0.5, 5000.0, 1.0, 80.0), mug.plan
     assert mug.plan["source"] == "user" and mug.held
     baseline = deligrasp.grasp("raspberry", strategy="in_place_2n", log=False)
@@ -148,16 +148,16 @@ def test_strategy_and_estimates_as_the_cli_flags():
 
 def test_plan_matches_the_cli_fields():
     p = deligrasp.plan("raspberry")
-    assert (p.mass_g, p.friction_coefficient, p.spring_constant_n_per_m) == (5.0, 0.8, 50.0)
+    assert (p.mass_g, p.friction_coefficient, p.k_n_per_m) == (5.0, 0.8, 50.0)
     assert p.feasible and p.target_force_n >= p.f_min_n
     assert p.raw["ok"] is True
     # The paper's table (the seed answer) states no force step, in Python as in the CLI.
-    assert p.llm_slip_force_increase_n is None
+    assert p.llm_df_n is None
     expected = {
         "ok", "description", "verb", "variant", "source", "model", "grasp_description",
         "complete_grasp", "weight", "compliance", "mass_g", "friction_coefficient",
-        "spring_constant_n_per_m", "goal_aperture_mm", "start_aperture_mm", "slip_closure_mm",
-        "slip_force_increase_n", "llm_slip_force_increase_n", "f_min_n", "required_force_n",
+        "k_n_per_m", "goal_aperture_mm", "start_aperture_mm", "dx_mm",
+        "df_n", "llm_df_n", "f_min_n", "required_force_n",
         "target_force_n", "force_deviation", "feasible", "clamps", "samples_requested",
         "samples_valid", "repairs", "agreement", "llm_ms", "warnings",
     }

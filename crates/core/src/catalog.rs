@@ -50,7 +50,7 @@ impl CatalogObject {
             name: self.name.clone(),
             width_mm: self.width_mm,
             mass_g: self.mass_g,
-            spring_constant_n_per_m: self.measured_k_n_per_m,
+            k_n_per_m: self.measured_k_n_per_m,
             friction_coefficient: self.friction_coefficient,
             damage_force_n: self.damage_force_n,
             taper: self.taper,

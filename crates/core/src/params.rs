@@ -29,7 +29,9 @@ pub struct Estimates {
     /// Estimated Coulomb friction coefficient between fingers and object.
     pub friction_coefficient: f64,
     /// Estimated spring constant of the object between the fingers, N/m.
-    pub spring_constant_n_per_m: f64,
+    #[serde(alias = "spring_constant_n_per_m")]
+    // the old name: files written with it still load
+    pub k_n_per_m: f64,
     /// Perceived object width, where closing starts from, mm.
     pub width_mm: f64,
     /// Closing step (and slip closure), mm.
@@ -47,7 +49,7 @@ impl Estimates {
         Self {
             mass_g,
             friction_coefficient: mu,
-            spring_constant_n_per_m: k_n_per_m,
+            k_n_per_m,
             width_mm,
             dx_mm,
             complete_grasp: true,
@@ -67,8 +69,8 @@ impl Estimates {
             "",
         )?;
         check_range(
-            "spring_constant_n_per_m",
-            self.spring_constant_n_per_m,
+            "k_n_per_m",
+            self.k_n_per_m,
             0.0,
             true,
             MAX_SPRING_CONSTANT_N_PER_M,
@@ -90,7 +92,8 @@ pub struct DirectEstimates {
     #[serde(alias = "min_force_n")] // the old name: files written with it still load
     pub f_min_n: f64,
     /// Force increment per closing step, N.
-    pub force_step_n: f64,
+    #[serde(alias = "force_step_n")] // the old name: files written with it still load
+    pub df_n: f64,
     /// Closing step, mm.
     pub dx_mm: f64,
     /// Perceived object width, mm.
@@ -106,7 +109,8 @@ pub struct PlanConstants {
     /// Damping constant `c` in `dF = c k dx` (the paper: 0.1).
     pub damping: f64,
     /// Smallest force step, N (the paper sets smaller steps to 0.01 N).
-    pub min_force_step_n: f64,
+    #[serde(alias = "min_force_step_n")] // the old name: files written with it still load
+    pub min_df_n: f64,
     /// Lift acceleration that `F_min` must also hold against, m/s² (the paper: 0).
     pub lift_accel_m_per_s2: f64,
 }
@@ -115,7 +119,7 @@ impl Default for PlanConstants {
     fn default() -> Self {
         Self {
             damping: 0.1,
-            min_force_step_n: 0.01,
+            min_df_n: 0.01,
             lift_accel_m_per_s2: 0.0,
         }
     }
@@ -125,14 +129,7 @@ impl PlanConstants {
     /// Checks the constants themselves.
     pub fn validate(&self) -> Result<(), InputError> {
         check_range("damping", self.damping, 0.0, true, 10.0, "")?;
-        check_range(
-            "min_force_step_n",
-            self.min_force_step_n,
-            0.0,
-            true,
-            10.0,
-            " N",
-        )?;
+        check_range("min_df_n", self.min_df_n, 0.0, true, 10.0, " N")?;
         check_range(
             "lift_accel_m_per_s2",
             self.lift_accel_m_per_s2,
@@ -148,7 +145,8 @@ impl PlanConstants {
 /// One value the derivation changed to fit the gripper, reported to the user.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Clamp {
-    /// Which value was changed (`target_force_n`, `force_step_n`, `start_aperture_mm`).
+    /// Which value was changed (`target_force_n`, `df_n`, `start_aperture_mm`).
+    #[serde(deserialize_with = "current_field_name")]
     pub field: String,
     /// The value before clamping.
     pub from: f64,
@@ -156,6 +154,16 @@ pub struct Clamp {
     pub to: f64,
     /// Why, in a few words.
     pub reason: String,
+}
+
+/// Reads a clamp's field under the name it has now (logs from before `force_step_n`
+/// became `df_n` still compare equal to a fresh plan).
+fn current_field_name<'de, D: serde::Deserializer<'de>>(d: D) -> Result<String, D::Error> {
+    let name = String::deserialize(d)?;
+    Ok(match name.as_str() {
+        "force_step_n" => "df_n".into(),
+        _ => name,
+    })
 }
 
 /// What the adaptive controller executes: validated, clamped, with feasibility decided.
@@ -186,7 +194,8 @@ pub struct GraspParams {
     /// can re-derive `dF` from a measured `k`).
     pub damping: f64,
     /// The smallest force step, N.
-    pub min_force_step_n: f64,
+    #[serde(alias = "min_force_step_n")] // the old name: files written with it still load
+    pub min_df_n: f64,
     /// Lift and hold (`true`) or check and open again (`false`).
     pub complete_grasp: bool,
     /// The gripper limits the plan was clamped to.
@@ -233,14 +242,7 @@ impl GraspParams {
             ),
             ("dx_mm", self.dx_mm, 0.0, true, hi, " mm"),
             ("damping", self.damping, 0.0, false, 10.0, ""),
-            (
-                "min_force_step_n",
-                self.min_force_step_n,
-                0.0,
-                false,
-                10.0,
-                " N",
-            ),
+            ("min_df_n", self.min_df_n, 0.0, false, 10.0, " N"),
         ] {
             check_range(field, value, low, open, high, unit)?;
         }
@@ -275,11 +277,7 @@ impl GraspParams {
                 constants.lift_accel_m_per_s2,
             )
         });
-        let raw_df_n = physics::force_step_n(
-            constants.damping,
-            estimates.spring_constant_n_per_m,
-            estimates.dx_mm,
-        );
+        let raw_df_n = physics::df_n(constants.damping, estimates.k_n_per_m, estimates.dx_mm);
         Ok(Self::finish(
             required_force_n,
             raw_df_n,
@@ -301,11 +299,11 @@ impl GraspParams {
         limits.validate()?;
         constants.validate()?;
         check_range("f_min_n", direct.f_min_n, 0.0, true, 1e4, " N")?;
-        check_range("force_step_n", direct.force_step_n, 0.0, false, 1e3, " N")?;
+        check_range("df_n", direct.df_n, 0.0, false, 1e3, " N")?;
         validate_geometry(direct.width_mm, direct.dx_mm, limits)?;
         Ok(Self::finish(
             direct.f_min_n,
-            direct.force_step_n,
+            direct.df_n,
             direct.dx_mm,
             direct.width_mm,
             direct.complete_grasp,
@@ -354,11 +352,11 @@ impl GraspParams {
         } else {
             required_force_n
         };
-        let df_n = if raw_df_n < constants.min_force_step_n {
+        let df_n = if raw_df_n < constants.min_df_n {
             clamp(
-                "force_step_n",
+                "df_n",
                 raw_df_n,
-                constants.min_force_step_n,
+                constants.min_df_n,
                 "below the smallest force step",
             )
         } else {
@@ -379,7 +377,7 @@ impl GraspParams {
             dx_mm,
             df_n,
             damping: constants.damping,
-            min_force_step_n: constants.min_force_step_n,
+            min_df_n: constants.min_df_n,
             complete_grasp,
             limits: *limits,
             feasible,
@@ -404,6 +402,18 @@ fn validate_geometry(width_mm: f64, dx_mm: f64, limits: &GripperLimits) -> Resul
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_clamp_logged_under_the_former_field_name_reads_as_the_current_one() {
+        let old = r#"{"field": "force_step_n", "from": 0.005, "to": 0.01, "reason": "r"}"#;
+        let clamp: Clamp = serde_json::from_str(old).unwrap();
+        assert_eq!(clamp.field, "df_n");
+        let new = r#"{"field": "target_force_n", "from": 0.1, "to": 0.15, "reason": "r"}"#;
+        assert_eq!(
+            serde_json::from_str::<Clamp>(new).unwrap().field,
+            "target_force_n"
+        );
+    }
 
     fn params(mass_g: f64, mu: f64, k: f64, dx_mm: f64) -> GraspParams {
         let e = Estimates::new(mass_g, mu, k, 50.0, dx_mm);
@@ -436,7 +446,7 @@ mod tests {
         assert_eq!(p.target_force_n, 0.15);
         assert_eq!(p.df_n, 0.01);
         let fields: Vec<_> = p.clamps.iter().map(|c| c.field.as_str()).collect();
-        assert_eq!(fields, ["target_force_n", "force_step_n"]);
+        assert_eq!(fields, ["target_force_n", "df_n"]);
         assert!(p.feasible);
     }
 
@@ -483,10 +493,7 @@ mod tests {
                 Estimates::new(5.0, 2.5, 100.0, 20.0, 2.0),
                 "friction_coefficient",
             ),
-            (
-                Estimates::new(5.0, 0.5, -1.0, 20.0, 2.0),
-                "spring_constant_n_per_m",
-            ),
+            (Estimates::new(5.0, 0.5, -1.0, 20.0, 2.0), "k_n_per_m"),
             (Estimates::new(5.0, 0.5, 100.0, 120.0, 2.0), "width_mm"),
             (Estimates::new(5.0, 0.5, 100.0, 0.5, 2.0), "width_mm"),
             (Estimates::new(5.0, 0.5, 100.0, 20.0, 0.0), "dx_mm"),
@@ -506,7 +513,7 @@ mod tests {
     fn direct_plans_use_the_same_clamps() {
         let d = DirectEstimates {
             f_min_n: 0.1,
-            force_step_n: 0.005,
+            df_n: 0.005,
             dx_mm: 1.0,
             width_mm: 20.0,
             complete_grasp: true,

@@ -34,11 +34,11 @@ pub fn slipping_force_n(mass_g: f64, mu: f64, slip_accel_m_per_s2: f64) -> f64 {
 /// `c * k * dx` with `k` in N/m and `dx` in mm (converted to metres here).
 ///
 /// ```
-/// use deligrasp_core::physics::force_step_n;
+/// use deligrasp_core::physics::df_n;
 /// // k = 1000 N/m, dx = 2 mm, c = 0.1 -> 0.2 N.
-/// assert!((force_step_n(0.1, 1000.0, 2.0) - 0.2).abs() < 1e-12);
+/// assert!((df_n(0.1, 1000.0, 2.0) - 0.2).abs() < 1e-12);
 /// ```
-pub fn force_step_n(damping: f64, k_n_per_m: f64, dx_mm: f64) -> f64 {
+pub fn df_n(damping: f64, k_n_per_m: f64, dx_mm: f64) -> f64 {
     damping * k_n_per_m * dx_mm / 1000.0
 }
 

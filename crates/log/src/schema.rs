@@ -152,7 +152,7 @@ pub fn schema(name: &str) -> Option<Value> {
                 "estimates": object("estimates", "The physical estimates", json!({
                     "mass_g": num("Mass, g"),
                     "friction_coefficient": num("Friction coefficient mu"),
-                    "spring_constant_n_per_m": num("Spring constant k, N/m"),
+                    "k_n_per_m": num("Spring constant k, N/m"),
                     "width_mm": num("Object width, mm"),
                     "dx_mm": num("Closing step, mm"),
                     "complete_grasp": boolean("Lift and hold (true) or check (false)"),

@@ -111,7 +111,9 @@ pub struct Seed {
     /// Friction coefficient.
     pub friction_coefficient: f64,
     /// Spring constant, N/m.
-    pub spring_constant_n_per_m: f64,
+    #[serde(alias = "spring_constant_n_per_m")]
+    // the old name: files written with it still load
+    pub k_n_per_m: f64,
     /// Object width, used as the goal aperture, mm.
     pub width_mm: f64,
     /// Closing step, mm.
@@ -129,11 +131,11 @@ impl Seed {
             weight: None,
             mass_g: self.mass_g,
             compliance: None,
-            spring_constant_n_per_m: self.spring_constant_n_per_m,
+            k_n_per_m: self.k_n_per_m,
             friction_coefficient: self.friction_coefficient,
             goal_aperture_mm: self.width_mm,
-            slip_closure_mm: self.dx_mm,
-            slip_force_increase_n: 0.0,
+            dx_mm: self.dx_mm,
+            df_n: 0.0,
             force_deviation: None,
             mass_comparisons: None,
             warnings: Vec::new(),

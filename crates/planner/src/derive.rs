@@ -2,7 +2,7 @@
 //!
 //! The derivation is the paper's: `f_min_n = m g / mu` (plus the configured lift
 //! acceleration, 0 by default), or the force the model states when it deviates from
-//! that, and `slip_force_increase_n = max(0.01 N, 0.1 k dx)`. Clamping to the gripper
+//! that, and `df_n = max(0.01 N, 0.1 k dx)`. Clamping to the gripper
 //! and the feasibility decision are not repeated here: they happen in
 //! [`GraspParams::from_estimates`] / [`GraspParams::from_direct`], the one place that
 //! does them. The model's own stated force step is kept alongside for comparison.
@@ -113,8 +113,8 @@ impl LlmPlan {
 /// let parsed = parse_descriptor(reply, &ApertureRange::default())?;
 /// let plan = derive(&parsed, &Default::default(), &Default::default())?;
 /// assert!((plan.f_min_n.unwrap() - 0.15 * 9.81 / 0.8).abs() < 1e-9);
-/// assert!((plan.slip_force_increase_n - 0.1).abs() < 1e-12); // 0.1 * 500 N/m * 2 mm
-/// assert_eq!(plan.llm_slip_force_increase_n, Some(0.5));    // what the model said
+/// assert!((plan.df_n - 0.1).abs() < 1e-12); // 0.1 * 500 N/m * 2 mm
+/// assert_eq!(plan.llm_df_n, Some(0.5));    // what the model said
 /// assert!(plan.feasible);
 /// # Ok::<(), Box<dyn std::error::Error>>(())
 /// ```
@@ -135,16 +135,22 @@ pub struct GraspPlan {
     /// Estimated friction coefficient (`None` for DG-D).
     pub friction_coefficient: Option<f64>,
     /// Estimated spring constant, N/m (`None` for DG-D).
-    pub spring_constant_n_per_m: Option<f64>,
+    #[serde(alias = "spring_constant_n_per_m")]
+    // the old name: files written with it still load
+    pub k_n_per_m: Option<f64>,
     /// Where the fingers should come to rest, mm: the controller's `w`.
     pub goal_aperture_mm: f64,
     /// Closing per step and on slip, mm: the controller's `dx`.
-    pub slip_closure_mm: f64,
+    #[serde(alias = "slip_closure_mm")] // the old name: files written with it still load
+    pub dx_mm: f64,
     /// Force added per step and on slip as the controller uses it, N:
-    /// `max(min_force_step_n, damping k dx)` (DG-D: the stated step, floored likewise).
-    pub slip_force_increase_n: f64,
+    /// `max(min_df_n, damping k dx)` (DG-D: the stated step, floored likewise).
+    #[serde(alias = "slip_force_increase_n")] // the old name: files written with it still load
+    pub df_n: f64,
     /// The force step the model itself stated, N (kept for comparison, not used).
-    pub llm_slip_force_increase_n: Option<f64>,
+    #[serde(alias = "llm_slip_force_increase_n")]
+    // the old name: files written with it still load
+    pub llm_df_n: Option<f64>,
     /// `m (g + a_lift) / mu`, N, before clamping (DG-D: the stated minimum force).
     #[serde(alias = "min_force_n")] // the old name: files written with it still load
     pub f_min_n: Option<f64>,
@@ -204,9 +210,9 @@ pub fn derive_as(
     let estimates = Estimates {
         mass_g: parsed.mass_g,
         friction_coefficient: parsed.friction_coefficient,
-        spring_constant_n_per_m: parsed.spring_constant_n_per_m,
+        k_n_per_m: parsed.k_n_per_m,
         width_mm: parsed.goal_aperture_mm,
-        dx_mm: parsed.slip_closure_mm,
+        dx_mm: parsed.dx_mm,
         complete_grasp: parsed.complete_grasp,
         target_force_override_n: stated_force_n,
     };
@@ -224,11 +230,11 @@ pub fn derive_as(
         compliance: parsed.compliance,
         mass_g: Some(parsed.mass_g),
         friction_coefficient: Some(parsed.friction_coefficient),
-        spring_constant_n_per_m: Some(parsed.spring_constant_n_per_m),
+        k_n_per_m: Some(parsed.k_n_per_m),
         goal_aperture_mm: parsed.goal_aperture_mm,
-        slip_closure_mm: parsed.slip_closure_mm,
-        slip_force_increase_n: params.df_n,
-        llm_slip_force_increase_n: Some(parsed.slip_force_increase_n),
+        dx_mm: parsed.dx_mm,
+        df_n: params.df_n,
+        llm_df_n: Some(parsed.df_n),
         f_min_n: Some(f_min_n),
         target_force_n: params.target_force_n,
         force_deviation: parsed.force_deviation.clone(),
@@ -251,8 +257,8 @@ pub fn derive_direct(
     let params = GraspParams::from_direct(
         &DirectEstimates {
             f_min_n: direct.f_min_n,
-            force_step_n: direct.force_step_n,
-            dx_mm: direct.closure_step_mm,
+            df_n: direct.df_n,
+            dx_mm: direct.dx_mm,
             width_mm: direct.goal_aperture_mm,
             complete_grasp: direct.complete_grasp,
         },
@@ -267,11 +273,11 @@ pub fn derive_direct(
         compliance: None,
         mass_g: None,
         friction_coefficient: None,
-        spring_constant_n_per_m: None,
+        k_n_per_m: None,
         goal_aperture_mm: direct.goal_aperture_mm,
-        slip_closure_mm: direct.closure_step_mm,
-        slip_force_increase_n: params.df_n,
-        llm_slip_force_increase_n: Some(direct.force_step_n),
+        dx_mm: direct.dx_mm,
+        df_n: params.df_n,
+        llm_df_n: Some(direct.df_n),
         f_min_n: Some(direct.f_min_n),
         target_force_n: params.target_force_n,
         force_deviation: None,

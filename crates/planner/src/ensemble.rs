@@ -141,13 +141,10 @@ fn combine_descriptor(plans: &[&ParsedPlan], acc: &mut Acc) -> Option<ParsedPlan
     let pick = |f: fn(&ParsedPlan) -> f64| plans.iter().map(|p| f(p)).collect::<Vec<_>>();
     let mass_g = acc.num("mass_g", pick(|p| p.mass_g));
     let friction_coefficient = acc.num("friction_coefficient", pick(|p| p.friction_coefficient));
-    let spring_constant_n_per_m = acc.num(
-        "spring_constant_n_per_m",
-        pick(|p| p.spring_constant_n_per_m),
-    );
+    let k_n_per_m = acc.num("k_n_per_m", pick(|p| p.k_n_per_m));
     let goal_aperture_mm = acc.num("goal_aperture_mm", pick(|p| p.goal_aperture_mm));
-    let slip_closure_mm = acc.num("slip_closure_mm", pick(|p| p.slip_closure_mm));
-    let slip_force_increase_n = acc.num("slip_force_increase_n", pick(|p| p.slip_force_increase_n));
+    let dx_mm = acc.num("dx_mm", pick(|p| p.dx_mm));
+    let df_n = acc.num("df_n", pick(|p| p.df_n));
     let complete_grasp = acc.flag(
         "complete_grasp",
         plans.iter().map(|p| p.complete_grasp).collect(),
@@ -206,11 +203,11 @@ fn combine_descriptor(plans: &[&ParsedPlan], acc: &mut Acc) -> Option<ParsedPlan
         weight: mode_of(&plans.iter().map(|p| p.weight).collect::<Vec<_>>()).flatten(),
         mass_g,
         compliance: mode_of(&plans.iter().map(|p| p.compliance).collect::<Vec<_>>()).flatten(),
-        spring_constant_n_per_m,
+        k_n_per_m,
         friction_coefficient,
         goal_aperture_mm,
-        slip_closure_mm,
-        slip_force_increase_n,
+        dx_mm,
+        df_n,
         force_deviation,
         mass_comparisons: closest.mass_comparisons.clone(),
         warnings,
@@ -235,8 +232,8 @@ fn combine_direct(plans: &[&DirectPlan], acc: &mut Acc) -> Option<DirectPlan> {
             plans.iter().map(|p| p.complete_grasp).collect(),
         ),
         f_min_n: acc.num("f_min_n", pick(|p| p.f_min_n)),
-        force_step_n: acc.num("force_step_n", pick(|p| p.force_step_n)),
-        closure_step_mm: acc.num("closure_step_mm", pick(|p| p.closure_step_mm)),
+        df_n: acc.num("df_n", pick(|p| p.df_n)),
+        dx_mm: acc.num("dx_mm", pick(|p| p.dx_mm)),
         warnings,
     })
 }

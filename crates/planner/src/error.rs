@@ -16,16 +16,16 @@ pub enum Field {
     MassG,
     /// `compliance`: high / medium / low compliance class.
     Compliance,
-    /// `spring_constant_n_per_m`: estimated stiffness in N/m.
-    SpringConstantNPerM,
+    /// `k_n_per_m`: estimated stiffness in N/m.
+    KNPerM,
     /// `friction_coefficient`: gripper-object Coulomb friction (unitless).
     FrictionCoefficient,
     /// `goal_aperture_mm`: where the fingers should stop, in mm.
     GoalApertureMm,
-    /// `slip_closure_mm`: extra closing on slip, in mm.
-    SlipClosureMm,
-    /// `slip_force_increase_n`: extra force on slip, in N.
-    SlipForceIncreaseN,
+    /// `dx_mm`: the closing step, and the extra closing on slip, in mm.
+    DxMm,
+    /// `df_n`: the force step, and the extra force on slip, in N.
+    DfN,
     /// `force_deviation`: the optional deviation from the default force.
     ForceDeviation,
     /// `mass_bounds`: CoT lighter/heavier example objects.
@@ -36,10 +36,6 @@ pub enum Field {
     UserMass,
     /// `f_min_n`: DG-D minimum grasp force in N.
     FMinN,
-    /// `force_step_n`: DG-D force step in N.
-    ForceStepN,
-    /// `closure_step_mm`: DG-D closure step in mm.
-    ClosureStepMm,
     /// `ranking`: ripeness order of the items.
     Ranking,
     /// `days_until_eating`: ripeness estimate per item.
@@ -55,20 +51,31 @@ impl Field {
             Field::Weight => "weight",
             Field::MassG => "mass_g",
             Field::Compliance => "compliance",
-            Field::SpringConstantNPerM => "spring_constant_n_per_m",
+            Field::KNPerM => "k_n_per_m",
             Field::FrictionCoefficient => "friction_coefficient",
             Field::GoalApertureMm => "goal_aperture_mm",
-            Field::SlipClosureMm => "slip_closure_mm",
-            Field::SlipForceIncreaseN => "slip_force_increase_n",
+            Field::DxMm => "dx_mm",
+            Field::DfN => "df_n",
             Field::ForceDeviation => "force_deviation",
             Field::MassBounds => "mass_bounds",
             Field::TypicalMassG => "typical_mass_g",
             Field::UserMass => "user_mass",
             Field::FMinN => "f_min_n",
-            Field::ForceStepN => "force_step_n",
-            Field::ClosureStepMm => "closure_step_mm",
             Field::Ranking => "ranking",
             Field::DaysUntilEating => "days_until_eating",
+        }
+    }
+}
+
+impl Field {
+    /// Names the field had before it took the project-wide name (`slip_closure_mm` is
+    /// now `dx_mm`, ...): responses and caches written with them still parse.
+    pub fn former_names(self) -> &'static [&'static str] {
+        match self {
+            Field::KNPerM => &["spring_constant_n_per_m"],
+            Field::DxMm => &["slip_closure_mm", "closure_step_mm"],
+            Field::DfN => &["slip_force_increase_n", "force_step_n"],
+            _ => &[],
         }
     }
 }

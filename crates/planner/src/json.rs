@@ -28,16 +28,16 @@ pub struct JsonPlan {
     pub mass_g: f64,
     /// Compliance class of the object (high = soft).
     pub compliance: Option<Level>,
-    /// Estimated spring constant in N/m (about 20 for very soft, 2000 for very stiff objects).
-    pub spring_constant_n_per_m: f64,
+    /// Estimated spring constant k in N/m (about 20 for very soft, 2000 for very stiff objects).
+    pub k_n_per_m: f64,
     /// Estimated Coulomb friction coefficient between the fingertips and the object.
     pub friction_coefficient: f64,
     /// Aperture in mm at which the fingers should come to rest on the object, usually a little under its width.
     pub goal_aperture_mm: f64,
-    /// How much further to close, in mm, if the object slips.
-    pub slip_closure_mm: f64,
-    /// How much to raise the output force, in N, if the object slips: normally max(0.01, k * slip_closure_mm * 0.0001).
-    pub slip_force_increase_n: f64,
+    /// How much further to close, in mm, if the object slips (the closing step dx).
+    pub dx_mm: f64,
+    /// How much to raise the output force, in N, if the object slips (the force step dF): normally max(0.01, k * dx_mm * 0.0001).
+    pub df_n: f64,
     /// Null unless the task calls for a softer or firmer grip than mass * g / friction.
     pub force_deviation: Option<ForceDeviation>,
 }
@@ -50,11 +50,11 @@ impl From<&ParsedPlan> for JsonPlan {
             weight: p.weight,
             mass_g: p.mass_g,
             compliance: p.compliance,
-            spring_constant_n_per_m: p.spring_constant_n_per_m,
+            k_n_per_m: p.k_n_per_m,
             friction_coefficient: p.friction_coefficient,
             goal_aperture_mm: p.goal_aperture_mm,
-            slip_closure_mm: p.slip_closure_mm,
-            slip_force_increase_n: p.slip_force_increase_n,
+            dx_mm: p.dx_mm,
+            df_n: p.df_n,
             force_deviation: p.force_deviation.clone(),
         }
     }
@@ -67,11 +67,11 @@ pub const JSON_KEYS: [&str; 11] = [
     "weight",
     "mass_g",
     "compliance",
-    "spring_constant_n_per_m",
+    "k_n_per_m",
     "friction_coefficient",
     "goal_aperture_mm",
-    "slip_closure_mm",
-    "slip_force_increase_n",
+    "dx_mm",
+    "df_n",
     "force_deviation",
 ];
 
@@ -183,8 +183,18 @@ pub fn response_format_json_schema() -> Value {
 /// At most this many `{` positions are tried, so adversarial input stays linear-ish.
 const MAX_JSON_CANDIDATES: usize = 64;
 
+/// Keys a plan had before they took the project-wide names, still read.
+const FORMER_JSON_KEYS: [&str; 3] = [
+    "spring_constant_n_per_m",
+    "slip_closure_mm",
+    "slip_force_increase_n",
+];
+
 fn has_plan_keys(m: &Map<String, Value>) -> bool {
-    JSON_KEYS.iter().any(|k| m.contains_key(*k))
+    JSON_KEYS
+        .iter()
+        .chain(FORMER_JSON_KEYS.iter())
+        .any(|k| m.contains_key(*k))
 }
 
 /// Finds the plan object in a response: bare, fenced, or with prose around.
@@ -237,8 +247,16 @@ fn missing(field: Field) -> ParseError {
 }
 
 impl JsonReader<'_> {
+    /// The key `field` is given under: its name, or failing that a former name.
+    fn key(&self, field: Field) -> &'static str {
+        std::iter::once(field.name())
+            .chain(field.former_names().iter().copied())
+            .find(|k| self.map.contains_key(*k))
+            .unwrap_or(field.name())
+    }
+
     fn get(&self, field: Field) -> Option<&Value> {
-        self.map.get(field.name()).filter(|v| !v.is_null())
+        self.map.get(self.key(field)).filter(|v| !v.is_null())
     }
 
     fn number_value(&mut self, field: Field, key: &str, v: &Value) -> Result<f64, ParseError> {
@@ -274,8 +292,13 @@ impl JsonReader<'_> {
 
     fn number(&mut self, field: Field) -> Result<(f64, String), ParseError> {
         let v = self.get(field).cloned().ok_or(missing(field))?;
-        let n = self.number_value(field, field.name(), &v)?;
-        Ok((n, pair(field.name(), &v)))
+        let key = self.key(field);
+        if key != field.name() {
+            self.warnings
+                .push(format!("read \"{key}\" under its current name \"{field}\""));
+        }
+        let n = self.number_value(field, key, &v)?;
+        Ok((n, pair(key, &v)))
     }
 
     fn level(&mut self, field: Field) -> Result<Option<Level>, ParseError> {
@@ -391,9 +414,9 @@ impl JsonReader<'_> {
 /// use deligrasp_planner::{parse_json_response, ApertureRange};
 /// let response = r#"```json
 /// {"grasp_description": "pick a mandarin", "complete_grasp": true, "weight": "medium",
-///  "mass_g": 150, "compliance": "low", "spring_constant_n_per_m": 500,
-///  "friction_coefficient": 0.8, "goal_aperture_mm": 45, "slip_closure_mm": 2,
-///  "slip_force_increase_n": 0.1, "force_deviation": null}
+///  "mass_g": 150, "compliance": "low", "k_n_per_m": 500,
+///  "friction_coefficient": 0.8, "goal_aperture_mm": 45, "dx_mm": 2,
+///  "df_n": 0.1, "force_deviation": null}
 /// ```"#;
 /// let plan = parse_json_response(response, &ApertureRange::default())?;
 /// assert_eq!(plan.mass_g, 150.0);
@@ -409,7 +432,7 @@ pub fn parse_json_response(
     let map = find_object(&visible, &mut warnings)?;
     let unknown: Vec<&String> = map
         .keys()
-        .filter(|k| !JSON_KEYS.contains(&k.as_str()))
+        .filter(|k| !JSON_KEYS.contains(&k.as_str()) && !FORMER_JSON_KEYS.contains(&k.as_str()))
         .collect();
     if !unknown.is_empty() {
         warnings.push(format!("ignored unknown keys: {unknown:?}"));
@@ -434,16 +457,16 @@ pub fn parse_json_response(
     let compliance = r.level(Field::Compliance)?;
     let (m, line) = r.number(Field::MassG)?;
     let mass_g = validate::mass_g(Field::MassG, m, &line)?;
-    let (k, line) = r.number(Field::SpringConstantNPerM)?;
-    let spring_constant_n_per_m = validate::spring(k, &line)?;
+    let (k, line) = r.number(Field::KNPerM)?;
+    let k_n_per_m = validate::spring(k, &line)?;
     let (mu, line) = r.number(Field::FrictionCoefficient)?;
     let friction_coefficient = validate::friction(mu, &line)?;
     let (g, line) = r.number(Field::GoalApertureMm)?;
     let goal_aperture_mm = validate::goal_aperture(g, apertures, &line)?;
-    let (c, line) = r.number(Field::SlipClosureMm)?;
-    let slip_closure_mm = validate::closure(Field::SlipClosureMm, c, apertures, &line)?;
-    let (f, line) = r.number(Field::SlipForceIncreaseN)?;
-    let slip_force_increase_n = validate::force_step(Field::SlipForceIncreaseN, f, &line)?;
+    let (c, line) = r.number(Field::DxMm)?;
+    let dx_mm = validate::closure(Field::DxMm, c, apertures, &line)?;
+    let (f, line) = r.number(Field::DfN)?;
+    let df_n = validate::force_step(Field::DfN, f, &line)?;
     let force_deviation = r.deviation()?;
     Ok(ParsedPlan {
         grasp_description,
@@ -451,13 +474,60 @@ pub fn parse_json_response(
         weight,
         mass_g,
         compliance,
-        spring_constant_n_per_m,
+        k_n_per_m,
         friction_coefficient,
         goal_aperture_mm,
-        slip_closure_mm,
-        slip_force_increase_n,
+        dx_mm,
+        df_n,
         force_deviation,
         mass_comparisons: None,
         warnings: r.warnings,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_response_with_the_former_key_names_still_parses() {
+        let response = r#"{"grasp_description": "pick a mandarin", "complete_grasp": true,
+            "weight": "medium", "mass_g": 150, "compliance": "low",
+            "spring_constant_n_per_m": 500, "friction_coefficient": 0.8,
+            "goal_aperture_mm": 45, "slip_closure_mm": 2, "slip_force_increase_n": 0.1,
+            "force_deviation": null}"#;
+        let plan = parse_json_response(response, &ApertureRange::default()).unwrap();
+        assert_eq!(plan.k_n_per_m, 500.0);
+        assert_eq!(plan.dx_mm, 2.0);
+        assert_eq!(plan.df_n, 0.1);
+        assert!(
+            plan.warnings
+                .iter()
+                .any(|w| w.contains("\"slip_closure_mm\"") && w.contains("\"dx_mm\"")),
+            "{:?}",
+            plan.warnings
+        );
+        assert!(!plan.warnings.iter().any(|w| w.contains("unknown keys")));
+    }
+
+    #[test]
+    fn the_current_name_wins_over_a_former_one() {
+        let response = r#"{"grasp_description": "x", "complete_grasp": true, "weight": null,
+            "mass_g": 10, "compliance": null, "k_n_per_m": 300,
+            "spring_constant_n_per_m": 900, "friction_coefficient": 0.5,
+            "goal_aperture_mm": 20, "dx_mm": 1, "df_n": 0.03, "force_deviation": null}"#;
+        let plan = parse_json_response(response, &ApertureRange::default()).unwrap();
+        assert_eq!(plan.k_n_per_m, 300.0);
+        assert!(plan.warnings.iter().all(|w| !w.contains("current name")));
+    }
+
+    #[test]
+    fn a_cached_plan_with_the_former_field_names_deserializes() {
+        let old = serde_json::json!({
+            "goal_aperture_mm": 30.0, "complete_grasp": true, "f_min_n": 1.0,
+            "force_step_n": 0.05, "closure_step_mm": 2.0, "warnings": []
+        });
+        let plan: crate::DirectPlan = serde_json::from_value(old).unwrap();
+        assert_eq!((plan.df_n, plan.dx_mm), (0.05, 2.0));
+    }
 }

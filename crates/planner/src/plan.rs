@@ -92,15 +92,19 @@ pub struct ParsedPlan {
     /// Compliance class, when given.
     pub compliance: Option<Level>,
     /// Estimated spring constant in N/m, in [1, 1e6].
-    pub spring_constant_n_per_m: f64,
+    #[serde(alias = "spring_constant_n_per_m")]
+    // the old name: files written with it still load
+    pub k_n_per_m: f64,
     /// Estimated gripper-object friction coefficient, in (0, 2].
     pub friction_coefficient: f64,
     /// Aperture where the fingers should stop, in mm, within the gripper's range.
     pub goal_aperture_mm: f64,
     /// Extra closing on slip (and per closing step), in mm, in (0, max aperture).
-    pub slip_closure_mm: f64,
+    #[serde(alias = "slip_closure_mm")] // the old name: files written with it still load
+    pub dx_mm: f64,
     /// Extra output force on slip (and per closing step), in N, >= 0.
-    pub slip_force_increase_n: f64,
+    #[serde(alias = "slip_force_increase_n")] // the old name: files written with it still load
+    pub df_n: f64,
     /// Optional deviation from the default minimum grasp force.
     pub force_deviation: Option<ForceDeviation>,
     /// CoT mass comparisons, when the response has them.
@@ -121,9 +125,11 @@ pub struct DirectPlan {
     #[serde(alias = "min_force_n")] // the old name: caches written with it still load
     pub f_min_n: f64,
     /// Output force added per step and on slip, in N, >= 0.
-    pub force_step_n: f64,
+    #[serde(alias = "force_step_n")] // the old name: files written with it still load
+    pub df_n: f64,
     /// Closing per step and on slip, in mm, in (0, max aperture).
-    pub closure_step_mm: f64,
+    #[serde(alias = "closure_step_mm")] // the old name: files written with it still load
+    pub dx_mm: f64,
     /// Liberties the parser took.
     pub warnings: Vec<String>,
 }

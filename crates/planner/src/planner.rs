@@ -212,8 +212,8 @@ pub enum PlanError {
 /// ```
 /// use deligrasp_planner::{parse_reply, ApertureRange, ResponseFormat, Variant};
 /// let json = r#"{"grasp_description": "pick", "complete_grasp": true, "weight": null, "mass_g": 5,
-///   "compliance": null, "spring_constant_n_per_m": 50, "friction_coefficient": 0.8,
-///   "goal_aperture_mm": 18, "slip_closure_mm": 1, "slip_force_increase_n": 0.01, "force_deviation": null}"#;
+///   "compliance": null, "k_n_per_m": 50, "friction_coefficient": 0.8,
+///   "goal_aperture_mm": 18, "dx_mm": 1, "df_n": 0.01, "force_deviation": null}"#;
 /// let plan = parse_reply(json, Variant::Dg, ResponseFormat::Json, &ApertureRange::default())?;
 /// # Ok::<(), deligrasp_planner::ParseError>(())
 /// ```

@@ -96,13 +96,13 @@ impl Kind {
             Kind::Weight => Field::Weight,
             Kind::Compliance => Field::Compliance,
             Kind::Mass => Field::MassG,
-            Kind::Spring => Field::SpringConstantNPerM,
+            Kind::Spring => Field::KNPerM,
             Kind::Friction => Field::FrictionCoefficient,
             Kind::Goal => Field::GoalApertureMm,
-            Kind::Closure if mode == Mode::Direct => Field::ClosureStepMm,
-            Kind::Closure => Field::SlipClosureMm,
-            Kind::ForceInc if mode == Mode::Direct => Field::ForceStepN,
-            Kind::ForceInc => Field::SlipForceIncreaseN,
+            Kind::Closure if mode == Mode::Direct => Field::DxMm,
+            Kind::Closure => Field::DxMm,
+            Kind::ForceInc if mode == Mode::Direct => Field::DfN,
+            Kind::ForceInc => Field::DfN,
             Kind::FMin => Field::FMinN,
             Kind::Complete => Field::CompleteGrasp,
         }
@@ -146,11 +146,11 @@ fn expected(field: Field) -> &'static str {
         Field::GraspDescription => "a line \"In accordance with the user instruction, this grasp should be ...\"",
         Field::CompleteGrasp => "a line \"This is a complete/incomplete grasp.\"",
         Field::MassG => "a line \"The object has an approximate mass of N grams\" (or the CoT \"compared to typical\" line)",
-        Field::SpringConstantNPerM => "a line \"The object has an approximate spring constant of N Newtons per meter.\"",
+        Field::KNPerM => "a line \"The object has an approximate spring constant of N Newtons per meter.\"",
         Field::FrictionCoefficient => "a line \"The gripper and object have an approximate friction coefficient of N\"",
         Field::GoalApertureMm => "a line \"This grasp should set the goal aperture to N mm.\"",
-        Field::SlipClosureMm | Field::ClosureStepMm => "a line \"If the gripper slips, this grasp should close an additional N mm.\"",
-        Field::SlipForceIncreaseN | Field::ForceStepN => {
+        Field::DxMm => "a line \"If the gripper slips, this grasp should close an additional N mm.\"",
+        Field::DfN => {
             "a line \"If the gripper slips, this grasp should increase the output force by N Newtons.\""
         }
         Field::FMinN => "a line \"The minimum grasp force for this object is N Newtons.\"",
@@ -712,11 +712,11 @@ pub fn parse_descriptor(text: &str, apertures: &ApertureRange) -> Result<ParsedP
     if let Some(c) = &comparisons {
         cot_consistency(c, mass_g, &mut r.warnings);
     }
-    let spring_constant_n_per_m = r.require_num(Kind::Spring)?;
+    let k_n_per_m = r.require_num(Kind::Spring)?;
     let friction_coefficient = r.require_num(Kind::Friction)?;
     let goal_aperture_mm = r.require_num(Kind::Goal)?;
-    let slip_closure_mm = r.require_num(Kind::Closure)?;
-    let slip_force_increase_n = r.require_num(Kind::ForceInc)?;
+    let dx_mm = r.require_num(Kind::Closure)?;
+    let df_n = r.require_num(Kind::ForceInc)?;
     let force_deviation = match r.take(Kind::Deviation) {
         Some(Val::Deviation(d)) => Some(d),
         _ => None,
@@ -727,11 +727,11 @@ pub fn parse_descriptor(text: &str, apertures: &ApertureRange) -> Result<ParsedP
         weight,
         mass_g,
         compliance,
-        spring_constant_n_per_m,
+        k_n_per_m,
         friction_coefficient,
         goal_aperture_mm,
-        slip_closure_mm,
-        slip_force_increase_n,
+        dx_mm,
+        df_n,
         force_deviation,
         mass_comparisons: comparisons,
         warnings: r.warnings,
@@ -765,8 +765,8 @@ fn cot_consistency(c: &MassComparisons, mass_g: f64, warnings: &mut Vec<String>)
 /// Parses a response to the `direct` (DG-D ablation) prompt.
 ///
 /// # Errors
-/// As [`parse_descriptor`]; the fields are `f_min_n`, `force_step_n`,
-/// `closure_step_mm`, `goal_aperture_mm` and `complete_grasp`.
+/// As [`parse_descriptor`]; the fields are `f_min_n`, `df_n`,
+/// `dx_mm`, `goal_aperture_mm` and `complete_grasp`.
 ///
 /// # Example
 /// ```
@@ -787,14 +787,14 @@ pub fn parse_direct(text: &str, apertures: &ApertureRange) -> Result<DirectPlan,
     let complete_grasp = r.require_bool(Kind::Complete)?;
     let goal_aperture_mm = r.require_num(Kind::Goal)?;
     let f_min_n = r.require_num(Kind::FMin)?;
-    let closure_step_mm = r.require_num(Kind::Closure)?;
-    let force_step_n = r.require_num(Kind::ForceInc)?;
+    let dx_mm = r.require_num(Kind::Closure)?;
+    let df_n = r.require_num(Kind::ForceInc)?;
     Ok(DirectPlan {
         goal_aperture_mm,
         complete_grasp,
         f_min_n,
-        force_step_n,
-        closure_step_mm,
+        df_n,
+        dx_mm,
         warnings: r.warnings,
     })
 }

@@ -65,7 +65,7 @@ pub(crate) fn friction(v: f64, line: &str) -> Result<f64, ParseError> {
 
 /// Spring constant in N/m: [1, 1e6].
 pub(crate) fn spring(v: f64, line: &str) -> Result<f64, ParseError> {
-    let f = Field::SpringConstantNPerM;
+    let f = Field::KNPerM;
     let v = finite(f, v, line)?;
     let (lo, hi) = K_RANGE_N_PER_M;
     if (lo..=hi).contains(&v) {

@@ -10,7 +10,7 @@ fn seed() -> Seed {
         names: vec!["Raspberry".into(), "4".into()],
         mass_g: 5.0,
         friction_coefficient: 0.8,
-        spring_constant_n_per_m: 50.0,
+        k_n_per_m: 50.0,
         width_mm: 20.0,
         dx_mm: 1.0,
         source: "the paper's GPT-4 estimates".into(),
@@ -114,11 +114,8 @@ fn derivation_uses_core_clamping_and_keeps_the_stated_step() {
     let plan = derive(&p, &Default::default(), &Default::default()).unwrap();
     assert!((plan.f_min_n.unwrap() - 0.15 * 9.81 / 0.8).abs() < 1e-9);
     assert_eq!(plan.target_force_n, plan.params.target_force_n);
-    assert!((plan.slip_force_increase_n - 0.1 * 500.0 * 2.0 / 1000.0).abs() < 1e-12);
-    assert_eq!(
-        plan.llm_slip_force_increase_n,
-        Some(p.slip_force_increase_n)
-    );
+    assert!((plan.df_n - 0.1 * 500.0 * 2.0 / 1000.0).abs() < 1e-12);
+    assert_eq!(plan.llm_df_n, Some(p.df_n));
     // A deviation's stated force replaces m g / mu as the target.
     p.force_deviation = Some(deligrasp_planner::ForceDeviation {
         direction: deligrasp_planner::DeviationDirection::Higher,
@@ -137,15 +134,12 @@ fn derivation_uses_core_clamping_and_keeps_the_stated_step() {
         goal_aperture_mm: 20.0,
         complete_grasp: true,
         f_min_n: 0.05,
-        force_step_n: 0.001,
-        closure_step_mm: 1.0,
+        df_n: 0.001,
+        dx_mm: 1.0,
         warnings: vec![],
     };
     let plan = derive_direct(&d, &Default::default(), &Default::default()).unwrap();
-    assert_eq!(
-        (plan.target_force_n, plan.slip_force_increase_n),
-        (0.15, 0.01)
-    );
+    assert_eq!((plan.target_force_n, plan.df_n), (0.15, 0.01));
 }
 
 #[test]
@@ -179,7 +173,7 @@ fn a_direct_answer_cached_under_the_old_field_name_still_loads() {
     // `f_min_n` was written `min_force_n`, the gripper limit's name, until the two were
     // told apart; caches on users' disks still hold it.
     let old = r#"{"kind": "direct", "goal_aperture_mm": 20.0, "complete_grasp": true,
-        "min_force_n": 0.3, "force_step_n": 0.02, "closure_step_mm": 1.0, "warnings": []}"#;
+        "min_force_n": 0.3, "df_n": 0.02, "dx_mm": 1.0, "warnings": []}"#;
     let LlmPlan::Direct(d) = serde_json::from_str::<LlmPlan>(old).unwrap() else {
         panic!("not read as a direct plan");
     };

@@ -406,8 +406,8 @@ async fn the_key_is_a_bearer_token_and_never_shown() {
 async fn json_mode_sends_the_schema() {
     let server = MockServer::start().await;
     let answer = json!({"grasp_description": "pick", "complete_grasp": true, "weight": "low", "mass_g": 5,
-        "compliance": "high", "spring_constant_n_per_m": 50, "friction_coefficient": 0.8,
-        "goal_aperture_mm": 18, "slip_closure_mm": 1, "slip_force_increase_n": 0.01, "force_deviation": null});
+        "compliance": "high", "k_n_per_m": 50, "friction_coefficient": 0.8,
+        "goal_aperture_mm": 18, "dx_mm": 1, "df_n": 0.01, "force_deviation": null});
     Mock::given(method("POST"))
         .respond_with(ResponseTemplate::new(200).set_body_json(reply(&[&answer.to_string()])))
         .mount(&server)

@@ -31,7 +31,7 @@ use DeviationDirection::{Higher, Lower};
 use Format::{Json, Template};
 use Level::{High, Low, Medium};
 
-/// file, format, [mass_g, k_n_per_m, mu, goal_mm, slip_closure_mm, slip_force_n],
+/// file, format, [mass_g, k_n_per_m, mu, goal_mm, dx_mm, slip_force_n],
 /// complete, weight, compliance, deviation (direction, force_n), a warning substring.
 type Row = (
     &'static str,
@@ -103,11 +103,11 @@ fn ok_cases_parse_to_expected_values() {
         };
         let got = [
             plan.mass_g,
-            plan.spring_constant_n_per_m,
+            plan.k_n_per_m,
             plan.friction_coefficient,
             plan.goal_aperture_mm,
-            plan.slip_closure_mm,
-            plan.slip_force_increase_n,
+            plan.dx_mm,
+            plan.df_n,
         ];
         for (i, (g, e)) in got.iter().zip(nums.iter()).enumerate() {
             if !close(*g, *e) {
@@ -195,20 +195,15 @@ fn direct_cases() {
         (
             p.goal_aperture_mm,
             p.f_min_n,
-            p.closure_step_mm,
-            p.force_step_n,
+            p.dx_mm,
+            p.df_n,
             p.complete_grasp
         ),
         (6.4, 0.2, 1.0, 0.1, true)
     );
     let p = parse_direct(&fixture("direct_fenced.txt"), &r).unwrap();
     assert_eq!(
-        (
-            p.goal_aperture_mm,
-            p.f_min_n,
-            p.closure_step_mm,
-            p.force_step_n
-        ),
+        (p.goal_aperture_mm, p.f_min_n, p.dx_mm, p.df_n),
         (105.0, 8.0, 5.0, 2.0)
     );
     assert!(p
@@ -267,18 +262,18 @@ const ERROR_CASES: &[(&str, Parser, &str, Option<Field>, &str)] = &[
     ("err_placeholder_mass.txt", Parser::Descriptor, "PlaceholderLeft", Some(Field::MassG), "[PNUM: 0.0]"),
     ("err_placeholder_choice.txt", Parser::Descriptor, "PlaceholderLeft", Some(Field::CompleteGrasp), "{CHOICE: [complete, incomplete]}"),
     ("err_placeholder_description.txt", Parser::Descriptor, "PlaceholderLeft", Some(Field::GraspDescription), "[GRASP_DESCRIPTION: <str>]"),
-    ("err_k_low.txt", Parser::Descriptor, "OutOfRange", Some(Field::SpringConstantNPerM), "constant of 0.5"),
-    ("err_k_nan.txt", Parser::Descriptor, "NonFinite", Some(Field::SpringConstantNPerM), "constant of NaN"),
-    ("err_k_high.txt", Parser::Descriptor, "OutOfRange", Some(Field::SpringConstantNPerM), "2e6"),
+    ("err_k_low.txt", Parser::Descriptor, "OutOfRange", Some(Field::KNPerM), "constant of 0.5"),
+    ("err_k_nan.txt", Parser::Descriptor, "NonFinite", Some(Field::KNPerM), "constant of NaN"),
+    ("err_k_high.txt", Parser::Descriptor, "OutOfRange", Some(Field::KNPerM), "2e6"),
     ("err_mu_high.txt", Parser::Descriptor, "OutOfRange", Some(Field::FrictionCoefficient), "coefficient of 2.5"),
     ("err_mu_zero.txt", Parser::Descriptor, "OutOfRange", Some(Field::FrictionCoefficient), "coefficient of 0"),
     ("err_goal_aperture.txt", Parser::Descriptor, "OutOfRange", Some(Field::GoalApertureMm), "to 150 mm"),
     ("err_goal_below_min.txt", Parser::Descriptor, "OutOfRange", Some(Field::GoalApertureMm), "to 0.5 mm"),
     ("err_goal_inf.txt", Parser::Descriptor, "NonFinite", Some(Field::GoalApertureMm), "infinity"),
-    ("err_slip_closure_zero.txt", Parser::Descriptor, "OutOfRange", Some(Field::SlipClosureMm), "additional 0 mm"),
-    ("err_slip_closure_big.txt", Parser::Descriptor, "OutOfRange", Some(Field::SlipClosureMm), "additional 120 mm"),
-    ("err_slip_force_negative.txt", Parser::Descriptor, "OutOfRange", Some(Field::SlipForceIncreaseN), "by -0.1"),
-    ("err_slip_force_overflow.txt", Parser::Descriptor, "NonFinite", Some(Field::SlipForceIncreaseN), "1e999"),
+    ("err_slip_closure_zero.txt", Parser::Descriptor, "OutOfRange", Some(Field::DxMm), "additional 0 mm"),
+    ("err_slip_closure_big.txt", Parser::Descriptor, "OutOfRange", Some(Field::DxMm), "additional 120 mm"),
+    ("err_slip_force_negative.txt", Parser::Descriptor, "OutOfRange", Some(Field::DfN), "by -0.1"),
+    ("err_slip_force_overflow.txt", Parser::Descriptor, "NonFinite", Some(Field::DfN), "1e999"),
     ("err_missing_mu.txt", Parser::Descriptor, "MissingField", Some(Field::FrictionCoefficient), "friction coefficient"),
     ("err_missing_goal.txt", Parser::Descriptor, "MissingField", Some(Field::GoalApertureMm), "goal aperture"),
     ("err_conflict_mass.txt", Parser::Descriptor, "Conflict", Some(Field::MassG), "mass of 50 grams"),
@@ -289,7 +284,7 @@ const ERROR_CASES: &[(&str, Parser, &str, Option<Field>, &str)] = &[
     ("err_direct_min_force_zero.txt", Parser::Direct, "OutOfRange", Some(Field::FMinN), "is 0 Newtons"),
     ("err_direct_missing_min_force.txt", Parser::Direct, "MissingField", Some(Field::FMinN), "minimum grasp force"),
     ("err_json_mass_negative.json", Parser::Json, "OutOfRange", Some(Field::MassG), "\"mass_g\": -5"),
-    ("err_json_missing_k.json", Parser::Json, "MissingField", Some(Field::SpringConstantNPerM), ""),
+    ("err_json_missing_k.json", Parser::Json, "MissingField", Some(Field::KNPerM), ""),
     ("err_json_invalid.json", Parser::Json, "InvalidJson", None, ""),
     ("err_json_nan.json", Parser::Json, "NonFinite", Some(Field::FrictionCoefficient), "\"friction_coefficient\": \"NaN\""),
     ("err_json_weight_bad.json", Parser::Json, "InvalidChoice", Some(Field::Weight), "feathery"),

@@ -88,14 +88,14 @@ fn whole<T: TryFrom<i128>>(value: i128, name: &str) -> PyResult<T> {
 const FLAG_ARGUMENTS: [(&str, &str); 10] = [
     ("--mass-g M", "mass_g=M"),
     ("--mu MU", "friction_coefficient=MU"),
-    ("--k K", "spring_constant_n_per_m=K"),
+    ("--k K", "k_n_per_m=K"),
     ("--dx-mm DX", "dx_mm=DX"),
     ("--width-mm W", "width_mm=W"),
     ("--width-mm", "width_mm"),
     ("--mass-g", "mass_g"),
     ("--dx-mm", "dx_mm"),
     ("--mu:", "friction_coefficient:"),
-    ("--k:", "spring_constant_n_per_m:"),
+    ("--k:", "k_n_per_m:"),
 ];
 
 /// A runtime message in the words of the Python API: `grasp(mass_g=...)`, not
@@ -568,13 +568,13 @@ fn record_perception(recorder: &deligrasp_log::Recorder, points: &[f64], target:
 
 /// grasp(description, verb="pick", gripper=None, points=None, width_mm=None,
 /// log_dir=None, log=True, seed=None, config=None, hold_s=None, approach=(0, 0, 1),
-/// strategy="dg", mass_g=None, friction_coefficient=None, spring_constant_n_per_m=None,
+/// strategy="dg", mass_g=None, friction_coefficient=None, k_n_per_m=None,
 /// dx_mm=None) -> str
 ///
 /// Perceives (points, else the synthetic view of a simulated object), plans and runs one
 /// grasp like `deligrasp grasp --json`, writing the run log; returns the JSON document.
 #[pyfunction]
-#[pyo3(signature = (description, verb="pick", gripper=None, points=None, width_mm=None, log_dir=None, log=true, seed=None, config=None, hold_s=None, approach=(0.0, 0.0, 1.0), strategy="dg", mass_g=None, friction_coefficient=None, spring_constant_n_per_m=None, dx_mm=None))]
+#[pyo3(signature = (description, verb="pick", gripper=None, points=None, width_mm=None, log_dir=None, log=true, seed=None, config=None, hold_s=None, approach=(0.0, 0.0, 1.0), strategy="dg", mass_g=None, friction_coefficient=None, k_n_per_m=None, dx_mm=None))]
 #[allow(clippy::too_many_arguments)]
 fn grasp(
     py: Python<'_>,
@@ -592,7 +592,7 @@ fn grasp(
     strategy: &str,
     mass_g: Option<f64>,
     friction_coefficient: Option<f64>,
-    spring_constant_n_per_m: Option<f64>,
+    k_n_per_m: Option<f64>,
     dx_mm: Option<f64>,
 ) -> PyResult<String> {
     let strategy: deligrasp::strategy::Strategy = strategy
@@ -674,7 +674,7 @@ fn grasp(
                 object: object.clone(),
                 mass_g,
                 friction_coefficient,
-                spring_constant_n_per_m,
+                k_n_per_m,
                 dx_mm,
                 strategy,
             };

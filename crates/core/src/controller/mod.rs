@@ -326,7 +326,7 @@ pub fn run_adaptive_observed<G: Gripper>(
         limits: params.limits,
         measured_k_step: config
             .measured_k_force_step
-            .then_some((params.damping, params.min_force_step_n)),
+            .then_some((params.damping, params.min_df_n)),
     };
     let end = session.close(&closing)?;
     let response = if config.respond_to_slip {

@@ -267,7 +267,7 @@ impl<'a, G: Gripper> Session<'a, G> {
             if let Some((damping, floor)) = c.measured_k_step {
                 if let Some(k) = stiffness::fit(&samples).map(|s| s.k_n_per_m) {
                     if k > 0.0 {
-                        df_n = crate::physics::force_step_n(damping, k, c.dx_mm).max(floor);
+                        df_n = crate::physics::df_n(damping, k, c.dx_mm).max(floor);
                     }
                 }
             }

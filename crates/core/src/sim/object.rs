@@ -21,7 +21,9 @@ pub struct SimObject {
     /// True mass, g.
     pub mass_g: f64,
     /// True spring constant between the fingers (total force over total compression), N/m.
-    pub spring_constant_n_per_m: f64,
+    #[serde(alias = "spring_constant_n_per_m")]
+    // the old name: files written with it still load
+    pub k_n_per_m: f64,
     /// True Coulomb friction coefficient between fingers and object.
     pub friction_coefficient: f64,
     /// Contact force beyond which the object counts as damaged, N (infinite: never).
@@ -55,7 +57,7 @@ impl SimObject {
             name: name.to_string(),
             width_mm,
             mass_g,
-            spring_constant_n_per_m: k_n_per_m,
+            k_n_per_m,
             friction_coefficient: mu,
             damage_force_n: f64::INFINITY,
             taper: 0.0,
@@ -82,12 +84,12 @@ impl SimObject {
         } else {
             0.0
         };
-        self.spring_constant_n_per_m / 1000.0 * x * (1.0 + stiffening)
+        self.k_n_per_m / 1000.0 * x * (1.0 + stiffening)
     }
 
     /// The compression at which the object pushes back with `force_n`, mm.
     pub fn compression_for_force_mm(&self, force_n: f64) -> f64 {
-        let k_n_per_mm = self.spring_constant_n_per_m / 1000.0;
+        let k_n_per_mm = self.k_n_per_m / 1000.0;
         let f = force_n.max(0.0);
         if !self.stiffening_mm.is_finite() {
             return f / k_n_per_mm;
@@ -101,14 +103,7 @@ impl SimObject {
     pub fn validate(&self) -> Result<(), InputError> {
         check_range("width_mm", self.width_mm, 0.0, true, 1000.0, " mm")?;
         check_range("mass_g", self.mass_g, 0.0, true, 1e6, " g")?;
-        check_range(
-            "spring_constant_n_per_m",
-            self.spring_constant_n_per_m,
-            0.0,
-            true,
-            1e7,
-            " N/m",
-        )?;
+        check_range("k_n_per_m", self.k_n_per_m, 0.0, true, 1e7, " N/m")?;
         check_range(
             "friction_coefficient",
             self.friction_coefficient,
