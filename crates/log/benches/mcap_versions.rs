@@ -86,10 +86,16 @@ fn writers(c: &mut Criterion) {
     group.bench_function("mcap_0_26", |b| b.iter(|| write_0_26(&payloads)));
     group.finish();
 
-    // Interleaved, so both releases meet the same machine load.
+    // Interleaved, so both releases meet the same machine load (one round when the test
+    // suite only checks that the bench runs).
+    let rounds = if std::env::args().any(|a| a == "--test") {
+        1
+    } else {
+        ROUNDS
+    };
     let (mut old, mut new) = (Duration::ZERO, Duration::ZERO);
     let (mut old_bytes, mut new_bytes) = (0, 0);
-    for _ in 0..ROUNDS {
+    for _ in 0..rounds {
         let t = Instant::now();
         old_bytes = write_0_24(&payloads);
         old += t.elapsed();
@@ -97,9 +103,9 @@ fn writers(c: &mut Criterion) {
         new_bytes = write_0_26(&payloads);
         new += t.elapsed();
     }
-    let rate = |d: Duration| MESSAGES as f64 * f64::from(ROUNDS) / d.as_secs_f64() / 1e3;
+    let rate = |d: Duration| MESSAGES as f64 * f64::from(rounds) / d.as_secs_f64() / 1e3;
     println!(
-        "mcap writer, interleaved over {ROUNDS} rounds: 0.24 {:.0} k msg/s ({old_bytes} bytes), \
+        "mcap writer, interleaved over {rounds} rounds: 0.24 {:.0} k msg/s ({old_bytes} bytes), \
          0.26 {:.0} k msg/s ({new_bytes} bytes): 0.26 takes {:.2}x the time of 0.24",
         rate(old),
         rate(new),
