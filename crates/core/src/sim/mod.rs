@@ -58,6 +58,8 @@ impl Default for SimConfig {
             tick_hz: 1000.0,
             closing_speed_mm_per_s: 100.0,
             mechanical_max_aperture_mm: 106.0,
+            // Quieter than the authors' gripper (8.5 units in one static hold): 8 units
+            // fitted the paper's baselines worse (the README's benchmark section).
             load_noise: 1.0,
             aperture_noise_mm: 0.0,
             bus: BusTiming::default(),
