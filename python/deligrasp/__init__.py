@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import json
 import os
+import warnings
 from dataclasses import dataclass, field, fields
 from typing import Any, Dict, List, Optional, Sequence, Union
 
@@ -137,6 +138,7 @@ def grasp(
     friction_coefficient: Optional[float] = None,
     k_n_per_m: Optional[float] = None,
     dx_mm: Optional[float] = None,
+    spring_constant_n_per_m: Optional[float] = None,
 ) -> GraspResult:
     """Plans and runs one grasp of ``description``, like ``deligrasp grasp``.
 
@@ -158,9 +160,11 @@ def grasp(
             (``"in_place_2n"``, ...), as ``deligrasp grasp --strategy``.
         mass_g: Estimated mass, g (overrides the catalog's, as ``--mass-g``).
         friction_coefficient: Estimated friction coefficient (``--mu``).
-        k_n_per_m: Estimated spring constant, N/m (``--k``).
+        k_n_per_m: Estimated spring constant, N/m (``--k-n-per-m``).
         dx_mm: Closing step, mm (``--dx-mm``). For an object the catalog does not
             know, give the three estimates and ``width_mm``.
+        spring_constant_n_per_m: The former name of ``k_n_per_m``; still accepted, with
+            a :class:`DeprecationWarning`.
 
     Returns:
         A :class:`GraspResult`.
@@ -177,6 +181,15 @@ def grasp(
         (True, 'held')
     """
     pts = None if points is None else _floats(points, "points", 2)
+    if spring_constant_n_per_m is not None:
+        if k_n_per_m is not None:
+            raise ValueError(
+                "spring_constant_n_per_m is the former name of k_n_per_m: give only k_n_per_m"
+            )
+        warnings.warn(
+            "spring_constant_n_per_m is now k_n_per_m", DeprecationWarning, stacklevel=2
+        )
+        k_n_per_m = spring_constant_n_per_m
     doc = json.loads(
         _native.grasp(
             description,
@@ -256,6 +269,22 @@ class GraspPlan:
     llm_ms: float
     warnings: List[str]
     raw: Dict[str, Any] = field(repr=False, default_factory=dict)
+
+    def __getattr__(self, name: str) -> Any:
+        # Attributes under the names they had before the project-wide ones.
+        current = _FORMER_PLAN_NAMES.get(name)
+        if current is None:
+            raise AttributeError(f"GraspPlan has no attribute {name!r}")
+        warnings.warn(f"GraspPlan.{name} is now {current}", DeprecationWarning, stacklevel=2)
+        return getattr(self, current)
+
+
+_FORMER_PLAN_NAMES = {
+    "spring_constant_n_per_m": "k_n_per_m",
+    "slip_closure_mm": "dx_mm",
+    "slip_force_increase_n": "df_n",
+    "llm_slip_force_increase_n": "llm_df_n",
+}
 
 
 # GraspPlan's number fields: decoded with _opt_num, so "Infinity" arrives as a float.

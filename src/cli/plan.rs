@@ -189,7 +189,7 @@ fn print_text(plan: &GraspPlan, answer: &Answer, description: &str, verb: &str) 
         println!("        {}", plan.grasp_description);
     }
     println!(
-        "        mass {} g, mu {}, k {} N/m, goal aperture {} mm, slip closure {} mm",
+        "        mass {} g, mu {}, k {} N/m, goal aperture {} mm, dx {} mm",
         num(plan.mass_g),
         num(plan.friction_coefficient),
         num(plan.k_n_per_m),

@@ -166,6 +166,22 @@ def test_plan_matches_the_cli_fields():
         deligrasp.plan("wet sponge", response_text="no idea", no_cache=True)
 
 
+def test_the_former_names_still_work_with_a_deprecation_warning():
+    with pytest.warns(DeprecationWarning, match="k_n_per_m"):
+        mug = deligrasp.grasp(
+            "ceramic mug", mass_g=350.0, friction_coefficient=0.5,
+            spring_constant_n_per_m=5000.0, width_mm=80.0, log=False,
+        )
+    assert mug.plan["estimates"]["k_n_per_m"] == 5000.0
+    with pytest.raises(ValueError, match="give only k_n_per_m"):
+        deligrasp.grasp("mug", k_n_per_m=1.0, spring_constant_n_per_m=1.0, log=False)
+    p = deligrasp.plan("raspberry")
+    with pytest.warns(DeprecationWarning, match="now dx_mm"):
+        assert p.slip_closure_mm == p.dx_mm
+    with pytest.raises(AttributeError, match="no attribute 'slip'"):
+        p.slip
+
+
 def test_plan_numbers_are_floats_with_infinity_spelled_as_in_the_json():
     p = deligrasp.plan("raspberry")
     assert {"mass_g", "f_min_n", "target_force_n", "goal_aperture_mm"} <= deligrasp._PLAN_NUMBERS

@@ -68,14 +68,14 @@ impl Field {
 }
 
 impl Field {
-    /// Names the field had before it took the project-wide name (`slip_closure_mm` is
-    /// now `dx_mm`, ...): responses and caches written with them still parse.
-    pub fn former_names(self) -> &'static [&'static str] {
+    /// The JSON key the field had before it took the project-wide name
+    /// (`slip_closure_mm` is now `dx_mm`, ...): LLM responses that use it still parse.
+    pub fn former_name(self) -> Option<&'static str> {
         match self {
-            Field::KNPerM => &["spring_constant_n_per_m"],
-            Field::DxMm => &["slip_closure_mm", "closure_step_mm"],
-            Field::DfN => &["slip_force_increase_n", "force_step_n"],
-            _ => &[],
+            Field::KNPerM => Some("spring_constant_n_per_m"),
+            Field::DxMm => Some("slip_closure_mm"),
+            Field::DfN => Some("slip_force_increase_n"),
+            _ => None,
         }
     }
 }

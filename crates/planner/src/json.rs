@@ -183,18 +183,16 @@ pub fn response_format_json_schema() -> Value {
 /// At most this many `{` positions are tried, so adversarial input stays linear-ish.
 const MAX_JSON_CANDIDATES: usize = 64;
 
-/// Keys a plan had before they took the project-wide names, still read.
-const FORMER_JSON_KEYS: [&str; 3] = [
-    "spring_constant_n_per_m",
-    "slip_closure_mm",
-    "slip_force_increase_n",
-];
+/// Whether `key` is one a plan had before it took its project-wide name.
+fn is_former_key(key: &str) -> bool {
+    [Field::KNPerM, Field::DxMm, Field::DfN]
+        .iter()
+        .any(|f| f.former_name() == Some(key))
+}
 
 fn has_plan_keys(m: &Map<String, Value>) -> bool {
-    JSON_KEYS
-        .iter()
-        .chain(FORMER_JSON_KEYS.iter())
-        .any(|k| m.contains_key(*k))
+    m.keys()
+        .any(|k| JSON_KEYS.contains(&k.as_str()) || is_former_key(k))
 }
 
 /// Finds the plan object in a response: bare, fenced, or with prose around.
@@ -247,11 +245,13 @@ fn missing(field: Field) -> ParseError {
 }
 
 impl JsonReader<'_> {
-    /// The key `field` is given under: its name, or failing that a former name.
+    /// The key `field` is given under: its name, or failing that its former name
+    /// (a key that is null counts as not given).
     fn key(&self, field: Field) -> &'static str {
+        let given = |k: &&str| self.map.get(*k).is_some_and(|v| !v.is_null());
         std::iter::once(field.name())
-            .chain(field.former_names().iter().copied())
-            .find(|k| self.map.contains_key(*k))
+            .chain(field.former_name())
+            .find(given)
             .unwrap_or(field.name())
     }
 
@@ -296,6 +296,9 @@ impl JsonReader<'_> {
         if key != field.name() {
             self.warnings
                 .push(format!("read \"{key}\" under its current name \"{field}\""));
+        } else if let Some(former) = field.former_name().filter(|k| self.map.contains_key(*k)) {
+            self.warnings
+                .push(format!("ignored \"{former}\": \"{field}\" is given too"));
         }
         let n = self.number_value(field, key, &v)?;
         Ok((n, pair(key, &v)))
@@ -432,7 +435,7 @@ pub fn parse_json_response(
     let map = find_object(&visible, &mut warnings)?;
     let unknown: Vec<&String> = map
         .keys()
-        .filter(|k| !JSON_KEYS.contains(&k.as_str()) && !FORMER_JSON_KEYS.contains(&k.as_str()))
+        .filter(|k| !JSON_KEYS.contains(&k.as_str()) && !is_former_key(k))
         .collect();
     if !unknown.is_empty() {
         warnings.push(format!("ignored unknown keys: {unknown:?}"));
@@ -519,6 +522,23 @@ mod tests {
         let plan = parse_json_response(response, &ApertureRange::default()).unwrap();
         assert_eq!(plan.k_n_per_m, 300.0);
         assert!(plan.warnings.iter().all(|w| !w.contains("current name")));
+        assert!(
+            plan.warnings
+                .iter()
+                .any(|w| w.contains("ignored \"spring_constant_n_per_m\"")),
+            "{:?}",
+            plan.warnings
+        );
+    }
+
+    #[test]
+    fn a_null_current_key_falls_back_to_the_former_one() {
+        let response = r#"{"grasp_description": "x", "complete_grasp": true, "weight": null,
+            "mass_g": 10, "compliance": null, "k_n_per_m": null,
+            "spring_constant_n_per_m": 900, "friction_coefficient": 0.5,
+            "goal_aperture_mm": 20, "dx_mm": 1, "df_n": 0.03, "force_deviation": null}"#;
+        let plan = parse_json_response(response, &ApertureRange::default()).unwrap();
+        assert_eq!(plan.k_n_per_m, 900.0);
     }
 
     #[test]

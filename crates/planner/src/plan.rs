@@ -99,10 +99,12 @@ pub struct ParsedPlan {
     pub friction_coefficient: f64,
     /// Aperture where the fingers should stop, in mm, within the gripper's range.
     pub goal_aperture_mm: f64,
-    /// Extra closing on slip (and per closing step), in mm, in (0, max aperture).
+    /// The closing step dx: how far to close per step and again on slip, mm, in
+    /// (0, max aperture).
     #[serde(alias = "slip_closure_mm")] // the old name: files written with it still load
     pub dx_mm: f64,
-    /// Extra output force on slip (and per closing step), in N, >= 0.
+    /// The force step the model stated (extra output force on slip), N, >= 0; DeliGrasp
+    /// derives its own from k and dx.
     #[serde(alias = "slip_force_increase_n")] // the old name: files written with it still load
     pub df_n: f64,
     /// Optional deviation from the default minimum grasp force.

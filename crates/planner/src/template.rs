@@ -86,7 +86,7 @@ impl Kind {
         }
     }
 
-    fn field(self, mode: Mode) -> Field {
+    fn field(self) -> Field {
         match self {
             Kind::CotUser => Field::UserMass,
             Kind::CotBounds => Field::MassBounds,
@@ -99,9 +99,7 @@ impl Kind {
             Kind::Spring => Field::KNPerM,
             Kind::Friction => Field::FrictionCoefficient,
             Kind::Goal => Field::GoalApertureMm,
-            Kind::Closure if mode == Mode::Direct => Field::DxMm,
             Kind::Closure => Field::DxMm,
-            Kind::ForceInc if mode == Mode::Direct => Field::DfN,
             Kind::ForceInc => Field::DfN,
             Kind::FMin => Field::FMinN,
             Kind::Complete => Field::CompleteGrasp,
@@ -135,7 +133,6 @@ enum Val {
 }
 
 struct Reader<'a> {
-    mode: Mode,
     apertures: &'a ApertureRange,
     warnings: Vec<String>,
     values: HashMap<Kind, (Val, String)>,
@@ -259,7 +256,7 @@ impl Reader<'_> {
 
     /// Reads one line; `Ok(None)` for lines whose content is not used.
     fn read(&mut self, kind: Kind, key_end: usize, line: &Line) -> Result<Option<Val>, ParseError> {
-        let field = kind.field(self.mode);
+        let field = kind.field();
         let raw = line.raw.as_str();
         let text = line.text.as_str();
         if re::PLACEHOLDER.is_match(text) {
@@ -488,13 +485,13 @@ impl Reader<'_> {
     fn store(&mut self, kind: Kind, val: Val, raw: &str) -> Result<(), ParseError> {
         match self.values.get(&kind) {
             Some((old, first)) if *old != val => Err(ParseError::Conflict {
-                field: kind.field(self.mode),
+                field: kind.field(),
                 first: quote(first),
                 second: quote(raw),
             }),
             Some(_) => {
                 self.warnings
-                    .push(format!("{}: line repeated", kind.field(self.mode)));
+                    .push(format!("{}: line repeated", kind.field()));
                 Ok(())
             }
             None => {
@@ -509,7 +506,7 @@ impl Reader<'_> {
     }
 
     fn require(&mut self, kind: Kind) -> Result<Val, ParseError> {
-        let field = kind.field(self.mode);
+        let field = kind.field();
         self.take(kind).ok_or(ParseError::MissingField {
             field,
             expected: expected(field),
@@ -531,7 +528,7 @@ impl Reader<'_> {
     }
 
     fn missing(&self, kind: Kind) -> ParseError {
-        let field = kind.field(self.mode);
+        let field = kind.field();
         ParseError::MissingField {
             field,
             expected: expected(field),
@@ -583,7 +580,6 @@ fn read_block<'a>(
         .or_else(|| scored.iter().rev().find(|s| s.1))
         .map_or(found.len() - 1, |s| s.0);
     let mut reader = Reader {
-        mode,
         apertures,
         warnings: Vec::new(),
         values: HashMap::new(),

@@ -31,7 +31,7 @@ use DeviationDirection::{Higher, Lower};
 use Format::{Json, Template};
 use Level::{High, Low, Medium};
 
-/// file, format, [mass_g, k_n_per_m, mu, goal_mm, dx_mm, slip_force_n],
+/// file, format, [mass_g, k_n_per_m, mu, goal_mm, dx_mm, df_n],
 /// complete, weight, compliance, deviation (direction, force_n), a warning substring.
 type Row = (
     &'static str,
