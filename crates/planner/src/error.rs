@@ -67,16 +67,22 @@ impl Field {
     }
 }
 
+/// The JSON keys fields had before they took the project-wide names: LLM responses
+/// that use them still parse.
+pub(crate) const FORMER_NAMES: [(Field, &str); 3] = [
+    (Field::KNPerM, "spring_constant_n_per_m"),
+    (Field::DxMm, "slip_closure_mm"),
+    (Field::DfN, "slip_force_increase_n"),
+];
+
 impl Field {
     /// The JSON key the field had before it took the project-wide name
-    /// (`slip_closure_mm` is now `dx_mm`, ...): LLM responses that use it still parse.
+    /// (`slip_closure_mm` is now `dx_mm`, ...).
     pub fn former_name(self) -> Option<&'static str> {
-        match self {
-            Field::KNPerM => Some("spring_constant_n_per_m"),
-            Field::DxMm => Some("slip_closure_mm"),
-            Field::DfN => Some("slip_force_increase_n"),
-            _ => None,
-        }
+        FORMER_NAMES
+            .iter()
+            .find(|(field, _)| *field == self)
+            .map(|(_, name)| *name)
     }
 }
 

@@ -185,9 +185,9 @@ const MAX_JSON_CANDIDATES: usize = 64;
 
 /// Whether `key` is one a plan had before it took its project-wide name.
 fn is_former_key(key: &str) -> bool {
-    [Field::KNPerM, Field::DxMm, Field::DfN]
+    crate::error::FORMER_NAMES
         .iter()
-        .any(|f| f.former_name() == Some(key))
+        .any(|(_, name)| *name == key)
 }
 
 fn has_plan_keys(m: &Map<String, Value>) -> bool {
@@ -248,15 +248,19 @@ impl JsonReader<'_> {
     /// The key `field` is given under: its name, or failing that its former name
     /// (a key that is null counts as not given).
     fn key(&self, field: Field) -> &'static str {
-        let given = |k: &&str| self.map.get(*k).is_some_and(|v| !v.is_null());
         std::iter::once(field.name())
             .chain(field.former_name())
-            .find(given)
+            .find(|k| self.given(k).is_some())
             .unwrap_or(field.name())
     }
 
+    /// The value under `key`, unless it is null.
+    fn given(&self, key: &str) -> Option<&Value> {
+        self.map.get(key).filter(|v| !v.is_null())
+    }
+
     fn get(&self, field: Field) -> Option<&Value> {
-        self.map.get(self.key(field)).filter(|v| !v.is_null())
+        self.given(self.key(field))
     }
 
     fn number_value(&mut self, field: Field, key: &str, v: &Value) -> Result<f64, ParseError> {
@@ -291,8 +295,8 @@ impl JsonReader<'_> {
     }
 
     fn number(&mut self, field: Field) -> Result<(f64, String), ParseError> {
-        let v = self.get(field).cloned().ok_or(missing(field))?;
         let key = self.key(field);
+        let v = self.given(key).cloned().ok_or(missing(field))?;
         if key != field.name() {
             self.warnings
                 .push(format!("read \"{key}\" under its current name \"{field}\""));
