@@ -180,10 +180,10 @@ pub fn derive(
     derive_as(Variant::Dg, parsed, limits, constants)
 }
 
-/// [`derive`], recording which variant the answer came from.
+/// [`derive()`], recording which variant the answer came from.
 ///
 /// # Errors
-/// As [`derive`].
+/// As [`derive()`].
 pub fn derive_as(
     variant: Variant,
     parsed: &ParsedPlan,
@@ -290,7 +290,7 @@ pub fn derive_direct(
 /// Derives whichever kind of answer `plan` is.
 ///
 /// # Errors
-/// As [`derive`].
+/// As [`derive()`].
 pub fn derive_llm_plan(
     variant: Variant,
     plan: &LlmPlan,
