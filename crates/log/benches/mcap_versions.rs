@@ -88,11 +88,7 @@ fn writers(c: &mut Criterion) {
 
     // Interleaved, so both releases meet the same machine load (one round when the test
     // suite only checks that the bench runs).
-    let rounds = if std::env::args().any(|a| a == "--test") {
-        1
-    } else {
-        ROUNDS
-    };
+    let rounds = common::rounds(ROUNDS);
     let (mut old, mut new) = (Duration::ZERO, Duration::ZERO);
     let (mut old_bytes, mut new_bytes) = (0, 0);
     for _ in 0..rounds {

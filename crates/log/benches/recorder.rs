@@ -12,7 +12,7 @@ use deligrasp_core::sim::{SimConfig, SimGripper, SimObject};
 use deligrasp_log::{RecorderOptions, RecordingObserver};
 
 mod common;
-use common::state;
+use common::{rounds, state};
 
 const MESSAGES: u64 = 50_000;
 /// Interleaved grasps for the on/off ratio.
@@ -91,7 +91,8 @@ fn control_step(c: &mut Criterion) {
         .expect("create");
     let steps = grasp(None) as u32;
     let (mut off, mut on) = (Duration::ZERO, Duration::ZERO);
-    for _ in 0..REPS {
+    let reps = rounds(REPS);
+    for _ in 0..reps {
         let t = Instant::now();
         grasp(None);
         off += t.elapsed();
@@ -102,8 +103,8 @@ fn control_step(c: &mut Criterion) {
     let stats = recorder.finish().expect("finish");
     println!(
         "control step: {:.1} us off, {:.1} us on per step ({steps} steps a grasp): logging adds {:.2}% ({} dropped)",
-        off.as_secs_f64() * 1e6 / f64::from(REPS) / f64::from(steps),
-        on.as_secs_f64() * 1e6 / f64::from(REPS) / f64::from(steps),
+        off.as_secs_f64() * 1e6 / f64::from(reps) / f64::from(steps),
+        on.as_secs_f64() * 1e6 / f64::from(reps) / f64::from(steps),
         (on.as_secs_f64() / off.as_secs_f64() - 1.0) * 100.0,
         stats.dropped_messages
     );

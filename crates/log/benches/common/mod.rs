@@ -1,4 +1,5 @@
-//! The gripper state both log benches record: sample-sized, varying a little per index.
+//! What both log benches share: the gripper state they record (sample-sized, varying a
+//! little per index) and how many interleaved rounds they time.
 
 use deligrasp_core::GripperState;
 
@@ -11,5 +12,16 @@ pub fn state(i: u64) -> GripperState {
         contact_force_n: 0.2,
         force_limit_n: 0.3,
         moving: i & 1 == 0,
+    }
+}
+
+/// Rounds of an interleaved side-by-side timing: `full` for a measurement, one when the
+/// test suite runs the bench (`cargo test --benches` passes `--test`) only to check it
+/// works.
+pub fn rounds(full: u32) -> u32 {
+    if std::env::args().any(|a| a == "--test") {
+        1
+    } else {
+        full
     }
 }
