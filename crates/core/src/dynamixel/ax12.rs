@@ -129,6 +129,24 @@ pub const CCW_COMPLIANCE_MARGIN: Register = Register::new(27, 1, "CCW Compliance
 pub const CW_COMPLIANCE_SLOPE: Register = Register::new(28, 1, "CW Compliance Slope", M, RW);
 /// CCW compliance slope (power of two steps).
 pub const CCW_COMPLIANCE_SLOPE: Register = Register::new(29, 1, "CCW Compliance Slope", M, RW);
+
+/// The compliance slope an AX-12A actually uses for a register value, ticks: the servo
+/// works in seven steps and takes each step's power of two (0-3 act as 2, 4-7 as 4,
+/// ..., 128-254 as 128).
+///
+/// ```
+/// use deligrasp_core::dynamixel::ax12::compliance_slope_in_use;
+/// assert_eq!(compliance_slope_in_use(32), 32);
+/// assert_eq!(compliance_slope_in_use(25), 16);
+/// assert_eq!(compliance_slope_in_use(0), 2);
+/// assert_eq!(compliance_slope_in_use(255), 128);
+/// ```
+pub fn compliance_slope_in_use(value: u8) -> u8 {
+    let v = value.max(2);
+    // The highest power of two not above the value, capped at the seventh step.
+    (1u8 << (7 - v.leading_zeros())).min(128)
+}
+
 /// Goal position, ticks 0..1023.
 pub const GOAL_POSITION: Register = Register::new(30, 2, "Goal Position", M, RW);
 /// Moving speed, 0..1023 at ~0.111 rpm per unit (0 = maximum, uncontrolled).

@@ -148,6 +148,25 @@ impl Linkage {
         )
     }
 
+    /// How far the aperture moves when both servos turn one tick (in their closing or
+    /// opening sense) at an aperture, mm per tick; `None` when the linkage cannot reach
+    /// it. A finger's crank moves its pad by `crank cos(theta)` per radian, so a tick
+    /// moves the fingers least when they are wide open.
+    ///
+    /// ```
+    /// use deligrasp_core::magpie::Linkage;
+    /// let l = Linkage::default();
+    /// // 32 ticks (the MAGPIE's compliance slope) at 75 mm: about 12.5 mm of aperture.
+    /// let mm = 32.0 * l.aperture_mm_per_tick(75.0).unwrap();
+    /// assert!((mm - 12.5).abs() < 0.1);
+    /// ```
+    pub fn aperture_mm_per_tick(&self, aperture_mm: f64) -> Option<f64> {
+        let theta = self.crank_deg_for_half_aperture_mm(aperture_mm / 2.0)?;
+        let per_finger =
+            self.crank_mm * theta.to_radians().cos() * (1.0 / TICKS_PER_DEG).to_radians();
+        Some(2.0 * per_finger)
+    }
+
     /// Total aperture for measured servo positions (left, right), mm.
     pub fn aperture_mm_for_ticks(&self, ticks: [f64; 2]) -> f64 {
         self.fingers

@@ -1,8 +1,10 @@
 //! A simulated MAGPIE gripper holding one object, time-stepped at 1 kHz.
 //!
 //! The physics: fingers travel at the closing speed until they reach the goal or the
-//! object pushes back with the force limit (the servos stall); the object is a linear
-//! spring (`F_c = k * compression`); once the arm lifts, Coulomb friction `mu F_c` holds
+//! object pushes back with the force limit (the servos stall). Servos can be made
+//! compliant, as an AX-12A is ([`SimConfig::compliance_slope`]): then a finger pressing
+//! on an object rests short of its goal, where its torque ramp meets the object's push.
+//! The object is a spring (`F_c = k * compression`, stiffening if it is given to); once the arm lifts, Coulomb friction `mu F_c` holds
 //! the weight `m (g + a)` or the object slides, narrowing where it is tapered (or
 //! widening, as a cup does toward its rim, which squeezes it harder). The table
 //! holds it up: it never sits lower than it started, so a grip too weak for its weight
@@ -27,7 +29,7 @@ use crate::error::{check_range, InputError};
 use crate::gripper::{
     Gripper, GripperCommand, GripperError, GripperState, GroundTruth, LiftProfile,
 };
-use crate::magpie::ForceCurve;
+use crate::magpie::{ForceCurve, Linkage};
 use crate::physics::GRAVITY_M_PER_S2;
 
 /// Simulator settings.
@@ -48,6 +50,18 @@ pub struct SimConfig {
     pub bus: BusTiming,
     /// The servos' load <-> force calibration, per finger.
     pub force_curve: ForceCurve,
+    /// Compliance margin of both servos, ticks: no torque this close to the goal (the
+    /// AX-12A's registers 26/27). Default 0; see `compliance_slope`.
+    pub compliance_margin: f64,
+    /// Compliance slope of both servos, ticks: past the margin the torque rises over
+    /// this many ticks to the torque limit, so a pressing finger rests short of its
+    /// goal (registers 28/29, used in the servo's power-of-two steps). Default 0: ideal
+    /// servos that hold their goal exactly. The MAGPIE's own are margin 1 and slope 32
+    /// (what the driver writes); with them the simulator fitted the paper's baselines
+    /// worse (the README's benchmark section), so the benchmark keeps ideal servos.
+    pub compliance_slope: f64,
+    /// The linkage that turns the compliance's ticks into aperture.
+    pub linkage: Linkage,
     /// Pace the simulation at wall-clock speed.
     pub realtime: bool,
 }
@@ -64,6 +78,10 @@ impl Default for SimConfig {
             aperture_noise_mm: 0.0,
             bus: BusTiming::default(),
             force_curve: ForceCurve::default(),
+            // Ideal servos: the AX-12A's 1 and 32 fitted the baselines worse.
+            compliance_margin: 0.0,
+            compliance_slope: 0.0,
+            linkage: Linkage::default(),
             realtime: false,
         }
     }
@@ -75,6 +93,14 @@ impl SimConfig {
         check_range("tick_hz", self.tick_hz, 10.0, false, 1e6, " Hz")?;
         // The same curve sits under [sim] in deligrasp.toml: name it where it is.
         self.force_curve.validate().map_err(|e| e.within("sim"))?;
+        self.linkage.validate().map_err(|e| e.within("sim"))?;
+        // Both are one-byte registers.
+        for (field, ticks) in [
+            ("compliance_margin", self.compliance_margin),
+            ("compliance_slope", self.compliance_slope),
+        ] {
+            check_range(field, ticks, 0.0, false, 255.0, " ticks")?;
+        }
         check_range(
             "closing_speed_mm_per_s",
             self.closing_speed_mm_per_s,
@@ -287,20 +313,60 @@ impl SimGripper {
     fn move_fingers(&mut self, dt_s: f64) {
         let travel = self.config.closing_speed_mm_per_s * dt_s;
         let before = self.aperture_mm;
-        let mut next = if self.goal_mm < before {
-            (before - travel).max(self.goal_mm)
+        let rest = self.rest_aperture_mm(before);
+        // The object springs the fingers open at once when it pushes harder than the
+        // servos (a lowered limit, or a cup sliding down to its wider part); otherwise
+        // the servos drive them toward rest at the closing speed.
+        let pushed_open = rest > before && self.contact_force_at(before) > 0.0;
+        let next = if pushed_open {
+            // Out of contact the servos take over again, at their speed.
+            rest.min((before + travel).max(self.effective_width_mm()))
+        } else if (rest - before).abs() <= travel {
+            rest
+        } else if rest < before {
+            before - travel
         } else {
-            (before + travel).min(self.goal_mm)
+            before + travel
         };
-        // The servos stall where the object pushes back with the force limit, and are
-        // pushed open if the limit drops below the force already applied.
-        let width = self.effective_width_mm();
-        if width > 0.0 {
-            let stall_mm = width - self.object.compression_for_force_mm(self.force_limit_n);
-            next = next.max(stall_mm);
-        }
         self.aperture_mm = next.clamp(0.0, self.config.mechanical_max_aperture_mm);
         self.moving = (self.aperture_mm - before).abs() > 1e-9;
+    }
+
+    /// Where the fingers come to rest from `aperture_mm`, mm. A compliant servo gives no
+    /// torque within the margin of its goal and, past it, torque rising linearly over
+    /// the slope to the force limit: pressing on an object it acts as a spring between
+    /// its goal and the object, and rests where the two forces balance.
+    fn rest_aperture_mm(&self, aperture_mm: f64) -> f64 {
+        let per_tick = self
+            .config
+            .linkage
+            .aperture_mm_per_tick(aperture_mm)
+            .unwrap_or(0.0);
+        let margin_mm = self.config.compliance_margin * per_tick;
+        let slope_mm = slope_in_use(self.config.compliance_slope) * per_tick;
+        let onset_mm = self.goal_mm + margin_mm;
+        let width = self.effective_width_mm();
+        if width <= onset_mm {
+            // Free fingers stop as they enter the margin, from whichever side.
+            return if aperture_mm > onset_mm {
+                onset_mm
+            } else if aperture_mm < self.goal_mm - margin_mm {
+                self.goal_mm - margin_mm
+            } else {
+                aperture_mm
+            };
+        }
+        let depth_mm = width - onset_mm;
+        let stall_mm = self.object.compression_for_force_mm(self.force_limit_n);
+        // Past the slope the servos push with the whole limit: they stall where the
+        // object pushes back with it.
+        let compression_mm = if slope_mm <= 0.0 || stall_mm <= depth_mm - slope_mm {
+            stall_mm.min(depth_mm)
+        } else {
+            self.object
+                .compression_against_spring_mm(self.force_limit_n / slope_mm, depth_mm)
+        };
+        width - compression_mm
     }
 
     fn step_object(&mut self, dt_s: f64, contact_n: f64) {
@@ -416,6 +482,16 @@ impl SimGripper {
     }
 }
 
+/// The slope the servos work with, ticks: the register's step value (0 here means an
+/// ideal servo that holds its goal, which no AX-12A does).
+fn slope_in_use(slope_ticks: f64) -> f64 {
+    if slope_ticks <= 0.0 {
+        return 0.0;
+    }
+    let register = slope_ticks.round().clamp(0.0, 255.0) as u8;
+    f64::from(crate::dynamixel::ax12::compliance_slope_in_use(register))
+}
+
 /// The slip condition: friction cannot carry the load.
 ///
 /// ```
@@ -474,6 +550,15 @@ mod tests {
         SimConfig {
             load_noise: 0.0,
             ..Default::default()
+        }
+    }
+
+    /// Quiet, with the MAGPIE's own servo compliance (margin 1, slope 32).
+    fn compliant() -> SimConfig {
+        SimConfig {
+            compliance_margin: 1.0,
+            compliance_slope: 32.0,
+            ..quiet()
         }
     }
 
@@ -536,6 +621,46 @@ mod tests {
         settle(&mut sim, 39.0, 4.0);
         assert!((sim.true_aperture_mm() - 39.0).abs() < 1e-9);
         assert!((sim.true_contact_force_n() - 1.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_compliant_servo_rests_short_of_its_goal() {
+        let config = compliant();
+        let per_tick = config.linkage.aperture_mm_per_tick(38.0).unwrap();
+        let (margin_mm, slope_mm) = (per_tick, 32.0 * per_tick);
+        // Free fingers stop where the margin begins, not at the goal.
+        let mut sim = SimGripper::new(SimObject::new("o", 20.0, 10.0, 1000.0, 0.5), config, 0);
+        settle(&mut sim, 38.0, 4.0);
+        assert!((sim.true_aperture_mm() - 38.0 - margin_mm).abs() < 0.01);
+        // Goal 4 mm inside a 1 N/mm box at 4 N: the servos' torque ramps over the slope
+        // (about 14 mm), so they act as a 4 N / 14 mm spring in series with the box.
+        let mut sim = SimGripper::new(SimObject::new("o", 40.0, 10.0, 1000.0, 0.5), config, 0);
+        let s = settle(&mut sim, 36.0, 4.0);
+        let spring_n_per_mm = 4.0 / slope_mm;
+        let depth_mm = 4.0 - margin_mm;
+        let expected_n = spring_n_per_mm * depth_mm / (1.0 + spring_n_per_mm);
+        let force_n = sim.true_contact_force_n();
+        assert!(
+            (force_n - expected_n).abs() < 0.02,
+            "{force_n} vs {expected_n}"
+        );
+        assert!(
+            force_n < 1.0,
+            "less than the 4 N limit and less than 4 mm of box"
+        );
+        assert!(sim.true_aperture_mm() > 39.0 && !s.moving);
+        // The goal far enough inside, they push with the whole limit after all.
+        settle(&mut sim, 0.0, 4.0);
+        assert!((sim.true_contact_force_n() - 4.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn the_slope_works_in_the_servos_power_of_two_steps() {
+        assert_eq!(slope_in_use(0.0), 0.0);
+        assert_eq!(slope_in_use(32.0), 32.0);
+        assert_eq!(slope_in_use(50.0), 32.0);
+        assert_eq!(slope_in_use(1.0), 2.0);
+        assert_eq!(slope_in_use(1000.0), 128.0);
     }
 
     /// Holds `mass_g` at exactly the force where friction equals `m (g + a)` (plus `margin`).

@@ -99,6 +99,34 @@ impl SimObject {
         s / 2.0 * ((1.0 + 4.0 * f / (k_n_per_mm * s)).sqrt() - 1.0)
     }
 
+    /// The compression at which the object balances a spring pressing on it from
+    /// `depth_mm` of overlap: `F(x) = spring_n_per_mm (depth_mm - x)`, mm (0 when the
+    /// overlap is none). A compliant servo acts as that spring between its goal and the
+    /// object.
+    ///
+    /// ```
+    /// use deligrasp_core::sim::SimObject;
+    /// let o = SimObject::new("box", 40.0, 50.0, 1000.0, 0.5); // 1 N/mm
+    /// // Two equal springs in series share the overlap.
+    /// assert!((o.compression_against_spring_mm(1.0, 4.0) - 2.0).abs() < 1e-12);
+    /// ```
+    pub fn compression_against_spring_mm(&self, spring_n_per_mm: f64, depth_mm: f64) -> f64 {
+        if depth_mm <= 0.0 || spring_n_per_mm <= 0.0 {
+            return 0.0;
+        }
+        // (k / s) x² + (k + c) x - c D = 0, its positive root in the form that stays
+        // accurate when the object is linear (s infinite).
+        let k = self.k_n_per_m / 1000.0;
+        let a = if self.stiffening_mm.is_finite() {
+            k / self.stiffening_mm
+        } else {
+            0.0
+        };
+        let b = k + spring_n_per_mm;
+        let cd = spring_n_per_mm * depth_mm;
+        2.0 * cd / (b + (b * b + 4.0 * a * cd).sqrt())
+    }
+
     /// Rejects objects that cannot exist, naming the field.
     pub fn validate(&self) -> Result<(), InputError> {
         check_range("width_mm", self.width_mm, 0.0, true, 1000.0, " mm")?;
