@@ -228,6 +228,7 @@ impl<'a, G: Gripper> Session<'a, G> {
         let mut contact_at_mm: Option<f64> = None;
         let mut samples = Vec::new();
         let mut closing_steps = 0u32;
+        let mut last_move_mm = 0.0;
         let mut df_n = c.df_n;
         let reached = |f: f64| {
             if c.strictly_above {
@@ -246,10 +247,13 @@ impl<'a, G: Gripper> Session<'a, G> {
             if reached(state.contact_force_n) {
                 break None;
             }
-            // At the maximum force and stalled short of the goal: closing cannot add force.
+            // At the maximum force, short of the goal and no longer moving: closing cannot
+            // add force. (A compliant servo is short of its goal whenever it presses, so
+            // being short alone is not a stall.)
             if force >= limits.max_force_n
                 && closing_steps > 0
                 && state.aperture_mm > x + STALL_TOLERANCE_MM
+                && last_move_mm < STALL_TOLERANCE_MM
             {
                 break Some(AbortReason::MaxForce);
             }
@@ -273,6 +277,7 @@ impl<'a, G: Gripper> Session<'a, G> {
             }
             force = (force + df_n).min(limits.max_force_n);
             closing_steps += 1;
+            let from_mm = state.aperture_mm;
             state = self.settle(
                 Phase::Close,
                 GripperCommand {
@@ -280,6 +285,7 @@ impl<'a, G: Gripper> Session<'a, G> {
                     force_limit_n: force,
                 },
             )?;
+            last_move_mm = (from_mm - state.aperture_mm).abs();
         };
         self.closed_s = self.gripper.now_s();
         Ok(ClosingEnd {

@@ -144,6 +144,37 @@ fn max_force_guard_fires_when_the_sensor_never_reaches_the_target() {
 }
 
 #[test]
+fn a_compliant_servo_at_the_max_force_is_not_stalled_while_its_fingers_still_close() {
+    // An AX-12A presses short of its goal: reaching the force limit command is not yet
+    // pressing with it. The guard waits for the fingers to stop.
+    let p = plan(&Estimates::new(700.0, 0.5, 2000.0, 40.0, 2.0));
+    assert!(p.feasible && p.target_force_n > 13.0);
+    let object = SimObject::new("block", 40.0, 700.0, 2000.0, 0.5);
+    let config = SimConfig {
+        compliance_margin: 1.0,
+        compliance_slope: 32.0,
+        ..Default::default()
+    };
+    let mut g = ReadsLow(SimGripper::new(object, config, 5), 0.8);
+    let r = run_adaptive(&mut g, &p, &ControllerConfig::default()).unwrap();
+    assert_eq!(
+        r.outcome,
+        Outcome::Aborted {
+            reason: AbortReason::MaxForce
+        }
+    );
+    let at_max = r
+        .steps
+        .iter()
+        .filter(|s| s.phase == Phase::Close && s.force_limit_n >= 16.0)
+        .count();
+    assert!(at_max > 1, "kept closing at the max force: {at_max} steps");
+    // It stopped once the servos pushed with (nearly) their whole limit: 16 N, read
+    // low by a fifth.
+    assert!(r.contact_force_n > 12.0, "{} N", r.contact_force_n);
+}
+
+#[test]
 fn a_check_opens_again() {
     let avocado = catalog::find("avocado").unwrap();
     let mut e = Estimates::new(200.0, 0.5, 500.0, avocado.width_mm, 0.5);
