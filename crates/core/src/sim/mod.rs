@@ -337,13 +337,19 @@ impl SimGripper {
     /// the slope to the force limit: pressing on an object it acts as a spring between
     /// its goal and the object, and rests where the two forces balance.
     fn rest_aperture_mm(&self, aperture_mm: f64) -> f64 {
-        let per_tick = self
-            .config
-            .linkage
-            .aperture_mm_per_tick(aperture_mm)
-            .unwrap_or(0.0);
-        let margin_mm = self.config.compliance_margin * per_tick;
-        let slope_mm = slope_in_use(self.config.compliance_slope) * per_tick;
+        let slope_ticks = slope_in_use(self.config.compliance_slope);
+        let margin_ticks = self.config.compliance_margin;
+        // Ideal servos need no linkage geometry (and the benchmark's every tick runs here).
+        let per_tick = if slope_ticks > 0.0 || margin_ticks > 0.0 {
+            self.config
+                .linkage
+                .aperture_mm_per_tick(aperture_mm)
+                .unwrap_or(0.0)
+        } else {
+            0.0
+        };
+        let margin_mm = margin_ticks * per_tick;
+        let slope_mm = slope_ticks * per_tick;
         let onset_mm = self.goal_mm + margin_mm;
         let width = self.effective_width_mm();
         if width <= onset_mm {
