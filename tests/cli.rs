@@ -43,6 +43,30 @@ fn the_raspberry_is_held() {
 }
 
 #[test]
+fn a_reader_that_leaves_does_not_stop_the_grasp() {
+    // `deligrasp grasp raspberry | head -1`, at its worst: the reader is gone before the
+    // first line, so every write to stdout fails.
+    use std::process::Stdio;
+    let dir = tempfile::tempdir().unwrap();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_deligrasp"))
+        .args(["grasp", "raspberry"])
+        .current_dir(dir.path())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    // The grasp goes on to its end and its log.
+    let o = child.wait_with_output().unwrap();
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(!stderr(&o).contains("panicked"), "{}", stderr(&o));
+    let logs: Vec<_> = std::fs::read_dir(dir.path().join("runs"))
+        .unwrap()
+        .collect();
+    assert_eq!(logs.len(), 1);
+}
+
+#[test]
 fn json_output_describes_plan_and_report() {
     let o = deligrasp(&["grasp", "raspberry", "--json", "--seed", "3"]);
     assert_eq!(o.status.code(), Some(0));

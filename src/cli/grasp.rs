@@ -347,7 +347,7 @@ pub fn run(args: &GraspArgs, config_path: Option<&Path>) -> Result<u8, Error> {
     } else {
         output::print_report(&report);
         if let Some(path) = &log_path {
-            println!("log     {}", path.display());
+            outln!("log     {}", path.display());
         }
     }
     Ok(if report.outcome.is_success() {

@@ -8,6 +8,16 @@ macro_rules! json_doc {
     };
 }
 
+/// `println!` that never panics: when stdout is gone (`deligrasp grasp ... | head -3`), the
+/// line is dropped and the command goes on, so a grasp is never stopped halfway by its
+/// reader leaving (the exit code still says how it ended).
+macro_rules! outln {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stdout(), $($arg)*);
+    }};
+}
+
 mod bench;
 mod grasp;
 mod objects;
@@ -29,7 +39,7 @@ use clap::{Parser, Subcommand};
 /// spring".
 pub(crate) fn print_json<T: serde::Serialize + ?Sized>(value: &T) -> Result<(), crate::Error> {
     let text = deligrasp_log::json::to_string_pretty(value).map_err(std::io::Error::other)?;
-    println!("{text}");
+    outln!("{text}");
     Ok(())
 }
 
@@ -146,7 +156,7 @@ fn print_error_doc(message: &str, extra: serde_json::Map<String, serde_json::Val
     doc.insert("ok".into(), false.into());
     doc.insert("error".into(), message.into());
     doc.extend(extra);
-    println!("{}", serde_json::Value::Object(doc));
+    outln!("{}", serde_json::Value::Object(doc));
 }
 
 impl Command {

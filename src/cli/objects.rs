@@ -20,16 +20,22 @@ pub fn run(args: &ObjectsArgs) -> Result<u8, Error> {
         super::print_json(objects)?;
         return Ok(super::EXIT_OK);
     }
-    println!(
+    outln!(
         "{:>2}  {:<28} {:>8} {:>7}  {:>9} {:>5} {:>8}  description",
-        "id", "name", "width_mm", "mass_g", "est_mass_g", "mu", "k_n_per_m"
+        "id",
+        "name",
+        "width_mm",
+        "mass_g",
+        "est_mass_g",
+        "mu",
+        "k_n_per_m"
     );
     for o in objects {
         let (m, mu, k) = reference::lookup(&o.name)
             .map_or((f64::NAN, f64::NAN, f64::NAN), |(_, r)| {
                 (r.mass_g, r.friction_coefficient, r.k_n_per_m)
             });
-        println!(
+        outln!(
             "{:>2}  {:<28} {:>8} {:>7}  {:>10} {:>5} {:>8}  {}",
             o.id,
             o.name,
@@ -41,6 +47,6 @@ pub fn run(args: &ObjectsArgs) -> Result<u8, Error> {
             o.description()
         );
     }
-    println!("\nest_* are the paper's GPT-4 estimates, used when no LLM is configured.");
+    outln!("\nest_* are the paper's GPT-4 estimates, used when no LLM is configured.");
     Ok(super::EXIT_OK)
 }

@@ -25,36 +25,48 @@ pub fn print_plan(p: &Planned, config: &Config, config_file: Option<&Path>, back
     };
     let config_note =
         config_file.map_or("built-in defaults".to_string(), |f| f.display().to_string());
-    println!(
+    outln!(
         "grasp   {:?} ({}), strategy {}, on {backend} [config: {config_note}]",
-        p.description, p.verb, p.strategy
+        p.description,
+        p.verb,
+        p.strategy
     );
-    println!(
+    outln!(
         "plan    mass {} g, mu {}, k {} N/m, width {} mm, dx {} mm  ({source})",
-        e.mass_g, e.friction_coefficient, e.k_n_per_m, e.width_mm, q.dx_mm
+        e.mass_g,
+        e.friction_coefficient,
+        e.k_n_per_m,
+        e.width_mm,
+        q.dx_mm
     );
     if p.strategy == "dg" {
-        println!(
+        outln!(
             "        F_min = m (g + a_lift) / mu = {:.4} kg x {:.2} m/s2 / {} = {:.3} N",
             e.mass_g / 1000.0,
             GRAVITY_M_PER_S2 + config.plan.lift_accel_m_per_s2,
             e.friction_coefficient,
             q.required_force_n
         );
-        println!(
+        outln!(
             "        dF = max({} N, {} k dx) = {:.3} N",
-            config.plan.min_df_n, config.plan.damping, q.df_n
+            config.plan.min_df_n,
+            config.plan.damping,
+            q.df_n
         );
     } else if p.strategy == "dg_direct" {
-        println!(
+        outln!(
             "        F_min {:.3} N and dF {:.3} N as stated directly (DG-Direct)",
-            q.required_force_n, q.df_n
+            q.required_force_n,
+            q.df_n
         );
     }
     for c in &q.clamps {
-        println!(
+        outln!(
             "        clamp {}: {:.3} -> {:.3} ({})",
-            c.field, c.from, c.to, c.reason
+            c.field,
+            c.from,
+            c.to,
+            c.reason
         );
     }
     let kind = if q.complete_grasp {
@@ -62,12 +74,13 @@ pub fn print_plan(p: &Planned, config: &Config, config_file: Option<&Path>, back
     } else {
         "incomplete grasp (check): open again after contact".to_string()
     };
-    println!(
+    outln!(
         "        target {:.3} N, start aperture {:.1} mm, {kind}",
-        q.target_force_n, q.start_aperture_mm
+        q.target_force_n,
+        q.start_aperture_mm
     );
     if !q.feasible {
-        println!(
+        outln!(
             "        INFEASIBLE: needs {:.2} N, the gripper's maximum is {:.2} N; nothing will move",
             q.required_force_n, q.limits.max_force_n
         );
@@ -84,7 +97,7 @@ impl Observer for StepPrinter {
     fn step(&mut self, s: &StepRecord) {
         if !self.header_done {
             // The columns are named as the JSON and the log name the fields.
-            println!(
+            outln!(
                 "{:>5}  {:<13} {:>7} {:>19} {:>13} {:>11} {:>15}",
                 "step",
                 "phase",
@@ -103,7 +116,7 @@ impl Observer for StepPrinter {
             Phase::SlipResponse => "slip response",
             Phase::Release => "release",
         };
-        println!(
+        outln!(
             "{:>5}  {:<13} {:>7.3} {:>19.2} {:>13.3} {:>11.2} {:>15.3}",
             s.index,
             phase,
@@ -118,7 +131,7 @@ impl Observer for StepPrinter {
 
 /// Prints the bus statistics and any servo faults of a run on hardware.
 pub fn print_bus(counters: &BusCounters, faults: &[ServoFault]) {
-    println!(
+    outln!(
         "bus     {} requests, {} replies, {} retried, {} timed out, {} bad checksums",
         counters.sent,
         counters.received,
@@ -127,9 +140,11 @@ pub fn print_bus(counters: &BusCounters, faults: &[ServoFault]) {
         counters.bad_checksum
     );
     for f in faults {
-        println!(
+        outln!(
             "        servo fault: motor {} reported {} (in reply to {})",
-            f.id, f.flags, f.instruction
+            f.id,
+            f.flags,
+            f.instruction
         );
     }
 }
@@ -150,33 +165,37 @@ pub fn print_report(r: &GraspReport) {
         ),
         Outcome::Aborted { reason } => format!("ABORTED: {}", reason.describe()),
     };
-    println!("outcome {verdict}");
+    outln!("outcome {verdict}");
     if matches!(r.outcome, Outcome::Infeasible { .. }) {
         return;
     }
-    println!(
+    outln!(
         "        final aperture {:.2} mm, force limit {:.3} N, contact {:.3} N at closing, {:.3} N at the end",
         r.final_aperture_mm, r.applied_force_n, r.contact_force_n, r.final_contact_force_n
     );
     match r.stiffness {
-        Some(s) => println!(
+        Some(s) => outln!(
             "        measured k {:.1} N/m (least squares over {} samples), k_max {:.1} N/m",
-            s.k_n_per_m, s.samples, s.k_max_n_per_m
+            s.k_n_per_m,
+            s.samples,
+            s.k_max_n_per_m
         ),
-        None => println!("        measured k: too few samples after contact"),
+        None => outln!("        measured k: too few samples after contact"),
     }
     if r.slip_events > 0 {
-        println!(
+        outln!(
             "        slip detected {} time(s) while holding",
             r.slip_events
         );
     }
-    println!(
+    outln!(
         "        time {:.2} s closing + {:.2} s hold = {:.2} s (bus-timed)",
-        r.timings.closing_s, r.timings.hold_s, r.timings.total_s
+        r.timings.closing_s,
+        r.timings.hold_s,
+        r.timings.total_s
     );
     if let Some(t) = r.ground_truth {
-        println!(
+        outln!(
             "        simulator: peak contact {:.3} N, slid {:.1} mm{}{}",
             t.peak_contact_force_n,
             t.slip_mm,

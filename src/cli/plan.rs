@@ -175,7 +175,7 @@ fn num(v: Option<f64>) -> String {
 }
 
 fn print_text(plan: &GraspPlan, answer: &Answer, description: &str, verb: &str) {
-    println!(
+    outln!(
         "plan    {description:?} ({verb}), variant {}, from {}{}",
         plan.variant.name(),
         answer.source.name(),
@@ -186,9 +186,9 @@ fn print_text(plan: &GraspPlan, answer: &Answer, description: &str, verb: &str) 
         }
     );
     if !plan.grasp_description.is_empty() {
-        println!("        {}", plan.grasp_description);
+        outln!("        {}", plan.grasp_description);
     }
-    println!(
+    outln!(
         "        mass {} g, mu {}, k {} N/m, goal aperture {} mm, dx {} mm",
         num(plan.mass_g),
         num(plan.friction_coefficient),
@@ -196,7 +196,7 @@ fn print_text(plan: &GraspPlan, answer: &Answer, description: &str, verb: &str) 
         plan.goal_aperture_mm,
         plan.dx_mm
     );
-    println!(
+    outln!(
         "        f_min_n {}, target_force_n {:.3}, df_n {:.3} (the model said {})",
         plan.f_min_n.map_or("-".to_string(), |f| format!("{f:.3}")),
         plan.target_force_n,
@@ -204,7 +204,7 @@ fn print_text(plan: &GraspPlan, answer: &Answer, description: &str, verb: &str) 
         num(plan.llm_df_n)
     );
     if let Some(d) = &plan.force_deviation {
-        println!(
+        outln!(
             "        force deviation: {:?} at {} N because {}",
             d.direction,
             num(d.force_n),
@@ -212,27 +212,34 @@ fn print_text(plan: &GraspPlan, answer: &Answer, description: &str, verb: &str) 
         );
     }
     for c in &plan.params.clamps {
-        println!(
+        outln!(
             "        clamp {}: {:.3} -> {:.3} ({})",
-            c.field, c.from, c.to, c.reason
+            c.field,
+            c.from,
+            c.to,
+            c.reason
         );
     }
     if answer.samples_requested > 1 {
-        println!(
+        outln!(
             "        ensemble: {} of {} answers valid",
-            answer.samples_valid, answer.samples_requested
+            answer.samples_valid,
+            answer.samples_requested
         );
         for a in &answer.agreement {
-            println!(
+            outln!(
                 "          {} = {} ({} of {} agree)",
-                a.field, a.value, a.agreeing, a.valid
+                a.field,
+                a.value,
+                a.agreeing,
+                a.valid
             );
         }
     }
     for w in &plan.warnings {
-        println!("warning {w}");
+        outln!("warning {w}");
     }
-    println!(
+    outln!(
         "{}    {}",
         if plan.feasible { "ok" } else { "INFEASIBLE" },
         if plan.complete_grasp {

@@ -97,15 +97,17 @@ pub fn run(args: &ReplayArgs) -> Result<u8, Error> {
     } else {
         print_summary(&run, &args.file);
         if let Some(out) = &args.plot {
-            println!("plot    {}", out.display());
+            outln!("plot    {}", out.display());
         }
         for (name, v) in checks.iter().flatten() {
             match &v.first_difference {
-                None => println!(
+                None => outln!(
                     "verify  {name}: same {} commands from {} of {} samples",
-                    v.commands_replayed, v.samples_used, v.samples_recorded
+                    v.commands_replayed,
+                    v.samples_used,
+                    v.samples_recorded
                 ),
-                Some(d) => println!("verify  {name}: DIFFERENT: {d}"),
+                Some(d) => outln!("verify  {name}: DIFFERENT: {d}"),
             }
         }
     }
@@ -117,24 +119,33 @@ pub fn run(args: &ReplayArgs) -> Result<u8, Error> {
 }
 
 fn print_summary(run: &Run, file: &Path) {
-    println!("file    {}", file.display());
+    outln!("file    {}", file.display());
     if run.truncated {
-        println!("        TRUNCATED: read up to the last complete chunk");
+        outln!("        TRUNCATED: read up to the last complete chunk");
     }
     if let Some(m) = &run.metadata {
         let seed = m.seed.map(|s| format!(", seed {s}")).unwrap_or_default();
-        println!(
+        outln!(
             "run     {:?} ({}), strategy {}, gripper {}{seed}, started {}",
-            m.description, m.verb, m.strategy, m.gripper, m.started_utc
+            m.description,
+            m.verb,
+            m.strategy,
+            m.gripper,
+            m.started_utc
         );
     }
     if let Some(p) = &run.plan {
         let e = &p.estimates;
-        println!(
+        outln!(
             "plan    mass {} g, mu {}, k {} N/m, width {} mm, dx {} mm ({})",
-            e.mass_g, e.friction_coefficient, e.k_n_per_m, e.width_mm, e.dx_mm, p.source
+            e.mass_g,
+            e.friction_coefficient,
+            e.k_n_per_m,
+            e.width_mm,
+            e.dx_mm,
+            p.source
         );
-        println!(
+        outln!(
             "        target {:.3} N (required {:.3} N), dF {:.3} N, start {:.1} mm, {} clamps{}",
             p.params.target_force_n,
             p.params.required_force_n,
@@ -148,7 +159,7 @@ fn print_summary(run: &Run, file: &Path) {
             }
         );
     }
-    println!(
+    outln!(
         "data    {} commands, {} samples, {} steps over {:.2} s",
         run.commands.len(),
         run.samples.len(),
@@ -158,7 +169,7 @@ fn print_summary(run: &Run, file: &Path) {
     match &run.outcome {
         Some(o) => match &o.report {
             Some(r) => {
-                println!(
+                outln!(
                     "outcome {}: final aperture {:.2} mm, force limit {:.3} N, contact {:.3} N",
                     r.outcome.name().to_uppercase(),
                     r.final_aperture_mm,
@@ -166,38 +177,42 @@ fn print_summary(run: &Run, file: &Path) {
                     r.final_contact_force_n
                 );
                 match r.stiffness {
-                    Some(s) => println!(
+                    Some(s) => outln!(
                         "        measured k {:.1} N/m ({} samples), k_max {:.1} N/m",
-                        s.k_n_per_m, s.samples, s.k_max_n_per_m
+                        s.k_n_per_m,
+                        s.samples,
+                        s.k_max_n_per_m
                     ),
-                    None => println!("        measured k: not enough samples"),
+                    None => outln!("        measured k: not enough samples"),
                 }
-                println!(
+                outln!(
                     "        time {:.2} s closing + {:.2} s hold = {:.2} s",
-                    r.timings.closing_s, r.timings.hold_s, r.timings.total_s
+                    r.timings.closing_s,
+                    r.timings.hold_s,
+                    r.timings.total_s
                 );
             }
-            None => println!(
+            None => outln!(
                 "outcome ERROR: {}{}",
                 o.error.as_deref().unwrap_or("unknown"),
                 if o.interrupted { " (interrupted)" } else { "" }
             ),
         },
-        None => println!("outcome none recorded (the run was cut short)"),
+        None => outln!("outcome none recorded (the run was cut short)"),
     }
     if let Some(b) = run.bus_counters.last() {
         let c = &b.counters;
-        println!(
+        outln!(
             "bus     {}: sent {}, received {}, retried {}, timed out {}, bad checksum {}, servo errors {}",
             b.port, c.sent, c.received, c.retried, c.timed_out, c.bad_checksum, c.servo_errors
         );
     }
     if !run.servo_errors.is_empty() {
-        println!("servo   {} error reports", run.servo_errors.len());
+        outln!("servo   {} error reports", run.servo_errors.len());
     }
     if let Some(r) = &run.recorder {
         if r.dropped_messages > 0 {
-            println!(
+            outln!(
                 "log     {} messages dropped while recording",
                 r.dropped_messages
             );

@@ -135,9 +135,9 @@ pub fn run(args: &RipenessArgs, config_path: Option<&Path>) -> Result<u8, Error>
         let doc = json_doc! {"item": args.item, "ranking": items, "warnings": ranking.warnings};
         super::print_json(&doc)?;
     } else {
-        println!("ripeness {} items, ripest first", args.item);
+        outln!("ripeness {} items, ripest first", args.item);
         for (i, it) in ranking.items.iter().enumerate() {
-            println!(
+            outln!(
                 "  {}. {:<6} k {:>8} N/m   eat in {}",
                 i + 1,
                 it.label,
@@ -147,7 +147,7 @@ pub fn run(args: &RipenessArgs, config_path: Option<&Path>) -> Result<u8, Error>
             );
         }
         for w in &ranking.warnings {
-            println!("warning {w}");
+            outln!("warning {w}");
         }
     }
     Ok(super::EXIT_OK)

@@ -119,16 +119,18 @@ pub fn run(args: &ScanArgs) -> Result<u8, Error> {
         );
         return Ok(super::EXIT_ERROR);
     }
-    println!("{:>3}  {:>12}  {:>8}", "id", "model_number", "firmware");
+    outln!("{:>3}  {:>12}  {:>8}", "id", "model_number", "firmware");
     for f in &found {
         let note = if args.protocol == 1 && f.model_number == ax12::MODEL_NUMBER {
             "  AX-12A"
         } else {
             ""
         };
-        println!(
+        outln!(
             "{:>3}  {:>12}  {:>8}{note}",
-            f.id, f.model_number, f.firmware_version
+            f.id,
+            f.model_number,
+            f.firmware_version
         );
     }
     Ok(super::EXIT_OK)

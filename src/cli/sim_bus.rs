@@ -65,7 +65,7 @@ pub fn run(args: &SimBusArgs, config_path: Option<&std::path::Path>) -> Result<u
     magpie.faults.drop_every = args.drop_every;
     magpie.faults.corrupt_every = args.corrupt_every;
     let mut server = PtyServer::open(args.link.as_deref())?;
-    println!("{}", server.path().display());
+    outln!("{}", server.path().display());
     eprintln!(
         "sim-bus: a simulated MAGPIE (motors {} and {}) holding {} on {} (device {}); Ctrl-C to stop",
         calibration.ids[0],
