@@ -4,10 +4,10 @@
 //! object pushes back with the force limit (the servos stall). Servos can be made
 //! compliant, as an AX-12A is ([`SimConfig::compliance_slope`]): then a finger pressing
 //! on an object rests short of its goal, where its torque ramp meets the object's push.
-//! The object is a spring (`F_c = k * compression`, stiffening if it is given to); once the arm lifts, Coulomb friction `mu F_c` holds
-//! the weight `m (g + a)` or the object slides, narrowing where it is tapered (or
-//! widening, as a cup does toward its rim, which squeezes it harder). The table
-//! holds it up: it never sits lower than it started, so a grip too weak for its weight
+//! The object is a spring (`F_c = k * compression`, stiffening if it is given to); once
+//! the arm lifts, Coulomb friction `mu F_c` holds the weight `m (g + a)` or the object
+//! slides, narrowing where it is tapered (or widening, as a cup does toward its rim,
+//! which squeezes it harder). The table holds it up: it never sits lower than it started, so a grip too weak for its weight
 //! leaves it on the table while the fingers slide up it at the arm's speed. The object
 //! is damaged when `F_c` passes its threshold. Sensing goes through the servos' load
 //! register: the force curve, integer quantisation and noise. Every bus transaction
