@@ -1,4 +1,4 @@
-//! The project's data and derivation against the paper's tables in `../shared/data`.
+//! The project's data and derivation against the paper's tables, kept as CSV in `data/`.
 
 use std::path::PathBuf;
 
@@ -7,16 +7,12 @@ use deligrasp::pipeline::{plan, GraspRequest};
 use deligrasp_core::catalog;
 use deligrasp_core::params::{Estimates, GraspParams};
 
-fn shared_csv(name: &str) -> Vec<Vec<String>> {
+fn paper_csv(name: &str) -> Vec<Vec<String>> {
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/data")
+        .join("data")
         .join(name);
-    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| {
-        panic!(
-            "{}: {e} (tests need ../shared beside the repo)",
-            path.display()
-        )
-    });
+    let text = std::fs::read_to_string(&path)
+        .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     text.lines().skip(1).map(split_csv_line).collect()
 }
 
@@ -48,7 +44,7 @@ fn num(row: &[String], i: usize) -> f64 {
 #[test]
 fn f_min_and_df_match_the_papers_dg_rows() {
     // id,success,mass,mu,k,f_min,f_err,dF,dx,...
-    let rows = shared_csv("paper_dg_policies.csv");
+    let rows = paper_csv("paper_dg_policies.csv");
     assert_eq!(rows.len(), 12);
     for row in rows {
         let (mass_g, mu, k, f_min, df, dx) = (
@@ -105,7 +101,7 @@ fn the_documented_examples_hold_exactly() {
 #[test]
 fn the_catalog_matches_the_papers_object_table() {
     // id,object,width_mm,mass_g,f_min_n,llm_description,invalidating_deformation,k,k_max
-    for row in shared_csv("delicate_objects.csv") {
+    for row in paper_csv("delicate_objects.csv") {
         let id: u32 = row[0].parse().unwrap();
         let o = catalog::all().iter().find(|o| o.id == id).unwrap();
         assert_eq!(o.name, row[1]);
@@ -124,8 +120,8 @@ fn the_catalog_matches_the_papers_object_table() {
 #[test]
 fn reference_estimates_match_the_papers_policies() {
     let config = Config::default();
-    let dg = shared_csv("paper_dg_policies.csv");
-    let direct = shared_csv("paper_dg_direct_policies.csv");
+    let dg = paper_csv("paper_dg_policies.csv");
+    let direct = paper_csv("paper_dg_direct_policies.csv");
     for o in catalog::all() {
         let p = plan(&GraspRequest::new(o.description()), &config).unwrap();
         let row = dg.iter().find(|r| r[0] == o.id.to_string()).unwrap();
