@@ -1,31 +1,77 @@
-//! Ctrl-C as a flag: the first Ctrl-C asks the running grasp to stop (the gripper is then
-//! made safe and logs are finished); a second one ends the process at once.
+//! SIGINT (Ctrl-C), SIGTERM and SIGHUP as one stop request: the first asks the running
+//! grasp to stop (the gripper is then made safe and the log finished); a second one ends
+//! the process at once with `128 + signal` (130 for a second Ctrl-C).
+//!
+//! The handler is installed by the first call to [`flag`]; before that the operating
+//! system's default (end the process) applies, which is safe while nothing has moved.
 
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicI32, Ordering};
 use std::sync::{Arc, OnceLock};
 
-/// The process-wide interrupt flag, with the Ctrl-C handler installed on first use.
+/// The signals that stop a run.
+pub const STOP_SIGNALS: [i32; 3] = [
+    signal_hook::consts::SIGINT,
+    signal_hook::consts::SIGTERM,
+    signal_hook::consts::SIGHUP,
+];
+
+/// The signal that asked the run to stop (0: none yet).
+static RECEIVED: AtomicI32 = AtomicI32::new(0);
+
+/// The process-wide stop flag, with the signal handler installed on first use.
 pub fn flag() -> Arc<AtomicBool> {
     static FLAG: OnceLock<Arc<AtomicBool>> = OnceLock::new();
     FLAG.get_or_init(|| {
         let flag = Arc::new(AtomicBool::new(false));
-        let handler_flag = flag.clone();
-        let installed = ctrlc::set_handler(move || {
-            if handler_flag.swap(true, Ordering::SeqCst) {
-                // Second Ctrl-C: the user insists.
-                std::process::exit(130);
-            }
-            eprintln!("interrupted: stopping the grasp and leaving the gripper safe (Ctrl-C again to quit now)");
-        });
-        if let Err(e) = installed {
-            eprintln!("warning: Ctrl-C will end the process at once: {e}");
+        if let Err(e) = install(flag.clone()) {
+            eprintln!("warning: SIGINT, SIGTERM and SIGHUP will end the process at once: {e}");
         }
         flag
     })
     .clone()
 }
 
-/// Whether Ctrl-C was pressed.
+/// Watches the stop signals on a thread of its own (signal-hook's self-pipe), so the
+/// handling may print and exit, which a signal handler itself may not.
+fn install(flag: Arc<AtomicBool>) -> std::io::Result<()> {
+    let mut signals = signal_hook::iterator::Signals::new(STOP_SIGNALS)?;
+    std::thread::Builder::new()
+        .name("deligrasp-signals".into())
+        .spawn(move || {
+            for signal in signals.forever() {
+                if flag.swap(true, Ordering::SeqCst) {
+                    // A second signal: the user insists.
+                    std::process::exit(128 + signal);
+                }
+                RECEIVED.store(signal, Ordering::SeqCst);
+                eprintln!(
+                    "{}: stopping and leaving the gripper safe (send it again to quit at once)",
+                    signal_name(signal)
+                );
+            }
+        })?;
+    Ok(())
+}
+
+/// Whether a stop signal arrived.
 pub fn requested() -> bool {
     flag().load(Ordering::SeqCst)
+}
+
+/// The name of the stop signal that arrived (`SIGTERM`), if one did.
+pub fn received() -> Option<&'static str> {
+    match RECEIVED.load(Ordering::SeqCst) {
+        0 => None,
+        signal => Some(signal_name(signal)),
+    }
+}
+
+/// `SIGINT`, `SIGTERM`, `SIGHUP`; `signal` for any other number.
+pub fn signal_name(signal: i32) -> &'static str {
+    match signal {
+        signal_hook::consts::SIGINT => "SIGINT",
+        signal_hook::consts::SIGTERM => "SIGTERM",
+        signal_hook::consts::SIGHUP => "SIGHUP",
+        _ => "signal",
+    }
 }
