@@ -145,9 +145,13 @@ pub enum GripperError {
         /// The model number expected.
         expected: u16,
     },
-    /// The user interrupted the grasp (Ctrl-C).
+    /// The user interrupted the grasp (Ctrl-C, or a SIGTERM or SIGHUP).
     #[error("interrupted")]
     Interrupted,
+    /// Something outside the control loop stopped the grasp (the run log could no longer
+    /// be written, ...); the text says what.
+    #[error("stopped: {0}")]
+    Stopped(String),
     /// The gripper refused a command it cannot execute.
     #[error("invalid command: {0}")]
     InvalidCommand(String),

@@ -35,6 +35,7 @@ pub mod magpie;
 pub mod params;
 pub mod physics;
 pub mod sim;
+pub mod stop;
 
 pub use controller::{GraspReport, Outcome};
 pub use error::InputError;
