@@ -26,9 +26,12 @@ fn throughput(c: &mut Criterion) {
     group.sample_size(10);
     group.bench_function("samples_written_and_finished", |b| {
         b.iter(|| {
+            // A run log never overwrites a file: each round starts from none.
+            let path = dir.path().join("bench.mcap");
+            let _ = std::fs::remove_file(&path);
             let recorder = RecorderOptions::new()
                 .channel_capacity(MESSAGES as usize)
-                .create(&dir.path().join("bench.mcap"))
+                .create(&path)
                 .expect("create");
             for i in 0..MESSAGES {
                 recorder.sample(Phase::Hold, &state(i));

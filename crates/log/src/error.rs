@@ -16,6 +16,12 @@ pub enum LogError {
         #[source]
         source: std::io::Error,
     },
+    /// The log would overwrite an existing file, which a run log never does.
+    #[error("{path}: exists already (a run log never overwrites a file)")]
+    Exists {
+        /// The file.
+        path: PathBuf,
+    },
     /// The MCAP writer failed.
     #[error("{path}: writing the MCAP log failed: {detail}")]
     Write {

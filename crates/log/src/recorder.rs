@@ -24,17 +24,18 @@
 //! ```
 
 use std::collections::BTreeMap;
-use std::fs::File;
+use std::fs::{File, OpenOptions};
 use std::io::{BufWriter, Seek, Write};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::mpsc::{self, RecvTimeoutError, SyncSender, TrySendError};
-use std::sync::Arc;
+use std::sync::{Arc, OnceLock};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 use deligrasp_core::controller::{Phase, StepRecord};
-use deligrasp_core::{GripperCommand, GripperState};
+use deligrasp_core::stop::StopRequest;
+use deligrasp_core::{GripperCommand, GripperError, GripperState};
 use serde::Serialize;
 
 use crate::error::LogError;
@@ -61,6 +62,7 @@ pub struct RecorderOptions {
     chunk_size_bytes: u64,
     compression_level: u32,
     start_unix_ns: Option<u64>,
+    stop_on_failure: Option<StopRequest>,
 }
 
 impl Default for RecorderOptions {
@@ -71,6 +73,7 @@ impl Default for RecorderOptions {
             chunk_size_bytes: 512 * 1024,
             compression_level: 3,
             start_unix_ns: None,
+            stop_on_failure: None,
         }
     }
 }
@@ -118,13 +121,20 @@ impl RecorderOptions {
         self
     }
 
-    /// Creates `path` (truncating it) and starts recording into it.
+    /// When the file can no longer be written (a full disk, a lost network share), ask
+    /// `stop` to stop the run with [`GripperError::Stopped`] naming the failure, so a
+    /// grasp does not go on unrecorded. Without it the recorder only counts what it
+    /// could not write and [`Recorder::failure`] says why.
+    pub fn stop_on_failure(mut self, stop: StopRequest) -> Self {
+        self.stop_on_failure = Some(stop);
+        self
+    }
+
+    /// Creates `path`, which must not exist yet: a run log never overwrites a file
+    /// ([`LogError::Exists`] if it does). An existing FIFO or character device is
+    /// written to as a stream instead (a pipe to another process, `/dev/null`).
     pub fn create(self, path: &Path) -> Result<Recorder, LogError> {
-        let file = File::create(path).map_err(|source| LogError::Io {
-            path: path.to_path_buf(),
-            action: "creating the log",
-            source,
-        })?;
+        let file = create_new_or_stream(path)?;
         self.create_writer(BufWriter::with_capacity(64 * 1024, file), path)
     }
 
@@ -146,11 +156,14 @@ impl RecorderOptions {
             .create(writer)
             .map_err(|e| LogError::Write {
                 path: path.clone(),
-                detail: e.to_string(),
+                detail: with_causes(&e),
             })?;
         let start_unix_ns = self.start_unix_ns.unwrap_or_else(unix_now_ns);
         let (tx, rx) = mpsc::sync_channel(self.channel_capacity);
-        let shared = Arc::new(Shared::default());
+        let shared = Arc::new(Shared {
+            stop_on_failure: self.stop_on_failure,
+            ..Shared::default()
+        });
         let thread_shared = Arc::clone(&shared);
         let thread_path = path.clone();
         let interval = self.flush_interval;
@@ -192,9 +205,75 @@ pub struct RecorderStats {
     pub flushes: u64,
 }
 
+/// Opens `path` for a new log: created if absent, refused if it is a file already,
+/// opened for writing if it is a FIFO or a character device.
+fn create_new_or_stream(path: &Path) -> Result<File, LogError> {
+    let io = |source| LogError::Io {
+        path: path.to_path_buf(),
+        action: "creating the log",
+        source,
+    };
+    match OpenOptions::new().write(true).create_new(true).open(path) {
+        Ok(file) => Ok(file),
+        Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
+            let kind = std::fs::metadata(path).map_err(io)?.file_type();
+            if is_stream(&kind) {
+                OpenOptions::new().write(true).open(path).map_err(io)
+            } else {
+                Err(LogError::Exists {
+                    path: path.to_path_buf(),
+                })
+            }
+        }
+        Err(e) => Err(io(e)),
+    }
+}
+
+#[cfg(unix)]
+fn is_stream(kind: &std::fs::FileType) -> bool {
+    use std::os::unix::fs::FileTypeExt;
+    kind.is_fifo() || kind.is_char_device()
+}
+
+#[cfg(not(unix))]
+fn is_stream(_kind: &std::fs::FileType) -> bool {
+    false
+}
+
+/// An error and its causes, outermost first: the mcap crate's "I/O error from writing"
+/// says nothing until its source, "No space left on device (os error 28)", is added.
+pub(crate) fn with_causes(e: &dyn std::error::Error) -> String {
+    let mut text = e.to_string();
+    let mut cause = e.source();
+    while let Some(c) = cause {
+        let more = c.to_string();
+        if !text.ends_with(&more) {
+            text.push_str(": ");
+            text.push_str(&more);
+        }
+        cause = c.source();
+    }
+    text
+}
+
 #[derive(Debug, Default)]
 struct Shared {
     dropped: AtomicU64,
+    /// Why the file can no longer be written, set once by the writer thread.
+    failure: OnceLock<String>,
+    stop_on_failure: Option<StopRequest>,
+}
+
+impl Shared {
+    fn failed(&self, detail: &str) {
+        if self.failure.set(detail.to_string()).is_ok() {
+            if let Some(stop) = &self.stop_on_failure {
+                stop.request(GripperError::Stopped(format!(
+                    "the run log could not be written: {detail}"
+                )));
+            }
+        }
+    }
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
@@ -283,6 +362,13 @@ impl Recorder {
     /// Messages dropped so far because the channel was full.
     pub fn dropped_messages(&self) -> u64 {
         self.shared.dropped.load(Ordering::Relaxed)
+    }
+
+    /// Why the file can no longer be written (with the operating system's reason), once
+    /// the writer has failed; `None` while all is well. The writer notices a failure when
+    /// it next writes to the file: at the latest one flush interval after it happens.
+    pub fn failure(&self) -> Option<&str> {
+        self.shared.failure.get().map(String::as_str)
     }
 
     /// Hands `item` over without waiting; counts it as dropped if there is no room.
@@ -517,11 +603,17 @@ impl<W: Write + Seek> WriterThread<W> {
         }
     }
 
-    fn fail(&mut self, e: impl std::fmt::Display) {
+    fn fail(&mut self, e: mcap::McapError) {
         if self.error.is_none() {
+            let detail = match &e {
+                // Its own words add nothing to the operating system's.
+                mcap::McapError::Io(io) => io.to_string(),
+                other => with_causes(other),
+            };
+            self.shared.failed(&detail);
             self.error = Some(LogError::Write {
                 path: self.path.clone(),
-                detail: e.to_string(),
+                detail,
             });
         }
     }
@@ -684,5 +776,115 @@ impl<W: Write + Seek> WriterThread<W> {
         )?;
         self.stats.messages_written += 1;
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::io::{self, Cursor};
+
+    /// A file system that is full: every write fails as a full disk does.
+    struct FullDisk(Cursor<Vec<u8>>);
+
+    impl Write for FullDisk {
+        fn write(&mut self, _buf: &[u8]) -> io::Result<usize> {
+            Err(io::Error::from_raw_os_error(28))
+        }
+        fn flush(&mut self) -> io::Result<()> {
+            Ok(())
+        }
+    }
+
+    impl Seek for FullDisk {
+        fn seek(&mut self, pos: io::SeekFrom) -> io::Result<u64> {
+            self.0.seek(pos)
+        }
+    }
+
+    #[test]
+    fn a_full_disk_at_the_start_names_the_os_error() {
+        let recorder = RecorderOptions::new()
+            .create_writer(FullDisk(Cursor::new(Vec::new())), Path::new("full.mcap"));
+        // The header goes out when the writer is created, or at the latest at the end.
+        let err = match recorder {
+            Ok(r) => {
+                r.flush();
+                r.finish().unwrap_err()
+            }
+            Err(e) => e,
+        };
+        let text = err.to_string();
+        assert!(text.contains("No space left on device"), "{text}");
+        assert!(text.contains("full.mcap"), "{text}");
+    }
+
+    #[test]
+    fn a_failure_mid_run_is_reported_and_stops_the_run() {
+        /// Accepts the header, then fails like a disk that filled up.
+        struct FillsUp {
+            room: usize,
+        }
+        impl Write for FillsUp {
+            fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
+                if buf.len() > self.room {
+                    return Err(io::Error::from_raw_os_error(28));
+                }
+                self.room -= buf.len();
+                Ok(buf.len())
+            }
+            fn flush(&mut self) -> io::Result<()> {
+                Ok(())
+            }
+        }
+        impl Seek for FillsUp {
+            fn seek(&mut self, _pos: io::SeekFrom) -> io::Result<u64> {
+                Ok(0)
+            }
+        }
+        let stop = StopRequest::new();
+        let recorder = RecorderOptions::new()
+            .stop_on_failure(stop.clone())
+            .create_writer(FillsUp { room: 4096 }, Path::new("run.mcap"))
+            .unwrap();
+        assert!(recorder.failure().is_none());
+        let command = GripperCommand {
+            aperture_mm: 20.0,
+            force_limit_n: 1.0,
+        };
+        for i in 0..2000 {
+            recorder.command(Phase::Close, &command, f64::from(i) * 0.001);
+        }
+        recorder.flush();
+        let err = recorder.finish().unwrap_err().to_string();
+        assert!(err.contains("No space left on device"), "{err}");
+        match stop.reason() {
+            Some(GripperError::Stopped(why)) => {
+                assert!(
+                    why.contains("run log") && why.contains("No space left"),
+                    "{why}"
+                )
+            }
+            other => panic!("no stop requested: {other:?}"),
+        }
+    }
+
+    #[test]
+    fn a_log_never_overwrites_a_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("run.mcap");
+        std::fs::write(&path, b"an earlier run").unwrap();
+        let err = RecorderOptions::new().create(&path).unwrap_err();
+        assert!(matches!(err, LogError::Exists { .. }), "{err}");
+        assert_eq!(std::fs::read(&path).unwrap(), b"an earlier run");
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn a_character_device_is_written_as_a_stream() {
+        let recorder = RecorderOptions::new()
+            .create(Path::new("/dev/null"))
+            .unwrap();
+        assert!(recorder.finish().is_ok());
     }
 }
