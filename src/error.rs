@@ -71,3 +71,15 @@ pub enum Error {
     #[error("{0}")]
     Data(#[from] crate::bench::calibration::DataError),
 }
+
+impl Error {
+    /// Whether the run ended because the user interrupted it (a stop signal), also when
+    /// making the gripper safe failed afterwards.
+    pub fn is_interrupted(&self) -> bool {
+        match self {
+            Error::Gripper(GripperError::Interrupted) => true,
+            Error::Unsafe { cause, .. } => cause.is_interrupted(),
+            _ => false,
+        }
+    }
+}

@@ -8,6 +8,9 @@
 use std::sync::atomic::{AtomicBool, AtomicI32, Ordering};
 use std::sync::{Arc, OnceLock};
 
+use deligrasp_core::stop::StopRequest;
+use deligrasp_core::GripperError;
+
 /// The signals that stop a run.
 pub const STOP_SIGNALS: [i32; 3] = [
     signal_hook::consts::SIGINT,
@@ -18,22 +21,43 @@ pub const STOP_SIGNALS: [i32; 3] = [
 /// The signal that asked the run to stop (0: none yet).
 static RECEIVED: AtomicI32 = AtomicI32::new(0);
 
-/// The process-wide stop flag, with the signal handler installed on first use.
-pub fn flag() -> Arc<AtomicBool> {
-    static FLAG: OnceLock<Arc<AtomicBool>> = OnceLock::new();
-    FLAG.get_or_init(|| {
-        let flag = Arc::new(AtomicBool::new(false));
-        if let Err(e) = install(flag.clone()) {
+/// What the signal thread sets: a flag for loops that only poll (the sim-bus server) and
+/// the stop request a grasp's gripper watches.
+struct Watch {
+    flag: Arc<AtomicBool>,
+    stop: StopRequest,
+}
+
+fn watch() -> &'static Watch {
+    static WATCH: OnceLock<Watch> = OnceLock::new();
+    WATCH.get_or_init(|| {
+        let watch = Watch {
+            flag: Arc::new(AtomicBool::new(false)),
+            stop: StopRequest::new(),
+        };
+        if let Err(e) = install(watch.flag.clone(), watch.stop.clone()) {
             eprintln!("warning: SIGINT, SIGTERM and SIGHUP will end the process at once: {e}");
         }
-        flag
+        watch
     })
-    .clone()
+}
+
+/// The process-wide stop flag, with the signal handler installed on first use.
+pub fn flag() -> Arc<AtomicBool> {
+    watch().flag.clone()
+}
+
+/// The process-wide stop request a grasp watches (through
+/// [`deligrasp_core::stop::Stoppable`]), with the signal handler installed on first use:
+/// a stop signal requests [`GripperError::Interrupted`]. Other causes (a log that can no
+/// longer be written) may request a stop on it too.
+pub fn stop_request() -> StopRequest {
+    watch().stop.clone()
 }
 
 /// Watches the stop signals on a thread of its own (signal-hook's self-pipe), so the
 /// handling may print and exit, which a signal handler itself may not.
-fn install(flag: Arc<AtomicBool>) -> std::io::Result<()> {
+fn install(flag: Arc<AtomicBool>, stop: StopRequest) -> std::io::Result<()> {
     let mut signals = signal_hook::iterator::Signals::new(STOP_SIGNALS)?;
     std::thread::Builder::new()
         .name("deligrasp-signals".into())
@@ -44,6 +68,7 @@ fn install(flag: Arc<AtomicBool>) -> std::io::Result<()> {
                     std::process::exit(128 + signal);
                 }
                 RECEIVED.store(signal, Ordering::SeqCst);
+                stop.request(GripperError::Interrupted);
                 eprintln!(
                     "{}: stopping and leaving the gripper safe (send it again to quit at once)",
                     signal_name(signal)

@@ -1,6 +1,5 @@
-//! Recording a grasp run to MCAP: where the file goes, what the metadata says, and a
-//! simulated gripper that Ctrl-C ([`crate::interrupt`]) stops cleanly so the file is
-//! finished.
+//! Recording a grasp run to MCAP: where the file goes (never over an existing file),
+//! what the metadata says, and what happens when the file can no longer be written.
 //!
 //! ```
 //! let name = deligrasp::runlog::file_name("Paper cup, filled with water!",
@@ -11,94 +10,83 @@
 use std::path::{Path, PathBuf};
 use std::time::SystemTime;
 
-use deligrasp_core::controller::{GraspReport, Observer};
-use deligrasp_core::gripper::{GroundTruth, LiftProfile};
-use deligrasp_core::sim::SimGripper;
-use deligrasp_core::{Gripper, GripperCommand, GripperError, GripperState};
+use deligrasp_core::controller::GraspReport;
+use deligrasp_core::stop::StopRequest;
+use deligrasp_core::Gripper;
 use deligrasp_log::messages::{LogLevel, OutcomeMessage, PlanMessage, RunMetadata};
-use deligrasp_log::{Recorder, RecorderOptions, RecordingObserver};
+use deligrasp_log::{LogError, Recorder, RecorderOptions, RecordingObserver};
 
 use crate::config::Config;
-use crate::pipeline::{self, GraspRequest, Planned};
+use crate::pipeline::{GraspRequest, Planned};
 use crate::Error;
 
 /// Default directory of run logs.
 pub const DEFAULT_LOG_DIR: &str = "runs";
 
-/// Whether Ctrl-C was pressed (see [`crate::interrupt`]).
-pub fn interrupted() -> bool {
-    crate::interrupt::requested()
+/// Where to write the log.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum LogTarget {
+    /// No log.
+    Off,
+    /// `<dir>/<UTC time>_<slug>.mcap`, with `_2`, `_3`, ... before `.mcap` when runs
+    /// started in the same millisecond.
+    Dir(PathBuf),
+    /// This file, which must not exist yet (a FIFO or a device is written as a stream).
+    File(PathBuf),
 }
 
-/// A gripper whose commands and reads fail with [`GripperError::Interrupted`] once
-/// Ctrl-C was pressed, so the controller ends cleanly.
-#[derive(Debug)]
-pub struct Interruptible<G>(pub G);
+/// What a run does when its log can no longer be written (a full disk, a lost share).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum LogFailure {
+    /// Stop the grasp at once, leave the gripper safe, and say why: a run that cannot
+    /// be recorded does not go on.
+    #[default]
+    Stop,
+    /// Go on without a log; the caller warns and reports the failure at the end.
+    Continue,
+}
 
-impl<G: Gripper> Interruptible<G> {
-    fn check(&self) -> Result<(), GripperError> {
-        if interrupted() {
-            Err(GripperError::Interrupted)
-        } else {
-            Ok(())
+impl LogFailure {
+    /// The names, as configuration and flags spell them.
+    pub const NAMES: [&'static str; 2] = ["stop", "continue"];
+
+    /// The policy named `name` (one of [`LogFailure::NAMES`]).
+    pub fn from_name(name: &str) -> Option<Self> {
+        match name {
+            "stop" => Some(Self::Stop),
+            "continue" => Some(Self::Continue),
+            _ => None,
         }
     }
 }
 
-impl<G: Gripper> Gripper for Interruptible<G> {
-    fn command(&mut self, command: GripperCommand) -> Result<(), GripperError> {
-        self.check()?;
-        self.0.command(command)
-    }
-    fn read_state(&mut self) -> Result<GripperState, GripperError> {
-        self.check()?;
-        self.0.read_state()
-    }
-    fn now_s(&self) -> f64 {
-        self.0.now_s()
-    }
-    fn wait(&mut self, duration_s: f64) {
-        self.0.wait(duration_s)
-    }
-    fn begin_lift(&mut self, profile: &LiftProfile) -> Result<bool, GripperError> {
-        self.check()?;
-        self.0.begin_lift(profile)
-    }
-    fn ground_truth(&self) -> Option<GroundTruth> {
-        self.0.ground_truth()
-    }
-    fn name(&self) -> String {
-        self.0.name()
-    }
-    fn make_safe(&mut self) -> Result<(), GripperError> {
-        self.0.make_safe()
-    }
-}
+/// Most runs of one description that may start in the same millisecond in one directory.
+const MAX_SAME_NAME: u32 = 10_000;
 
-/// [`pipeline::run_sim`] on a simulated MAGPIE that Ctrl-C interrupts.
-pub fn run_sim_interruptible(
-    planned: &Planned,
-    config: &Config,
-    seed: u64,
-    observer: &mut dyn Observer,
-) -> Result<GraspReport, Error> {
-    let mut gripper = Interruptible(SimGripper::new(
-        planned.sim_object.clone(),
-        config.sim,
-        seed,
-    ));
-    pipeline::run(planned, &mut gripper, config, observer)
-}
-
-/// Where to write the log.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub enum LogTarget {
-    /// No log (`--no-log`).
-    Off,
-    /// `<dir>/<UTC time>_<slug>.mcap`.
-    Dir(PathBuf),
-    /// This file.
-    File(PathBuf),
+/// Creates the recorder for a new log in `dir`: the first of `<stem>.mcap`,
+/// `<stem>_2.mcap`, ... that does not exist yet. Created exclusively, so runs started
+/// at once never write over each other.
+fn create_in_dir(
+    dir: &Path,
+    stem: &str,
+    options: &RecorderOptions,
+) -> Result<(Recorder, PathBuf), LogError> {
+    let mut last = None;
+    for n in 1..=MAX_SAME_NAME {
+        let name = match n {
+            1 => format!("{stem}.mcap"),
+            n => format!("{stem}_{n}.mcap"),
+        };
+        let path = dir.join(name);
+        match options.clone().create(&path) {
+            Ok(recorder) => return Ok((recorder, path)),
+            Err(e @ LogError::Exists { .. }) => last = Some(e),
+            Err(e) => return Err(e),
+        }
+    }
+    Err(last.unwrap_or(LogError::Exists {
+        path: dir.join(format!("{stem}.mcap")),
+    }))
 }
 
 /// Lower-case ASCII words joined by `-`, at most 48 characters (`run` if empty).
@@ -187,42 +175,50 @@ pub struct RunContext<'a> {
     pub arm_lifts: bool,
 }
 
-fn log_error(e: deligrasp_log::LogError) -> Error {
-    Error::Io(std::io::Error::other(e.to_string()))
+fn log_error(e: LogError) -> Error {
+    Error::Log(e.to_string())
+}
+
+/// A log that was finished: where it is and what the writer could not keep up with.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct FinishedLog {
+    /// The file.
+    pub path: PathBuf,
+    /// Messages the writer thread fell behind on and dropped (0 normally).
+    pub dropped_messages: u64,
 }
 
 impl RunLog {
     /// Creates the log file for `planned` and writes the metadata and the plan; `None`
-    /// for [`LogTarget::Off`].
+    /// for [`LogTarget::Off`]. With `stop_on_failure`, a log that can no longer be
+    /// written asks that request to stop the run ([`LogFailure::Stop`]).
     pub fn start(
         target: &LogTarget,
+        stop_on_failure: Option<&StopRequest>,
         planned: &Planned,
         config: &Config,
         ctx: &RunContext<'_>,
     ) -> Result<Option<Self>, Error> {
         let now = SystemTime::now();
-        let path = match target {
+        let mut options = RecorderOptions::new();
+        if let Some(stop) = stop_on_failure {
+            options = options.stop_on_failure(stop.clone());
+        }
+        let (recorder, path) = match target {
             LogTarget::Off => return Ok(None),
-            LogTarget::File(path) => path.clone(),
+            LogTarget::File(path) => (options.create(path).map_err(log_error)?, path.clone()),
             LogTarget::Dir(dir) => {
                 std::fs::create_dir_all(dir).map_err(|e| {
-                    Error::Io(std::io::Error::new(
-                        e.kind(),
-                        format!("{}: creating the log directory: {e}", dir.display()),
+                    Error::Log(format!(
+                        "{}: creating the log directory: {e}",
+                        dir.display()
                     ))
                 })?;
-                let mut path = dir.join(file_name(&planned.description, now));
-                let mut n = 2;
-                while path.exists() {
-                    let stem = file_name(&planned.description, now);
-                    let stem = stem.trim_end_matches(".mcap");
-                    path = dir.join(format!("{stem}_{n}.mcap"));
-                    n += 1;
-                }
-                path
+                let name = file_name(&planned.description, now);
+                let stem = name.trim_end_matches(".mcap");
+                create_in_dir(dir, stem, &options).map_err(log_error)?
             }
         };
-        let recorder = RecorderOptions::new().create(&path).map_err(log_error)?;
         let r = ctx.request;
         let request = serde_json::json!({
             "description": r.description,
@@ -302,8 +298,15 @@ impl RunLog {
         RecordingObserver::new(&self.recorder)
     }
 
-    /// Records how the run ended and finishes the file; returns its path.
-    pub fn finish(self, result: &Result<GraspReport, Error>) -> Result<PathBuf, Error> {
+    /// Why the file can no longer be written, once the writer has failed.
+    pub fn failure(&self) -> Option<&str> {
+        self.recorder.failure()
+    }
+
+    /// Records how the run ended and finishes the file. A file that could not be
+    /// written whole is removed (it is not a run log anyone could open) and the error
+    /// says so and why; a FIFO or device is left as it is.
+    pub fn finish(self, result: &Result<GraspReport, Error>) -> Result<FinishedLog, Error> {
         let outcome = match result {
             Ok(report) => OutcomeMessage {
                 t_s: Some(report.timings.total_s),
@@ -315,7 +318,7 @@ impl RunLog {
                 t_s: None,
                 report: None,
                 error: Some(e.to_string()),
-                interrupted: interrupted(),
+                interrupted: e.is_interrupted(),
             },
         };
         let text = match &outcome.report {
@@ -329,15 +332,21 @@ impl RunLog {
         };
         self.recorder.log(level, &text, outcome.t_s);
         self.recorder.outcome(&outcome);
-        let stats = self.recorder.finish().map_err(log_error)?;
-        if stats.dropped_messages > 0 {
-            eprintln!(
-                "warning: {}: {} log messages were dropped (the writer fell behind)",
-                self.path.display(),
-                stats.dropped_messages
-            );
+        match self.recorder.finish() {
+            Ok(stats) => Ok(FinishedLog {
+                path: self.path,
+                dropped_messages: stats.dropped_messages,
+            }),
+            Err(e) => {
+                let removed = self.path.is_file() && std::fs::remove_file(&self.path).is_ok();
+                let what = if removed {
+                    "; the partial file was removed"
+                } else {
+                    ""
+                };
+                Err(Error::Log(format!("{e}{what}")))
+            }
         }
-        Ok(self.path)
     }
 }
 
@@ -394,5 +403,47 @@ pub fn record_bus<T, C>(
             error_flags: f.bits,
             detail: format!("{} (in reply to {})", f.flags, f.instruction),
         });
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn runs_started_at_once_never_share_a_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let stem = "20261218T000000.000Z_raspberry";
+        std::fs::write(dir.path().join(format!("{stem}.mcap")), b"an earlier run").unwrap();
+        // Sixteen runs in the same millisecond, each creating its file at once.
+        let paths: Vec<PathBuf> = std::thread::scope(|scope| {
+            let workers: Vec<_> = (0..16)
+                .map(|_| {
+                    scope.spawn(|| {
+                        let (recorder, path) =
+                            create_in_dir(dir.path(), stem, &RecorderOptions::new()).unwrap();
+                        recorder.finish().unwrap();
+                        path
+                    })
+                })
+                .collect();
+            workers.into_iter().map(|w| w.join().unwrap()).collect()
+        });
+        let mut unique = paths.clone();
+        unique.sort();
+        unique.dedup();
+        assert_eq!(unique.len(), 16, "{paths:?}");
+        assert!(!paths.contains(&dir.path().join(format!("{stem}.mcap"))));
+        assert_eq!(
+            std::fs::read(dir.path().join(format!("{stem}.mcap"))).unwrap(),
+            b"an earlier run"
+        );
+        for path in &paths {
+            assert!(
+                deligrasp_log::Run::read_file(path).is_ok(),
+                "{}",
+                path.display()
+            );
+        }
     }
 }

@@ -285,3 +285,60 @@ fn json_keeps_infinite_values_apart_from_absent_ones() {
         "{doc}"
     );
 }
+
+#[cfg(unix)]
+#[test]
+fn arguments_that_are_not_utf8_are_an_error_not_a_panic() {
+    use std::ffi::OsStr;
+    use std::os::unix::ffi::OsStrExt;
+    let dir = tempfile::tempdir().unwrap();
+    let run = |args: &[&OsStr]| {
+        Command::new(env!("CARGO_BIN_EXE_deligrasp"))
+            .args(args)
+            .current_dir(dir.path())
+            .output()
+            .unwrap()
+    };
+    let cafe = OsStr::from_bytes(b"caf\xe9");
+    let o = run(&[OsStr::new("grasp"), cafe]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stderr(&o).contains("UTF-8"), "{}", stderr(&o));
+    assert!(!stderr(&o).contains("panicked"), "{}", stderr(&o));
+    let bad_dir = OsStr::from_bytes(b"\xff");
+    for json in [false, true] {
+        let mut args = vec![
+            OsStr::new("grasp"),
+            OsStr::new("--log-dir"),
+            bad_dir,
+            OsStr::new("--bogus"),
+        ];
+        if json {
+            args.push(OsStr::new("--json"));
+        }
+        let o = run(&args);
+        assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+        assert!(stderr(&o).contains("--bogus"), "{}", stderr(&o));
+        assert!(!stderr(&o).contains("panicked"), "{}", stderr(&o));
+        if json {
+            let doc: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+            assert_eq!(doc["ok"], false);
+        }
+    }
+}
+
+#[test]
+fn a_log_never_overwrites_an_existing_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let earlier = dir.path().join("earlier.mcap");
+    std::fs::write(&earlier, b"an earlier run").unwrap();
+    let o = deligrasp_in(dir.path(), &["grasp", "raspberry", "--log", "earlier.mcap"]);
+    assert_eq!(o.status.code(), Some(1), "{}", stdout(&o));
+    assert!(
+        stderr(&o).contains("earlier.mcap") && stderr(&o).contains("exists"),
+        "{}",
+        stderr(&o)
+    );
+    assert_eq!(std::fs::read(&earlier).unwrap(), b"an earlier run");
+    // Nothing ran: the refusal comes before the grasp.
+    assert!(!stdout(&o).contains("close"), "{}", stdout(&o));
+}

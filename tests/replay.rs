@@ -16,6 +16,8 @@ fn bin() -> Command {
 
 fn record(dir: &Path, args: &[&str]) -> PathBuf {
     let path = dir.join("run.mcap");
+    // A run log never overwrites a file; each recording here replaces the last.
+    let _ = std::fs::remove_file(&path);
     let out = bin()
         .arg("grasp")
         .args(args)

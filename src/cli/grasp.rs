@@ -7,10 +7,14 @@ use clap::{Args, ValueEnum};
 use super::output::{self, StepPrinter};
 use crate::config::Config;
 use crate::pipeline::{self, GraspRequest};
+use crate::runlog::{LogFailure, LogTarget, RunContext, RunLog};
 use crate::strategy::Strategy;
 use crate::Error;
-use deligrasp_core::controller::{GraspReport, NoObserver};
-use deligrasp_core::magpie::{Calibration, Magpie};
+use deligrasp_core::controller::{GraspReport, NoObserver, Observer, Phase, StepRecord};
+use deligrasp_core::magpie::{Calibration, Magpie, SafeAction};
+use deligrasp_core::sim::SimGripper;
+use deligrasp_core::stop::{StopRequest, Stoppable};
+use deligrasp_core::{Gripper, GripperCommand, GripperError, GripperState};
 
 #[path = "perception_py.rs"]
 pub mod perception_py;
@@ -121,17 +125,29 @@ pub struct GraspArgs {
     #[arg(long)]
     pub json: bool,
 
-    /// Directory of run logs: each run writes <DIR>/<UTC time>_<object>.mcap.
+    /// Directory of run logs: each run writes <DIR>/<UTC time>_<object>.mcap (with _2,
+    /// _3, ... when runs start in the same millisecond; never over an existing file).
     #[arg(long, value_name = "DIR", default_value = crate::runlog::DEFAULT_LOG_DIR)]
     pub log_dir: std::path::PathBuf,
 
-    /// Write the run log to FILE instead (MCAP).
+    /// Write the run log to FILE instead (MCAP). FILE must not exist yet; a FIFO or a
+    /// device is written to as a stream.
     #[arg(long, value_name = "FILE", conflicts_with = "no_log")]
     pub log: Option<std::path::PathBuf>,
 
     /// Do not write a run log.
     #[arg(long)]
     pub no_log: bool,
+
+    /// When the run log cannot be written (a full disk): `stop` the grasp at once and
+    /// leave the gripper safe (exit 1), or `continue` without a log, with a warning.
+    #[arg(
+        long,
+        value_name = "WHAT",
+        default_value = "stop",
+        value_parser = clap::builder::PossibleValuesParser::new(crate::runlog::LogFailure::NAMES)
+    )]
+    pub log_failure: String,
 
     /// Measure the object's width with a Python perception function called through the
     /// embedded interpreter: python:MODULE:FUNCTION, called as FUNCTION(description,
@@ -203,37 +219,176 @@ fn hardware_port(args: &GraspArgs) -> Result<Option<&str>, Error> {
 }
 
 /// Where the run log goes.
-fn log_target(args: &GraspArgs) -> crate::runlog::LogTarget {
+fn log_target(args: &GraspArgs) -> LogTarget {
     match (&args.log, args.no_log) {
-        (_, true) => crate::runlog::LogTarget::Off,
-        (Some(file), false) => crate::runlog::LogTarget::File(file.clone()),
-        (None, false) => crate::runlog::LogTarget::Dir(args.log_dir.clone()),
+        (_, true) => LogTarget::Off,
+        (Some(file), false) => LogTarget::File(file.clone()),
+        (None, false) => LogTarget::Dir(args.log_dir.clone()),
     }
 }
 
-/// Runs the plan on the MAGPIE at `port`, recording its bus counters and faults.
+/// What to do when the log cannot be written.
+fn log_failure(args: &GraspArgs) -> LogFailure {
+    LogFailure::from_name(&args.log_failure).unwrap_or_default()
+}
+
+/// How the run's log ended: its path, or why there is none.
+#[derive(Debug, Default)]
+struct LogEnd {
+    path: Option<std::path::PathBuf>,
+    error: Option<String>,
+}
+
+impl LogEnd {
+    fn json_fields(&self) -> serde_json::Map<String, serde_json::Value> {
+        let mut extra = serde_json::Map::new();
+        let path = self.path.as_ref().map(|p| p.display().to_string());
+        extra.insert("log_path".into(), path.into());
+        extra.insert("log_error".into(), self.error.clone().into());
+        extra
+    }
+
+    /// The log's line: its path on stdout, or, when it failed, why on stderr.
+    fn print(&self, to_stdout: bool) {
+        match (&self.path, &self.error) {
+            (Some(path), _) if to_stdout => outln!("log     {}", path.display()),
+            (Some(path), _) => eprintln!("log     {}", path.display()),
+            (None, Some(error)) => eprintln!("log     not written: {error}"),
+            (None, None) => {}
+        }
+    }
+}
+
+/// Starts the run log; with `--log-failure continue`, a log that cannot be created is a
+/// warning and the run goes on without one.
+fn start_log(
+    args: &GraspArgs,
+    stop: &StopRequest,
+    planned: &pipeline::Planned,
+    config: &Config,
+    ctx: &RunContext<'_>,
+) -> Result<(Option<RunLog>, LogEnd), Error> {
+    let on_failure = log_failure(args);
+    let watch = (on_failure == LogFailure::Stop).then_some(stop);
+    match RunLog::start(&log_target(args), watch, planned, config, ctx) {
+        Ok(log) => Ok((log, LogEnd::default())),
+        Err(e) if on_failure == LogFailure::Continue => {
+            eprintln!("warning: {e}; going on without a run log (--log-failure continue)");
+            let end = LogEnd {
+                path: None,
+                error: Some(e.to_string()),
+            };
+            Ok((None, end))
+        }
+        Err(e) => Err(e),
+    }
+}
+
+/// Finishes the run log, if there is one, and says how it ended.
+fn finish_log(
+    run_log: Option<RunLog>,
+    result: &Result<GraspReport, Error>,
+    started: LogEnd,
+) -> LogEnd {
+    let Some(log) = run_log else {
+        return started;
+    };
+    match log.finish(result) {
+        Ok(finished) => {
+            if finished.dropped_messages > 0 {
+                eprintln!(
+                    "warning: {}: {} log messages were dropped (the writer fell behind)",
+                    finished.path.display(),
+                    finished.dropped_messages
+                );
+            }
+            LogEnd {
+                path: Some(finished.path),
+                error: None,
+            }
+        }
+        Err(e) => LogEnd {
+            path: None,
+            error: Some(e.to_string()),
+        },
+    }
+}
+
+/// The recording observer, which with `--log-failure continue` warns once, as soon as
+/// the log fails, that the grasp goes on unrecorded.
+struct WatchedRecording<'a> {
+    log: &'a RunLog,
+    recording: deligrasp_log::RecordingObserver<'a>,
+    warned: bool,
+}
+
+impl WatchedRecording<'_> {
+    fn watch(&mut self) {
+        if self.warned {
+            return;
+        }
+        if let Some(why) = self.log.failure() {
+            self.warned = true;
+            eprintln!(
+                "warning: the run log failed: {why}; the grasp goes on unrecorded \
+                 (--log-failure continue)"
+            );
+        }
+    }
+}
+
+impl Observer for WatchedRecording<'_> {
+    fn command(&mut self, phase: Phase, command: &GripperCommand, t_s: f64) {
+        self.watch();
+        self.recording.command(phase, command, t_s);
+    }
+    fn sample(&mut self, phase: Phase, state: &GripperState) {
+        self.watch();
+        self.recording.sample(phase, state);
+    }
+    fn step(&mut self, step: &StepRecord) {
+        self.watch();
+        self.recording.step(step);
+    }
+}
+
+/// Runs the plan on the MAGPIE at `port`, recording its bus counters and faults, and
+/// leaves the gripper as the calibration's `on_fault` says however the grasp ends: the
+/// process is about to exit and cannot watch over a clamped object.
 fn run_on_magpie(
     args: &GraspArgs,
     port: &str,
     planned: &pipeline::Planned,
     config: &Config,
-    run_log: Option<&crate::runlog::RunLog>,
-    observer: &mut dyn deligrasp_core::controller::Observer,
-) -> Result<GraspReport, Error> {
+    stop: &StopRequest,
+    run_log: Option<&RunLog>,
+    observer: &mut dyn Observer,
+) -> Result<(GraspReport, Option<SafeAction>), Error> {
     let mut calibration = load_calibration(args.calibration.as_deref())?;
     if let Some(baud) = args.baud {
         calibration.baud = baud;
     }
     if let Some(refused) = pipeline::refused_on_hardware(planned) {
         // Nothing may move: do not even open the port.
-        return Ok(refused);
+        return Ok((refused, None));
     }
-    let mut magpie = Magpie::open(port, calibration, config.gripper)?;
+    let magpie = Magpie::open(port, calibration, config.gripper)?;
     for warning in magpie.warnings() {
         eprintln!("warning: {warning}");
     }
-    magpie.set_interrupt_flag(crate::interrupt::flag());
-    let report = pipeline::run(planned, &mut magpie, config, observer);
+    let mut gripper = Stoppable::new(magpie, stop.clone());
+    // On an error the pipeline has already made the gripper safe.
+    let report = pipeline::run(planned, &mut gripper, config, observer).and_then(|report| {
+        gripper.make_safe().map_err(|e| Error::Unsafe {
+            cause: Box::new(Error::Log(format!(
+                "the grasp ended ({}), then leaving the gripper safe failed",
+                report.outcome.name()
+            ))),
+            safe_state: e,
+        })?;
+        Ok(report)
+    });
+    let magpie = gripper.into_inner();
     if let Some(log) = run_log {
         // One run per open port: everything since it opened, as printed below.
         let since = crate::runlog::BusMark::default();
@@ -242,11 +397,36 @@ fn run_on_magpie(
     if !args.json {
         output::print_bus(&magpie.counters(), magpie.servo_faults());
     }
-    report
+    report.map(|r| (r, Some(magpie.calibration().on_fault)))
+}
+
+/// What the gripper was left doing, in words.
+fn safe_state_words(action: SafeAction) -> &'static str {
+    match action {
+        SafeAction::Release => "released at the minimum force (on_fault = \"release\")",
+        SafeAction::Hold => "left holding at the grasp's force (on_fault = \"hold\")",
+        SafeAction::TorqueOff => "torque off on both servos (on_fault = \"torque_off\")",
+    }
+}
+
+/// The run's error in words: an interruption names the signal.
+fn error_words(e: &Error) -> String {
+    match (e, crate::interrupt::received()) {
+        (Error::Gripper(GripperError::Interrupted), Some(signal)) => {
+            format!("interrupted by {signal}; the gripper was left safe")
+        }
+        (Error::Gripper(GripperError::Stopped(why)), _) => {
+            format!("{why}; the grasp was stopped and the gripper left safe")
+        }
+        _ => e.to_string(),
+    }
 }
 
 /// Plans, runs and prints one grasp; returns the exit code.
 pub fn run(args: &GraspArgs, config_path: Option<&Path>) -> Result<u8, Error> {
+    // Handle SIGINT, SIGTERM and SIGHUP from here on: a stop during planning is seen
+    // before anything moves.
+    let stop = crate::interrupt::stop_request();
     let (mut config, config_file) = Config::discover(config_path)?;
     if let Some(hold_s) = args.hold_s {
         config.controller.hold_s = hold_s;
@@ -267,20 +447,22 @@ pub fn run(args: &GraspArgs, config_path: Option<&Path>) -> Result<u8, Error> {
     };
     let planned = pipeline::plan(&request, &config)?;
     let gripper = hardware_port(args)?;
+    if stop.is_requested() {
+        return Err(Error::Log(format!(
+            "{}: stopped before the grasp started; nothing moved",
+            crate::interrupt::received().unwrap_or("a stop signal")
+        )));
+    }
     let backend = gripper.map_or("sim".to_string(), |p| format!("magpie:{p}"));
-    let run_log = crate::runlog::RunLog::start(
-        &log_target(args),
-        &planned,
-        &config,
-        &crate::runlog::RunContext {
-            request: &request,
-            config_file: config_file.as_deref(),
-            gripper: &backend,
-            seed: gripper.is_none().then_some(args.seed),
-            gripper_start_s: 0.0,
-            arm_lifts: gripper.is_none(),
-        },
-    )?;
+    let ctx = RunContext {
+        request: &request,
+        config_file: config_file.as_deref(),
+        gripper: &backend,
+        seed: gripper.is_none().then_some(args.seed),
+        gripper_start_s: 0.0,
+        arm_lifts: gripper.is_none(),
+    };
+    let (run_log, log_started) = start_log(args, &stop, &planned, &config, &ctx)?;
     if let (Some(log), Some(llm)) = (&run_log, &planned.llm) {
         log.recorder().attach_prompt(&llm.prompt);
         for reply in &llm.replies {
@@ -288,7 +470,11 @@ pub fn run(args: &GraspArgs, config_path: Option<&Path>) -> Result<u8, Error> {
         }
     }
     let mut printer = StepPrinter::default();
-    let mut recording = run_log.as_ref().map(|l| l.observer());
+    let mut recording = run_log.as_ref().map(|log| WatchedRecording {
+        log,
+        recording: log.observer(),
+        warned: false,
+    });
     let (mut no_print, mut no_log) = (NoObserver, NoObserver);
     let mut tee = deligrasp_log::Tee::new(
         if args.json {
@@ -309,26 +495,60 @@ pub fn run(args: &GraspArgs, config_path: Option<&Path>) -> Result<u8, Error> {
         output::print_plan(&planned, &config, config_file.as_deref(), &shown);
     }
     let result = match gripper {
-        None => crate::runlog::run_sim_interruptible(&planned, &config, args.seed, &mut tee),
-        Some(port) => run_on_magpie(args, port, &planned, &config, run_log.as_ref(), &mut tee),
+        None => {
+            let sim = SimGripper::new(planned.sim_object.clone(), config.sim, args.seed);
+            let mut sim = Stoppable::new(sim, stop.clone());
+            pipeline::run(&planned, &mut sim, &config, &mut tee).map(|r| (r, None))
+        }
+        Some(port) => run_on_magpie(
+            args,
+            port,
+            &planned,
+            &config,
+            &stop,
+            run_log.as_ref(),
+            &mut tee,
+        ),
     };
-    let log_path = match run_log {
-        Some(log) => Some(log.finish(&result)?),
-        None => None,
+    let (result, left) = match result {
+        Ok((report, left)) => (Ok(report), left),
+        Err(e) => (Err(e), None),
     };
+    let log_end = finish_log(run_log, &result, log_started);
+    let end = RunEnd {
+        simulated: gripper.is_none(),
+        left,
+        log: log_end,
+    };
+    report(args, &planned, &backend, result, &end)
+}
+
+/// How a run ended, beside its report: where the log is and what the gripper was left
+/// doing.
+struct RunEnd {
+    simulated: bool,
+    /// The safe state a real gripper was left in after a grasp that ended normally.
+    left: Option<SafeAction>,
+    log: LogEnd,
+}
+
+/// Prints how the run ended and returns the exit code: 0 held, 2 failed or refused, 1
+/// an error, or a log that failed under `--log-failure stop`.
+fn report(
+    args: &GraspArgs,
+    planned: &pipeline::Planned,
+    backend: &str,
+    result: Result<GraspReport, Error>,
+    end: &RunEnd,
+) -> Result<u8, Error> {
+    let log_end = &end.log;
     let report = match result {
         Ok(report) => report,
         Err(e) => {
-            if let Some(path) = &log_path {
-                eprintln!("log     {}", path.display());
-            }
             // After a fault the log is what a script needs: its path is in the document.
-            let mut extra = serde_json::Map::new();
-            extra.insert(
-                "log_path".into(),
-                log_path.map(|p| p.display().to_string()).into(),
-            );
-            return Ok(super::fail(args.json, &e.to_string(), extra));
+            let code = super::fail(args.json, &error_words(&e), log_end.json_fields());
+            log_end.print(false);
+            return Ok(code);
         }
     };
     if args.json {
@@ -337,20 +557,27 @@ pub fn run(args: &GraspArgs, config_path: Option<&Path>) -> Result<u8, Error> {
             "verb": planned.verb,
             "gripper": backend,
             // As the log: a seed only where there is a simulator to seed.
-            "seed": gripper.is_none().then_some(args.seed),
+            "seed": end.simulated.then_some(args.seed),
             "plan": planned,
             "report": report,
             "held": report.outcome.is_success(),
-            "log_path": log_path.as_ref().map(|p| p.display().to_string()),
+            "log_path": log_end.path.as_ref().map(|p| p.display().to_string()),
+            "log_error": log_end.error,
+            // A real gripper's state as the process leaves it (null in simulation).
+            "safe_state": end.left,
         };
         super::print_json(&doc)?;
     } else {
         output::print_report(&report);
-        if let Some(path) = &log_path {
-            outln!("log     {}", path.display());
+        if let Some(action) = end.left {
+            outln!("gripper {}", safe_state_words(action));
         }
+        log_end.print(true);
     }
-    Ok(if report.outcome.is_success() {
+    let log_failed = log_end.error.is_some() && log_failure(args) == LogFailure::Stop;
+    Ok(if log_failed {
+        super::EXIT_ERROR
+    } else if report.outcome.is_success() {
         super::EXIT_OK
     } else {
         super::EXIT_GRASP_FAILED

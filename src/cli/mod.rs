@@ -106,7 +106,7 @@ pub fn main() -> ExitCode {
             // Help and version are successes; usage errors are bad input (exit 1, since
             // exit 2 means a failed grasp).
             let code = if e.use_stderr() { EXIT_ERROR } else { EXIT_OK };
-            if e.use_stderr() && std::env::args().any(|a| a == "--json") {
+            if e.use_stderr() && std::env::args_os().any(|a| a == "--json") {
                 // Asked for JSON: the usage error as the document too.
                 let rendered = e.render().to_string();
                 // The first paragraph (the message and what it lists), on one line.

@@ -24,9 +24,9 @@ use deligrasp::config::Config;
 use deligrasp::pipeline::{self, GraspRequest};
 use deligrasp::Error;
 use deligrasp_core::controller::{GraspReport, NoObserver, Observer};
-use deligrasp_core::gripper::{GroundTruth, LiftProfile};
 use deligrasp_core::sim::SimGripper as CoreSimGripper;
-use deligrasp_core::{Gripper, GripperCommand, GripperError as CoreGripperError, GripperState};
+use deligrasp_core::stop::{StopRequest, StopSource, Stoppable};
+use deligrasp_core::{Gripper, GripperError as CoreGripperError};
 use deligrasp_perception::{GraspOptions, GraspTarget, PerceptionError};
 
 pyo3::create_exception!(
@@ -68,7 +68,9 @@ fn gripper_err(e: &CoreGripperError, message: String) -> PyErr {
         CoreGripperError::Connection { .. } => GripperConnectionError::new_err(message),
         CoreGripperError::WrongModel { .. } => WrongModelError::new_err(message),
         CoreGripperError::Interrupted => PyKeyboardInterrupt::new_err(message),
-        CoreGripperError::InvalidCommand(_) => GripperError::new_err(message),
+        CoreGripperError::InvalidCommand(_) | CoreGripperError::Stopped(_) => {
+            GripperError::new_err(message)
+        }
     }
 }
 
@@ -478,24 +480,28 @@ impl Magpie {
     }
 }
 
-/// A gripper that checks for Ctrl-C (Python's signal handlers) every 20 ms of wall time
-/// and stops the grasp with `Interrupted` when one is pending.
-struct SignalChecked<G> {
-    inner: G,
+/// The stops a grasp from Python watches: the run's [`StopRequest`] (a log that can no
+/// longer be written) and, every 20 ms of wall time, the interpreter's pending signals
+/// (Ctrl-C), whose exception is kept to be raised once the gripper is safe.
+struct PythonStops {
+    stop: StopRequest,
     last: Instant,
     error: Option<PyErr>,
 }
 
-impl<G: Gripper> SignalChecked<G> {
-    fn new(inner: G) -> Self {
+impl PythonStops {
+    fn new(stop: StopRequest) -> Self {
         Self {
-            inner,
+            stop,
             last: Instant::now(),
             error: None,
         }
     }
+}
 
+impl StopSource for PythonStops {
     fn check(&mut self) -> Result<(), CoreGripperError> {
+        self.stop.check()?;
         if self.error.is_some() {
             return Err(CoreGripperError::Interrupted);
         }
@@ -507,36 +513,6 @@ impl<G: Gripper> SignalChecked<G> {
             }
         }
         Ok(())
-    }
-}
-
-impl<G: Gripper> Gripper for SignalChecked<G> {
-    fn command(&mut self, command: GripperCommand) -> Result<(), CoreGripperError> {
-        self.check()?;
-        self.inner.command(command)
-    }
-    fn read_state(&mut self) -> Result<GripperState, CoreGripperError> {
-        self.check()?;
-        self.inner.read_state()
-    }
-    fn now_s(&self) -> f64 {
-        self.inner.now_s()
-    }
-    fn wait(&mut self, duration_s: f64) {
-        self.inner.wait(duration_s)
-    }
-    fn begin_lift(&mut self, profile: &LiftProfile) -> Result<bool, CoreGripperError> {
-        self.check()?;
-        self.inner.begin_lift(profile)
-    }
-    fn ground_truth(&self) -> Option<GroundTruth> {
-        self.inner.ground_truth()
-    }
-    fn name(&self) -> String {
-        self.inner.name()
-    }
-    fn make_safe(&mut self) -> Result<(), CoreGripperError> {
-        self.inner.make_safe()
     }
 }
 
@@ -690,8 +666,11 @@ fn grasp(
                 Some(port) => format!("magpie:{port}"),
                 None => "sim".to_string(),
             };
+            // A log that can no longer be written stops the grasp, as in the CLI.
+            let stop = StopRequest::new();
             let run_log = deligrasp::runlog::RunLog::start(
                 &target,
+                Some(&stop),
                 &planned,
                 &cfg,
                 &deligrasp::runlog::RunContext {
@@ -715,13 +694,10 @@ fn grasp(
             let mut interrupted = None;
             let result: Result<GraspReport, Error> = match magpie_slot.as_mut() {
                 None => {
-                    let mut g = SignalChecked::new(CoreSimGripper::new(
-                        planned.sim_object.clone(),
-                        cfg.sim,
-                        seed,
-                    ));
+                    let sim = CoreSimGripper::new(planned.sim_object.clone(), cfg.sim, seed);
+                    let mut g = Stoppable::new(sim, PythonStops::new(stop.clone()));
                     let r = pipeline::run(&planned, &mut g, &cfg, observer);
-                    interrupted = g.error.take();
+                    interrupted = g.source_mut().error.take();
                     r
                 }
                 Some(guard) => match guard.as_mut() {
@@ -733,9 +709,9 @@ fn grasp(
                         Some(refused) => Ok(refused),
                         None => {
                             let since = deligrasp::runlog::BusMark::of(m);
-                            let mut g = SignalChecked::new(&mut *m);
+                            let mut g = Stoppable::new(&mut *m, PythonStops::new(stop.clone()));
                             let r = pipeline::run(&planned, &mut g, &cfg, observer);
-                            interrupted = g.error.take();
+                            interrupted = g.source_mut().error.take();
                             drop(g);
                             // As the CLI: the bus counters and servo faults into the log.
                             if let (Some(l), Some(port)) = (&run_log, &magpie_port) {
@@ -747,7 +723,7 @@ fn grasp(
                 },
             };
             let log_path = match run_log {
-                Some(l) => Some(l.finish(&result)?),
+                Some(l) => Some(l.finish(&result)?.path),
                 None => None,
             };
             if let Some(e) = interrupted {

@@ -14,6 +14,8 @@ pub enum SafeAction {
     Hold,
     /// Open to the release aperture at the minimum force.
     Release,
+    /// Turn both servos' torque off: the fingers go limp (the object may fall).
+    TorqueOff,
 }
 
 /// Calibration of a two-servo gripper.

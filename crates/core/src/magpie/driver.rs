@@ -314,6 +314,16 @@ impl<T: Transport, C: Clock> Magpie<T, C> {
         Ok(())
     }
 
+    /// Torque Enable 0 on both motors in one SYNC_WRITE (no reply to wait for, so it
+    /// reaches the servos even when their replies are being lost).
+    fn torque_off(&mut self) -> Result<(), GripperError> {
+        let [id0, id1] = self.calibration.ids;
+        let entries = [(id0, &[0u8][..]), (id1, &[0u8][..])];
+        self.bus
+            .sync_write(ax12::TORQUE_ENABLE.address, 1, &entries)
+            .map_err(|e| self.error(e))
+    }
+
     fn read_finger(&mut self, id: u8) -> Result<PresentState, GripperError> {
         self.bus.read_present_state(id).map_err(|e| self.error(e))
     }
@@ -392,6 +402,7 @@ impl<T: Transport, C: Clock> Gripper for Magpie<T, C> {
                 aperture_mm: self.calibration.release_aperture_mm,
                 force_limit_n: self.limits.min_force_n,
             },
+            SafeAction::TorqueOff => return self.torque_off(),
         };
         // Ignores the interrupt flag: this is what the interruption is for.
         self.send(command)
