@@ -28,8 +28,9 @@ struct Watch {
     stop: StopRequest,
 }
 
+static WATCH: OnceLock<Watch> = OnceLock::new();
+
 fn watch() -> &'static Watch {
-    static WATCH: OnceLock<Watch> = OnceLock::new();
     WATCH.get_or_init(|| {
         let watch = Watch {
             flag: Arc::new(AtomicBool::new(false)),
@@ -63,12 +64,9 @@ fn install(flag: Arc<AtomicBool>, stop: StopRequest) -> std::io::Result<()> {
         .name("deligrasp-signals".into())
         .spawn(move || {
             for signal in signals.forever() {
-                if flag.swap(true, Ordering::SeqCst) {
-                    // A second signal: the user insists.
-                    std::process::exit(128 + signal);
+                if let Some(code) = respond(&flag, &stop, signal) {
+                    std::process::exit(code);
                 }
-                RECEIVED.store(signal, Ordering::SeqCst);
-                stop.request(GripperError::Interrupted);
                 eprintln!(
                     "{}: stopping and leaving the gripper safe (send it again to quit at once)",
                     signal_name(signal)
@@ -78,9 +76,26 @@ fn install(flag: Arc<AtomicBool>, stop: StopRequest) -> std::io::Result<()> {
     Ok(())
 }
 
+/// What a stop signal does: the first asks the run to stop (`None`: go on); a second,
+/// any of the three, is the user insisting: the exit code to end with at once.
+fn respond(flag: &AtomicBool, stop: &StopRequest, signal: i32) -> Option<i32> {
+    if flag.swap(true, Ordering::SeqCst) {
+        return Some(128 + signal);
+    }
+    RECEIVED.store(signal, Ordering::SeqCst);
+    stop.request(GripperError::Interrupted);
+    None
+}
+
 /// Whether a stop signal arrived.
 pub fn requested() -> bool {
     flag().load(Ordering::SeqCst)
+}
+
+/// Whether a stop signal arrived, without installing the handler: `false` in a program
+/// that never asked for one (a library user keeps the default signal behaviour).
+pub fn pending() -> bool {
+    WATCH.get().is_some_and(|w| w.flag.load(Ordering::SeqCst))
 }
 
 /// The name of the stop signal that arrived (`SIGTERM`), if one did.
@@ -98,5 +113,26 @@ pub fn signal_name(signal: i32) -> &'static str {
         signal_hook::consts::SIGTERM => "SIGTERM",
         signal_hook::consts::SIGHUP => "SIGHUP",
         _ => "signal",
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_first_signal_stops_the_run_and_a_second_ends_the_process() {
+        let (flag, stop) = (AtomicBool::new(false), StopRequest::new());
+        assert_eq!(respond(&flag, &stop, signal_hook::consts::SIGINT), None);
+        assert_eq!(stop.check(), Err(GripperError::Interrupted));
+        assert_eq!(received(), Some("SIGINT"));
+        assert_eq!(
+            respond(&flag, &stop, signal_hook::consts::SIGTERM),
+            Some(143)
+        );
+        assert_eq!(
+            respond(&flag, &stop, signal_hook::consts::SIGINT),
+            Some(130)
+        );
     }
 }

@@ -248,7 +248,11 @@ pub fn plan_query(
             "{e}; fix its permissions, set [planner] cache_path, or pass --no-cache"
         ))
     })?;
-    deligrasp_planner::block_on(planner.plan(query, Some(&mut cache), policy))?
+    // A stop signal while the LLM is asked ends the wait: nothing has moved yet.
+    deligrasp_planner::block_on_until(
+        planner.plan(query, Some(&mut cache), policy),
+        crate::interrupt::pending,
+    )?
 }
 
 /// The width to put in a prompt: the given one, else the catalog's.

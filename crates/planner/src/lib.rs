@@ -62,8 +62,8 @@ pub use plan::{
     MassComparisons, MassRelation, ParsedPlan, RipenessItem, RipenessRanking,
 };
 pub use planner::{
-    apertures, block_on, build_prompt, parse_reply, Answer, CachePolicy, JsonMode, PlanError,
-    PlanQuery, PlanSource, Planner, ResponseFormat, RipenessAnswer, JSON_FORMAT_PROMPT,
+    apertures, block_on, block_on_until, build_prompt, parse_reply, Answer, CachePolicy, JsonMode,
+    PlanError, PlanQuery, PlanSource, Planner, ResponseFormat, RipenessAnswer, JSON_FORMAT_PROMPT,
     REPAIR_PROMPT,
 };
 pub use prompts::{

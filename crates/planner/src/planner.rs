@@ -202,6 +202,10 @@ pub enum PlanError {
     /// Too few valid answers in an ensemble.
     #[error("ensemble: {0}")]
     Ensemble(#[from] EnsembleError),
+    /// Asked to stop while waiting for the LLM (the request was dropped, closing its
+    /// connection).
+    #[error("stopped while waiting for the LLM")]
+    Cancelled,
 }
 
 /// Parses one reply to `variant` in `format`.
@@ -510,11 +514,40 @@ impl Planner {
 /// # Errors
 /// [`PlanError::Unsupported`] if the runtime cannot start.
 pub fn block_on<F: std::future::Future>(future: F) -> Result<F::Output, PlanError> {
+    block_on_until(future, || false)
+}
+
+/// How often [`block_on_until`] asks whether to stop.
+const STOP_POLL: std::time::Duration = std::time::Duration::from_millis(20);
+
+/// [`block_on`] that gives up with [`PlanError::Cancelled`] as soon as `stopped` says so
+/// (asked every 20 ms): the future is dropped, which closes its connections, so a
+/// server generating for nobody is told at once.
+///
+/// ```
+/// let answer = deligrasp_planner::block_on_until(std::future::pending::<()>(), || true);
+/// assert!(matches!(answer, Err(deligrasp_planner::PlanError::Cancelled)));
+/// ```
+pub fn block_on_until<F: std::future::Future>(
+    future: F,
+    stopped: impl Fn() -> bool,
+) -> Result<F::Output, PlanError> {
     let rt = tokio::runtime::Builder::new_current_thread()
         .enable_all()
         .build()
         .map_err(|e| PlanError::Unsupported(format!("cannot start the async runtime: {e}")))?;
-    Ok(rt.block_on(future))
+    rt.block_on(async {
+        let watch = async {
+            let mut every = tokio::time::interval(STOP_POLL);
+            while !stopped() {
+                every.tick().await;
+            }
+        };
+        tokio::select! {
+            out = future => Ok(out),
+            () = watch => Err(PlanError::Cancelled),
+        }
+    })
 }
 
 /// A ripeness answer with its prompt and raw reply.
