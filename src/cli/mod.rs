@@ -52,13 +52,17 @@ pub const EXIT_GRASP_FAILED: u8 = 2;
 
 const AFTER_HELP: &str = "\
 Exit codes:
-  0    done: the object was held (or a check completed)
-  1    bad input or an error (a fault or a first Ctrl-C mid-grasp leaves the gripper in
-       its safe state); for plan and ripeness, no valid answer; for replay --verify,
-       a difference
-  2    grasp only: the grasp failed (slipped, damaged, aborted by a guard) or the plan
-       is infeasible (nothing moved)
-  130  a second Ctrl-C: the process ends at once
+  0      done: the object was held (or a check completed)
+  1      bad input or an error: a flag, config or calibration refused (before anything
+         moves), a servo fault, a lost serial port, a run log that cannot be written,
+         or a first SIGINT (Ctrl-C), SIGTERM or SIGHUP; for plan and ripeness, no valid
+         answer; for replay --verify, a difference
+  2      grasp only: the grasp failed (slipped, damaged, aborted by a guard) or the plan
+         is infeasible (nothing moved)
+  128+N  a second stop signal N (130 for Ctrl-C): the process ends at once
+However a grasp on a real gripper ends (with 0, 1 or 2), the gripper is left as its
+calibration's on_fault says (release, hold or torque_off) and the run log is finished,
+or its failure named.
 With --json, an error also prints {\"ok\": false, \"error\": MESSAGE} on stdout.
 
 Configuration is read from --config FILE, else ./deligrasp.toml if present, else the
