@@ -50,6 +50,47 @@ impl GripperLimits {
         aperture_mm.clamp(self.min_aperture_mm, self.max_aperture_mm)
     }
 
+    /// These limits, if every one lies within `hardware`'s: configuration may narrow a
+    /// gripper's limits, never widen them. Otherwise an error naming the first field
+    /// outside and `hardware`'s range; `range` says whose range it is, for the message
+    /// ("the MAGPIE's range"). The limits must also make sense on their own
+    /// ([`GripperLimits::validate`]).
+    ///
+    /// ```
+    /// use deligrasp_core::GripperLimits;
+    /// let magpie = GripperLimits::magpie();
+    /// let gentle = GripperLimits { max_force_n: 2.0, default_force_n: 1.0, ..magpie };
+    /// assert_eq!(gentle.within(&magpie, "the MAGPIE's range").unwrap(), gentle);
+    /// let strong = GripperLimits { max_force_n: 17.0, ..magpie };
+    /// let err = strong.within(&magpie, "the MAGPIE's range").unwrap_err();
+    /// assert_eq!(err.field, "max_force_n");
+    /// assert!(err.to_string().contains("[0.15, 16] N, the MAGPIE's range"));
+    /// ```
+    pub fn within(
+        &self,
+        hardware: &GripperLimits,
+        range: &str,
+    ) -> Result<GripperLimits, crate::InputError> {
+        use crate::error::check_range;
+        let forces = [hardware.min_force_n, hardware.max_force_n];
+        let apertures = [hardware.min_aperture_mm, hardware.max_aperture_mm];
+        for (field, value, [lo, hi], unit) in [
+            ("min_force_n", self.min_force_n, forces, "N"),
+            ("max_force_n", self.max_force_n, forces, "N"),
+            ("default_force_n", self.default_force_n, forces, "N"),
+            ("min_aperture_mm", self.min_aperture_mm, apertures, "mm"),
+            ("max_aperture_mm", self.max_aperture_mm, apertures, "mm"),
+        ] {
+            let why = format!(
+                " {unit}, {range}; configuration may narrow the gripper's limits, \
+                 not widen them"
+            );
+            check_range(field, value, lo, false, hi, &why)?;
+        }
+        self.validate()?;
+        Ok(*self)
+    }
+
     /// Checks that the limits themselves make sense (positive, ordered, finite).
     pub fn validate(&self) -> Result<(), crate::InputError> {
         use crate::error::check_range;

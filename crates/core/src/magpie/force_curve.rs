@@ -24,8 +24,10 @@ pub const SWITCH_TOLERANCE_N: f64 = 0.05;
 #[serde(deny_unknown_fields, default)]
 pub struct ForceCurve {
     /// Coefficients (L², L, 1) of the curve at and above `switch_load`.
+    #[serde(deserialize_with = "super::arrays::high")]
     pub high: [f64; 3],
     /// Coefficients (L², L) of the curve below `switch_load`.
+    #[serde(deserialize_with = "super::arrays::low")]
     pub low: [f64; 2],
     /// Load register value where the two pieces meet.
     pub switch_load: f64,

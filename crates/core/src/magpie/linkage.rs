@@ -56,6 +56,7 @@ pub struct Linkage {
     /// Finger pad y offset, mm.
     pub finger_y_offset_mm: f64,
     /// Left finger (first motor) and right finger (second motor).
+    #[serde(deserialize_with = "super::arrays::fingers")]
     pub fingers: [FingerServo; 2],
 }
 
@@ -85,7 +86,7 @@ impl Default for Linkage {
 impl Linkage {
     /// Checks the geometry and the finger servos, naming the field at fault: lengths
     /// and offsets finite (the crank longer than zero), each finger's `zero_deg` on the
-    /// servo's 0-300 degree dial and its `sign` exactly +1 or -1.
+    /// servo's 0-300 degree dial and its `sign` exactly +1 or -1, the two signs opposite.
     ///
     /// ```
     /// use deligrasp_core::magpie::Linkage;
@@ -121,6 +122,15 @@ impl Linkage {
                     "+1 or -1",
                 ));
             }
+        }
+        let [left, right] = self.fingers;
+        if left.sign == right.sign {
+            return Err(InputError::new(
+                "linkage.fingers.sign",
+                right.sign,
+                "opposite signs (+1 and -1) for the two fingers: they close in opposite \
+                 rotation directions",
+            ));
         }
         Ok(())
     }
@@ -165,6 +175,13 @@ impl Linkage {
         let per_finger =
             self.crank_mm * theta.to_radians().cos() * (1.0 / TICKS_PER_DEG).to_radians();
         Some(2.0 * per_finger)
+    }
+
+    /// The total apertures the crank reaches from -90 to +90 degrees, mm (lowest,
+    /// highest); the MAGPIE's: about -63 to 117 mm.
+    pub fn reach_mm(&self) -> [f64; 2] {
+        let centre_mm = self.servo_x_offset_mm + self.finger_x_offset_mm;
+        [-1.0, 1.0].map(|side| 2.0 * (centre_mm + side * self.crank_mm))
     }
 
     /// Total aperture for measured servo positions (left, right), mm.
