@@ -8,6 +8,7 @@ use std::time::Duration;
 
 use super::calibration::{Calibration, SafeAction};
 use super::clock::{Clock, WallClock};
+use super::registers::RegisterRanges;
 use crate::dynamixel::ax12::{self, PresentState};
 use crate::dynamixel::bus::{BusConfig, BusCounters, BusError};
 use crate::dynamixel::transport::{ftdi_latency_timer_ms, open_serial};
@@ -49,6 +50,7 @@ pub struct Magpie<T: Transport, C: Clock = WallClock> {
     bus: Bus<T>,
     calibration: Calibration,
     limits: GripperLimits,
+    ranges: RegisterRanges,
     clock: C,
     port: String,
     interrupt: Option<Arc<AtomicBool>>,
@@ -98,7 +100,8 @@ impl Magpie<Box<dyn serialport::SerialPort>, WallClock> {
 impl<T: Transport, C: Clock> Magpie<T, C> {
     /// Starts the gripper on an open transport: pings both motors, checks their model
     /// number, sets Return Delay Time, writes both CW and CCW compliance registers and
-    /// enables torque.
+    /// enables torque. `limits` may narrow the calibration's limits, not widen them;
+    /// every register written stays within [`Calibration::register_ranges`] for them.
     pub fn connect(
         transport: T,
         calibration: Calibration,
@@ -108,6 +111,10 @@ impl<T: Transport, C: Clock> Magpie<T, C> {
         calibration
             .validate()
             .map_err(|e| GripperError::InvalidCommand(format!("calibration: {e}")))?;
+        let limits = limits
+            .within(&calibration.limits, "the calibration's range")
+            .map_err(|e| GripperError::InvalidCommand(format!("limits: {e}")))?;
+        let ranges = calibration.register_ranges(&limits);
         let port = transport.name();
         let config = BusConfig {
             reply_timeout: Duration::from_millis(calibration.reply_timeout_ms),
@@ -119,6 +126,7 @@ impl<T: Transport, C: Clock> Magpie<T, C> {
             bus: Bus::with_config(transport, config),
             calibration,
             limits,
+            ranges,
             clock,
             port,
             interrupt: None,
@@ -133,7 +141,7 @@ impl<T: Transport, C: Clock> Magpie<T, C> {
 
     fn start(&mut self) -> Result<(), GripperError> {
         let cal = self.calibration.clone();
-        for id in cal.ids {
+        for (finger, id) in cal.ids.into_iter().enumerate() {
             self.bus.ping(id).map_err(|e| match e {
                 BusError::NoReply { .. } => GripperError::Timeout {
                     device: format!("motor {id} on {}", self.port),
@@ -184,11 +192,43 @@ impl<T: Transport, C: Clock> Magpie<T, C> {
             self.bus
                 .write(id, ax12::CW_COMPLIANCE_MARGIN.address, &compliance)
                 .map_err(|e| self.error(e))?;
+            self.hold_still(finger, id)?;
             self.bus
                 .write_register(id, ax12::TORQUE_ENABLE, 1)
                 .map_err(|e| self.error(e))?;
         }
         Ok(())
+    }
+
+    /// Before torque comes on: the goal where the finger is (within its angle limits)
+    /// and the torque limit of the default force, not the power-on Max Torque (1023).
+    fn hold_still(&mut self, finger: usize, id: u8) -> Result<(), GripperError> {
+        let present = self
+            .bus
+            .read_register(id, ax12::PRESENT_POSITION)
+            .map_err(|e| self.error(e))?;
+        let goal = self.ranges.goal_ticks(finger, f64::from(present));
+        let block = self.goal_block(goal, self.limits.default_force_n);
+        self.bus
+            .write(id, ax12::GOAL_POSITION.address, &block)
+            .map_err(|e| self.error(e))
+    }
+
+    /// Goal position, moving speed and torque limit of one motor, as written: each
+    /// within the register ranges.
+    fn goal_block(&self, goal_ticks: u16, force_limit_n: f64) -> [u8; GOAL_BLOCK_LEN as usize] {
+        let ranges = &self.ranges;
+        let torque = self
+            .calibration
+            .torque_limit_for_force_n(force_limit_n)
+            .min(ranges.max_torque_limit);
+        let speed = self.calibration.moving_speed.min(ranges.max_moving_speed);
+        let ([g0, g1], [s0, s1], [t0, t1]) = (
+            goal_ticks.to_le_bytes(),
+            speed.to_le_bytes(),
+            torque.to_le_bytes(),
+        );
+        [g0, g1, s0, s1, t0, t1]
     }
 
     /// Start-up warnings for the user (latency timer, ...).
@@ -209,6 +249,11 @@ impl<T: Transport, C: Clock> Magpie<T, C> {
     /// The calibration in use.
     pub fn calibration(&self) -> &Calibration {
         &self.calibration
+    }
+
+    /// The limits in effect: the calibration's, narrowed by the caller's.
+    pub fn limits(&self) -> &GripperLimits {
+        &self.limits
     }
 
     /// A flag that, once set (by a Ctrl-C handler), makes the next command or read fail
@@ -266,19 +311,9 @@ impl<T: Transport, C: Clock> Magpie<T, C> {
         }
     }
 
-    /// Servo goal position for one finger, clamped to its angle limits, ticks.
-    fn goal_ticks(&self, finger: usize, ticks: f64) -> u16 {
-        let [lo, hi] = self
-            .calibration
-            .finger_angle_limits_deg
-            .get(finger)
-            .copied()
-            .unwrap_or([0.0, 300.0]);
-        let degrees = ticks * ax12::POSITION_RANGE_DEGREES / f64::from(ax12::POSITION_MAX_TICKS);
-        ax12::degrees_to_position_ticks(degrees.clamp(lo, hi))
-    }
-
-    /// Sends goal positions and torque limits for both motors in one SYNC_WRITE.
+    /// Sends goal positions and torque limits for both motors in one SYNC_WRITE, each
+    /// register kept within the hardware's ranges and the limits in effect, whatever
+    /// the command (defence in depth: callers clamp too).
     fn send(&mut self, command: GripperCommand) -> Result<(), GripperError> {
         let aperture_mm = self.limits.clamp_aperture_mm(command.aperture_mm);
         let force_limit_n = command.force_limit_n.clamp(0.0, self.limits.max_force_n);
@@ -291,17 +326,12 @@ impl<T: Transport, C: Clock> Magpie<T, C> {
                     "aperture {aperture_mm} mm is out of the linkage's reach"
                 ))
             })?;
-        let curve = self.calibration.force_curve;
-        let finger_n = (force_limit_n / 2.0).max(curve.min_finger_force_n);
-        let torque = curve.load_for_force_n(finger_n).round().clamp(0.0, 1023.0) as u16;
-        let speed = self.calibration.moving_speed.to_le_bytes();
-        let mut blocks = [[0u8; GOAL_BLOCK_LEN as usize]; 2];
-        for (finger, block) in blocks.iter_mut().enumerate() {
-            let goal = self.goal_ticks(finger, ticks.get(finger).copied().unwrap_or(512.0));
-            let [g0, g1] = goal.to_le_bytes();
-            let [t0, t1] = torque.to_le_bytes();
-            *block = [g0, g1, speed[0], speed[1], t0, t1];
-        }
+        let [left, right] = ticks;
+        let goals = [
+            self.ranges.goal_ticks(0, left),
+            self.ranges.goal_ticks(1, right),
+        ];
+        let blocks = goals.map(|goal| self.goal_block(goal, force_limit_n));
         let [id0, id1] = self.calibration.ids;
         let entries = [(id0, &blocks[0][..]), (id1, &blocks[1][..])];
         self.bus
