@@ -45,6 +45,18 @@ pub enum Error {
         /// What was wrong, with the key's name and line where known.
         message: String,
     },
+    /// A calibration file could not be read, or describes a gripper that cannot be (the
+    /// message names the field and its allowed range).
+    #[error("calibration {path}: {message}")]
+    Calibration {
+        /// The file.
+        path: String,
+        /// What was wrong.
+        message: String,
+        /// The operating system's error, when the file could not be read.
+        #[source]
+        read: Option<std::io::Error>,
+    },
     /// The gripper reported a fault.
     #[error("gripper: {0}")]
     Gripper(#[from] GripperError),

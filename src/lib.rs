@@ -18,6 +18,7 @@ pub mod bench;
 pub mod cli;
 pub mod config;
 pub mod error;
+pub mod gripper_model;
 pub mod interrupt;
 pub mod pipeline;
 pub mod planning;

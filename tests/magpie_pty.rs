@@ -203,3 +203,46 @@ fn a_missing_port_is_named() {
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("--port"));
 }
+
+/// The Torque Limit register of both servos, read over the pty with the project's own
+/// Dynamixel bus.
+fn torque_limits(path: &str) -> [u16; 2] {
+    use deligrasp_core::dynamixel::{ax12, transport::open_serial, Bus};
+    let mut bus = Bus::new(open_serial(path, 1_000_000).expect("the pty opens"));
+    [1, 2].map(|id| {
+        bus.read_register(id, ax12::TORQUE_LIMIT)
+            .expect("the servo answers")
+    })
+}
+
+#[test]
+fn a_narrowed_config_keeps_the_torque_limit_below_its_force() {
+    let dir = tempfile::tempdir().unwrap();
+    let config = dir.path().join("gentle.toml");
+    std::fs::write(&config, "[gripper]\nmax_force_n = 2.0\n").unwrap();
+    // The 10 N baseline asks for five times the narrowed maximum.
+    let run = |bus: &SimBus, extra: &[&str]| {
+        let mut args = vec!["mandarin", "--strategy", "in_place_10n", "--no-log"];
+        args.extend_from_slice(&["--port", &bus.path]);
+        args.extend_from_slice(extra);
+        let o = grasp(dir.path(), &args);
+        assert!(
+            matches!(o.status.code(), Some(0 | 2)),
+            "{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        torque_limits(&bus.path)
+    };
+    let narrowed = run(
+        &SimBus::start(dir.path(), "mandarin"),
+        &["--config", config.to_str().unwrap()],
+    );
+    // 2 N in all, 1 N per finger: load 122 on the MAGPIE's force curve.
+    for torque in narrowed {
+        assert!(0 < torque && torque <= 122, "{narrowed:?}");
+    }
+    // Without the narrowing the same grasp leaves more: the test can tell them apart.
+    let fresh = tempfile::tempdir().unwrap();
+    let full = run(&SimBus::start(fresh.path(), "mandarin"), &[]);
+    assert!(full.iter().all(|&t| t > 122), "{narrowed:?} then {full:?}");
+}

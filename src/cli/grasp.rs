@@ -6,11 +6,12 @@ use clap::{Args, ValueEnum};
 
 use super::output::{self, StepPrinter};
 use crate::config::Config;
+use crate::gripper_model::GripperModel;
 use crate::pipeline::{self, GraspRequest};
 use crate::strategy::Strategy;
 use crate::Error;
 use deligrasp_core::controller::{GraspReport, NoObserver};
-use deligrasp_core::magpie::{Calibration, Magpie};
+use deligrasp_core::magpie::Magpie;
 
 #[path = "perception_py.rs"]
 pub mod perception_py;
@@ -142,18 +143,14 @@ pub struct GraspArgs {
     pub perception: Option<String>,
 }
 
-/// Reads a MAGPIE calibration file, or the built-in MAGPIE values.
-pub fn load_calibration(path: Option<&Path>) -> Result<Calibration, Error> {
-    let Some(path) = path else {
-        return Ok(Calibration::default());
-    };
-    let text = std::fs::read_to_string(path).map_err(|e| Error::Config {
-        path: path.display().to_string(),
-        message: e.to_string(),
-    })?;
-    Calibration::from_toml(&text).map_err(|message| Error::Config {
-        path: path.display().to_string(),
-        message,
+/// The gripper whose limits the run keeps to: the calibration's (read and checked
+/// here, before anything is planned or opened) on a real gripper, the MAGPIE's when
+/// simulating (a `--calibration` given is still checked).
+fn gripper_model(args: &GraspArgs) -> Result<GripperModel, Error> {
+    let model = GripperModel::load(args.calibration.as_deref())?.with_baud(args.baud)?;
+    Ok(match hardware_port(args)? {
+        Some(_) => model,
+        None => GripperModel::magpie(),
     })
 }
 
@@ -211,24 +208,21 @@ fn log_target(args: &GraspArgs) -> crate::runlog::LogTarget {
     }
 }
 
-/// Runs the plan on the MAGPIE at `port`, recording its bus counters and faults.
+/// Runs the plan on the MAGPIE at `port` (described by `model`), recording its bus
+/// counters and faults.
 fn run_on_magpie(
     args: &GraspArgs,
-    port: &str,
+    (port, model): (&str, &GripperModel),
     planned: &pipeline::Planned,
     config: &Config,
     run_log: Option<&crate::runlog::RunLog>,
     observer: &mut dyn deligrasp_core::controller::Observer,
 ) -> Result<GraspReport, Error> {
-    let mut calibration = load_calibration(args.calibration.as_deref())?;
-    if let Some(baud) = args.baud {
-        calibration.baud = baud;
-    }
     if let Some(refused) = pipeline::refused_on_hardware(planned) {
         // Nothing may move: do not even open the port.
         return Ok(refused);
     }
-    let mut magpie = Magpie::open(port, calibration, config.gripper)?;
+    let mut magpie = Magpie::open(port, model.calibration.clone(), config.gripper)?;
     for warning in magpie.warnings() {
         eprintln!("warning: {warning}");
     }
@@ -247,7 +241,8 @@ fn run_on_magpie(
 
 /// Plans, runs and prints one grasp; returns the exit code.
 pub fn run(args: &GraspArgs, config_path: Option<&Path>) -> Result<u8, Error> {
-    let (mut config, config_file) = Config::discover(config_path)?;
+    let model = gripper_model(args)?;
+    let (mut config, config_file) = Config::discover_for(config_path, &model)?;
     if let Some(hold_s) = args.hold_s {
         config.controller.hold_s = hold_s;
     }
@@ -310,7 +305,14 @@ pub fn run(args: &GraspArgs, config_path: Option<&Path>) -> Result<u8, Error> {
     }
     let result = match gripper {
         None => crate::runlog::run_sim_interruptible(&planned, &config, args.seed, &mut tee),
-        Some(port) => run_on_magpie(args, port, &planned, &config, run_log.as_ref(), &mut tee),
+        Some(port) => run_on_magpie(
+            args,
+            (port, &model),
+            &planned,
+            &config,
+            run_log.as_ref(),
+            &mut tee,
+        ),
     };
     let log_path = match run_log {
         Some(log) => Some(log.finish(&result)?),

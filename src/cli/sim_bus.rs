@@ -54,14 +54,16 @@ pub struct SimBusArgs {
 
 /// Serves until Ctrl-C.
 pub fn run(args: &SimBusArgs, config_path: Option<&std::path::Path>) -> Result<u8, Error> {
-    let (config, _) = Config::discover(config_path)?;
+    let model = crate::gripper_model::GripperModel::load(args.calibration.as_deref())?;
+    let calibration = &model.calibration;
+    // The config is checked against the served gripper's limits, as `grasp` does.
+    let (config, _) = Config::discover_for(config_path, &model)?;
     let object = catalog::find(&args.object).ok_or_else(|| Error::UnknownObject {
         description: args.object.clone(),
         known: catalog::known_descriptions(),
     })?;
-    let calibration = super::grasp::load_calibration(args.calibration.as_deref())?;
     let sim = SimGripper::new(object.sim_object(), config.sim, args.seed);
-    let mut magpie = VirtualMagpie::new(sim, &calibration);
+    let mut magpie = VirtualMagpie::new(sim, calibration);
     magpie.faults.drop_every = args.drop_every;
     magpie.faults.corrupt_every = args.corrupt_every;
     let mut server = PtyServer::open(args.link.as_deref())?;
