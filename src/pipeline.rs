@@ -341,8 +341,17 @@ pub fn run_sim(
     seed: u64,
     observer: &mut dyn Observer,
 ) -> Result<GraspReport, Error> {
-    let mut gripper = SimGripper::new(planned.sim_object.clone(), config.sim, seed);
-    run(planned, &mut gripper, config, observer)
+    run(
+        planned,
+        &mut sim_gripper(planned, config, seed),
+        config,
+        observer,
+    )
+}
+
+/// The simulated MAGPIE holding the planned object, keeping to the limits in effect.
+pub fn sim_gripper(planned: &Planned, config: &Config, seed: u64) -> SimGripper {
+    SimGripper::new(planned.sim_object.clone(), config.sim, seed).with_limits(config.gripper)
 }
 
 #[cfg(test)]

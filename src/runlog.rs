@@ -13,7 +13,6 @@ use std::time::SystemTime;
 
 use deligrasp_core::controller::{GraspReport, Observer};
 use deligrasp_core::gripper::{GroundTruth, LiftProfile};
-use deligrasp_core::sim::SimGripper;
 use deligrasp_core::{Gripper, GripperCommand, GripperError, GripperState};
 use deligrasp_log::messages::{LogLevel, OutcomeMessage, PlanMessage, RunMetadata};
 use deligrasp_log::{Recorder, RecorderOptions, RecordingObserver};
@@ -82,11 +81,7 @@ pub fn run_sim_interruptible(
     seed: u64,
     observer: &mut dyn Observer,
 ) -> Result<GraspReport, Error> {
-    let mut gripper = Interruptible(SimGripper::new(
-        planned.sim_object.clone(),
-        config.sim,
-        seed,
-    ));
+    let mut gripper = Interruptible(pipeline::sim_gripper(planned, config, seed));
     pipeline::run(planned, &mut gripper, config, observer)
 }
 

@@ -29,6 +29,7 @@ use crate::error::{check_range, InputError};
 use crate::gripper::{
     Gripper, GripperCommand, GripperError, GripperState, GroundTruth, LiftProfile,
 };
+use crate::limits::GripperLimits;
 use crate::magpie::{ForceCurve, Linkage};
 use crate::physics::GRAVITY_M_PER_S2;
 
@@ -203,6 +204,7 @@ pub struct SimGripper {
     lift: Option<(LiftProfile, f64)>,
     state: ObjectState,
     wall_start: std::time::Instant,
+    limits: Option<GripperLimits>,
 }
 
 impl SimGripper {
@@ -235,7 +237,15 @@ impl SimGripper {
                 peak_contact_force_n: 0.0,
             },
             wall_start: std::time::Instant::now(),
+            limits: None,
         }
+    }
+
+    /// The same gripper keeping every command within `limits`, as the MAGPIE driver
+    /// does: goals within their apertures, force limits at most their maximum.
+    pub fn with_limits(mut self, limits: GripperLimits) -> Self {
+        self.limits = Some(limits);
+        self
     }
 
     /// The simulated object.
@@ -461,11 +471,19 @@ impl SimGripper {
                 command.aperture_mm, command.force_limit_n
             )));
         }
-        self.goal_mm = command
-            .aperture_mm
-            .clamp(0.0, self.config.mechanical_max_aperture_mm);
-        let max_n = 2.0 * self.config.force_curve.peak_force_n();
-        self.force_limit_n = command.force_limit_n.clamp(0.0, max_n);
+        let mechanical_mm = self.config.mechanical_max_aperture_mm;
+        let peak_n = 2.0 * self.config.force_curve.peak_force_n();
+        let (lo_mm, hi_mm, max_n) = match self.limits {
+            None => (0.0, mechanical_mm, peak_n),
+            Some(l) => (
+                l.min_aperture_mm,
+                l.max_aperture_mm,
+                l.max_force_n.min(peak_n),
+            ),
+        };
+        // max/min, not clamp: odd settings give an odd goal, never a panic.
+        self.goal_mm = command.aperture_mm.max(lo_mm).min(hi_mm).min(mechanical_mm);
+        self.force_limit_n = command.force_limit_n.max(0.0).min(max_n);
         Ok(())
     }
 
@@ -619,6 +637,23 @@ mod tests {
         // Lowering the limit lets the object push the fingers open.
         settle(&mut sim, 10.0, 1.0);
         assert!((sim.true_contact_force_n() - 1.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn keeps_commands_within_its_limits() {
+        let limits = GripperLimits {
+            max_force_n: 2.0,
+            default_force_n: 2.0,
+            max_aperture_mm: 80.0,
+            ..GripperLimits::magpie()
+        };
+        let object = SimObject::new("o", 40.0, 10.0, 2000.0, 0.5);
+        let mut sim = SimGripper::new(object, quiet(), 0).with_limits(limits);
+        let s = settle(&mut sim, 10.0, 16.0);
+        assert_eq!(s.force_limit_n, 2.0);
+        assert!((sim.true_contact_force_n() - 2.0).abs() < 1e-9);
+        settle(&mut sim, 1000.0, 1.0);
+        assert_eq!(sim.goal_aperture_mm(), 80.0);
     }
 
     #[test]
