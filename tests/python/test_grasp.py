@@ -93,6 +93,35 @@ def test_magpie_on_a_missing_port_is_a_gripper_error():
     assert "/dev/deligrasp-no-such-port: connection failed" in str(e.value)
 
 
+@pytest.mark.parametrize(
+    "text, field",
+    [
+        ("[linkage]\ncrank_mm = 1000.0\n", "linkage.crank_mm"),
+        ("ids = [1, 2, 3]\n", "ids"),
+        ("finger_angle_limits_deg = [[150.0, 150.0], [155.0, 155.0]]\n", "finger_angle_limits_deg"),
+    ],
+)
+def test_a_bad_calibration_is_a_value_error_before_the_port_opens(tmp_path, text, field):
+    calibration = tmp_path / "calibration.toml"
+    calibration.write_text(text)
+    with pytest.raises(ValueError) as e:
+        deligrasp.Magpie("/dev/deligrasp-no-such-port", calibration=str(calibration))
+    assert field in str(e.value) and str(calibration) in str(e.value)
+    assert "no-such-port" not in str(e.value)
+
+
+def test_limits_wider_than_the_gripper_are_a_value_error(tmp_path):
+    config = tmp_path / "deligrasp.toml"
+    config.write_text("[gripper]\nmax_force_n = 17.0\n")
+    for call in (
+        lambda: deligrasp.grasp("raspberry", config=str(config), log=False),
+        lambda: deligrasp.Magpie("/dev/deligrasp-no-such-port", config=str(config)),
+    ):
+        with pytest.raises(ValueError) as e:
+            call()
+        assert "gripper.max_force_n" in str(e.value) and "[0.15, 16] N" in str(e.value)
+
+
 @pytest.mark.skipif(
     not os.path.isfile(os.environ.get("DELIGRASP_BIN", "")) or sys.platform == "win32",
     reason="needs the deligrasp CLI (DELIGRASP_BIN, set by scripts/test.sh) and a pty",

@@ -21,11 +21,11 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use deligrasp::config::Config;
+use deligrasp::gripper_model::GripperModel;
 use deligrasp::pipeline::{self, GraspRequest};
 use deligrasp::Error;
 use deligrasp_core::controller::{GraspReport, NoObserver, Observer};
 use deligrasp_core::gripper::{GroundTruth, LiftProfile};
-use deligrasp_core::sim::SimGripper as CoreSimGripper;
 use deligrasp_core::{Gripper, GripperCommand, GripperError as CoreGripperError, GripperState};
 use deligrasp_perception::{GraspOptions, GraspTarget, PerceptionError};
 
@@ -115,7 +115,7 @@ fn to_py(e: Error) -> PyErr {
     match &e {
         Error::Gripper(g) => gripper_err(g, message),
         Error::Unsafe { safe_state, .. } => gripper_err(safe_state, message),
-        Error::Io(_) => PyOSError::new_err(message),
+        Error::Io(_) | Error::Calibration { read: Some(_), .. } => PyOSError::new_err(message),
         _ => PyValueError::new_err(message),
     }
 }
@@ -422,6 +422,8 @@ struct Magpie {
     port: String,
     #[pyo3(get)]
     warnings: Vec<String>,
+    /// Its calibration, whose limits every grasp's config may narrow, not widen.
+    model: GripperModel,
 }
 
 #[pymethods]
@@ -435,22 +437,13 @@ impl Magpie {
         baud: Option<u32>,
         config: Option<PathBuf>,
     ) -> PyResult<Self> {
-        let (cfg, _) = Config::discover(config.as_deref()).map_err(to_py)?;
-        let mut cal = match &calibration {
-            None => deligrasp_core::magpie::Calibration::default(),
-            Some(path) => {
-                let text = std::fs::read_to_string(path).map_err(|e| {
-                    PyOSError::new_err(format!("calibration {}: {e}", path.display()))
-                })?;
-                deligrasp_core::magpie::Calibration::from_toml(&text).map_err(|e| {
-                    PyValueError::new_err(format!("calibration {}: {e}", path.display()))
-                })?
-            }
-        };
-        if let Some(b) = baud {
-            cal.baud = b;
-        }
-        let limits = cfg.gripper;
+        // As the CLI: the calibration and the config's limits are checked before the
+        // port is opened.
+        let model = GripperModel::load(calibration.as_deref())
+            .and_then(|m| m.with_baud(baud))
+            .map_err(to_py)?;
+        let (cfg, _) = Config::discover_for(config.as_deref(), &model).map_err(to_py)?;
+        let (cal, limits) = (model.calibration.clone(), cfg.gripper);
         let p = port.clone();
         let magpie = py
             .detach(move || SerialMagpie::open(&p, cal, limits))
@@ -460,6 +453,7 @@ impl Magpie {
             inner: Mutex::new(Some(magpie)),
             port,
             warnings,
+            model,
         })
     }
 
@@ -612,7 +606,9 @@ fn grasp(
         _ => None,
     };
     let seed: Option<u64> = seed.map(|s| whole(s, "seed")).transpose()?;
-    let (mut cfg, config_file) = Config::discover(config.as_deref()).map_err(to_py)?;
+    // A real gripper's limits are its calibration's; a simulated one's the MAGPIE's.
+    let model = magpie.map_or_else(GripperModel::magpie, |m| m.get().model.clone());
+    let (mut cfg, config_file) = Config::discover_for(config.as_deref(), &model).map_err(to_py)?;
     if let Some(h) = hold_s {
         cfg.controller.hold_s = h;
     }
@@ -715,11 +711,7 @@ fn grasp(
             let mut interrupted = None;
             let result: Result<GraspReport, Error> = match magpie_slot.as_mut() {
                 None => {
-                    let mut g = SignalChecked::new(CoreSimGripper::new(
-                        planned.sim_object.clone(),
-                        cfg.sim,
-                        seed,
-                    ));
+                    let mut g = SignalChecked::new(pipeline::sim_gripper(&planned, &cfg, seed));
                     let r = pipeline::run(&planned, &mut g, &cfg, observer);
                     interrupted = g.error.take();
                     r
