@@ -66,7 +66,8 @@ pub struct GraspArgs {
     #[arg(long, value_name = "B")]
     pub baud: Option<u32>,
 
-    /// MAGPIE calibration file (TOML): motor IDs, linkage, force curve, safe state.
+    /// MAGPIE calibration file (TOML): motor IDs, linkage, force curve, the hardware's
+    /// [limits] (which the config may narrow), safe state; checked before anything runs.
     #[arg(long, value_name = "FILE")]
     pub calibration: Option<std::path::PathBuf>,
 
