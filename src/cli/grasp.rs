@@ -6,13 +6,13 @@ use clap::{Args, ValueEnum};
 
 use super::output::{self, StepPrinter};
 use crate::config::Config;
+use crate::gripper_model::GripperModel;
 use crate::pipeline::{self, GraspRequest};
 use crate::runlog::{LogFailure, LogTarget, RunContext, RunLog};
 use crate::strategy::Strategy;
 use crate::Error;
 use deligrasp_core::controller::{GraspReport, NoObserver, Observer, Phase, StepRecord};
-use deligrasp_core::magpie::{Calibration, Magpie, SafeAction};
-use deligrasp_core::sim::SimGripper;
+use deligrasp_core::magpie::{Magpie, SafeAction};
 use deligrasp_core::stop::{StopRequest, Stoppable};
 use deligrasp_core::{Gripper, GripperCommand, GripperError, GripperState};
 
@@ -69,7 +69,8 @@ pub struct GraspArgs {
     #[arg(long, value_name = "B")]
     pub baud: Option<u32>,
 
-    /// MAGPIE calibration file (TOML): motor IDs, linkage, force curve, safe state.
+    /// MAGPIE calibration file (TOML): motor IDs, linkage, force curve, the hardware's
+    /// [limits] (which the config may narrow), safe state; checked before anything runs.
     #[arg(long, value_name = "FILE")]
     pub calibration: Option<std::path::PathBuf>,
 
@@ -158,18 +159,14 @@ pub struct GraspArgs {
     pub perception: Option<String>,
 }
 
-/// Reads a MAGPIE calibration file, or the built-in MAGPIE values.
-pub fn load_calibration(path: Option<&Path>) -> Result<Calibration, Error> {
-    let Some(path) = path else {
-        return Ok(Calibration::default());
-    };
-    let text = std::fs::read_to_string(path).map_err(|e| Error::Config {
-        path: path.display().to_string(),
-        message: e.to_string(),
-    })?;
-    Calibration::from_toml(&text).map_err(|message| Error::Config {
-        path: path.display().to_string(),
-        message,
+/// The gripper whose limits the run keeps to: the calibration's (read and checked
+/// here, before anything is planned or opened) on a real gripper, the MAGPIE's when
+/// simulating (a `--calibration` given is still checked).
+fn gripper_model(args: &GraspArgs) -> Result<GripperModel, Error> {
+    let model = GripperModel::load(args.calibration.as_deref())?.with_baud(args.baud)?;
+    Ok(match hardware_port(args)? {
+        Some(_) => model,
+        None => GripperModel::magpie(),
     })
 }
 
@@ -352,27 +349,24 @@ impl Observer for WatchedRecording<'_> {
     }
 }
 
-/// Runs the plan on the MAGPIE at `port`, recording its bus counters and faults, and
+/// Runs the plan on the MAGPIE at `port` (described by `model`), recording its bus
+/// counters and faults, and
 /// leaves the gripper as the calibration's `on_fault` says however the grasp ends: the
 /// process is about to exit and cannot watch over a clamped object.
 fn run_on_magpie(
     args: &GraspArgs,
-    port: &str,
+    (port, model): (&str, &GripperModel),
     planned: &pipeline::Planned,
     config: &Config,
     stop: &StopRequest,
     run_log: Option<&RunLog>,
     observer: &mut dyn Observer,
 ) -> Result<(GraspReport, Option<SafeAction>), Error> {
-    let mut calibration = load_calibration(args.calibration.as_deref())?;
-    if let Some(baud) = args.baud {
-        calibration.baud = baud;
-    }
     if let Some(refused) = pipeline::refused_on_hardware(planned) {
         // Nothing may move: do not even open the port.
         return Ok((refused, None));
     }
-    let magpie = Magpie::open(port, calibration, config.gripper)?;
+    let magpie = Magpie::open(port, model.calibration.clone(), config.gripper)?;
     for warning in magpie.warnings() {
         eprintln!("warning: {warning}");
     }
@@ -427,7 +421,8 @@ pub fn run(args: &GraspArgs, config_path: Option<&Path>) -> Result<u8, Error> {
     // Handle SIGINT, SIGTERM and SIGHUP from here on: a stop during planning is seen
     // before anything moves.
     let stop = crate::interrupt::stop_request();
-    let (mut config, config_file) = Config::discover(config_path)?;
+    let model = gripper_model(args)?;
+    let (mut config, config_file) = Config::discover_for(config_path, &model)?;
     if let Some(hold_s) = args.hold_s {
         config.controller.hold_s = hold_s;
     }
@@ -496,13 +491,13 @@ pub fn run(args: &GraspArgs, config_path: Option<&Path>) -> Result<u8, Error> {
     }
     let result = match gripper {
         None => {
-            let sim = SimGripper::new(planned.sim_object.clone(), config.sim, args.seed);
+            let sim = pipeline::sim_gripper(&planned, &config, args.seed);
             let mut sim = Stoppable::new(sim, stop.clone());
             pipeline::run(&planned, &mut sim, &config, &mut tee).map(|r| (r, None))
         }
         Some(port) => run_on_magpie(
             args,
-            port,
+            (port, &model),
             &planned,
             &config,
             &stop,
