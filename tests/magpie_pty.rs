@@ -220,9 +220,14 @@ fn a_narrowed_config_keeps_the_torque_limit_below_its_force() {
     let dir = tempfile::tempdir().unwrap();
     let config = dir.path().join("gentle.toml");
     std::fs::write(&config, "[gripper]\nmax_force_n = 2.0\n").unwrap();
+    // Holding at the end, the servos keep the grasp's torque limit to be read back
+    // (released, they would all be at the minimum force's).
+    let hold = dir.path().join("hold.toml");
+    std::fs::write(&hold, "on_fault = \"hold\"\n").unwrap();
     // The 10 N baseline asks for five times the narrowed maximum.
     let run = |bus: &SimBus, extra: &[&str]| {
         let mut args = vec!["mandarin", "--strategy", "in_place_10n", "--no-log"];
+        args.extend_from_slice(&["--calibration", hold.to_str().unwrap()]);
         args.extend_from_slice(&["--port", &bus.path]);
         args.extend_from_slice(extra);
         let o = grasp(dir.path(), &args);
