@@ -25,6 +25,7 @@ pub mod reference;
 pub mod runlog;
 pub mod sim_bus;
 pub mod strategy;
+pub mod verify;
 
 pub use deligrasp_core as core;
 pub use error::Error;

@@ -3,14 +3,11 @@
 use std::path::{Path, PathBuf};
 
 use clap::Args;
-use deligrasp_core::controller::{run_adaptive_observed, ControllerConfig, GraspReport, Phase};
-use deligrasp_log::replay::{self, Verification};
-use deligrasp_log::{MemoryObserver, Run};
+use deligrasp_core::controller::{GraspReport, Phase};
+use deligrasp_log::Run;
 use plotters::prelude::*;
 
-use crate::config::Config;
-use crate::pipeline::{self, GraspRequest};
-use crate::strategy::Strategy;
+use crate::verify::verify_run;
 use crate::Error;
 
 /// Arguments of `deligrasp replay`.
@@ -42,10 +39,6 @@ pub struct ReplayArgs {
     pub verify: bool,
 }
 
-fn bad(path: &Path, message: String) -> Error {
-    Error::Log(format!("{}: {message}", path.display()))
-}
-
 /// Reads, summarises, plots and verifies; returns the exit code.
 pub fn run(args: &ReplayArgs) -> Result<u8, Error> {
     // The reader's message starts with the file.
@@ -57,7 +50,7 @@ pub fn run(args: &ReplayArgs) -> Result<u8, Error> {
         plot(&run, out)?;
     }
     let checks = if args.verify {
-        Some(verify_all(&run, &args.file)?)
+        Some(verify_run(&run, &args.file)?)
     } else {
         None
     };
@@ -217,151 +210,6 @@ fn print_summary(run: &Run, file: &Path) {
                 r.dropped_messages
             );
         }
-    }
-}
-
-fn recorded_config(run: &Run, file: &Path) -> Result<Config, Error> {
-    let meta = run
-        .metadata
-        .as_ref()
-        .ok_or_else(|| bad(file, "no run metadata: cannot verify".into()))?;
-    let config: Config = deligrasp_log::json::from_value(meta.config.clone())
-        .map_err(|e| bad(file, format!("recorded config: {e}")))?;
-    // A damaged or hand-edited log must not drive the simulator with values no config
-    // file could give it.
-    config
-        .validate()
-        .map_err(|e| bad(file, format!("recorded config: {e}")))?;
-    if let Some(plan) = &run.plan {
-        plan.params
-            .validate()
-            .map_err(|e| bad(file, format!("recorded plan: {e}")))?;
-    }
-    Ok(config)
-}
-
-/// Runs the recorded strategy with the recorded plan on `gripper`.
-fn rerun<G: deligrasp_core::Gripper>(
-    run: &Run,
-    config: &Config,
-    gripper: &mut G,
-    observer: &mut dyn deligrasp_core::controller::Observer,
-) -> Result<GraspReport, deligrasp_core::GripperError> {
-    let (strategy, params) = match &run.plan {
-        Some(p) => (p.strategy.parse().unwrap_or(Strategy::Dg), &p.params),
-        None => {
-            return Err(deligrasp_core::GripperError::InvalidCommand(
-                "the recording has no plan".into(),
-            ))
-        }
-    };
-    let controller: &ControllerConfig = &config.controller;
-    match strategy {
-        Strategy::Dg | Strategy::DgDirect => {
-            let name = strategy.name();
-            run_adaptive_observed(gripper, params, controller, observer, &name)
-        }
-        Strategy::Baseline(b) => b.run_observed(
-            gripper,
-            params.goal_aperture_mm,
-            &config.gripper,
-            controller,
-            observer,
-        ),
-    }
-}
-
-fn verify_all(run: &Run, file: &Path) -> Result<Vec<(&'static str, Verification)>, Error> {
-    let config = recorded_config(run, file)?;
-    let mut checks = vec![(
-        "recorded samples",
-        replay::verify(run, |g, o| rerun(run, &config, g, o)),
-    )];
-    let meta = run.metadata.as_ref();
-    if let (Some(seed), Some(object)) = (
-        meta.and_then(|m| m.seed),
-        meta.and_then(|m| m.sim_object.clone()),
-    ) {
-        object
-            .validate()
-            .map_err(|e| bad(file, format!("recorded sim object: {e}")))?;
-        checks.push(("re-simulation", resimulate(run, &config, seed, object)));
-    }
-    Ok(checks)
-}
-
-/// Re-runs the simulation from the recorded seed, config, request and object and
-/// compares everything: plan, commands, samples, steps and report.
-fn resimulate(
-    run: &Run,
-    config: &Config,
-    seed: u64,
-    object: deligrasp_core::sim::SimObject,
-) -> Verification {
-    let mut config = config.clone();
-    config.sim.realtime = false;
-    let mut seen = MemoryObserver::default();
-    let mut difference = None;
-    // Re-plan from the recorded request when it is there (checks the plan too).
-    let request = run.metadata.as_ref().map(|m| &m.request);
-    let replanned = request.and_then(|r| {
-        let s = |k: &str| r.get(k).and_then(|v| v.as_str()).map(str::to_string);
-        let f = |k: &str| r.get(k).and_then(|v| v.as_f64());
-        Some(GraspRequest {
-            description: s("description")?,
-            verb: s("verb")?,
-            width_mm: f("width_mm"),
-            object: s("object"),
-            mass_g: f("mass_g"),
-            friction_coefficient: f("friction_coefficient"),
-            // Logs written before the spring constant took its one name use the old key.
-            k_n_per_m: f("k_n_per_m").or_else(|| f("spring_constant_n_per_m")),
-            dx_mm: f("dx_mm"),
-            strategy: s("strategy")?.parse().ok()?,
-        })
-    });
-    if let (Some(req), Some(plan)) = (replanned, &run.plan) {
-        // Verifying a file never reaches out to the network: re-plan without asking the
-        // LLM the recorded config names (its model still keys the cache). A request that
-        // cannot be planned that way (an LLM answer not in this machine's cache) is not a
-        // difference: the recorded plan is still re-run below.
-        if let Ok(p) = pipeline::plan_offline(&req, &config) {
-            let a = deligrasp_log::json::to_value(&plan.params).unwrap_or_default();
-            let b = deligrasp_log::json::to_value(&p.params).unwrap_or_default();
-            difference = replay::first_json_difference(&a, &b)
-                .map(|d| format!("plan (recorded vs re-planned): {d}"));
-        }
-    }
-    let mut sim = deligrasp_core::sim::SimGripper::new(object, config.sim, seed);
-    let result = rerun(run, &config, &mut sim, &mut seen);
-    if difference.is_none() {
-        difference = replay::first_command_difference(&run.commands, &seen.commands);
-    }
-    if difference.is_none() {
-        let a = deligrasp_log::json::to_value(&run.samples).unwrap_or_default();
-        let b = deligrasp_log::json::to_value(&seen.samples).unwrap_or_default();
-        difference = replay::first_json_difference(&a, &b)
-            .map(|d| format!("samples (recorded vs re-simulated): {d}"));
-    }
-    if difference.is_none() {
-        let recorded = run.outcome.as_ref().and_then(|o| o.report.as_ref());
-        difference = match (recorded, &result) {
-            (Some(a), Ok(b)) => {
-                let a = deligrasp_log::json::to_value(a).unwrap_or_default();
-                let b = deligrasp_log::json::to_value(b).unwrap_or_default();
-                replay::first_json_difference(&a, &b)
-                    .map(|d| format!("report (recorded vs re-simulated): {d}"))
-            }
-            (None, Ok(_)) => Some("the recorded run has no report (it was cut short)".into()),
-            (_, Err(e)) => Some(format!("the re-simulation failed: {e}")),
-        };
-    }
-    Verification {
-        commands_recorded: run.commands.len(),
-        commands_replayed: seen.commands.len(),
-        samples_recorded: run.samples.len(),
-        samples_used: seen.samples.len(),
-        first_difference: difference,
     }
 }
 
