@@ -371,3 +371,131 @@ fn a_killed_run_keeps_its_data() {
     assert_eq!(out.status.code(), Some(0), "{}", text(&out));
     assert!(text(&out).contains("TRUNCATED"));
 }
+
+/// Every top-level record of an MCAP file: (opcode, offset of its opcode, its whole
+/// length with opcode and length field). Stops at the footer or where the framing ends.
+fn top_level_records(bytes: &[u8]) -> Vec<(u8, usize, usize)> {
+    let mut records = Vec::new();
+    let mut at = mcap::MAGIC.len();
+    while at + 9 <= bytes.len() {
+        let opcode = bytes[at];
+        let len = u64::from_le_bytes(bytes[at + 1..at + 9].try_into().unwrap()) as usize;
+        if at + 9 + len > bytes.len() {
+            break;
+        }
+        records.push((opcode, at, 9 + len));
+        at += 9 + len;
+        if opcode == mcap::records::op::FOOTER {
+            break;
+        }
+    }
+    records
+}
+
+/// Every top-level record with `opcode`: (offset, whole length).
+fn records_of(bytes: &[u8], opcode: u8) -> Vec<(usize, usize)> {
+    top_level_records(bytes)
+        .into_iter()
+        .filter(|r| r.0 == opcode)
+        .map(|r| (r.1, r.2))
+        .collect()
+}
+
+/// The first top-level record with `opcode`: (offset, whole length).
+fn find_record(bytes: &[u8], opcode: u8) -> (usize, usize) {
+    records_of(bytes, opcode)[0]
+}
+
+#[test]
+fn verify_fails_on_a_changed_object_name_in_the_run_metadata() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = record(dir.path(), &["raspberry"]);
+    let mut bytes = std::fs::read(&path).unwrap();
+    // The run metadata record (before the first chunk): one letter of the description.
+    let (at, len) = find_record(&bytes, mcap::records::op::METADATA);
+    let name = bytes[at..at + len]
+        .windows(9)
+        .position(|w| w == b"raspberry")
+        .unwrap();
+    bytes[at + name + 8] = b'x';
+    let changed = dir.path().join("renamed.mcap");
+    std::fs::write(&changed, &bytes).unwrap();
+    let out = replay(&["--verify"], &changed);
+    let t = text(&out);
+    assert_eq!(out.status.code(), Some(1), "{t}");
+    assert!(
+        t.contains("renamed.mcap") && t.contains("data section CRC"),
+        "{t}"
+    );
+}
+
+/// Whether `replay --verify` would accept `bytes` (as `file`): what it runs, in process.
+fn verify_accepts(bytes: &[u8], file: &Path) -> bool {
+    Run::from_bytes(bytes, file).is_ok_and(|run| {
+        deligrasp::verify::verify_run(&run, file)
+            .is_ok_and(|checks| checks.iter().all(|(_, v)| v.passed()))
+    })
+}
+
+/// The corruption test, on a real log. The property asserted: for every sampled byte
+/// position of a finished run log, the file with that byte changed is refused by
+/// `replay --verify` (exit 1: a read error or a failed check), unless it decodes to
+/// exactly the same [`Run`] as the original (every decoded value the same).
+///
+/// What covers what: the DataEnd CRC covers the data section (the opening magic, the
+/// header, the metadata, the chunks with their message indexes, the attachments); each
+/// chunk's CRC its decompressed records; each attachment's CRC its fields; the footer's
+/// CRC the summary and the footer's own offsets. No CRC covers the DataEnd record itself,
+/// the footer's CRC field or the closing magic: `--verify` checks those by structure (a
+/// finished file is its data section, DataEnd, summary and footer exactly where the
+/// footer says, then the magic), so changing them is refused as well. The sample takes
+/// every byte of the header, of the DataEnd record and of the footer and magic, and a
+/// stride through the rest, each byte changed by one bit (which bit varies).
+#[test]
+fn verify_refuses_every_one_byte_change_of_a_finished_log() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = record(dir.path(), &["raspberry"]);
+    let bytes = std::fs::read(&path).unwrap();
+    let file = dir.path().join("changed.mcap");
+    let original = Run::from_bytes(&bytes, &file).unwrap();
+    assert!(verify_accepts(&bytes, &file));
+    let (data_end, _) = find_record(&bytes, mcap::records::op::DATA_END);
+    let footer = bytes.len() - 8 - 29;
+    let mut positions: Vec<usize> = (0..64)
+        .chain(data_end..data_end + 13)
+        .chain(footer..bytes.len())
+        .chain((0..bytes.len()).step_by(bytes.len() / 600))
+        .collect();
+    positions.sort_unstable();
+    positions.dedup();
+    assert!(positions.len() > 600, "{}", positions.len());
+    let mut accepted = Vec::new();
+    for &p in &positions {
+        let mut changed = bytes.clone();
+        changed[p] ^= 1 << (p % 8);
+        if verify_accepts(&changed, &file) {
+            let same = Run::from_bytes(&changed, &file).is_ok_and(|run| run == original);
+            assert!(same, "byte {p} changed: --verify accepted a different run");
+            accepted.push(p);
+        }
+    }
+    // The binary agrees, at one position in each region.
+    let footer_crc = bytes.len() - 8 - 4;
+    for p in [
+        3,
+        50,
+        200,
+        data_end - 100,
+        data_end + 2,
+        data_end + 40,
+        footer_crc,
+        bytes.len() - 1,
+    ] {
+        let mut changed = bytes.clone();
+        changed[p] ^= 1 << (p % 8);
+        std::fs::write(&file, &changed).unwrap();
+        let out = replay(&["--verify"], &file);
+        let code = if accepted.contains(&p) { 0 } else { 1 };
+        assert_eq!(out.status.code(), Some(code), "byte {p}: {}", text(&out));
+    }
+}

@@ -54,8 +54,8 @@ const AFTER_HELP: &str = "\
 Exit codes:
   0    done: the object was held (or a check completed)
   1    bad input or an error (a fault or a first Ctrl-C mid-grasp leaves the gripper in
-       its safe state); for plan and ripeness, no valid answer; for replay --verify,
-       a difference
+       its safe state); for plan and ripeness, no valid answer; for replay, a file
+       that fails its checks (--verify: or a difference)
   2    grasp only: the grasp failed (slipped, damaged, aborted by a guard) or the plan
        is infeasible (nothing moved)
   130  a second Ctrl-C: the process ends at once

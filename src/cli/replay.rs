@@ -72,6 +72,7 @@ pub fn run(args: &ReplayArgs) -> Result<u8, Error> {
         let doc = json_doc! {
             "file": args.file.display().to_string(),
             "truncated": run.truncated,
+            "integrity": run.integrity,
             "warnings": run.warnings,
             "description": run.metadata.as_ref().map(|m| &m.description),
             "gripper": run.metadata.as_ref().map(|m| &m.gripper),
@@ -91,6 +92,9 @@ pub fn run(args: &ReplayArgs) -> Result<u8, Error> {
         print_summary(&run, &args.file);
         if let Some(out) = &args.plot {
             outln!("plot    {}", out.display());
+        }
+        if checks.is_some() {
+            outln!("verify  file: {}", run.integrity.summary());
         }
         for (name, v) in checks.iter().flatten() {
             match &v.first_difference {

@@ -32,6 +32,15 @@ pub enum LogError {
         /// What was wrong, and where.
         detail: String,
     },
+    /// The file is larger than a run log may be
+    /// ([`crate::bounded::MAX_LOG_FILE_BYTES`]).
+    #[error("{path}: the file is larger than {limit}, the most a run log may be")]
+    TooLarge {
+        /// The file.
+        path: PathBuf,
+        /// The limit, in words (`1 GiB`).
+        limit: String,
+    },
     /// The recorder's writer thread is gone (it failed earlier or panicked).
     #[error("{path}: the log writer stopped: {detail}")]
     WriterGone {

@@ -10,9 +10,10 @@
 //!   `deligrasp.<Type>`, and Foxglove's `foxglove.Log`, `foxglove.PointCloud` and
 //!   `foxglove.FrameTransform` for what Foxglove draws; [`messages::RunMetadata`] for
 //!   the run's metadata record; the prompt and the LLM's response as attachments.
-//! - [`Run`]: a reader that does no I/O of its own, into typed values; truncated files
-//!   are read up to the last complete chunk and flagged, corrupt ones are errors that
-//!   name the file.
+//! - [`Run`]: a reader that does no I/O of its own, into typed values; it checks every
+//!   CRC the file has ([`integrity`]) and bounds what a file can make it allocate
+//!   ([`bounded`]); truncated files are read up to the last complete chunk and flagged,
+//!   corrupt ones are errors that name the file and the record.
 //! - [`RecordingObserver`] and [`Tee`]: plug the recorder into the controller.
 //! - [`replay`]: a gripper that plays a recording back, and [`replay::verify`].
 //!
@@ -38,7 +39,12 @@
 //! assert!(run.samples.len() > run.steps.len());
 //! ```
 
+pub mod bounded;
+mod chunk;
 pub mod error;
+mod fields;
+mod framing;
+pub mod integrity;
 pub mod json;
 pub mod messages;
 pub mod observer;
@@ -48,6 +54,7 @@ pub mod replay;
 pub mod schema;
 
 pub use error::LogError;
+pub use integrity::{CrcStatus, Integrity};
 pub use observer::{MemoryObserver, RecordingObserver, Tee};
 pub use reader::{Attachment, Run};
 pub use recorder::{Recorder, RecorderOptions, RecorderStats};

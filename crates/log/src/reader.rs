@@ -1,10 +1,15 @@
 //! Reading a run back into typed values.
 //!
 //! [`Run::from_bytes`] does no I/O of its own: it parses bytes you read (or mapped)
-//! however you like; [`Run::read_file`] is the convenience that reads a path first. A
-//! truncated file (a crash, a kill, a full disk) is read up to its last complete chunk
-//! and marked [`Run::truncated`]; a corrupt one (bad magic, a CRC mismatch, a message
-//! that is not what its schema says) is an error naming the file and the place.
+//! however you like; [`Run::read_file`] is the convenience that reads a path first,
+//! refusing files over [`MAX_LOG_FILE_BYTES`] (1 GiB). Nothing a file declares is
+//! trusted: every length is checked against the bytes left before it is used, and chunks
+//! decompress within the caps of [`crate::bounded`] (64 MiB each, 8 MiB plus 64 times the
+//! file's size together). Every CRC the file has is checked ([`crate::integrity`]): a
+//! mismatch, like any corruption (bad magic, a record out of place, a message that is not
+//! what its schema says), is an error naming the file, the record and where it is. A file
+//! cut short (a crash, a kill, a full disk: no DataEnd, summary or footer) is read up to
+//! its last complete chunk and marked [`Run::truncated`].
 //!
 //! ```
 //! use deligrasp_log::{RecorderOptions, Run};
@@ -28,22 +33,23 @@
 //! ```
 
 use std::collections::{BTreeMap, HashMap};
+use std::io::Read;
 use std::path::{Path, PathBuf};
 
 use deligrasp_core::controller::StepRecord;
-use mcap::sans_io::linear_reader::{LinearReadEvent, LinearReader, LinearReaderOptions};
 use serde::de::DeserializeOwned;
 
+use crate::bounded::{read_capped, size_text, MAX_LOG_FILE_BYTES};
 use crate::error::LogError;
+use crate::fields::Record;
+use crate::framing::{self, MAGIC};
+use crate::integrity::{CrcStatus, Integrity};
 use crate::messages::{
     BusCountersMessage, CommandMessage, FrameTransform, Log, OutcomeMessage, PlanMessage,
     PointCloud, RunMetadata, SampleMessage, ServoErrorMessage, RECORDER_METADATA, RUN_METADATA,
 };
 use crate::recorder::RecorderStats;
 use crate::schema;
-
-/// Largest record the reader accepts, bytes (guards against a corrupt length field).
-const RECORD_LENGTH_LIMIT: usize = 512 * 1024 * 1024;
 
 /// An attachment of the run (prompt, LLM response).
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -93,18 +99,39 @@ pub struct Run {
     pub other_messages: usize,
     /// The file ended before its footer: read up to its last complete record.
     pub truncated: bool,
+    /// What its CRCs and structure said.
+    pub integrity: Integrity,
     /// What the reader noticed (truncation, unknown schemas), in words.
     pub warnings: Vec<String>,
 }
 
 impl Run {
-    /// Reads `path` and parses it with [`Run::from_bytes`].
+    /// Reads `path` (at most [`MAX_LOG_FILE_BYTES`], 1 GiB) and parses it with
+    /// [`Run::from_bytes`]. What is not an MCAP file (`/dev/zero`) is refused after its
+    /// first 8 bytes.
     pub fn read_file(path: &Path) -> Result<Self, LogError> {
-        let bytes = std::fs::read(path).map_err(|source| LogError::Io {
+        let io = |source| LogError::Io {
             path: path.to_path_buf(),
             action: "reading the log",
             source,
-        })?;
+        };
+        let too_large = || LogError::TooLarge {
+            path: path.to_path_buf(),
+            limit: size_text(MAX_LOG_FILE_BYTES),
+        };
+        let mut file = std::fs::File::open(path).map_err(io)?;
+        let len = file.metadata().map_err(io)?.len();
+        if len > MAX_LOG_FILE_BYTES {
+            return Err(too_large());
+        }
+        let mut bytes = Vec::with_capacity(len as usize);
+        (&mut file)
+            .take(MAGIC.len() as u64)
+            .read_to_end(&mut bytes)
+            .map_err(io)?;
+        if bytes == MAGIC && !read_capped(&mut file, &mut bytes, MAX_LOG_FILE_BYTES).map_err(io)? {
+            return Err(too_large());
+        }
         Self::from_bytes(&bytes, path)
     }
 
@@ -114,60 +141,24 @@ impl Run {
             path: source.to_path_buf(),
             detail,
         };
-        if bytes.len() < mcap::MAGIC.len() || !bytes.starts_with(mcap::MAGIC) {
-            return Err(corrupt(if bytes.is_empty() {
-                "the file is empty".into()
-            } else {
-                "not an MCAP file (no MCAP magic at the start)".into()
-            }));
+        if bytes.is_empty() {
+            return Err(corrupt("the file is empty".into()));
         }
         let mut run = Run {
             source: source.to_path_buf(),
             ..Default::default()
         };
-        let mut reader = LinearReader::new_with_options(
-            LinearReaderOptions::default()
-                .with_prevalidate_chunk_crcs(true)
-                .with_validate_summary_section_crc(true)
-                .with_record_length_limit(RECORD_LENGTH_LIMIT),
-        );
         // Schema id -> name; channel id -> (topic, schema name).
         let mut schemas: HashMap<u16, String> = HashMap::new();
         let mut channels: HashMap<u16, (String, String)> = HashMap::new();
-        let mut offset = 0usize;
-        let mut records = 0usize;
-        while let Some(event) = reader.next_event() {
-            let event = match event {
-                Ok(event) => event,
-                Err(mcap::McapError::UnexpectedEof) => {
-                    run.truncated = true;
-                    run.warnings.push(format!(
-                        "{}: truncated: the file ends inside a record after {records} \
-                         complete records ({} bytes); read up to the last complete chunk",
-                        source.display(),
-                        bytes.len()
-                    ));
-                    break;
-                }
-                Err(e) => return Err(corrupt(format!("after {records} records: {e}"))),
-            };
-            match event {
-                LinearReadEvent::ReadRequest(need) => {
-                    let n = need.min(bytes.len() - offset);
-                    let buf = reader.insert(n);
-                    buf.copy_from_slice(&bytes[offset..offset + n]);
-                    reader.notify_read(n);
-                    offset += n;
-                }
-                LinearReadEvent::Record { opcode, data } => {
-                    records += 1;
-                    let record = mcap::parse_record(opcode, data)
-                        .map_err(|e| corrupt(format!("record {records}: {e}")))?;
-                    run.take(record, &mut schemas, &mut channels)
-                        .map_err(|detail| corrupt(format!("record {records}: {detail}")))?;
-                }
-            }
-        }
+        let integrity = framing::walk(bytes, |record| {
+            run.take(record, &mut schemas, &mut channels)
+        })
+        .map_err(corrupt)?;
+        run.truncated = !integrity.finished;
+        run.warnings
+            .extend(cut_warning(&integrity, bytes.len(), source));
+        run.integrity = integrity;
         if !run.truncated && run.recorder.is_none() && run.outcome.is_none() {
             run.warnings.push(format!(
                 "{}: complete file without an outcome or recorder record",
@@ -179,72 +170,78 @@ impl Run {
 
     fn take(
         &mut self,
-        record: mcap::records::Record<'_>,
+        record: Record<'_>,
         schemas: &mut HashMap<u16, String>,
         channels: &mut HashMap<u16, (String, String)>,
     ) -> Result<(), String> {
-        use mcap::records::Record;
         match record {
-            Record::Schema { header, .. } => {
-                schemas.insert(header.id, header.name);
+            Record::Schema { id, name } => {
+                schemas.insert(id, name.to_string());
             }
-            Record::Channel(c) => {
-                let schema = schemas.get(&c.schema_id).cloned().unwrap_or_default();
-                channels.insert(c.id, (c.topic, schema));
+            Record::Channel {
+                id,
+                schema_id,
+                topic,
+            } => {
+                let schema = schemas.get(&schema_id).cloned().unwrap_or_default();
+                channels.insert(id, (topic.to_string(), schema));
             }
-            Record::Message { header, data } => {
-                let Some((topic, schema)) = channels.get(&header.channel_id) else {
+            Record::Message {
+                channel_id,
+                sequence,
+                data,
+            } => {
+                let Some((topic, schema)) = channels.get(&channel_id) else {
                     return Err(format!(
-                        "message {} on unknown channel {}",
-                        header.sequence, header.channel_id
+                        "message {sequence} on unknown channel {channel_id}"
                     ));
                 };
-                let at = || format!("message {} on {topic} ({schema})", header.sequence);
-                fn decode<T: DeserializeOwned>(
-                    data: &[u8],
-                    at: &dyn Fn() -> String,
-                ) -> Result<T, String> {
-                    crate::json::from_slice(data).map_err(|e| format!("{}: {e}", at()))
-                }
-                match schema.as_str() {
-                    schema::PLAN => self.plan = Some(decode(&data, &at)?),
-                    schema::COMMAND => self.commands.push(decode(&data, &at)?),
-                    schema::SAMPLE => self.samples.push(decode(&data, &at)?),
-                    schema::STEP => self.steps.push(decode(&data, &at)?),
-                    schema::OUTCOME => self.outcome = Some(decode(&data, &at)?),
-                    schema::BUS_COUNTERS => self.bus_counters.push(decode(&data, &at)?),
-                    schema::SERVO_ERROR => self.servo_errors.push(decode(&data, &at)?),
-                    schema::LOG => self.logs.push(decode(&data, &at)?),
-                    schema::POINT_CLOUD => self.point_clouds.push(decode(&data, &at)?),
-                    schema::FRAME_TRANSFORM => self.grasp_poses.push(decode(&data, &at)?),
-                    _ => self.other_messages += 1,
-                }
+                self.take_message(schema, data)
+                    .map_err(|e| format!("message {sequence} on {topic} ({schema}): {e}"))?;
             }
-            Record::Metadata(m) => {
-                if m.name == RUN_METADATA {
-                    self.metadata = Some(RunMetadata::from_map(&m.metadata)?);
-                } else if m.name == RECORDER_METADATA {
-                    let n = |k: &str| {
-                        m.metadata
-                            .get(k)
-                            .and_then(|v| v.parse().ok())
-                            .unwrap_or_default()
-                    };
-                    self.recorder = Some(RecorderStats {
-                        messages_written: n("messages_written"),
-                        dropped_messages: n("dropped_messages"),
-                        flushes: 0,
-                    });
-                }
-                self.metadata_records.insert(m.name, m.metadata);
-            }
-            Record::Attachment { header, data, .. } => self.attachments.push(Attachment {
-                name: header.name,
-                media_type: header.media_type,
-                data: data.into_owned(),
+            Record::Metadata { name, map } => self.take_metadata(name, map)?,
+            Record::Attachment(a) => self.attachments.push(Attachment {
+                name: a.name.to_string(),
+                media_type: a.media_type.to_string(),
+                data: a.data.to_vec(),
             }),
-            _ => {}
+            Record::Other => {}
         }
+        Ok(())
+    }
+
+    fn take_message(&mut self, schema: &str, data: &[u8]) -> Result<(), String> {
+        fn decode<T: DeserializeOwned>(data: &[u8]) -> Result<T, String> {
+            crate::json::from_slice(data).map_err(|e| e.to_string())
+        }
+        match schema {
+            schema::PLAN => self.plan = Some(decode(data)?),
+            schema::COMMAND => self.commands.push(decode(data)?),
+            schema::SAMPLE => self.samples.push(decode(data)?),
+            schema::STEP => self.steps.push(decode(data)?),
+            schema::OUTCOME => self.outcome = Some(decode(data)?),
+            schema::BUS_COUNTERS => self.bus_counters.push(decode(data)?),
+            schema::SERVO_ERROR => self.servo_errors.push(decode(data)?),
+            schema::LOG => self.logs.push(decode(data)?),
+            schema::POINT_CLOUD => self.point_clouds.push(decode(data)?),
+            schema::FRAME_TRANSFORM => self.grasp_poses.push(decode(data)?),
+            _ => self.other_messages += 1,
+        }
+        Ok(())
+    }
+
+    fn take_metadata(&mut self, name: &str, map: BTreeMap<String, String>) -> Result<(), String> {
+        if name == RUN_METADATA {
+            self.metadata = Some(RunMetadata::from_map(&map)?);
+        } else if name == RECORDER_METADATA {
+            let n = |k: &str| map.get(k).and_then(|v| v.parse().ok()).unwrap_or_default();
+            self.recorder = Some(RecorderStats {
+                messages_written: n("messages_written"),
+                dropped_messages: n("dropped_messages"),
+                flushes: 0,
+            });
+        }
+        self.metadata_records.insert(name.to_string(), map);
         Ok(())
     }
 
@@ -260,4 +257,43 @@ impl Run {
     pub fn last_sample_t_s(&self) -> f64 {
         self.samples.last().map_or(0.0, |s| s.t_s)
     }
+
+    /// The run did not end by itself: no outcome was recorded (the process was killed,
+    /// the file cut short) or the outcome says it was interrupted (Ctrl-C). Its recording
+    /// then holds what happened up to some point, and no report.
+    pub fn interrupted(&self) -> bool {
+        self.outcome.as_ref().is_none_or(|o| o.interrupted)
+    }
+
+    /// Gripper time of the last command, sample or step recorded, s (0 without any).
+    pub fn recorded_until_s(&self) -> f64 {
+        let last = [
+            self.commands.last().map(|c| c.t_s),
+            self.samples.last().map(|s| s.t_s),
+            self.steps.last().map(|s| s.t_s),
+        ];
+        last.into_iter()
+            .flatten()
+            .filter(|t| t.is_finite())
+            .fold(0.0, f64::max)
+    }
+}
+
+/// The warning for a file cut short, if it was.
+fn cut_warning(integrity: &Integrity, len: usize, source: &Path) -> Option<String> {
+    let at = integrity.cut_at_byte?;
+    let file = source.display();
+    let ends = if at as usize == len {
+        format!("the file ends after {len} bytes")
+    } else {
+        format!("the file ends in an unfinished record at byte {at} of {len}")
+    };
+    Some(if integrity.data_section_crc == CrcStatus::Absent {
+        format!(
+            "{file}: truncated: {ends}, without DataEnd, summary or footer; read up to its \
+             last complete chunk"
+        )
+    } else {
+        format!("{file}: truncated: {ends}, in its summary; the data section is complete")
+    })
 }
