@@ -8,8 +8,8 @@
 use std::path::Path;
 
 use deligrasp_core::controller::{run_adaptive_observed, ControllerConfig, GraspReport};
-use deligrasp_log::replay::{self, Verification};
-use deligrasp_log::{MemoryObserver, Run};
+use deligrasp_log::replay::{self, Extent, SequencedObserver, Verification};
+use deligrasp_log::Run;
 
 use crate::config::Config;
 use crate::pipeline::{self, GraspRequest};
@@ -94,7 +94,8 @@ pub fn verify_run(run: &Run, file: &Path) -> Result<Vec<(&'static str, Verificat
 }
 
 /// Re-runs the simulation from the recorded seed, config, request and object and
-/// compares everything: plan, commands, samples, steps and report.
+/// compares everything: plan, commands, samples, steps and report; for an interrupted
+/// run, up to where its recording ends.
 fn resimulate(
     run: &Run,
     config: &Config,
@@ -103,67 +104,75 @@ fn resimulate(
 ) -> Verification {
     let mut config = config.clone();
     config.sim.realtime = false;
-    let mut seen = MemoryObserver::default();
-    let mut difference = None;
-    // Re-plan from the recorded request when it is there (checks the plan too).
-    let request = run.metadata.as_ref().map(|m| &m.request);
-    let replanned = request.and_then(|r| {
-        let s = |k: &str| r.get(k).and_then(|v| v.as_str()).map(str::to_string);
-        let f = |k: &str| r.get(k).and_then(|v| v.as_f64());
-        Some(GraspRequest {
-            description: s("description")?,
-            verb: s("verb")?,
-            width_mm: f("width_mm"),
-            object: s("object"),
-            mass_g: f("mass_g"),
-            friction_coefficient: f("friction_coefficient"),
-            // Logs written before the spring constant took its one name use the old key.
-            k_n_per_m: f("k_n_per_m").or_else(|| f("spring_constant_n_per_m")),
-            dx_mm: f("dx_mm"),
-            strategy: s("strategy")?.parse().ok()?,
-        })
-    });
-    if let (Some(req), Some(plan)) = (replanned, &run.plan) {
-        // Verifying a file never reaches out to the network: re-plan without asking the
-        // LLM the recorded config names (its model still keys the cache). A request that
-        // cannot be planned that way (an LLM answer not in this machine's cache) is not a
-        // difference: the recorded plan is still re-run below.
-        if let Ok(p) = pipeline::plan_offline(&req, &config) {
-            let a = deligrasp_log::json::to_value(&plan.params).unwrap_or_default();
-            let b = deligrasp_log::json::to_value(&p.params).unwrap_or_default();
-            difference = replay::first_json_difference(&a, &b)
-                .map(|d| format!("plan (recorded vs re-planned): {d}"));
-        }
-    }
+    let extent = Extent::of(run);
+    let mut seen = SequencedObserver::default();
     let mut sim = deligrasp_core::sim::SimGripper::new(object, config.sim, seed);
     let result = rerun(run, &config, &mut sim, &mut seen);
-    if difference.is_none() {
-        difference = replay::first_command_difference(&run.commands, &seen.commands);
-    }
-    if difference.is_none() {
-        let a = deligrasp_log::json::to_value(&run.samples).unwrap_or_default();
-        let b = deligrasp_log::json::to_value(&seen.samples).unwrap_or_default();
-        difference = replay::first_json_difference(&a, &b)
-            .map(|d| format!("samples (recorded vs re-simulated): {d}"));
-    }
-    if difference.is_none() {
-        let recorded = run.outcome.as_ref().and_then(|o| o.report.as_ref());
-        difference = match (recorded, &result) {
-            (Some(a), Ok(b)) => {
-                let a = deligrasp_log::json::to_value(a).unwrap_or_default();
-                let b = deligrasp_log::json::to_value(b).unwrap_or_default();
-                replay::first_json_difference(&a, &b)
-                    .map(|d| format!("report (recorded vs re-simulated): {d}"))
-            }
-            (None, Ok(_)) => Some("the recorded run has no report (it was cut short)".into()),
-            (_, Err(e)) => Some(format!("the re-simulation failed: {e}")),
-        };
-    }
+    let difference = replan_difference(run, &config)
+        .or_else(|| seen.command_difference(&run.commands, extent))
+        .or_else(|| {
+            seen.sample_difference(&run.samples, extent)
+                .map(|d| format!("samples (recorded vs re-simulated): {d}"))
+        })
+        .or_else(|| match extent {
+            Extent::Complete => resimulated_report_difference(run, &result),
+            Extent::Interrupted { .. } => seen.step_difference(&run.steps, extent),
+        });
     Verification {
         commands_recorded: run.commands.len(),
-        commands_replayed: seen.commands.len(),
+        commands_replayed: seen.seen.commands.len(),
         samples_recorded: run.samples.len(),
-        samples_used: seen.samples.len(),
+        samples_used: seen.seen.samples.len(),
         first_difference: difference,
+        recorded_until_s: replay::recorded_until(run, extent),
+    }
+}
+
+/// Re-plans the recorded request, when it is there and needs no LLM, and compares the
+/// plan with the recorded one.
+fn replan_difference(run: &Run, config: &Config) -> Option<String> {
+    let r = &run.metadata.as_ref()?.request;
+    let s = |k: &str| r.get(k).and_then(|v| v.as_str()).map(str::to_string);
+    let f = |k: &str| r.get(k).and_then(|v| v.as_f64());
+    let request = GraspRequest {
+        description: s("description")?,
+        verb: s("verb")?,
+        width_mm: f("width_mm"),
+        object: s("object"),
+        mass_g: f("mass_g"),
+        friction_coefficient: f("friction_coefficient"),
+        // Logs written before the spring constant took its one name use the old key.
+        k_n_per_m: f("k_n_per_m").or_else(|| f("spring_constant_n_per_m")),
+        dx_mm: f("dx_mm"),
+        strategy: s("strategy")?.parse().ok()?,
+    };
+    let plan = run.plan.as_ref()?;
+    // Verifying a file never reaches out to the network: re-plan without asking the LLM
+    // the recorded config names (its model still keys the cache). A request that cannot
+    // be planned that way (an LLM answer not in this machine's cache) is not a
+    // difference: the recorded plan is still re-run.
+    let replanned = pipeline::plan_offline(&request, config).ok()?;
+    let a = deligrasp_log::json::to_value(&plan.params).unwrap_or_default();
+    let b = deligrasp_log::json::to_value(&replanned.params).unwrap_or_default();
+    replay::first_json_difference(&a, &b).map(|d| format!("plan (recorded vs re-planned): {d}"))
+}
+
+/// How a complete run's recorded report differs from the re-simulation's.
+fn resimulated_report_difference(
+    run: &Run,
+    result: &Result<GraspReport, deligrasp_core::GripperError>,
+) -> Option<String> {
+    let recorded = run.outcome.as_ref().and_then(|o| o.report.as_ref());
+    match (recorded, result) {
+        (Some(a), Ok(b)) => {
+            let a = deligrasp_log::json::to_value(a).unwrap_or_default();
+            let b = deligrasp_log::json::to_value(b).unwrap_or_default();
+            replay::first_json_difference(&a, &b)
+                .map(|d| format!("report (recorded vs re-simulated): {d}"))
+        }
+        (None, Ok(_)) => Some(
+            "the recorded run ended without a report; the re-simulation finished with one".into(),
+        ),
+        (_, Err(e)) => Some(format!("the re-simulation failed: {e}")),
     }
 }

@@ -406,6 +406,11 @@ fn find_record(bytes: &[u8], opcode: u8) -> (usize, usize) {
     records_of(bytes, opcode)[0]
 }
 
+/// Every chunk: (offset, whole length).
+fn chunks(bytes: &[u8]) -> Vec<(usize, usize)> {
+    records_of(bytes, mcap::records::op::CHUNK)
+}
+
 #[test]
 fn verify_fails_on_a_changed_object_name_in_the_run_metadata() {
     let dir = tempfile::tempdir().unwrap();
@@ -425,6 +430,155 @@ fn verify_fails_on_a_changed_object_name_in_the_run_metadata() {
     assert_eq!(out.status.code(), Some(1), "{t}");
     assert!(
         t.contains("renamed.mcap") && t.contains("data section CRC"),
+        "{t}"
+    );
+}
+
+/// Rewrites the run log `from` with the MCAP writer as the recorder lays a run out: the
+/// run metadata first, then the messages, a chunk finished after every `per_chunk` of
+/// them. `edit` sees each message with its index and may change it or drop it (`None`).
+/// Returns the finished file's bytes.
+fn rewrite(
+    from: &Path,
+    per_chunk: usize,
+    mut edit: impl FnMut(usize, mcap::Message<'static>) -> Option<mcap::Message<'static>>,
+) -> Vec<u8> {
+    let bytes = std::fs::read(from).unwrap();
+    let mut writer = mcap::WriteOptions::new()
+        .compression(Some(mcap::Compression::Zstd))
+        .create(std::io::Cursor::new(Vec::new()))
+        .unwrap();
+    for record in mcap::read::LinearReader::new(&bytes).unwrap() {
+        if let Ok(mcap::records::Record::Metadata(m)) = record {
+            if m.name == deligrasp_log::messages::RUN_METADATA {
+                writer.write_metadata(&m).unwrap();
+            }
+        }
+    }
+    let mut written = 0;
+    for (i, message) in mcap::MessageStream::new(&bytes).unwrap().enumerate() {
+        if let Some(message) = edit(i, message.unwrap()) {
+            writer.write(&message).unwrap();
+            written += 1;
+            if written % per_chunk == 0 {
+                writer.flush().unwrap();
+            }
+        }
+    }
+    writer.finish().unwrap();
+    writer.into_inner().into_inner()
+}
+
+/// `message` with its JSON payload passed through `edit`.
+fn edit_json(
+    mut message: mcap::Message<'static>,
+    edit: impl FnOnce(&mut serde_json::Value),
+) -> mcap::Message<'static> {
+    let mut value: serde_json::Value = deligrasp_log::json::from_slice(&message.data).unwrap();
+    edit(&mut value);
+    message.data = deligrasp_log::json::to_vec(&value).unwrap().into();
+    message
+}
+
+fn is_topic(message: &mcap::Message<'_>, topic: &str) -> bool {
+    message.channel.topic == topic
+}
+
+#[test]
+fn an_interrupted_run_is_verified_up_to_where_the_recording_ends() {
+    use deligrasp_log::messages::topics;
+    let dir = tempfile::tempdir().unwrap();
+    let path = record(dir.path(), &["raspberry", "--hold-s", "2"]);
+    let run = Run::read_file(&path).unwrap();
+    let interrupted_note = "where the recording ends (the run was interrupted)";
+
+    // Killed: complete chunks, then half a chunk (what SIGKILL leaves), and the same cut
+    // with nothing after the last complete chunk.
+    let bytes = rewrite(&path, 60, |_, m| Some(m));
+    let all = chunks(&bytes);
+    assert!(all.len() > 8, "{} chunks", all.len());
+    let (at, len) = all[all.len() / 2];
+    for (name, cut) in [("killed.mcap", at + len / 2), ("cut.mcap", at)] {
+        let file = dir.path().join(name);
+        std::fs::write(&file, &bytes[..cut]).unwrap();
+        let out = replay(&["--verify"], &file);
+        let t = text(&out);
+        assert_eq!(out.status.code(), Some(0), "{name}: {t}");
+        assert!(t.contains("verify  recorded samples: same"), "{t}");
+        assert!(t.contains("verify  re-simulation: same up to t = "), "{t}");
+        assert!(t.contains(interrupted_note), "{t}");
+        let cut_run = Run::read_file(&file).unwrap();
+        assert!(cut_run.truncated && cut_run.samples.len() < run.samples.len());
+    }
+
+    // Stopped by Ctrl-C: a finished file whose outcome says so, without a report.
+    let samples_kept = 300;
+    let mut samples = 0;
+    let bytes = rewrite(&path, 60, |_, m| {
+        if is_topic(&m, topics::SAMPLE) {
+            samples += 1;
+        }
+        if samples > samples_kept && !is_topic(&m, topics::OUTCOME) {
+            return None;
+        }
+        if is_topic(&m, topics::OUTCOME) {
+            return Some(edit_json(m, |o| {
+                *o = serde_json::json!({"t_s": null, "report": null,
+                    "error": "gripper: interrupted", "interrupted": true});
+            }));
+        }
+        Some(m)
+    });
+    let file = dir.path().join("ctrl_c.mcap");
+    std::fs::write(&file, &bytes).unwrap();
+    let out = replay(&["--verify"], &file);
+    let t = text(&out);
+    assert_eq!(out.status.code(), Some(0), "{t}");
+    assert!(t.contains(interrupted_note), "{t}");
+    assert!(!t.contains("TRUNCATED"), "{t}");
+
+    // The recorded part is still compared: every closing sample 1 N higher, before the
+    // cut (the controller then closes differently).
+    let bytes = rewrite(&path, 60, |_, m| {
+        if !is_topic(&m, topics::SAMPLE) {
+            return Some(m);
+        }
+        let sample: SampleMessage = deligrasp_log::json::from_slice(&m.data).unwrap();
+        if sample.phase != deligrasp_core::controller::Phase::Close {
+            return Some(m);
+        }
+        Some(edit_json(m, |s| {
+            s["contact_force_n"] = (sample.contact_force_n + 1.0).into()
+        }))
+    });
+    // Cut after closing (0.93 s of 3.5 s).
+    let all = chunks(&bytes);
+    let (at, len) = all[all.len() * 2 / 3];
+    let file = dir.path().join("changed_then_killed.mcap");
+    std::fs::write(&file, &bytes[..at + len / 2]).unwrap();
+    let out = replay(&["--verify"], &file);
+    let t = text(&out);
+    assert_eq!(out.status.code(), Some(1), "{t}");
+    assert!(
+        t.contains("verify  recorded samples: DIFFERENT: command"),
+        "{t}"
+    );
+    assert!(
+        t.contains("verify  re-simulation: DIFFERENT: samples"),
+        "{t}"
+    );
+
+    // A finished run with its outcome that lost samples is not an interrupted one.
+    let bytes = rewrite(&path, 60, |i, m| {
+        (i < 200 || is_topic(&m, topics::OUTCOME)).then_some(m)
+    });
+    let file = dir.path().join("complete_but_short.mcap");
+    std::fs::write(&file, &bytes).unwrap();
+    let out = replay(&["--verify"], &file);
+    let t = text(&out);
+    assert_eq!(out.status.code(), Some(1), "{t}");
+    assert!(
+        t.contains("DIFFERENT") && !t.contains(interrupted_note),
         "{t}"
     );
 }

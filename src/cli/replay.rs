@@ -4,6 +4,7 @@ use std::path::{Path, PathBuf};
 
 use clap::Args;
 use deligrasp_core::controller::{GraspReport, Phase};
+use deligrasp_log::replay::Verification;
 use deligrasp_log::Run;
 use plotters::prelude::*;
 
@@ -18,12 +19,25 @@ Examples:
   deligrasp replay run.mcap --plot run.svg --verify
   deligrasp replay run.mcap --json
 
---verify re-runs the controller on the recorded sensor samples and checks that it issues
-the same commands (exit 1 and the first difference if not); for simulated runs it also
-re-runs the simulation from the recorded seed, config and object and checks that the run
-reproduces exactly, the plan too when the request can be planned here without an LLM
-(its own estimates, the catalog, or the property cache the recorded config names, keyed
-by its model). It never asks an LLM, whatever the recorded config names.")]
+Reading a log checks it: every CRC it has (the data section's in DataEnd, each chunk's,
+each attachment's, the summary's in the footer; a CRC of 0 means the writer did not
+compute it) and, where no CRC reaches (the DataEnd record, the footer's CRC, the closing
+magic), its structure. A mismatch is an error naming the record (exit 1). A file cut
+short is read up to its last complete chunk (TRUNCATED). No length the file declares is
+trusted: files of at most 1 GiB, chunks of at most 64 MiB decompressed, and 8 MiB plus
+64 times the file's size for all its chunks together.
+
+--verify prints what the file's checks found, then re-runs the controller on the
+recorded sensor samples and checks that it issues the same commands and reaches the same
+report (exit 1 and the first difference if not); for simulated runs it also re-runs the
+simulation from the recorded seed, config and object and checks that the run reproduces
+exactly, the plan too when the request can be planned here without an LLM (its own
+estimates, the catalog, or the property cache the recorded config names, keyed by its
+model). It never asks an LLM, whatever the recorded config names. A run that was
+interrupted (killed, cut short, stopped by Ctrl-C: no outcome recorded, or one that says
+so) is compared up to where its recording ends, and the output says so (\"same up to
+t = 2.24 s, where the recording ends (the run was interrupted)\"); a finished run that
+differs is DIFFERENT.")]
 pub struct ReplayArgs {
     /// The run log (MCAP) to read.
     pub file: PathBuf,
@@ -34,7 +48,8 @@ pub struct ReplayArgs {
     /// OUT.svg or OUT.png.
     #[arg(long, value_name = "OUT")]
     pub plot: Option<PathBuf>,
-    /// Re-run the controller on the recorded samples and compare.
+    /// Say what the file's CRCs showed, then re-run the controller on the recorded
+    /// samples and compare.
     #[arg(long)]
     pub verify: bool,
 }
@@ -97,15 +112,7 @@ pub fn run(args: &ReplayArgs) -> Result<u8, Error> {
             outln!("verify  file: {}", run.integrity.summary());
         }
         for (name, v) in checks.iter().flatten() {
-            match &v.first_difference {
-                None => outln!(
-                    "verify  {name}: same {} commands from {} of {} samples",
-                    v.commands_replayed,
-                    v.samples_used,
-                    v.samples_recorded
-                ),
-                Some(d) => outln!("verify  {name}: DIFFERENT: {d}"),
-            }
+            print_check(name, v);
         }
     }
     Ok(if passed {
@@ -113,6 +120,24 @@ pub fn run(args: &ReplayArgs) -> Result<u8, Error> {
     } else {
         super::EXIT_ERROR
     })
+}
+
+fn print_check(name: &str, v: &Verification) {
+    match (&v.first_difference, v.recorded_until_s) {
+        (None, None) => outln!(
+            "verify  {name}: same {} commands from {} of {} samples",
+            v.commands_replayed,
+            v.samples_used,
+            v.samples_recorded
+        ),
+        (None, Some(t_s)) => outln!(
+            "verify  {name}: same up to t = {t_s:.2} s, where the recording ends (the run was \
+             interrupted): {} commands, {} samples",
+            v.commands_recorded,
+            v.samples_recorded
+        ),
+        (Some(d), _) => outln!("verify  {name}: DIFFERENT: {d}"),
+    }
 }
 
 fn print_summary(run: &Run, file: &Path) {

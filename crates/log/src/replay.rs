@@ -6,6 +6,13 @@
 //! the same readings takes the same decisions. [`verify`] runs one and compares what it
 //! commands with what was recorded.
 //!
+//! A run that was interrupted ([`Run::interrupted`]: killed, cut short, stopped by
+//! Ctrl-C) is compared up to where its recording ends ([`Extent`]): the recorder writes
+//! messages in the order they happen, so its recording is the run's stream of messages
+//! cut at one point after its last sample. Everything recorded must match, nothing may
+//! be missing before that point, and what the replay does after it is not compared (nor
+//! is the report, which an interrupted run does not have).
+//!
 //! ```
 //! use deligrasp_core::controller::{run_adaptive_observed, ControllerConfig};
 //! use deligrasp_core::{params::{Estimates, GraspParams}, sim::{SimConfig, SimGripper, SimObject}};
@@ -29,13 +36,13 @@
 //! assert!(check.passed(), "{:?}", check.first_difference);
 //! ```
 
-use deligrasp_core::controller::{GraspReport, Observer};
+use deligrasp_core::controller::{GraspReport, Observer, Phase, StepRecord};
 use deligrasp_core::gripper::{GroundTruth, LiftProfile};
 use deligrasp_core::{Gripper, GripperCommand, GripperError, GripperState};
 use serde::Serialize;
 use serde_json::Value;
 
-use crate::messages::CommandMessage;
+use crate::messages::{CommandMessage, SampleMessage};
 use crate::observer::MemoryObserver;
 use crate::reader::Run;
 
@@ -148,6 +155,9 @@ pub struct Verification {
     pub samples_used: usize,
     /// The first difference, in words; `None` when the replay matches.
     pub first_difference: Option<String>,
+    /// For an interrupted run: the gripper time its recording ends at, s, up to which
+    /// the replay was compared. `None`: the run was complete, compared to its end.
+    pub recorded_until_s: Option<f64>,
 }
 
 impl Verification {
@@ -168,38 +178,168 @@ fn describe(c: &CommandMessage) -> String {
     )
 }
 
-/// The first index where two command streams differ, in words.
+/// How much of a run its recording holds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Extent {
+    /// All of it, to its outcome.
+    Complete,
+    /// Up to some point after its last recorded sample (the run was interrupted).
+    Interrupted {
+        /// Samples recorded.
+        samples: usize,
+    },
+}
+
+impl Extent {
+    /// How much of `run` its recording holds.
+    pub fn of(run: &Run) -> Self {
+        if run.interrupted() {
+            Self::Interrupted {
+                samples: run.samples.len(),
+            }
+        } else {
+            Self::Complete
+        }
+    }
+}
+
+/// A controller's messages, with how many samples it had read before each command and
+/// step: where each falls in the run's stream of messages.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct SequencedObserver {
+    /// Every command, sample and step.
+    pub seen: MemoryObserver,
+    /// Samples read before each command.
+    pub samples_before_command: Vec<usize>,
+    /// Samples read before each step.
+    pub samples_before_step: Vec<usize>,
+}
+
+impl Observer for SequencedObserver {
+    fn command(&mut self, phase: Phase, command: &GripperCommand, t_s: f64) {
+        self.samples_before_command.push(self.seen.samples.len());
+        self.seen.command(phase, command, t_s);
+    }
+    fn sample(&mut self, phase: Phase, state: &GripperState) {
+        self.seen.sample(phase, state);
+    }
+    fn step(&mut self, step: &StepRecord) {
+        self.samples_before_step.push(self.seen.samples.len());
+        self.seen.step(step);
+    }
+}
+
+impl SequencedObserver {
+    /// The first difference of its commands from `recorded`, in words.
+    pub fn command_difference(
+        &self,
+        recorded: &[CommandMessage],
+        extent: Extent,
+    ) -> Option<String> {
+        let stream = Stream {
+            what: "command",
+            replayed: &self.seen.commands,
+            samples_before: &self.samples_before_command,
+        };
+        stream.difference(recorded, extent, same_command, describe)
+    }
+
+    /// The first difference of its steps from `recorded`, in words.
+    pub fn step_difference(&self, recorded: &[StepRecord], extent: Extent) -> Option<String> {
+        let stream = Stream {
+            what: "step",
+            replayed: &self.seen.steps,
+            samples_before: &self.samples_before_step,
+        };
+        let json = |s: &StepRecord| crate::json::to_value(s).unwrap_or(Value::Null);
+        let same = |a: &StepRecord, b: &StepRecord| json(a) == json(b);
+        stream.difference(recorded, extent, same, |s| json(s).to_string())
+    }
+
+    /// The first difference of its samples from `recorded` (a re-simulation's), in words.
+    pub fn sample_difference(&self, recorded: &[SampleMessage], extent: Extent) -> Option<String> {
+        let replayed = &self.seen.samples;
+        let n = match extent {
+            Extent::Interrupted { samples } if replayed.len() > samples => samples,
+            _ => replayed.len(),
+        };
+        let json = |s: &[SampleMessage]| crate::json::to_value(s).unwrap_or_default();
+        first_json_difference(&json(recorded), &json(&replayed[..n]))
+    }
+}
+
+/// One kind of message a replay emitted, to compare with its recording.
+struct Stream<'a, T> {
+    what: &'static str,
+    replayed: &'a [T],
+    samples_before: &'a [usize],
+}
+
+impl<T> Stream<'_, T> {
+    fn difference(
+        &self,
+        recorded: &[T],
+        extent: Extent,
+        same: impl Fn(&T, &T) -> bool,
+        describe: impl Fn(&T) -> String,
+    ) -> Option<String> {
+        let what = self.what;
+        let (n_rec, n_rep) = (recorded.len(), self.replayed.len());
+        if let Some(i) = (0..n_rec.min(n_rep)).find(|&i| !same(&recorded[i], &self.replayed[i])) {
+            let (r, p) = (describe(&recorded[i]), describe(&self.replayed[i]));
+            return Some(format!("{what} {i}: recorded {r}, replayed {p}"));
+        }
+        if n_rec > n_rep {
+            let r = describe(&recorded[n_rep]);
+            return Some(format!(
+                "{what} {n_rep}: recorded {r}, the replay issued only {n_rep} {what}s"
+            ));
+        }
+        let Extent::Interrupted { samples } = extent else {
+            return (n_rep > n_rec).then(|| {
+                let p = describe(&self.replayed[n_rec]);
+                format!(
+                    "{what} {n_rec}: the recording has only {n_rec} {what}s, the replay issued {p}"
+                )
+            });
+        };
+        // Recorded: all before the first sample past the recording; missing: none before
+        // its last sample.
+        let before = |i: usize| self.samples_before.get(i).copied().unwrap_or(0);
+        if let Some(i) = (0..n_rec).find(|&i| before(i) > samples) {
+            return Some(format!(
+                "{what} {i}: recorded, but the replay issues it after sample {}, which the \
+                 recording does not have",
+                before(i) - 1
+            ));
+        }
+        (n_rep > n_rec && before(n_rec) < samples).then(|| {
+            let p = describe(&self.replayed[n_rec]);
+            format!(
+                "{what} {n_rec}: the replay issued {p} before the recording's last sample, \
+                 the recording does not have it"
+            )
+        })
+    }
+}
+
+fn same_command(r: &CommandMessage, p: &CommandMessage) -> bool {
+    r.phase == p.phase
+        && same(r.aperture_mm, p.aperture_mm)
+        && same(r.force_limit_n, p.force_limit_n)
+}
+
+/// The first index where two command streams of complete runs differ, in words.
 pub fn first_command_difference(
     recorded: &[CommandMessage],
     replayed: &[CommandMessage],
 ) -> Option<String> {
-    for (i, (r, p)) in recorded.iter().zip(replayed).enumerate() {
-        if r.phase != p.phase
-            || !same(r.aperture_mm, p.aperture_mm)
-            || !same(r.force_limit_n, p.force_limit_n)
-        {
-            return Some(format!(
-                "command {i}: recorded {}, replayed {}",
-                describe(r),
-                describe(p)
-            ));
-        }
-    }
-    match recorded.len().cmp(&replayed.len()) {
-        std::cmp::Ordering::Greater => Some(format!(
-            "command {}: recorded {}, the replay issued only {} commands",
-            replayed.len(),
-            describe(&recorded[replayed.len()]),
-            replayed.len()
-        )),
-        std::cmp::Ordering::Less => Some(format!(
-            "command {}: the recording has only {} commands, the replay issued {}",
-            recorded.len(),
-            recorded.len(),
-            describe(&replayed[recorded.len()])
-        )),
-        std::cmp::Ordering::Equal => None,
-    }
+    let stream = Stream {
+        what: "command",
+        replayed,
+        samples_before: &[],
+    };
+    stream.difference(recorded, Extent::Complete, same_command, describe)
 }
 
 /// The path of the first difference between two JSON trees (`outcome.kind`,
@@ -242,48 +382,129 @@ pub fn first_json_difference(a: &Value, b: &Value) -> Option<String> {
 }
 
 /// Runs `controller` on a [`ReplayGripper`] of `run` and compares the commands it
-/// issues, then its report, with the recording. The closure gets the gripper and an
-/// observer to pass to the controller.
+/// issues, then its report, with the recording; for an interrupted run, its commands and
+/// steps up to where the recording ends (see the [module docs](self)). The closure gets
+/// the gripper and an observer to pass to the controller.
 pub fn verify<F>(run: &Run, controller: F) -> Verification
 where
     F: FnOnce(&mut ReplayGripper, &mut dyn Observer) -> Result<GraspReport, GripperError>,
 {
+    let extent = Extent::of(run);
     let mut gripper = ReplayGripper::new(run);
-    let mut seen = MemoryObserver::default();
+    let mut seen = SequencedObserver::default();
     let result = controller(&mut gripper, &mut seen);
-    let mut first_difference = first_command_difference(&run.commands, &seen.commands);
-    if first_difference.is_none() {
-        let recorded = run.outcome.as_ref().and_then(|o| o.report.as_ref());
-        first_difference = match (&result, recorded) {
-            (Ok(replayed), Some(recorded)) => {
-                // Timings come from reading the clock between samples, which on hardware
-                // a replay cannot reproduce; every decision is in the rest of the report.
-                let without_timings = |r: &GraspReport| {
-                    let mut v = crate::json::to_value(r).unwrap_or(Value::Null);
-                    if let Some(map) = v.as_object_mut() {
-                        map.remove("timings");
-                    }
-                    v
-                };
-                let a = without_timings(recorded);
-                let b = without_timings(replayed);
-                first_json_difference(&a, &b).map(|d| format!("report (recorded vs replayed): {d}"))
-            }
-            (Ok(_), None) if run.outcome.is_some() => {
-                Some("the recorded run ended without a report; the replay finished with one".into())
-            }
-            (Err(e), Some(_)) => Some(format!(
-                "the replayed controller stopped after {} samples: {e}",
-                gripper.samples_used()
-            )),
-            _ => None,
-        };
-    }
+    let first_difference = match extent {
+        Extent::Complete => seen
+            .command_difference(&run.commands, extent)
+            .or_else(|| report_difference(run, &result, gripper.samples_used())),
+        Extent::Interrupted { .. } => seen
+            .command_difference(&run.commands, extent)
+            .or_else(|| seen.step_difference(&run.steps, extent)),
+    };
     Verification {
         commands_recorded: run.commands.len(),
-        commands_replayed: seen.commands.len(),
+        commands_replayed: seen.seen.commands.len(),
         samples_recorded: run.samples.len(),
         samples_used: gripper.samples_used(),
         first_difference,
+        recorded_until_s: recorded_until(run, extent),
+    }
+}
+
+/// `Some(t)`, the time an interrupted run's recording ends at; `None` for a complete run.
+pub fn recorded_until(run: &Run, extent: Extent) -> Option<f64> {
+    matches!(extent, Extent::Interrupted { .. }).then(|| run.recorded_until_s())
+}
+
+/// How the replayed controller's end differs from the recorded report of a complete run.
+fn report_difference(
+    run: &Run,
+    result: &Result<GraspReport, GripperError>,
+    samples_used: usize,
+) -> Option<String> {
+    let recorded = run.outcome.as_ref().and_then(|o| o.report.as_ref());
+    match (result, recorded) {
+        (Ok(replayed), Some(recorded)) => {
+            // Timings come from reading the clock between samples, which on hardware
+            // a replay cannot reproduce; every decision is in the rest of the report.
+            let without_timings = |r: &GraspReport| {
+                let mut v = crate::json::to_value(r).unwrap_or(Value::Null);
+                if let Some(map) = v.as_object_mut() {
+                    map.remove("timings");
+                }
+                v
+            };
+            let a = without_timings(recorded);
+            let b = without_timings(replayed);
+            first_json_difference(&a, &b).map(|d| format!("report (recorded vs replayed): {d}"))
+        }
+        (Ok(_), None) => {
+            Some("the recorded run ended without a report; the replay finished with one".into())
+        }
+        (Err(e), Some(_)) => Some(format!(
+            "the replayed controller stopped after {samples_used} samples: {e}"
+        )),
+        (Err(_), None) => None,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn command(aperture_mm: f64) -> CommandMessage {
+        let c = GripperCommand {
+            aperture_mm,
+            force_limit_n: 0.2,
+        };
+        CommandMessage::new(Phase::Close, &c, 0.0)
+    }
+
+    /// A replay that issued commands at these apertures, each after that many samples.
+    fn replayed(commands: &[(f64, usize)]) -> SequencedObserver {
+        let mut seen = SequencedObserver::default();
+        for &(aperture_mm, samples) in commands {
+            seen.seen.commands.push(command(aperture_mm));
+            seen.samples_before_command.push(samples);
+        }
+        seen
+    }
+
+    #[test]
+    fn an_interrupted_recording_is_compared_up_to_where_it_ends() {
+        let recorded = [command(22.0), command(21.0)];
+        let cut = Extent::Interrupted { samples: 10 };
+        // The replay went on after the recording's last sample: the same up to there.
+        let seen = replayed(&[(22.0, 0), (21.0, 5), (20.0, 10)]);
+        assert_eq!(seen.command_difference(&recorded, cut), None);
+        // A complete recording has to have that third command.
+        let d = seen
+            .command_difference(&recorded, Extent::Complete)
+            .unwrap();
+        assert!(
+            d.starts_with("command 2: the recording has only 2 commands"),
+            "{d}"
+        );
+        // Issued before the recording's last sample, yet not recorded: a difference.
+        let seen = replayed(&[(22.0, 0), (21.0, 5), (20.0, 9)]);
+        let d = seen.command_difference(&recorded, cut).unwrap();
+        assert!(d.contains("before the recording's last sample"), "{d}");
+        // Recorded, but the replay issues it only after a sample the recording lacks.
+        let seen = replayed(&[(22.0, 0), (21.0, 11)]);
+        let d = seen.command_difference(&recorded, cut).unwrap();
+        assert!(
+            d.starts_with("command 1: recorded, but the replay issues it after sample 10"),
+            "{d}"
+        );
+        // And a recorded command the replay does not issue is always one.
+        let seen = replayed(&[(22.0, 0)]);
+        let d = seen.command_difference(&recorded, cut).unwrap();
+        assert!(d.contains("the replay issued only 1 commands"), "{d}");
+        let seen = replayed(&[(22.0, 0), (20.5, 5)]);
+        let d = seen.command_difference(&recorded, cut).unwrap();
+        assert!(
+            d.starts_with("command 1: recorded Close aperture 21 mm"),
+            "{d}"
+        );
     }
 }
