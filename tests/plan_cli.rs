@@ -331,3 +331,74 @@ async fn plans_against_a_live_mock_server() {
         out(&o)
     );
 }
+
+// Saved answers (`--response-file`) are read through one capped reader: more than 1 MiB
+// is refused naming the file and the cap, and an endless file ends at once.
+
+fn plan_saved(dir: &Path, file: &str) -> Output {
+    run_in(dir, &["plan", "raspberry", "--response-file", file])
+}
+
+fn ripeness_saved(dir: &Path, file: &str) -> Output {
+    run_in(
+        dir,
+        &[
+            "ripeness",
+            "--item",
+            "avocado",
+            "--k",
+            "65",
+            "--k",
+            "143",
+            "--response-file",
+            file,
+        ],
+    )
+}
+
+#[test]
+fn a_response_file_over_1_mib_is_refused_naming_the_file_and_the_cap() {
+    let dir = tempfile::tempdir().unwrap();
+    let big = dir.path().join("big.txt");
+    std::fs::write(&big, "mass: 5 g\n".repeat(110_000)).unwrap();
+    let just_fits = dir.path().join("fits.txt");
+    std::fs::write(&just_fits, vec![b' '; 1024 * 1024]).unwrap();
+    for command in [plan_saved, ripeness_saved] {
+        let out = command(dir.path(), big.to_str().unwrap());
+        let e = err(&out);
+        assert_eq!(out.status.code(), Some(1), "{e}");
+        assert!(
+            e.contains("--response-file") && e.contains("big.txt") && e.contains("1 MiB"),
+            "{e}"
+        );
+        // 1 MiB exactly is read (and then found to hold no answer).
+        let out = command(dir.path(), just_fits.to_str().unwrap());
+        let e = err(&out);
+        assert_eq!(out.status.code(), Some(1), "{e}");
+        assert!(
+            e.contains("could not be used") && !e.contains("1 MiB"),
+            "{e}"
+        );
+    }
+}
+
+#[test]
+fn an_endless_response_file_ends_with_the_cap_error() {
+    let dir = tempfile::tempdir().unwrap();
+    for command in [plan_saved, ripeness_saved] {
+        let out = command(dir.path(), "/dev/zero");
+        let e = err(&out);
+        assert_eq!(out.status.code(), Some(1), "{e}");
+        assert!(e.contains("/dev/zero") && e.contains("1 MiB"), "{e}");
+    }
+}
+
+#[test]
+fn the_cap_is_in_the_help() {
+    let dir = tempfile::tempdir().unwrap();
+    for args in [&["plan", "--help"][..], &["ripeness", "--help"]] {
+        let out = run_in(dir.path(), args);
+        let help = String::from_utf8_lossy(&out.stdout);
+        assert!(help.contains("at most 1 MiB"), "{help}");
+    }
+}

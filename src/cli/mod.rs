@@ -43,6 +43,27 @@ pub(crate) fn print_json<T: serde::Serialize + ?Sized>(value: &T) -> Result<(), 
     Ok(())
 }
 
+/// Largest saved LLM answer `--response-file` reads: 1 MiB (an answer is a few kB).
+pub const MAX_RESPONSE_FILE_BYTES: u64 = 1 << 20;
+
+/// Reads a saved LLM answer (`--response-file`): UTF-8 text of at most
+/// [`MAX_RESPONSE_FILE_BYTES`]. An endless file (`/dev/zero`) stops one byte past it.
+pub(crate) fn read_response_file(path: &std::path::Path) -> Result<String, String> {
+    use deligrasp_log::bounded::{read_capped, size_text};
+    let named = |e: String| format!("--response-file {}: {e}", path.display());
+    let mut file = std::fs::File::open(path).map_err(|e| named(e.to_string()))?;
+    let mut bytes = Vec::new();
+    if !read_capped(&mut file, &mut bytes, MAX_RESPONSE_FILE_BYTES)
+        .map_err(|e| named(e.to_string()))?
+    {
+        return Err(named(format!(
+            "larger than {}, the most a saved answer may be",
+            size_text(MAX_RESPONSE_FILE_BYTES)
+        )));
+    }
+    String::from_utf8(bytes).map_err(|e| named(format!("not UTF-8 text: {e}")))
+}
+
 /// Exit code for success: the object was held, or a check completed.
 pub const EXIT_OK: u8 = 0;
 /// Exit code for bad input or an error (config, gripper fault, unknown object).

@@ -44,7 +44,7 @@ pub struct PlanArgs {
     #[arg(long, value_name = "F", value_parser = parse_format)]
     pub format: Option<ResponseFormat>,
 
-    /// Parse this saved LLM answer instead of asking.
+    /// Parse this saved LLM answer (a text file of at most 1 MiB) instead of asking.
     #[arg(long, value_name = "FILE")]
     pub response_file: Option<PathBuf>,
 
@@ -154,8 +154,7 @@ pub fn run(args: &PlanArgs, config_path: Option<&Path>) -> Result<u8, Error> {
 }
 
 fn from_file(path: &Path, query: &PlanQuery, config: &Config) -> Result<Answer, String> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| format!("--response-file {}: {e}", path.display()))?;
+    let text = super::read_response_file(path)?;
     let apertures = deligrasp_planner::apertures(&config.gripper);
     let plan = parse_reply(&text, query.variant, query.format, &apertures).map_err(|e| {
         format!(

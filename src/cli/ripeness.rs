@@ -34,7 +34,7 @@ pub struct RipenessArgs {
     )]
     pub k_n_per_m: Vec<f64>,
 
-    /// Parse this saved answer instead of asking.
+    /// Parse this saved answer (a text file of at most 1 MiB) instead of asking.
     #[arg(long, value_name = "FILE")]
     pub response_file: Option<PathBuf>,
 
@@ -82,16 +82,14 @@ pub fn run(args: &RipenessArgs, config_path: Option<&Path>) -> Result<u8, Error>
     }
     let kind = plural(&args.item);
     let ranking: Result<RipenessRanking, String> = match &args.response_file {
-        Some(path) => std::fs::read_to_string(path)
-            .map_err(|e| format!("--response-file {}: {e}", path.display()))
-            .and_then(|t| {
-                parse_ripeness(&t).map_err(|e| {
-                    format!(
-                        "--response-file {}: the answer could not be used: {e}",
-                        path.display()
-                    )
-                })
-            }),
+        Some(path) => super::read_response_file(path).and_then(|t| {
+            parse_ripeness(&t).map_err(|e| {
+                format!(
+                    "--response-file {}: the answer could not be used: {e}",
+                    path.display()
+                )
+            })
+        }),
         None => planning::planner(&config)
             .and_then(|p| {
                 if p.client().is_none() {
