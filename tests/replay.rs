@@ -373,3 +373,285 @@ fn a_killed_run_keeps_its_data() {
     assert_eq!(out.status.code(), Some(0), "{}", text(&out));
     assert!(text(&out).contains("TRUNCATED"));
 }
+
+/// Every top-level record of an MCAP file: (opcode, offset of its opcode, its whole
+/// length with opcode and length field). Stops at the footer or where the framing ends.
+fn top_level_records(bytes: &[u8]) -> Vec<(u8, usize, usize)> {
+    let mut records = Vec::new();
+    let mut at = mcap::MAGIC.len();
+    while at + 9 <= bytes.len() {
+        let opcode = bytes[at];
+        let len = u64::from_le_bytes(bytes[at + 1..at + 9].try_into().unwrap()) as usize;
+        if at + 9 + len > bytes.len() {
+            break;
+        }
+        records.push((opcode, at, 9 + len));
+        at += 9 + len;
+        if opcode == mcap::records::op::FOOTER {
+            break;
+        }
+    }
+    records
+}
+
+/// Every top-level record with `opcode`: (offset, whole length).
+fn records_of(bytes: &[u8], opcode: u8) -> Vec<(usize, usize)> {
+    top_level_records(bytes)
+        .into_iter()
+        .filter(|r| r.0 == opcode)
+        .map(|r| (r.1, r.2))
+        .collect()
+}
+
+/// The first top-level record with `opcode`: (offset, whole length).
+fn find_record(bytes: &[u8], opcode: u8) -> (usize, usize) {
+    records_of(bytes, opcode)[0]
+}
+
+/// Every chunk: (offset, whole length).
+fn chunks(bytes: &[u8]) -> Vec<(usize, usize)> {
+    records_of(bytes, mcap::records::op::CHUNK)
+}
+
+#[test]
+fn verify_fails_on_a_changed_object_name_in_the_run_metadata() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = record(dir.path(), &["raspberry"]);
+    let mut bytes = std::fs::read(&path).unwrap();
+    // The run metadata record (before the first chunk): one letter of the description.
+    let (at, len) = find_record(&bytes, mcap::records::op::METADATA);
+    let name = bytes[at..at + len]
+        .windows(9)
+        .position(|w| w == b"raspberry")
+        .unwrap();
+    bytes[at + name + 8] = b'x';
+    let changed = dir.path().join("renamed.mcap");
+    std::fs::write(&changed, &bytes).unwrap();
+    let out = replay(&["--verify"], &changed);
+    let t = text(&out);
+    assert_eq!(out.status.code(), Some(1), "{t}");
+    assert!(
+        t.contains("renamed.mcap") && t.contains("data section CRC"),
+        "{t}"
+    );
+}
+
+/// Rewrites the run log `from` with the MCAP writer as the recorder lays a run out: the
+/// run metadata first, then the messages, a chunk finished after every `per_chunk` of
+/// them. `edit` sees each message with its index and may change it or drop it (`None`).
+/// Returns the finished file's bytes.
+fn rewrite(
+    from: &Path,
+    per_chunk: usize,
+    mut edit: impl FnMut(usize, mcap::Message<'static>) -> Option<mcap::Message<'static>>,
+) -> Vec<u8> {
+    let bytes = std::fs::read(from).unwrap();
+    let mut writer = mcap::WriteOptions::new()
+        .compression(Some(mcap::Compression::Zstd))
+        .create(std::io::Cursor::new(Vec::new()))
+        .unwrap();
+    for record in mcap::read::LinearReader::new(&bytes).unwrap() {
+        if let Ok(mcap::records::Record::Metadata(m)) = record {
+            if m.name == deligrasp_log::messages::RUN_METADATA {
+                writer.write_metadata(&m).unwrap();
+            }
+        }
+    }
+    let mut written = 0;
+    for (i, message) in mcap::MessageStream::new(&bytes).unwrap().enumerate() {
+        if let Some(message) = edit(i, message.unwrap()) {
+            writer.write(&message).unwrap();
+            written += 1;
+            if written % per_chunk == 0 {
+                writer.flush().unwrap();
+            }
+        }
+    }
+    writer.finish().unwrap();
+    writer.into_inner().into_inner()
+}
+
+/// `message` with its JSON payload passed through `edit`.
+fn edit_json(
+    mut message: mcap::Message<'static>,
+    edit: impl FnOnce(&mut serde_json::Value),
+) -> mcap::Message<'static> {
+    let mut value: serde_json::Value = deligrasp_log::json::from_slice(&message.data).unwrap();
+    edit(&mut value);
+    message.data = deligrasp_log::json::to_vec(&value).unwrap().into();
+    message
+}
+
+fn is_topic(message: &mcap::Message<'_>, topic: &str) -> bool {
+    message.channel.topic == topic
+}
+
+#[test]
+fn an_interrupted_run_is_verified_up_to_where_the_recording_ends() {
+    use deligrasp_log::messages::topics;
+    let dir = tempfile::tempdir().unwrap();
+    let path = record(dir.path(), &["raspberry", "--hold-s", "2"]);
+    let run = Run::read_file(&path).unwrap();
+    let interrupted_note = "where the recording ends (the run was interrupted)";
+
+    // Killed: complete chunks, then half a chunk (what SIGKILL leaves), and the same cut
+    // with nothing after the last complete chunk.
+    let bytes = rewrite(&path, 60, |_, m| Some(m));
+    let all = chunks(&bytes);
+    assert!(all.len() > 8, "{} chunks", all.len());
+    let (at, len) = all[all.len() / 2];
+    for (name, cut) in [("killed.mcap", at + len / 2), ("cut.mcap", at)] {
+        let file = dir.path().join(name);
+        std::fs::write(&file, &bytes[..cut]).unwrap();
+        let out = replay(&["--verify"], &file);
+        let t = text(&out);
+        assert_eq!(out.status.code(), Some(0), "{name}: {t}");
+        assert!(t.contains("verify  recorded samples: same"), "{t}");
+        assert!(t.contains("verify  re-simulation: same up to t = "), "{t}");
+        assert!(t.contains(interrupted_note), "{t}");
+        let cut_run = Run::read_file(&file).unwrap();
+        assert!(cut_run.truncated && cut_run.samples.len() < run.samples.len());
+    }
+
+    // Stopped by Ctrl-C: a finished file whose outcome says so, without a report.
+    let samples_kept = 300;
+    let mut samples = 0;
+    let bytes = rewrite(&path, 60, |_, m| {
+        if is_topic(&m, topics::SAMPLE) {
+            samples += 1;
+        }
+        if samples > samples_kept && !is_topic(&m, topics::OUTCOME) {
+            return None;
+        }
+        if is_topic(&m, topics::OUTCOME) {
+            return Some(edit_json(m, |o| {
+                *o = serde_json::json!({"t_s": null, "report": null,
+                    "error": "gripper: interrupted", "interrupted": true});
+            }));
+        }
+        Some(m)
+    });
+    let file = dir.path().join("ctrl_c.mcap");
+    std::fs::write(&file, &bytes).unwrap();
+    let out = replay(&["--verify"], &file);
+    let t = text(&out);
+    assert_eq!(out.status.code(), Some(0), "{t}");
+    assert!(t.contains(interrupted_note), "{t}");
+    assert!(!t.contains("TRUNCATED"), "{t}");
+
+    // The recorded part is still compared: every closing sample 1 N higher, before the
+    // cut (the controller then closes differently).
+    let bytes = rewrite(&path, 60, |_, m| {
+        if !is_topic(&m, topics::SAMPLE) {
+            return Some(m);
+        }
+        let sample: SampleMessage = deligrasp_log::json::from_slice(&m.data).unwrap();
+        if sample.phase != deligrasp_core::controller::Phase::Close {
+            return Some(m);
+        }
+        Some(edit_json(m, |s| {
+            s["contact_force_n"] = (sample.contact_force_n + 1.0).into()
+        }))
+    });
+    // Cut after closing (0.93 s of 3.5 s).
+    let all = chunks(&bytes);
+    let (at, len) = all[all.len() * 2 / 3];
+    let file = dir.path().join("changed_then_killed.mcap");
+    std::fs::write(&file, &bytes[..at + len / 2]).unwrap();
+    let out = replay(&["--verify"], &file);
+    let t = text(&out);
+    assert_eq!(out.status.code(), Some(1), "{t}");
+    assert!(
+        t.contains("verify  recorded samples: DIFFERENT: command"),
+        "{t}"
+    );
+    assert!(
+        t.contains("verify  re-simulation: DIFFERENT: samples"),
+        "{t}"
+    );
+
+    // A finished run with its outcome that lost samples is not an interrupted one.
+    let bytes = rewrite(&path, 60, |i, m| {
+        (i < 200 || is_topic(&m, topics::OUTCOME)).then_some(m)
+    });
+    let file = dir.path().join("complete_but_short.mcap");
+    std::fs::write(&file, &bytes).unwrap();
+    let out = replay(&["--verify"], &file);
+    let t = text(&out);
+    assert_eq!(out.status.code(), Some(1), "{t}");
+    assert!(
+        t.contains("DIFFERENT") && !t.contains(interrupted_note),
+        "{t}"
+    );
+}
+
+/// Whether `replay --verify` would accept `bytes` (as `file`): what it runs, in process.
+fn verify_accepts(bytes: &[u8], file: &Path) -> bool {
+    Run::from_bytes(bytes, file).is_ok_and(|run| {
+        deligrasp::verify::verify_run(&run, file)
+            .is_ok_and(|checks| checks.iter().all(|(_, v)| v.passed()))
+    })
+}
+
+/// The corruption test, on a real log. The property asserted: for every sampled byte
+/// position of a finished run log, the file with that byte changed is refused by
+/// `replay --verify` (exit 1: a read error or a failed check), unless it decodes to
+/// exactly the same [`Run`] as the original (every decoded value the same).
+///
+/// What covers what: the DataEnd CRC covers the data section (the opening magic, the
+/// header, the metadata, the chunks with their message indexes, the attachments); each
+/// chunk's CRC its decompressed records; each attachment's CRC its fields; the footer's
+/// CRC the summary and the footer's own offsets. No CRC covers the DataEnd record itself,
+/// the footer's CRC field or the closing magic: `--verify` checks those by structure (a
+/// finished file is its data section, DataEnd, summary and footer exactly where the
+/// footer says, then the magic), so changing them is refused as well. The sample takes
+/// every byte of the header, of the DataEnd record and of the footer and magic, and a
+/// stride through the rest, each byte changed by one bit (which bit varies).
+#[test]
+fn verify_refuses_every_one_byte_change_of_a_finished_log() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = record(dir.path(), &["raspberry"]);
+    let bytes = std::fs::read(&path).unwrap();
+    let file = dir.path().join("changed.mcap");
+    let original = Run::from_bytes(&bytes, &file).unwrap();
+    assert!(verify_accepts(&bytes, &file));
+    let (data_end, _) = find_record(&bytes, mcap::records::op::DATA_END);
+    let footer = bytes.len() - 8 - 29;
+    let mut positions: Vec<usize> = (0..64)
+        .chain(data_end..data_end + 13)
+        .chain(footer..bytes.len())
+        .chain((0..bytes.len()).step_by(bytes.len() / 600))
+        .collect();
+    positions.sort_unstable();
+    positions.dedup();
+    assert!(positions.len() > 600, "{}", positions.len());
+    let mut accepted = Vec::new();
+    for &p in &positions {
+        let mut changed = bytes.clone();
+        changed[p] ^= 1 << (p % 8);
+        if verify_accepts(&changed, &file) {
+            let same = Run::from_bytes(&changed, &file).is_ok_and(|run| run == original);
+            assert!(same, "byte {p} changed: --verify accepted a different run");
+            accepted.push(p);
+        }
+    }
+    // The binary agrees, at one position in each region.
+    let footer_crc = bytes.len() - 8 - 4;
+    for p in [
+        3,
+        50,
+        200,
+        data_end - 100,
+        data_end + 2,
+        data_end + 40,
+        footer_crc,
+        bytes.len() - 1,
+    ] {
+        let mut changed = bytes.clone();
+        changed[p] ^= 1 << (p % 8);
+        std::fs::write(&file, &changed).unwrap();
+        let out = replay(&["--verify"], &file);
+        let code = if accepted.contains(&p) { 0 } else { 1 };
+        assert_eq!(out.status.code(), Some(code), "byte {p}: {}", text(&out));
+    }
+}

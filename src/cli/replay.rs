@@ -3,14 +3,12 @@
 use std::path::{Path, PathBuf};
 
 use clap::Args;
-use deligrasp_core::controller::{run_adaptive_observed, ControllerConfig, GraspReport, Phase};
-use deligrasp_log::replay::{self, Verification};
-use deligrasp_log::{MemoryObserver, Run};
+use deligrasp_core::controller::{GraspReport, Phase};
+use deligrasp_log::replay::Verification;
+use deligrasp_log::Run;
 use plotters::prelude::*;
 
-use crate::config::Config;
-use crate::pipeline::{self, GraspRequest};
-use crate::strategy::Strategy;
+use crate::verify::verify_run;
 use crate::Error;
 
 /// Arguments of `deligrasp replay`.
@@ -21,12 +19,25 @@ Examples:
   deligrasp replay run.mcap --plot run.svg --verify
   deligrasp replay run.mcap --json
 
---verify re-runs the controller on the recorded sensor samples and checks that it issues
-the same commands (exit 1 and the first difference if not); for simulated runs it also
-re-runs the simulation from the recorded seed, config and object and checks that the run
-reproduces exactly, the plan too when the request can be planned here without an LLM
-(its own estimates, the catalog, or the property cache the recorded config names, keyed
-by its model). It never asks an LLM, whatever the recorded config names.")]
+Reading a log checks it: every CRC it has (the data section's in DataEnd, each chunk's,
+each attachment's, the summary's in the footer; a CRC of 0 means the writer did not
+compute it) and, where no CRC reaches (the DataEnd record, the footer's CRC, the closing
+magic), its structure. A mismatch is an error naming the record (exit 1). A file cut
+short is read up to its last complete chunk (TRUNCATED). No length the file declares is
+trusted: files of at most 1 GiB, chunks of at most 64 MiB decompressed, and 8 MiB plus
+64 times the file's size for all its chunks together.
+
+--verify prints what the file's checks found, then re-runs the controller on the
+recorded sensor samples and checks that it issues the same commands and reaches the same
+report (exit 1 and the first difference if not); for simulated runs it also re-runs the
+simulation from the recorded seed, config and object and checks that the run reproduces
+exactly, the plan too when the request can be planned here without an LLM (its own
+estimates, the catalog, or the property cache the recorded config names, keyed by its
+model). It never asks an LLM, whatever the recorded config names. A run that was
+interrupted (killed, cut short, stopped by Ctrl-C: no outcome recorded, or one that says
+so) is compared up to where its recording ends, and the output says so (\"same up to
+t = 2.24 s, where the recording ends (the run was interrupted)\"); a finished run that
+differs is DIFFERENT.")]
 pub struct ReplayArgs {
     /// The run log (MCAP) to read.
     pub file: PathBuf,
@@ -37,13 +48,10 @@ pub struct ReplayArgs {
     /// OUT.svg or OUT.png.
     #[arg(long, value_name = "OUT")]
     pub plot: Option<PathBuf>,
-    /// Re-run the controller on the recorded samples and compare.
+    /// Say what the file's CRCs showed, then re-run the controller on the recorded
+    /// samples and compare.
     #[arg(long)]
     pub verify: bool,
-}
-
-fn bad(path: &Path, message: String) -> Error {
-    Error::Log(format!("{}: {message}", path.display()))
 }
 
 /// Reads, summarises, plots and verifies; returns the exit code.
@@ -57,7 +65,7 @@ pub fn run(args: &ReplayArgs) -> Result<u8, Error> {
         plot(&run, out)?;
     }
     let checks = if args.verify {
-        Some(verify_all(&run, &args.file)?)
+        Some(verify_run(&run, &args.file)?)
     } else {
         None
     };
@@ -79,6 +87,7 @@ pub fn run(args: &ReplayArgs) -> Result<u8, Error> {
         let doc = json_doc! {
             "file": args.file.display().to_string(),
             "truncated": run.truncated,
+            "integrity": run.integrity,
             "warnings": run.warnings,
             "description": run.metadata.as_ref().map(|m| &m.description),
             "gripper": run.metadata.as_ref().map(|m| &m.gripper),
@@ -99,16 +108,11 @@ pub fn run(args: &ReplayArgs) -> Result<u8, Error> {
         if let Some(out) = &args.plot {
             outln!("plot    {}", out.display());
         }
+        if checks.is_some() {
+            outln!("verify  file: {}", run.integrity.summary());
+        }
         for (name, v) in checks.iter().flatten() {
-            match &v.first_difference {
-                None => outln!(
-                    "verify  {name}: same {} commands from {} of {} samples",
-                    v.commands_replayed,
-                    v.samples_used,
-                    v.samples_recorded
-                ),
-                Some(d) => outln!("verify  {name}: DIFFERENT: {d}"),
-            }
+            print_check(name, v);
         }
     }
     Ok(if passed {
@@ -116,6 +120,24 @@ pub fn run(args: &ReplayArgs) -> Result<u8, Error> {
     } else {
         super::EXIT_ERROR
     })
+}
+
+fn print_check(name: &str, v: &Verification) {
+    match (&v.first_difference, v.recorded_until_s) {
+        (None, None) => outln!(
+            "verify  {name}: same {} commands from {} of {} samples",
+            v.commands_replayed,
+            v.samples_used,
+            v.samples_recorded
+        ),
+        (None, Some(t_s)) => outln!(
+            "verify  {name}: same up to t = {t_s:.2} s, where the recording ends (the run was \
+             interrupted): {} commands, {} samples",
+            v.commands_recorded,
+            v.samples_recorded
+        ),
+        (Some(d), _) => outln!("verify  {name}: DIFFERENT: {d}"),
+    }
 }
 
 fn print_summary(run: &Run, file: &Path) {
@@ -217,151 +239,6 @@ fn print_summary(run: &Run, file: &Path) {
                 r.dropped_messages
             );
         }
-    }
-}
-
-fn recorded_config(run: &Run, file: &Path) -> Result<Config, Error> {
-    let meta = run
-        .metadata
-        .as_ref()
-        .ok_or_else(|| bad(file, "no run metadata: cannot verify".into()))?;
-    let config: Config = deligrasp_log::json::from_value(meta.config.clone())
-        .map_err(|e| bad(file, format!("recorded config: {e}")))?;
-    // A damaged or hand-edited log must not drive the simulator with values no config
-    // file could give it.
-    config
-        .validate()
-        .map_err(|e| bad(file, format!("recorded config: {e}")))?;
-    if let Some(plan) = &run.plan {
-        plan.params
-            .validate()
-            .map_err(|e| bad(file, format!("recorded plan: {e}")))?;
-    }
-    Ok(config)
-}
-
-/// Runs the recorded strategy with the recorded plan on `gripper`.
-fn rerun<G: deligrasp_core::Gripper>(
-    run: &Run,
-    config: &Config,
-    gripper: &mut G,
-    observer: &mut dyn deligrasp_core::controller::Observer,
-) -> Result<GraspReport, deligrasp_core::GripperError> {
-    let (strategy, params) = match &run.plan {
-        Some(p) => (p.strategy.parse().unwrap_or(Strategy::Dg), &p.params),
-        None => {
-            return Err(deligrasp_core::GripperError::InvalidCommand(
-                "the recording has no plan".into(),
-            ))
-        }
-    };
-    let controller: &ControllerConfig = &config.controller;
-    match strategy {
-        Strategy::Dg | Strategy::DgDirect => {
-            let name = strategy.name();
-            run_adaptive_observed(gripper, params, controller, observer, &name)
-        }
-        Strategy::Baseline(b) => b.run_observed(
-            gripper,
-            params.goal_aperture_mm,
-            &config.gripper,
-            controller,
-            observer,
-        ),
-    }
-}
-
-fn verify_all(run: &Run, file: &Path) -> Result<Vec<(&'static str, Verification)>, Error> {
-    let config = recorded_config(run, file)?;
-    let mut checks = vec![(
-        "recorded samples",
-        replay::verify(run, |g, o| rerun(run, &config, g, o)),
-    )];
-    let meta = run.metadata.as_ref();
-    if let (Some(seed), Some(object)) = (
-        meta.and_then(|m| m.seed),
-        meta.and_then(|m| m.sim_object.clone()),
-    ) {
-        object
-            .validate()
-            .map_err(|e| bad(file, format!("recorded sim object: {e}")))?;
-        checks.push(("re-simulation", resimulate(run, &config, seed, object)));
-    }
-    Ok(checks)
-}
-
-/// Re-runs the simulation from the recorded seed, config, request and object and
-/// compares everything: plan, commands, samples, steps and report.
-fn resimulate(
-    run: &Run,
-    config: &Config,
-    seed: u64,
-    object: deligrasp_core::sim::SimObject,
-) -> Verification {
-    let mut config = config.clone();
-    config.sim.realtime = false;
-    let mut seen = MemoryObserver::default();
-    let mut difference = None;
-    // Re-plan from the recorded request when it is there (checks the plan too).
-    let request = run.metadata.as_ref().map(|m| &m.request);
-    let replanned = request.and_then(|r| {
-        let s = |k: &str| r.get(k).and_then(|v| v.as_str()).map(str::to_string);
-        let f = |k: &str| r.get(k).and_then(|v| v.as_f64());
-        Some(GraspRequest {
-            description: s("description")?,
-            verb: s("verb")?,
-            width_mm: f("width_mm"),
-            object: s("object"),
-            mass_g: f("mass_g"),
-            friction_coefficient: f("friction_coefficient"),
-            // Logs written before the spring constant took its one name use the old key.
-            k_n_per_m: f("k_n_per_m").or_else(|| f("spring_constant_n_per_m")),
-            dx_mm: f("dx_mm"),
-            strategy: s("strategy")?.parse().ok()?,
-        })
-    });
-    if let (Some(req), Some(plan)) = (replanned, &run.plan) {
-        // Verifying a file never reaches out to the network: re-plan without asking the
-        // LLM the recorded config names (its model still keys the cache). A request that
-        // cannot be planned that way (an LLM answer not in this machine's cache) is not a
-        // difference: the recorded plan is still re-run below.
-        if let Ok(p) = pipeline::plan_offline(&req, &config) {
-            let a = deligrasp_log::json::to_value(&plan.params).unwrap_or_default();
-            let b = deligrasp_log::json::to_value(&p.params).unwrap_or_default();
-            difference = replay::first_json_difference(&a, &b)
-                .map(|d| format!("plan (recorded vs re-planned): {d}"));
-        }
-    }
-    let mut sim = deligrasp_core::sim::SimGripper::new(object, config.sim, seed);
-    let result = rerun(run, &config, &mut sim, &mut seen);
-    if difference.is_none() {
-        difference = replay::first_command_difference(&run.commands, &seen.commands);
-    }
-    if difference.is_none() {
-        let a = deligrasp_log::json::to_value(&run.samples).unwrap_or_default();
-        let b = deligrasp_log::json::to_value(&seen.samples).unwrap_or_default();
-        difference = replay::first_json_difference(&a, &b)
-            .map(|d| format!("samples (recorded vs re-simulated): {d}"));
-    }
-    if difference.is_none() {
-        let recorded = run.outcome.as_ref().and_then(|o| o.report.as_ref());
-        difference = match (recorded, &result) {
-            (Some(a), Ok(b)) => {
-                let a = deligrasp_log::json::to_value(a).unwrap_or_default();
-                let b = deligrasp_log::json::to_value(b).unwrap_or_default();
-                replay::first_json_difference(&a, &b)
-                    .map(|d| format!("report (recorded vs re-simulated): {d}"))
-            }
-            (None, Ok(_)) => Some("the recorded run has no report (it was cut short)".into()),
-            (_, Err(e)) => Some(format!("the re-simulation failed: {e}")),
-        };
-    }
-    Verification {
-        commands_recorded: run.commands.len(),
-        commands_replayed: seen.commands.len(),
-        samples_recorded: run.samples.len(),
-        samples_used: seen.samples.len(),
-        first_difference: difference,
     }
 }
 
