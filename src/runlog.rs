@@ -280,6 +280,8 @@ impl RunLog {
             ),
             Some(0.0),
         );
+        // Before anything moves: a disk that is already full is said now, not mid-grasp.
+        recorder.sync().map_err(|e| abandon(&path, e))?;
         Ok(Some(Self { recorder, path }))
     }
 
@@ -337,17 +339,21 @@ impl RunLog {
                 path: self.path,
                 dropped_messages: stats.dropped_messages,
             }),
-            Err(e) => {
-                let removed = self.path.is_file() && std::fs::remove_file(&self.path).is_ok();
-                let what = if removed {
-                    "; the partial file was removed"
-                } else {
-                    ""
-                };
-                Err(Error::Log(format!("{e}{what}")))
-            }
+            Err(e) => Err(abandon(&self.path, e)),
         }
     }
+}
+
+/// Gives up a log that cannot be written: the partial file at `path` is removed (a FIFO
+/// or a device is left as it is), and the error says why and that it was.
+fn abandon(path: &Path, e: LogError) -> Error {
+    let removed = path.is_file() && std::fs::remove_file(path).is_ok();
+    let what = if removed {
+        "; the partial file was removed"
+    } else {
+        ""
+    };
+    Error::Log(format!("{e}{what}"))
 }
 
 fn deligrasp_log_version() -> &'static str {

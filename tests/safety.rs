@@ -158,14 +158,52 @@ fn grasp_onto_a_full_disk(extra: &[&str]) -> (Option<i32>, serde_json::Value, St
 }
 
 #[test]
-fn a_log_that_cannot_be_written_stops_the_grasp_and_names_the_os_error() {
+fn a_log_that_cannot_be_written_stops_the_grasp_before_it_starts() {
     let (code, doc, err) = grasp_onto_a_full_disk(&[]);
     assert_eq!(code, Some(1), "{err}");
     assert_eq!(doc["ok"], false);
     assert!(doc["log_path"].is_null(), "{doc}");
     let log_error = doc["log_error"].as_str().unwrap();
     assert!(log_error.contains("No space left on device"), "{log_error}");
-    assert!(err.contains("No space left on device"), "{err}");
+    assert!(
+        err.contains("No space left on device") && err.contains("nothing moved"),
+        "{err}"
+    );
+}
+
+#[test]
+fn a_log_that_fails_mid_grasp_stops_it_at_once_and_names_the_os_error() {
+    // The log streams into a FIFO whose reader goes away mid-grasp, as a log consumer
+    // that dies would: the next write fails with EPIPE.
+    let dir = tempfile::tempdir().unwrap();
+    let fifo = dir.path().join("log.fifo");
+    assert!(Command::new("mkfifo")
+        .arg(&fifo)
+        .status()
+        .unwrap()
+        .success());
+    let reader = {
+        let fifo = fifo.clone();
+        std::thread::spawn(move || std::fs::File::open(fifo).unwrap())
+    };
+    let (child, _) = grasp_until_closing(
+        dir.path(),
+        &[
+            "raspberry",
+            "--realtime",
+            "--hold-s",
+            "30",
+            "--log",
+            fifo.to_str().unwrap(),
+        ],
+    );
+    drop(reader.join().unwrap());
+    let (code, err) = finish(child);
+    assert_eq!(code, Some(1), "{err}");
+    assert!(err.contains("the run log could not be written"), "{err}");
+    assert!(err.contains("Broken pipe"), "{err}");
+    assert!(err.contains("the grasp was stopped"), "{err}");
+    assert!(err.contains("log     not written"), "{err}");
 }
 
 #[test]

@@ -457,7 +457,18 @@ pub fn run(args: &GraspArgs, config_path: Option<&Path>) -> Result<u8, Error> {
         gripper_start_s: 0.0,
         arm_lifts: gripper.is_none(),
     };
-    let (run_log, log_started) = start_log(args, &stop, &planned, &config, &ctx)?;
+    let (run_log, log_started) = match start_log(args, &stop, &planned, &config, &ctx) {
+        Ok(started) => started,
+        Err(e) => {
+            // A run that cannot be recorded does not start (--log-failure stop).
+            let end = LogEnd {
+                path: None,
+                error: Some(e.to_string()),
+            };
+            let message = format!("{e}; the grasp was not started, nothing moved");
+            return Ok(super::fail(args.json, &message, end.json_fields()));
+        }
+    };
     if let (Some(log), Some(llm)) = (&run_log, &planned.llm) {
         log.recorder().attach_prompt(&llm.prompt);
         for reply in &llm.replies {

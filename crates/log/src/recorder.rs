@@ -135,7 +135,8 @@ impl RecorderOptions {
     /// written to as a stream instead (a pipe to another process, `/dev/null`).
     pub fn create(self, path: &Path) -> Result<Recorder, LogError> {
         let file = create_new_or_stream(path)?;
-        self.create_writer(BufWriter::with_capacity(64 * 1024, file), path)
+        let writer = Positioned::new(BufWriter::with_capacity(64 * 1024, file));
+        self.create_writer(writer, path)
     }
 
     /// Starts recording into `writer`; `name` names it in errors.
@@ -226,6 +227,44 @@ fn create_new_or_stream(path: &Path) -> Result<File, LogError> {
             }
         }
         Err(e) => Err(io(e)),
+    }
+}
+
+/// A writer that counts what it has written, so it can say where it is without asking
+/// the file: the MCAP writer asks for its position but, with seeking disabled, never
+/// moves, and a FIFO or a device cannot answer (`Illegal seek`).
+struct Positioned<W> {
+    inner: W,
+    position: u64,
+}
+
+impl<W> Positioned<W> {
+    fn new(inner: W) -> Self {
+        Self { inner, position: 0 }
+    }
+}
+
+impl<W: Write> Write for Positioned<W> {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        let n = self.inner.write(buf)?;
+        self.position += n as u64;
+        Ok(n)
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.inner.flush()
+    }
+}
+
+impl<W> Seek for Positioned<W> {
+    fn seek(&mut self, to: std::io::SeekFrom) -> std::io::Result<u64> {
+        match to {
+            std::io::SeekFrom::Current(0) => Ok(self.position),
+            std::io::SeekFrom::Start(at) if at == self.position => Ok(at),
+            _ => Err(std::io::Error::new(
+                std::io::ErrorKind::Unsupported,
+                "a run log is written front to back",
+            )),
+        }
     }
 }
 
@@ -334,6 +373,8 @@ enum Item {
         data: Vec<u8>,
     },
     Flush,
+    /// Flush to the file, then answer: the caller waits to learn whether it can write.
+    Sync(SyncSender<()>),
     Finish,
 }
 
@@ -533,6 +574,30 @@ impl Recorder {
         self.offer(Item::Flush);
     }
 
+    /// Writes everything handed over so far through to the file and waits for it: `Err`
+    /// naming the operating system's reason if the file cannot be written. Call it before
+    /// anything moves, so a full disk stops a run before it starts rather than mid-grasp.
+    pub fn sync(&self) -> Result<(), LogError> {
+        let gone = |detail: &str| LogError::WriterGone {
+            path: self.path.clone(),
+            detail: detail.to_string(),
+        };
+        let tx = self.tx.as_ref().ok_or_else(|| gone("already finished"))?;
+        let (ack_tx, ack_rx) = mpsc::sync_channel(1);
+        tx.send(Item::Sync(ack_tx))
+            .map_err(|_| gone("the writer thread has stopped"))?;
+        ack_rx
+            .recv()
+            .map_err(|_| gone("the writer thread has stopped"))?;
+        match self.failure() {
+            Some(detail) => Err(LogError::Write {
+                path: self.path.clone(),
+                detail: detail.to_string(),
+            }),
+            None => Ok(()),
+        }
+    }
+
     fn log_time_ns(&self, t_s: Option<f64>) -> u64 {
         log_time_ns(self.start_unix_ns, t_s).unwrap_or_else(unix_now_ns)
     }
@@ -635,6 +700,10 @@ impl<W: Write + Seek> WriterThread<W> {
             match item {
                 Some(Item::Finish) => break,
                 Some(Item::Flush) => self.flush(&mut last_flush),
+                Some(Item::Sync(ack)) => {
+                    self.flush(&mut last_flush);
+                    let _ = ack.send(());
+                }
                 Some(item) => self.write(item, start_unix_ns),
                 None => {}
             }
@@ -731,7 +800,7 @@ impl<W: Write + Seek> WriterThread<W> {
                     data: std::borrow::Cow::Owned(data),
                 })
             }
-            Item::Flush | Item::Finish => Ok(()),
+            Item::Flush | Item::Sync(_) | Item::Finish => Ok(()),
         };
         self.dirty = true;
         if let Err(e) = result {
@@ -802,6 +871,30 @@ mod tests {
         }
     }
 
+    /// Accepts `room` bytes, then fails like a disk that filled up.
+    struct FillsUp {
+        room: usize,
+    }
+
+    impl Write for FillsUp {
+        fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
+            if buf.len() > self.room {
+                return Err(io::Error::from_raw_os_error(28));
+            }
+            self.room -= buf.len();
+            Ok(buf.len())
+        }
+        fn flush(&mut self) -> io::Result<()> {
+            Ok(())
+        }
+    }
+
+    impl Seek for FillsUp {
+        fn seek(&mut self, _pos: io::SeekFrom) -> io::Result<u64> {
+            Ok(0)
+        }
+    }
+
     #[test]
     fn a_full_disk_at_the_start_names_the_os_error() {
         let recorder = RecorderOptions::new()
@@ -821,27 +914,6 @@ mod tests {
 
     #[test]
     fn a_failure_mid_run_is_reported_and_stops_the_run() {
-        /// Accepts the header, then fails like a disk that filled up.
-        struct FillsUp {
-            room: usize,
-        }
-        impl Write for FillsUp {
-            fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
-                if buf.len() > self.room {
-                    return Err(io::Error::from_raw_os_error(28));
-                }
-                self.room -= buf.len();
-                Ok(buf.len())
-            }
-            fn flush(&mut self) -> io::Result<()> {
-                Ok(())
-            }
-        }
-        impl Seek for FillsUp {
-            fn seek(&mut self, _pos: io::SeekFrom) -> io::Result<u64> {
-                Ok(0)
-            }
-        }
         let stop = StopRequest::new();
         let recorder = RecorderOptions::new()
             .stop_on_failure(stop.clone())
@@ -867,6 +939,23 @@ mod tests {
             }
             other => panic!("no stop requested: {other:?}"),
         }
+    }
+
+    #[test]
+    fn sync_tells_at_once_that_the_disk_is_full() {
+        let stop = StopRequest::new();
+        let recorder = RecorderOptions::new()
+            .stop_on_failure(stop.clone())
+            .create_writer(FillsUp { room: 512 }, Path::new("run.mcap"))
+            .unwrap();
+        recorder.attach("prompt.txt", "text/plain", vec![b'x'; 4096]);
+        let err = recorder.sync().unwrap_err().to_string();
+        assert!(err.contains("No space left on device"), "{err}");
+        assert!(stop.is_requested());
+        let ok = RecorderOptions::new()
+            .create_writer(Cursor::new(Vec::new()), Path::new("fine.mcap"))
+            .unwrap();
+        assert!(ok.sync().is_ok());
     }
 
     #[test]
