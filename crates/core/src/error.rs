@@ -51,8 +51,21 @@ impl fmt::Display for InputError {
         write!(
             f,
             "invalid {}: {} (expected {})",
-            self.field, self.value, self.expected
+            self.field,
+            compact(self.value),
+            self.expected
         )
+    }
+}
+
+/// `value` as written, unless that takes more than a few digits: `1e308`, not its 309
+/// digits.
+fn compact(value: f64) -> String {
+    let plain = value.to_string();
+    if plain.len() > 17 {
+        format!("{value:e}")
+    } else {
+        plain
     }
 }
 

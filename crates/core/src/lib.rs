@@ -25,6 +25,7 @@
 //! ```
 
 pub mod baselines;
+pub mod bounds;
 pub mod catalog;
 pub mod controller;
 pub mod dynamixel;

@@ -3,16 +3,12 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::bounds;
 use crate::error::{check_range, InputError};
 use crate::limits::GripperLimits;
 use crate::physics;
 
-/// Largest mass a plan may claim, g (100 kg: far beyond any gripper, still physical).
-pub const MAX_MASS_G: f64 = 100_000.0;
-/// Largest friction coefficient accepted: rubber on rubber is about 1-2.
-pub const MAX_FRICTION_COEFFICIENT: f64 = 2.0;
-/// Largest spring constant accepted, N/m.
-pub const MAX_SPRING_CONSTANT_N_PER_M: f64 = 1e6;
+pub use crate::bounds::{MAX_FRICTION_COEFFICIENT, MAX_MASS_G, MAX_SPRING_CONSTANT_N_PER_M};
 
 /// An object's physical properties as estimated (by an LLM, a cache or a user), and the
 /// grasp geometry they come with.
@@ -57,25 +53,12 @@ impl Estimates {
         }
     }
 
-    /// Rejects values that cannot describe a real object or grasp, naming the field.
+    /// Rejects values that cannot describe a real object or grasp, naming the field
+    /// (the ranges are [`crate::bounds`]').
     pub fn validate(&self, limits: &GripperLimits) -> Result<(), InputError> {
-        check_range("mass_g", self.mass_g, 0.0, true, MAX_MASS_G, " g")?;
-        check_range(
-            "friction_coefficient",
-            self.friction_coefficient,
-            0.0,
-            true,
-            MAX_FRICTION_COEFFICIENT,
-            "",
-        )?;
-        check_range(
-            "k_n_per_m",
-            self.k_n_per_m,
-            0.0,
-            true,
-            MAX_SPRING_CONSTANT_N_PER_M,
-            " N/m",
-        )?;
+        bounds::MASS_G.check("mass_g", self.mass_g)?;
+        bounds::FRICTION_COEFFICIENT.check("friction_coefficient", self.friction_coefficient)?;
+        bounds::K_N_PER_M.check("k_n_per_m", self.k_n_per_m)?;
         validate_geometry(self.width_mm, self.dx_mm, limits)?;
         if let Some(force_n) = self.target_force_override_n {
             check_range("target_force_n", force_n, 0.0, true, 1e4, " N")?;
@@ -240,12 +223,12 @@ impl GraspParams {
                 hi,
                 " mm",
             ),
-            ("dx_mm", self.dx_mm, 0.0, true, hi, " mm"),
             ("damping", self.damping, 0.0, false, 10.0, ""),
             ("min_df_n", self.min_df_n, 0.0, false, 10.0, " N"),
         ] {
             check_range(field, value, low, open, high, unit)?;
         }
+        bounds::dx_mm(hi).check("dx_mm", self.dx_mm)?;
         // Forces are only required finite: the controller caps what it sends, an
         // infeasible plan may ask for any force, and a stiff object makes any step.
         for (field, value) in [
@@ -387,15 +370,8 @@ impl GraspParams {
 }
 
 fn validate_geometry(width_mm: f64, dx_mm: f64, limits: &GripperLimits) -> Result<(), InputError> {
-    check_range(
-        "width_mm",
-        width_mm,
-        limits.min_aperture_mm,
-        false,
-        limits.max_aperture_mm,
-        " mm (the gripper's aperture)",
-    )?;
-    check_range("dx_mm", dx_mm, 0.0, true, limits.max_aperture_mm, " mm")?;
+    bounds::width_mm(limits.min_aperture_mm, limits.max_aperture_mm).check("width_mm", width_mm)?;
+    bounds::dx_mm(limits.max_aperture_mm).check("dx_mm", dx_mm)?;
     Ok(())
 }
 

@@ -1,13 +1,20 @@
-//! Physical range checks shared by the template and JSON parsers.
+//! Physical range checks shared by the template and JSON parsers. The estimates' ranges
+//! are the core's [`bounds`], the ones a user's values are checked against.
+
+use deligrasp_core::bounds::{self, Bounds};
 
 use crate::{ApertureRange, Field, ParseError};
 
-/// Largest plausible mass: 100 kg, in grams.
-pub(crate) const MAX_MASS_G: f64 = 100_000.0;
-/// Largest plausible friction coefficient.
-pub(crate) const MAX_MU: f64 = 2.0;
-/// Stiffness range in N/m.
-pub(crate) const K_RANGE_N_PER_M: (f64, f64) = (1.0, 1.0e6);
+fn finite(field: Field, value: f64, line: &str) -> Result<f64, ParseError> {
+    if value.is_finite() {
+        Ok(value)
+    } else {
+        Err(ParseError::NonFinite {
+            field,
+            line: crate::text::quote(line),
+        })
+    }
+}
 
 fn out_of_range(
     field: Field,
@@ -25,92 +32,54 @@ fn out_of_range(
     }
 }
 
-fn finite(field: Field, value: f64, line: &str) -> Result<f64, ParseError> {
-    if value.is_finite() {
-        Ok(value)
-    } else {
-        Err(ParseError::NonFinite {
-            field,
-            line: crate::text::quote(line),
-        })
-    }
-}
-
-/// Mass in grams: (0, 100000].
-pub(crate) fn mass_g(field: Field, v: f64, line: &str) -> Result<f64, ParseError> {
+/// `v` if finite and inside `range`, else the error naming `field` and quoting `line`.
+fn within(field: Field, v: f64, range: &Bounds, line: &str) -> Result<f64, ParseError> {
     let v = finite(field, v, line)?;
-    if v > 0.0 && v <= MAX_MASS_G {
+    if range.contains(v) {
         Ok(v)
     } else {
-        Err(out_of_range(
-            field,
-            v,
-            "g",
-            format!("(0, {MAX_MASS_G}]"),
-            line,
-        ))
+        Err(out_of_range(field, v, range.unit, range.interval(), line))
     }
 }
 
-/// Friction coefficient: (0, 2].
+/// Mass in grams: [`bounds::MASS_G`].
+pub(crate) fn mass_g(field: Field, v: f64, line: &str) -> Result<f64, ParseError> {
+    within(field, v, &bounds::MASS_G, line)
+}
+
+/// Friction coefficient: [`bounds::FRICTION_COEFFICIENT`].
 pub(crate) fn friction(v: f64, line: &str) -> Result<f64, ParseError> {
-    let f = Field::FrictionCoefficient;
-    let v = finite(f, v, line)?;
-    if v > 0.0 && v <= MAX_MU {
-        Ok(v)
-    } else {
-        Err(out_of_range(f, v, "", format!("(0, {MAX_MU}]"), line))
-    }
+    within(
+        Field::FrictionCoefficient,
+        v,
+        &bounds::FRICTION_COEFFICIENT,
+        line,
+    )
 }
 
-/// Spring constant in N/m: [1, 1e6].
+/// Spring constant in N/m: [`bounds::K_N_PER_M`].
 pub(crate) fn spring(v: f64, line: &str) -> Result<f64, ParseError> {
-    let f = Field::KNPerM;
-    let v = finite(f, v, line)?;
-    let (lo, hi) = K_RANGE_N_PER_M;
-    if (lo..=hi).contains(&v) {
-        Ok(v)
-    } else {
-        Err(out_of_range(f, v, "N/m", format!("[{lo}, {hi}]"), line))
-    }
+    within(Field::KNPerM, v, &bounds::K_N_PER_M, line)
 }
 
-/// Goal aperture in mm: within the gripper's range.
+/// Goal aperture in mm: within the gripper's range ([`bounds::width_mm`]).
 pub(crate) fn goal_aperture(v: f64, r: &ApertureRange, line: &str) -> Result<f64, ParseError> {
-    let f = Field::GoalApertureMm;
-    let v = finite(f, v, line)?;
-    if (r.min_mm..=r.max_mm).contains(&v) {
-        Ok(v)
-    } else {
-        Err(out_of_range(
-            f,
-            v,
-            "mm",
-            format!("[{}, {}]", r.min_mm, r.max_mm),
-            line,
-        ))
-    }
+    within(
+        Field::GoalApertureMm,
+        v,
+        &bounds::width_mm(r.min_mm, r.max_mm),
+        line,
+    )
 }
 
-/// Closure step in mm: (0, max aperture).
+/// Closure step in mm: [`bounds::dx_mm`].
 pub(crate) fn closure(
     field: Field,
     v: f64,
     r: &ApertureRange,
     line: &str,
 ) -> Result<f64, ParseError> {
-    let v = finite(field, v, line)?;
-    if v > 0.0 && v < r.max_mm {
-        Ok(v)
-    } else {
-        Err(out_of_range(
-            field,
-            v,
-            "mm",
-            format!("(0, {})", r.max_mm),
-            line,
-        ))
-    }
+    within(field, v, &bounds::dx_mm(r.max_mm), line)
 }
 
 /// Force step in N: [0, inf).
