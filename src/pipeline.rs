@@ -6,7 +6,7 @@ use deligrasp_core::catalog::{self, CatalogObject};
 use deligrasp_core::controller::{run_adaptive_observed, GraspReport, Observer};
 use deligrasp_core::params::{DirectEstimates, Estimates, GraspParams};
 use deligrasp_core::sim::{SimGripper, SimObject};
-use deligrasp_core::Gripper;
+use deligrasp_core::{bounds, Gripper, GripperLimits, InputError};
 use serde::Serialize;
 
 use crate::config::Config;
@@ -55,6 +55,43 @@ impl GraspRequest {
             dx_mm: None,
             strategy: Strategy::Dg,
         }
+    }
+
+    /// Checks every number the user gave against its range ([`deligrasp_core::bounds`],
+    /// the ranges an LLM's answer is held to too), before any prompt is built or anything
+    /// moves. `plan`, `grasp` and the Python API all come through here.
+    ///
+    /// # Errors
+    /// The first value out of range: its field (`width_mm`), the value and the range.
+    ///
+    /// ```
+    /// let mut request = deligrasp::pipeline::GraspRequest::new("raspberry");
+    /// request.width_mm = Some(f64::NAN);
+    /// let e = request.validate(&Default::default()).unwrap_err();
+    /// assert_eq!(e.to_string(), "invalid width_mm: NaN (expected a number in [1, 105] mm)");
+    /// ```
+    pub fn validate(&self, limits: &GripperLimits) -> Result<(), InputError> {
+        let given = [
+            (
+                "width_mm",
+                self.width_mm,
+                bounds::width_mm(limits.min_aperture_mm, limits.max_aperture_mm),
+            ),
+            ("mass_g", self.mass_g, bounds::MASS_G),
+            (
+                "friction_coefficient",
+                self.friction_coefficient,
+                bounds::FRICTION_COEFFICIENT,
+            ),
+            ("k_n_per_m", self.k_n_per_m, bounds::K_N_PER_M),
+            ("dx_mm", self.dx_mm, bounds::dx_mm(limits.max_aperture_mm)),
+        ];
+        for (field, value, range) in given {
+            if let Some(v) = value {
+                range.check(field, v)?;
+            }
+        }
+        Ok(())
     }
 }
 
@@ -144,6 +181,7 @@ fn plan_with(
     policy: deligrasp_planner::CachePolicy,
 ) -> Result<Planned, Error> {
     config.validate()?;
+    request.validate(&config.gripper)?;
     let found = reference::lookup(&request.description);
     let user = [
         request.mass_g,

@@ -251,6 +251,28 @@ pub fn plan_query(
     deligrasp_planner::block_on(planner.plan(query, Some(&mut cache), policy))?
 }
 
+/// The query that plans `request` with `config`'s `[planner]` settings, after
+/// [`GraspRequest::validate`](crate::pipeline::GraspRequest::validate): nothing out of
+/// range reaches a prompt. `deligrasp plan`, `deligrasp grasp` and the Python
+/// `deligrasp.plan` all build their query here.
+///
+/// # Errors
+/// A value out of range, naming its field.
+pub fn query_for(
+    request: &crate::pipeline::GraspRequest,
+    config: &Config,
+) -> Result<PlanQuery, InputError> {
+    request.validate(&config.gripper)?;
+    Ok(PlanQuery {
+        description: request.description.clone(),
+        verb: request.verb.clone(),
+        width_mm: prompt_width_mm(&request.description, request.width_mm),
+        variant: config.planner.variant,
+        format: config.planner.format,
+        samples: config.planner.samples,
+    })
+}
+
 /// The width to put in a prompt: the given one, else the catalog's.
 pub fn prompt_width_mm(description: &str, width_mm: Option<f64>) -> Option<f64> {
     width_mm.or_else(|| catalog::find(description).map(|o| o.width_mm))
@@ -301,18 +323,11 @@ pub fn estimate_for_request(
     config: &Config,
     policy: CachePolicy,
 ) -> Result<PlannedEstimate, crate::Error> {
-    let variant = match config.planner.variant {
-        Variant::Direct => Variant::Dg,
-        v => v,
-    };
-    let query = PlanQuery {
-        description: request.description.clone(),
-        verb: request.verb.clone(),
-        width_mm: prompt_width_mm(&request.description, request.width_mm),
-        variant,
-        format: config.planner.format,
-        samples: config.planner.samples,
-    };
+    let mut query = query_for(request, config)?;
+    // The DG-D ablation states forces, not estimates: a grasp plans from DG's prompt.
+    if query.variant == Variant::Direct {
+        query.variant = Variant::Dg;
+    }
     let answer = match plan_query(&query, config, policy) {
         Ok(a) => a,
         Err(PlanError::NotConfigured { .. }) => {

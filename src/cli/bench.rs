@@ -25,11 +25,11 @@ Examples:
   deligrasp bench --atypical")]
 pub struct BenchArgs {
     /// Trials per object and strategy.
-    #[arg(long, default_value_t = 10)]
+    #[arg(long, default_value_t = 10, allow_hyphen_values = true)]
     pub trials: u32,
 
     /// Seed of the trials (same seed, same tables).
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0, allow_hyphen_values = true)]
     pub seed: u64,
 
     /// Strategies to run, comma-separated [default: all].

@@ -49,7 +49,7 @@ pub struct GraspArgs {
     pub verb: String,
 
     /// Perceived object width, mm [default: the catalog's width].
-    #[arg(long, value_name = "W", allow_negative_numbers = true)]
+    #[arg(long, value_name = "W", allow_hyphen_values = true)]
     pub width_mm: Option<f64>,
 
     /// Which gripper runs the grasp [default: magpie with --port, else sim].
@@ -62,7 +62,7 @@ pub struct GraspArgs {
     pub port: Option<String>,
 
     /// Serial speed, baud [default: the calibration's, 1000000].
-    #[arg(long, value_name = "B")]
+    #[arg(long, value_name = "B", allow_hyphen_values = true)]
     pub baud: Option<u32>,
 
     /// MAGPIE calibration file (TOML): motor IDs, linkage, force curve, safe state.
@@ -74,7 +74,7 @@ pub struct GraspArgs {
     pub object: Option<String>,
 
     /// Estimated mass, g.
-    #[arg(long, value_name = "M", allow_negative_numbers = true)]
+    #[arg(long, value_name = "M", allow_hyphen_values = true)]
     pub mass_g: Option<f64>,
 
     /// Estimated friction coefficient between fingers and object, in (0, 2].
@@ -82,7 +82,7 @@ pub struct GraspArgs {
         long = "friction-coefficient",
         visible_alias = "mu",
         value_name = "MU",
-        allow_negative_numbers = true
+        allow_hyphen_values = true
     )]
     pub mu: Option<f64>,
 
@@ -91,12 +91,12 @@ pub struct GraspArgs {
         long = "k-n-per-m",
         visible_alias = "k",
         value_name = "K",
-        allow_negative_numbers = true
+        allow_hyphen_values = true
     )]
     pub k: Option<f64>,
 
     /// Closing step (and slip closure), mm [default: the reference's, else 2].
-    #[arg(long, value_name = "DX", allow_negative_numbers = true)]
+    #[arg(long, value_name = "DX", allow_hyphen_values = true)]
     pub dx_mm: Option<f64>,
 
     /// Strategy: dg, dg_direct, in_place_10n, in_place_2n, in_motion_1_5n,
@@ -105,7 +105,7 @@ pub struct GraspArgs {
     pub strategy: Strategy,
 
     /// Seed of the simulator's sensor noise (same seed, same run).
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0, allow_hyphen_values = true)]
     pub seed: u64,
 
     /// Pace the simulation at wall-clock speed [default: the config's `[sim] realtime`,
@@ -114,7 +114,7 @@ pub struct GraspArgs {
     pub realtime: bool,
 
     /// How long to hold the object after lifting, s [default: config controller.hold_s].
-    #[arg(long, value_name = "S", allow_negative_numbers = true)]
+    #[arg(long, value_name = "S", allow_hyphen_values = true)]
     pub hold_s: Option<f64>,
 
     /// Print one JSON object (plan and report) instead of text.

@@ -33,7 +33,7 @@ pub struct PlanArgs {
     pub verb: String,
 
     /// Object width across the fingers, mm [default: the catalog's width].
-    #[arg(long, value_name = "W", allow_negative_numbers = true)]
+    #[arg(long, value_name = "W", allow_hyphen_values = true)]
     pub width_mm: Option<f64>,
 
     /// Prompt variant: dg, cot or direct [default: config planner.variant].
@@ -57,11 +57,11 @@ pub struct PlanArgs {
     pub model: Option<String>,
 
     /// Timeout of one LLM request, s.
-    #[arg(long, value_name = "S", allow_negative_numbers = true)]
+    #[arg(long, value_name = "S", allow_hyphen_values = true)]
     pub llm_timeout_s: Option<f64>,
 
     /// Answers to combine (mode of each estimate; at least half must be valid).
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", allow_hyphen_values = true)]
     pub samples: Option<u32>,
 
     /// Neither read nor write the property cache (and skip the built-in seeds).
@@ -114,14 +114,12 @@ fn apply_overrides(config: &mut Config, args: &PlanArgs) -> Result<(), Error> {
 pub fn run(args: &PlanArgs, config_path: Option<&Path>) -> Result<u8, Error> {
     let (mut config, _) = Config::discover(config_path)?;
     apply_overrides(&mut config, args)?;
-    let query = PlanQuery {
-        description: args.description.clone(),
+    let request = crate::pipeline::GraspRequest {
         verb: args.verb.clone(),
-        width_mm: planning::prompt_width_mm(&args.description, args.width_mm),
-        variant: config.planner.variant,
-        format: config.planner.format,
-        samples: config.planner.samples,
+        width_mm: args.width_mm,
+        ..crate::pipeline::GraspRequest::new(&args.description)
     };
+    let query = planning::query_for(&request, &config)?;
     let answer = match &args.response_file {
         Some(path) => from_file(path, &query, &config),
         None => planning::plan_query(

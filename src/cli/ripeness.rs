@@ -30,7 +30,7 @@ pub struct RipenessArgs {
         visible_alias = "k",
         value_name = "K",
         required = true,
-        allow_negative_numbers = true
+        allow_hyphen_values = true
     )]
     pub k_n_per_m: Vec<f64>,
 
@@ -69,16 +69,9 @@ pub fn run(args: &RipenessArgs, config_path: Option<&Path>) -> Result<u8, Error>
             k_n_per_m: *k,
         })
         .collect();
-    if let Some(bad) = measurements
-        .iter()
-        .find(|m| !(m.k_n_per_m.is_finite() && m.k_n_per_m > 0.0))
-    {
-        return Err(deligrasp_core::InputError::new(
-            "k_n_per_m",
-            bad.k_n_per_m,
-            "a positive number of N/m (--k)",
-        )
-        .into());
+    for m in &measurements {
+        // The same range as every other stiffness.
+        deligrasp_core::bounds::K_N_PER_M.check("k_n_per_m", m.k_n_per_m)?;
     }
     let kind = plural(&args.item);
     let ranking: Result<RipenessRanking, String> = match &args.response_file {

@@ -190,6 +190,9 @@ pub enum PlanError {
     /// The combination asked for is not supported.
     #[error("{0}")]
     Unsupported(String),
+    /// A value of the query is out of range (checked before any prompt is built).
+    #[error("{0}")]
+    Input(#[from] deligrasp_core::InputError),
     /// The prompt could not be rendered.
     #[error("prompt: {0}")]
     Render(#[from] RenderError),
@@ -241,10 +244,13 @@ pub fn apertures(limits: &GripperLimits) -> ApertureRange {
 /// Renders the prompt for `query` with the gripper's limits.
 ///
 /// # Errors
-/// [`PlanError::MissingWidth`], [`PlanError::Unsupported`] (JSON with `direct`), or a
-/// render error.
+/// [`PlanError::MissingWidth`], [`PlanError::Input`] for a width the gripper cannot
+/// open to ([`deligrasp_core::bounds::width_mm`]), [`PlanError::Unsupported`] (JSON with
+/// `direct`), or a render error.
 pub fn build_prompt(query: &PlanQuery, limits: &GripperLimits) -> Result<String, PlanError> {
     let width_mm = query.width_mm.ok_or(PlanError::MissingWidth)?;
+    deligrasp_core::bounds::width_mm(limits.min_aperture_mm, limits.max_aperture_mm)
+        .check("width_mm", width_mm)?;
     if query.variant == Variant::Direct && query.format == ResponseFormat::Json {
         return Err(PlanError::Unsupported(
             "the JSON format covers the dg and cot variants; use --format text with --variant direct"

@@ -429,3 +429,25 @@ async fn json_mode_sends_the_schema() {
         assert_eq!(body["response_format"]["type"], kind);
     }
 }
+
+#[tokio::test]
+async fn a_width_the_gripper_cannot_open_to_never_reaches_the_server() {
+    let server = MockServer::start().await;
+    Mock::given(method("POST"))
+        .respond_with(ResponseTemplate::new(200).set_body_json(reply(&[&descriptor(150.0)])))
+        .mount(&server)
+        .await;
+    let planner = Planner::new(
+        Some(LlmClient::new(config(&server), None).unwrap()),
+        Default::default(),
+        Default::default(),
+    );
+    for width_mm in [f64::NAN, f64::INFINITY, -1.0, 1e308] {
+        let mut q = query(1);
+        q.width_mm = Some(width_mm);
+        let err = planner.ask(&q).await.unwrap_err();
+        assert!(matches!(err, PlanError::Input(_)), "{err}");
+        assert!(err.to_string().contains("width_mm"), "{err}");
+    }
+    assert!(server.received_requests().await.unwrap().is_empty());
+}

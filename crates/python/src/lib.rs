@@ -307,7 +307,7 @@ fn plan(
     no_cache: bool,
     refresh: bool,
 ) -> PyResult<String> {
-    use deligrasp_planner::{CachePolicy, PlanQuery};
+    use deligrasp_planner::CachePolicy;
     let (mut cfg, _) = Config::discover(config.as_deref()).map_err(to_py)?;
     let p = &mut cfg.planner;
     if let Some(url) = llm_base_url {
@@ -331,14 +331,14 @@ fn plan(
     }
     p.validate()
         .map_err(|e| PyValueError::new_err(e.to_string()))?;
-    let query = PlanQuery {
-        description: description.to_string(),
+    // The same checks as `deligrasp plan` and `grasp`, before anything is asked.
+    let request = GraspRequest {
         verb: verb.to_string(),
-        width_mm: deligrasp::planning::prompt_width_mm(description, width_mm),
-        variant: cfg.planner.variant,
-        format: cfg.planner.format,
-        samples: cfg.planner.samples,
+        width_mm,
+        ..GraspRequest::new(description)
     };
+    let query =
+        deligrasp::planning::query_for(&request, &cfg).map_err(|e| to_py(Error::Input(e)))?;
     let cfg_ref = &cfg;
     let result = py.detach(move || -> Result<serde_json::Value, String> {
         let answer = match response_text {

@@ -1,0 +1,199 @@
+//! One validation for every input: `plan`, `grasp` and `ripeness` refuse the same values
+//! with the same message (the field, the value as given, the allowed range), before a
+//! prompt is built or anything moves; numeric flags take `-inf`, `nan` and `-1e3` as values.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+use wiremock::matchers::method;
+use wiremock::{Mock, MockServer, ResponseTemplate};
+
+fn run_in(dir: &Path, args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_deligrasp"))
+        .args(args)
+        .current_dir(dir)
+        .env("XDG_CACHE_HOME", dir.join("cache"))
+        .env("HOME", dir)
+        .env_remove("OPENAI_API_KEY")
+        .output()
+        .expect("the binary runs")
+}
+
+fn run(args: &[&str]) -> Output {
+    let dir = tempfile::tempdir().unwrap();
+    run_in(dir.path(), args)
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn shown(o: &Output) -> String {
+    format!(
+        "exit {:?}\nstdout:\n{}\nstderr:\n{}",
+        o.status.code(),
+        String::from_utf8_lossy(&o.stdout),
+        stderr(o)
+    )
+}
+
+/// The first `error:` line on stderr.
+fn error_line(o: &Output) -> String {
+    stderr(o)
+        .lines()
+        .find(|l| l.starts_with("error:"))
+        .unwrap_or_default()
+        .to_string()
+}
+
+const BAD_WIDTHS: [&str; 4] = ["NaN", "inf", "-1", "1e308"];
+
+#[test]
+fn plan_refuses_the_widths_grasp_refuses_with_the_same_message() {
+    for width in BAD_WIDTHS {
+        let plan = run(&["plan", "raspberry", "--width-mm", width]);
+        assert_eq!(plan.status.code(), Some(1), "{width}: {}", shown(&plan));
+        let message = error_line(&plan);
+        for part in ["width_mm", width, "[1, 105]"] {
+            assert!(
+                message.contains(part),
+                "{width}: {part:?} not in {message:?}"
+            );
+        }
+        let grasp = run(&["grasp", "raspberry", "--width-mm", width, "--no-log"]);
+        assert_eq!(grasp.status.code(), Some(1), "{width}: {}", shown(&grasp));
+        assert_eq!(error_line(&grasp), message, "one validation, one message");
+        let json = run(&["plan", "raspberry", "--width-mm", width, "--json"]);
+        assert_eq!(json.status.code(), Some(1));
+        let doc: serde_json::Value = serde_json::from_slice(&json.stdout).unwrap();
+        assert_eq!(doc["ok"], false);
+        assert!(doc["error"].as_str().unwrap().contains("width_mm"), "{doc}");
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn an_unknown_object_with_a_huge_width_is_refused_before_any_request() {
+    let server = MockServer::start().await;
+    assert!(server.uri().starts_with("http://127.0.0.1:"));
+    Mock::given(method("POST"))
+        .respond_with(ResponseTemplate::new(500))
+        .mount(&server)
+        .await;
+    let url = format!("{}/v1", server.uri());
+    let outputs = tokio::task::spawn_blocking(move || {
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::write(
+            dir.path().join("deligrasp.toml"),
+            format!("[planner]\nbase_url = \"{url}\"\nmax_retries = 0\ncache = false\n"),
+        )
+        .unwrap();
+        let mut outputs = Vec::new();
+        for width in BAD_WIDTHS {
+            for command in ["plan", "grasp"] {
+                let args = [command, "grand piano", "--width-mm", width, "--no-log"];
+                // `plan` has no --no-log.
+                let args = if command == "plan" {
+                    &args[..4]
+                } else {
+                    &args[..]
+                };
+                outputs.push((width, run_in(dir.path(), args)));
+            }
+        }
+        outputs
+    })
+    .await
+    .unwrap();
+    for (width, o) in &outputs {
+        assert_eq!(o.status.code(), Some(1), "{width}: {}", shown(o));
+        assert!(error_line(o).contains("width_mm"), "{width}: {}", shown(o));
+        // 1e308 written out in full is 309 digits.
+        assert!(!shown(o).contains("0000000000"), "{}", shown(o));
+    }
+    let requests = server.received_requests().await.unwrap();
+    assert!(
+        requests.is_empty(),
+        "{} requests reached the server",
+        requests.len()
+    );
+}
+
+#[test]
+fn numeric_flags_take_negative_and_non_finite_values_and_name_the_range() {
+    let cases: &[(&[&str], &str, &str)] = &[
+        (
+            &["grasp", "raspberry", "--mass-g", "-inf", "--no-log"],
+            "mass_g",
+            "-inf",
+        ),
+        (
+            &["grasp", "raspberry", "--mass-g", "-1e3", "--no-log"],
+            "mass_g",
+            "-1000",
+        ),
+        (
+            &["grasp", "raspberry", "--mu", "nan", "--no-log"],
+            "friction_coefficient",
+            "NaN",
+        ),
+        (
+            &["grasp", "raspberry", "--k", "-inf", "--no-log"],
+            "k_n_per_m",
+            "-inf",
+        ),
+        (
+            &["grasp", "raspberry", "--dx-mm", "-inf", "--no-log"],
+            "dx_mm",
+            "-inf",
+        ),
+        (
+            &["grasp", "raspberry", "--width-mm", "-inf", "--no-log"],
+            "width_mm",
+            "-inf",
+        ),
+        (
+            &["grasp", "raspberry", "--hold-s", "-inf", "--no-log"],
+            "hold_s",
+            "-inf",
+        ),
+        (
+            &["plan", "raspberry", "--width-mm", "-inf"],
+            "width_mm",
+            "-inf",
+        ),
+        (
+            &["plan", "raspberry", "--llm-timeout-s", "-inf"],
+            "timeout_s",
+            "-inf",
+        ),
+        (
+            &["ripeness", "--item", "avocado", "--k", "65", "--k", "-inf"],
+            "k_n_per_m",
+            "-inf",
+        ),
+    ];
+    for (args, field, value) in cases {
+        let o = run(args);
+        let what = args.join(" ");
+        assert_eq!(o.status.code(), Some(1), "{what}: {}", shown(&o));
+        let message = error_line(&o);
+        assert!(
+            message.contains(field) && message.contains(value) && message.contains("expected"),
+            "{what}: {message:?}"
+        );
+        assert!(!stderr(&o).contains("unexpected argument"), "{what}");
+    }
+    // Whole-number flags too: a clear error about the value, not about an argument.
+    for args in [
+        &["bench", "--trials", "-1"][..],
+        &["plan", "raspberry", "--samples", "-3"][..],
+    ] {
+        let o = run(args);
+        assert_eq!(o.status.code(), Some(1), "{}", shown(&o));
+        assert!(
+            stderr(&o).contains("invalid value '-"),
+            "{args:?}: {}",
+            shown(&o)
+        );
+    }
+}
