@@ -3,7 +3,9 @@
 //! reqwest with rustls on tokio; connect and per-attempt timeouts; retries on 408, 429,
 //! 5xx, timeouts and connection errors with exponential backoff and jitter that honour
 //! `retry-after-ms` and `Retry-After`; no retry on `insufficient_quota`. The API key is
-//! sent as a bearer token and never appears in `Debug` output, logs or errors.
+//! sent as a bearer token and never appears in `Debug` output, logs or errors: every key
+//! is registered with [`deligrasp_core::secret`], and whatever the server sends is decoded
+//! first, then redacted (an echo JSON-escaped as `\u0073k-...` is caught too).
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -13,7 +15,9 @@ use rand::Rng;
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
-/// An API key. Its `Debug` prints `ApiKey(<redacted>)`; it has no `Display`.
+/// An API key. Its `Debug` prints `ApiKey(<redacted>)`; it has no `Display`. Making one
+/// registers it with [`deligrasp_core::secret::register`], so that everything the process
+/// writes has it redacted.
 ///
 /// ```
 /// let key = deligrasp_planner::ApiKey::new("sk-secret");
@@ -23,9 +27,11 @@ use serde_json::Value;
 pub struct ApiKey(String);
 
 impl ApiKey {
-    /// Wraps a key.
+    /// Wraps a key, and registers it as a secret.
     pub fn new(key: impl Into<String>) -> Self {
-        ApiKey(key.into())
+        let key = key.into();
+        deligrasp_core::secret::register(&key);
+        ApiKey(key)
     }
 
     /// Reads the key from the environment variable `var`; `None` when unset or empty.
@@ -34,7 +40,7 @@ impl ApiKey {
             .ok()
             .map(|k| k.trim().to_string())
             .filter(|k| !k.is_empty())
-            .map(ApiKey)
+            .map(ApiKey::new)
     }
 
     fn expose(&self) -> &str {
@@ -263,6 +269,19 @@ fn snippet(s: &str) -> String {
     s.chars().take(SNIPPET_CHARS).collect()
 }
 
+/// Server-provided text, decoded, with any secret redacted (a proxy may echo the key).
+fn redacted(s: &str) -> String {
+    deligrasp_core::secret::redact(s).into_owned()
+}
+
+/// The first characters of a body that could not be decoded, redacted: redacted before it
+/// is cut, so that a key across the cut is not left half shown (escapes take up to 12
+/// bytes a character, hence the margin).
+fn body_snippet(body: &str) -> String {
+    let head: String = body.chars().take(SNIPPET_CHARS * 16).collect();
+    snippet(&redacted(&head))
+}
+
 /// Longest wait a server's retry header is read as, s (a day): anything longer is
 /// already far past `max_retry_after`, and `Duration` cannot hold every `f64`.
 const RETRY_AFTER_CAP_S: f64 = 86_400.0;
@@ -322,14 +341,6 @@ impl LlmClient {
     /// The chat-completions endpoint.
     pub fn url(&self) -> &str {
         &self.url
-    }
-
-    /// Removes the key from server-provided text, in case a proxy echoes it.
-    fn scrub(&self, s: &str) -> String {
-        match &self.key {
-            Some(k) if !k.expose().is_empty() => s.replace(k.expose(), "<redacted>"),
-            _ => s.to_string(),
-        }
     }
 
     fn backoff(&self, retry: u32) -> Duration {
@@ -422,7 +433,7 @@ impl LlmClient {
                     "request failed"
                 };
                 return Attempt::Retry {
-                    reason: format!("{kind}: {}", self.scrub(&e.without_url().to_string())),
+                    reason: format!("{kind}: {}", redacted(&e.without_url().to_string())),
                     after: None,
                 };
             }
@@ -437,7 +448,7 @@ impl LlmClient {
                         return Attempt::Fail(LlmError::InvalidBody {
                             url: self.url.to_string(),
                             message: format!("the body is longer than {MAX_BODY_BYTES} bytes"),
-                            snippet: snippet(&self.scrub(&String::from_utf8_lossy(&body))),
+                            snippet: body_snippet(&String::from_utf8_lossy(&body)),
                         });
                     }
                     body.extend_from_slice(&chunk);
@@ -448,28 +459,29 @@ impl LlmClient {
                         reason: format!(
                             "reading the body failed ({}): {}",
                             if e.is_timeout() { "timed out" } else { "error" },
-                            self.scrub(&e.without_url().to_string())
+                            redacted(&e.without_url().to_string())
                         ),
                         after: None,
                     }
                 }
             }
         }
-        let text = self.scrub(&String::from_utf8_lossy(&body));
+        // Decoded first, then redacted: the raw body may hold the key escaped.
+        let text = String::from_utf8_lossy(&body);
         if status == 200 {
             return match serde_json::from_str::<WireResponse>(&text) {
                 Ok(w) => Attempt::Done(Completion {
                     choices: w
                         .choices
                         .into_iter()
-                        .map(|c| c.message.content.unwrap_or_default())
+                        .map(|c| redacted(&c.message.content.unwrap_or_default()))
                         .collect(),
                     attempts: 0,
                 }),
                 Err(e) => Attempt::Fail(LlmError::InvalidBody {
                     url: self.url.to_string(),
-                    message: e.to_string(),
-                    snippet: snippet(&text),
+                    message: redacted(&e.to_string()),
+                    snippet: body_snippet(&text),
                 }),
             };
         }
@@ -546,7 +558,8 @@ impl LlmClient {
     }
 }
 
-/// `(error.code or error.type, error.message)` from an OpenAI-style error body.
+/// `(error.code or error.type, error.message)` from an OpenAI-style error body, decoded
+/// and redacted.
 fn server_error(text: &str) -> (Option<String>, String) {
     let v: Option<Value> = serde_json::from_str(text).ok();
     let err = v.as_ref().and_then(|v| v.get("error"));
@@ -555,9 +568,11 @@ fn server_error(text: &str) -> (Option<String>, String) {
             .and_then(Value::as_str)
             .map(str::to_string)
     };
-    let code = field("code").or_else(|| field("type"));
-    let message = field("message")
-        .or_else(|| err.and_then(Value::as_str).map(str::to_string))
-        .unwrap_or_else(|| snippet(text.trim()));
-    (code, snippet(&message))
+    let code = field("code")
+        .or_else(|| field("type"))
+        .map(|c| redacted(&c));
+    match field("message").or_else(|| err.and_then(Value::as_str).map(str::to_string)) {
+        Some(message) => (code, snippet(&redacted(&message))),
+        None => (code, body_snippet(text.trim())),
+    }
 }

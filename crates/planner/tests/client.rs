@@ -430,6 +430,45 @@ async fn json_mode_sends_the_schema() {
     }
 }
 
+/// A key with a `/` and a `"`, which JSON may write escaped.
+const ESCAPABLE_KEY: &str = "sk-esc/Ap3\"Zq8Wm2Lx7Rt4Vb9";
+
+#[tokio::test]
+async fn a_key_echoed_json_escaped_is_redacted_after_decoding() {
+    let escaped = [
+        ESCAPABLE_KEY.replace('"', "\\\""),
+        ESCAPABLE_KEY.replace('"', "\\\"").replace('/', "\\/"),
+        ESCAPABLE_KEY
+            .chars()
+            .map(|c| format!("\\u{:04x}", c as u32))
+            .collect(),
+    ];
+    for (status, echo) in escaped.iter().flat_map(|e| [(401, e), (500, e)]) {
+        let server = MockServer::start().await;
+        let body = format!(r#"{{"error": {{"message": "Incorrect API key provided: {echo}"}}}}"#);
+        Mock::given(method("POST"))
+            .respond_with(ResponseTemplate::new(status).set_body_raw(body, "application/json"))
+            .mount(&server)
+            .await;
+        let key = ApiKey::new(ESCAPABLE_KEY);
+        let mut c = config(&server);
+        c.max_retries = 1;
+        let err = LlmClient::new(c, Some(key))
+            .unwrap()
+            .chat(&msgs(), 1, None)
+            .await
+            .unwrap_err();
+        for shown in [err.to_string(), format!("{err:?}")] {
+            let leaked = ESCAPABLE_KEY
+                .as_bytes()
+                .windows(8)
+                .any(|w| shown.as_bytes().windows(8).any(|s| s == w));
+            assert!(!leaked, "{status} {echo}: key leaked: {shown}");
+        }
+        assert!(err.to_string().contains("provided: <redacted>"), "{err}");
+    }
+}
+
 #[tokio::test]
 async fn a_width_the_gripper_cannot_open_to_never_reaches_the_server() {
     let server = MockServer::start().await;
