@@ -361,7 +361,8 @@ pub fn estimate_for_request(
         }
     };
     for w in &answer.warnings {
-        eprintln!("warning: {w}");
+        // Shown as the CLI shows text (a warning may quote a file or the model).
+        eprintln!("warning: {}", deligrasp_core::printable::for_display(w));
     }
     match answer.plan {
         deligrasp_planner::LlmPlan::Descriptor(p) => Ok(PlannedEstimate {

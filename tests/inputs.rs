@@ -1,6 +1,7 @@
 //! One validation for every input: `plan`, `grasp` and `ripeness` refuse the same values
 //! with the same message (the field, the value as given, the allowed range), before a
-//! prompt is built or anything moves; numeric flags take `-inf`, `nan` and `-1e3` as values.
+//! prompt is built or anything moves; numeric flags take `-inf`, `nan` and `-1e3` as values;
+//! control characters in any text reach the terminal escaped.
 
 use std::path::Path;
 use std::process::{Command, Output};
@@ -195,5 +196,111 @@ fn numeric_flags_take_negative_and_non_finite_values_and_name_the_range() {
             "{args:?}: {}",
             shown(&o)
         );
+    }
+}
+
+/// ESC, a CSI sequence, DEL and the C1 control CSI (U+009B).
+const HOSTILE: &str = "\u{1b}[31mred\u{1b}[0m \u{7f} \u{9b}2J";
+
+fn assert_no_raw_controls(what: &str, o: &Output) {
+    for (stream, bytes) in [("stdout", &o.stdout), ("stderr", &o.stderr)] {
+        let text = String::from_utf8_lossy(bytes);
+        let raw: Vec<char> = text
+            .chars()
+            .filter(|&c| c.is_control() && c != '\n' && c != '\t')
+            .collect();
+        assert!(
+            raw.is_empty(),
+            "{what}: raw control characters {raw:?} on {stream}:\n{text}"
+        );
+    }
+}
+
+#[test]
+fn control_characters_in_text_reach_the_terminal_escaped() {
+    let dir = tempfile::tempdir().unwrap();
+    // The LLM's text: a saved answer whose grasp description carries escape codes.
+    let answer = dir.path().join("answer.txt");
+    std::fs::write(
+        &answer,
+        format!(
+            "[start of description]
+* This is a new grasp.
+* In accordance with the user instruction, this grasp should be [{HOSTILE}].
+* This is a complete grasp.
+* This grasp does not contain multiple grasps.
+* This grasp is for an object with medium weight.
+* The object has an approximate mass of 150 grams
+* This grasp is for an object with low compliance.
+* The object has an approximate spring constant of 500 Newtons per meter.
+* The gripper and object have an approximate friction coefficient of 0.8
+* This grasp should set the goal aperture to 45 mm.
+* If the gripper slips, this grasp should close an additional 2 mm.
+* If the gripper slips, this grasp should increase the output force by {HOSTILE} Newtons.
+[end of description]"
+        ),
+    )
+    .unwrap();
+    let answer = answer.to_str().unwrap();
+    let runs: Vec<Vec<&str>> = vec![
+        vec!["plan", HOSTILE],
+        vec!["plan", "raspberry", "--verb", HOSTILE],
+        vec!["plan", "x", "--width-mm", "50", "--response-file", answer],
+        vec!["plan", "x", "--width-mm", "50", "--response-file", HOSTILE],
+        vec!["grasp", HOSTILE, "--no-log"],
+        vec!["grasp", "raspberry", "--verb", HOSTILE, "--no-log"],
+        vec!["grasp", "raspberry", "--object", HOSTILE, "--no-log"],
+        vec!["grasp", "raspberry", "--log-dir", HOSTILE],
+        vec!["grasp", "raspberry", "--strategy", HOSTILE],
+        vec![
+            "ripeness",
+            "--item",
+            HOSTILE,
+            "--k",
+            "5",
+            "--response-file",
+            answer,
+        ],
+        vec!["bench", "--objects", HOSTILE],
+        vec!["replay", HOSTILE],
+        vec![HOSTILE],
+    ];
+    for args in &runs {
+        let o = run_in(dir.path(), args);
+        let what = format!("{args:?}");
+        assert!(!shown(&o).contains("panicked"), "{what}: {}", shown(&o));
+        assert_no_raw_controls(&what, &o);
+    }
+    // The escaped form is readable: ESC as \u{1b}.
+    let o = run_in(
+        dir.path(),
+        &["grasp", "raspberry", "--verb", HOSTILE, "--no-log"],
+    );
+    assert!(
+        String::from_utf8_lossy(&o.stdout).contains("\\u{1b}[31mred"),
+        "{}",
+        shown(&o)
+    );
+    // JSON documents: every control character as a JSON escape, the text intact.
+    for args in [
+        vec!["plan", "raspberry", "--verb", HOSTILE, "--json"],
+        vec![
+            "grasp",
+            "raspberry",
+            "--verb",
+            HOSTILE,
+            "--no-log",
+            "--json",
+        ],
+        vec!["plan", HOSTILE, "--json"],
+    ] {
+        let o = run_in(dir.path(), &args);
+        assert_no_raw_controls(&format!("{args:?}"), &o);
+        let doc: serde_json::Value = serde_json::from_slice(&o.stdout)
+            .unwrap_or_else(|e| panic!("{args:?}: {e}\n{}", shown(&o)));
+        // The text survives the escaping: decoded, it is what was given.
+        if doc.get("ok") != Some(&serde_json::Value::Bool(false)) {
+            assert_eq!(doc["verb"], HOSTILE, "{args:?}");
+        }
     }
 }

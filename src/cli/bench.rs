@@ -135,7 +135,7 @@ pub fn run(args: &BenchArgs, config_path: Option<&std::path::Path>) -> Result<u8
         bench::print_text(&report);
     }
     if !args.json {
-        eprintln!("bench: {:.1} s", started.elapsed().as_secs_f64());
+        errln!("bench: {:.1} s", started.elapsed().as_secs_f64());
     }
     Ok(super::EXIT_OK)
 }

@@ -173,7 +173,7 @@ fn perceive_width(args: &GraspArgs, config: &Config) -> Result<Option<f64>, Erro
     };
     let sim_width_mm = seen.map_or(args.width_mm.unwrap_or(50.0), |o| o.width_mm);
     let target = perception_py::perceive(spec, &args.description, sim_width_mm, &options)?;
-    eprintln!(
+    errln!(
         "perceive {spec}: {} points, width {:.1} mm{}",
         target.point_count,
         target.width_mm,
@@ -230,7 +230,7 @@ fn run_on_magpie(
     }
     let mut magpie = Magpie::open(port, calibration, config.gripper)?;
     for warning in magpie.warnings() {
-        eprintln!("warning: {warning}");
+        errln!("warning: {warning}");
     }
     magpie.set_interrupt_flag(crate::interrupt::flag());
     let report = pipeline::run(planned, &mut magpie, config, observer);
@@ -320,7 +320,7 @@ pub fn run(args: &GraspArgs, config_path: Option<&Path>) -> Result<u8, Error> {
         Ok(report) => report,
         Err(e) => {
             if let Some(path) = &log_path {
-                eprintln!("log     {}", path.display());
+                errln!("log     {}", path.display());
             }
             // After a fault the log is what a script needs: its path is in the document.
             let mut extra = serde_json::Map::new();

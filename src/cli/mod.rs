@@ -10,12 +10,19 @@ macro_rules! json_doc {
 
 /// `println!` that never panics: when stdout is gone (`deligrasp grasp ... | head -3`), the
 /// line is dropped and the command goes on, so a grasp is never stopped halfway by its
-/// reader leaving (the exit code still says how it ended).
+/// reader leaving (the exit code still says how it ended). The line is shown as
+/// [`write_line`] shows text: secrets redacted, control characters escaped.
 macro_rules! outln {
-    ($($arg:tt)*) => {{
-        use std::io::Write as _;
-        let _ = writeln!(std::io::stdout(), $($arg)*);
-    }};
+    ($($arg:tt)*) => {
+        $crate::cli::write_line(&mut std::io::stdout(), &format!($($arg)*))
+    };
+}
+
+/// `eprintln!` as [`outln!`] is `println!`: redacted, escaped, never panicking.
+macro_rules! errln {
+    ($($arg:tt)*) => {
+        $crate::cli::write_line(&mut std::io::stderr(), &format!($($arg)*))
+    };
 }
 
 mod bench;
@@ -33,13 +40,39 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+/// Writes `text` and a newline to `out` as the process shows text
+/// ([`for_display`](deligrasp_core::printable::for_display): secrets redacted, control
+/// characters but newline and tab escaped as `\u{1b}`); a closed stream drops it.
+/// Every line the CLI prints goes through here (through [`outln!`] and [`errln!`]).
+pub(crate) fn write_line(out: &mut dyn std::io::Write, text: &str) {
+    let _ = writeln!(out, "{}", deligrasp_core::printable::for_display(text));
+}
+
 /// Prints `value` as pretty JSON on stdout, with non-finite numbers spelled `"Infinity"`,
 /// `"-Infinity"` and `"NaN"` as the run logs spell them: JSON has no number for them, and
 /// serde_json's `null` would read as "absent" where it means "never damaged" or "a linear
 /// spring".
 pub(crate) fn print_json<T: serde::Serialize + ?Sized>(value: &T) -> Result<(), crate::Error> {
-    let text = deligrasp_log::json::to_string_pretty(value).map_err(std::io::Error::other)?;
-    outln!("{text}");
+    write_json(&mut std::io::stdout(), value, true)
+}
+
+/// Writes `value` to `out` as one JSON document, as documents leave the process
+/// ([`deligrasp_log::json::outgoing`]: every string redacted), with the control characters
+/// serde_json leaves raw (DEL, C1) as JSON escapes; a closed stream drops it.
+fn write_json<T: serde::Serialize + ?Sized>(
+    out: &mut dyn std::io::Write,
+    value: &T,
+    pretty: bool,
+) -> Result<(), crate::Error> {
+    let doc = deligrasp_log::json::outgoing(value).map_err(std::io::Error::other)?;
+    let text = if pretty {
+        serde_json::to_string_pretty(&doc)
+    } else {
+        serde_json::to_string(&doc)
+    }
+    .map_err(std::io::Error::other)?;
+    let shown = deligrasp_core::printable::escape_controls_json(&text);
+    let _ = writeln!(out, "{shown}");
     Ok(())
 }
 
@@ -119,7 +152,13 @@ pub fn main() -> ExitCode {
                 let message = joined.strip_prefix("error: ").unwrap_or(&joined);
                 print_error_doc(message, Default::default());
             }
-            let _ = e.print();
+            if e.use_stderr() {
+                // As every other message: clap strips escape sequences from what it
+                // quotes, not every control character (C1).
+                errln!("{}", e.render().to_string().trim_end());
+            } else {
+                let _ = e.print();
+            }
             return ExitCode::from(code);
         }
     };
@@ -146,7 +185,7 @@ pub fn fail(json: bool, message: &str, extra: serde_json::Map<String, serde_json
     if json {
         print_error_doc(message, extra);
     }
-    eprintln!("error: {message}");
+    errln!("error: {message}");
     EXIT_ERROR
 }
 
@@ -156,7 +195,12 @@ fn print_error_doc(message: &str, extra: serde_json::Map<String, serde_json::Val
     doc.insert("ok".into(), false.into());
     doc.insert("error".into(), message.into());
     doc.extend(extra);
-    outln!("{}", serde_json::Value::Object(doc));
+    // A document of strings and booleans always serialises.
+    let _ = write_json(
+        &mut std::io::stdout(),
+        &serde_json::Value::Object(doc),
+        false,
+    );
 }
 
 impl Command {
@@ -170,6 +214,49 @@ impl Command {
             Command::Ripeness(a) => a.json,
             Command::Bench(a) => a.json,
             Command::Scan(_) | Command::SimBus(_) => false,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const KEY: &str = "sk-cLi-5ink/7Hq2\"Wv9Xe4Zr";
+
+    #[test]
+    fn printed_lines_are_redacted_and_escaped() {
+        deligrasp_core::secret::register(KEY);
+        let mut out = Vec::new();
+        write_line(&mut out, &format!("\u{1b}[2Jkey {KEY} ({KEY:?})\tend"));
+        assert_eq!(
+            String::from_utf8(out).unwrap(),
+            "\\u{1b}[2Jkey <redacted> (\"<redacted>\")\tend\n"
+        );
+    }
+
+    #[test]
+    fn json_documents_are_redacted_and_escaped_and_stay_valid() {
+        deligrasp_core::secret::register(KEY);
+        let value = serde_json::json!({
+            "error": format!("echo {KEY}"),
+            "text": "\u{1b}[31m\u{7f}\u{9b}",
+            "n": 1234567890.5,
+        });
+        for pretty in [false, true] {
+            let mut out = Vec::new();
+            write_json(&mut out, &value, pretty).unwrap();
+            let text = String::from_utf8(out).unwrap();
+            assert!(
+                !text
+                    .chars()
+                    .any(|c| c.is_control() && c != '\n' && c != ' '),
+                "{text:?}"
+            );
+            let back: serde_json::Value = serde_json::from_str(&text).unwrap();
+            assert_eq!(back["error"], "echo <redacted>");
+            assert_eq!(back["text"], value["text"]);
+            assert_eq!(back["n"], value["n"]);
         }
     }
 }

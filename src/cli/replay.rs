@@ -51,7 +51,7 @@ pub fn run(args: &ReplayArgs) -> Result<u8, Error> {
     // The reader's message starts with the file.
     let run = Run::read_file(&args.file).map_err(|e| Error::Log(e.to_string()))?;
     for w in &run.warnings {
-        eprintln!("warning: {w}");
+        errln!("warning: {w}");
     }
     if let Some(out) = &args.plot {
         plot(&run, out)?;

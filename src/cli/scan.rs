@@ -72,9 +72,11 @@ pub fn run(args: &ScanArgs) -> Result<u8, Error> {
         ..BusConfig::default()
     };
     let (first, last) = args.ids;
-    eprintln!(
+    errln!(
         "scanning {} at {} baud, protocol {}, IDs {first}-{last}",
-        args.port, args.baud, args.protocol
+        args.port,
+        args.baud,
+        args.protocol
     );
     let mut found = Vec::new();
     if args.protocol == 1 {
@@ -113,7 +115,7 @@ pub fn run(args: &ScanArgs) -> Result<u8, Error> {
         }
     }
     if found.is_empty() {
-        eprintln!(
+        errln!(
             "no motor answered on {} at {} baud (protocol {}): check power, wiring, the baud rate and the protocol",
             args.port, args.baud, args.protocol
         );

@@ -66,7 +66,7 @@ pub fn run(args: &SimBusArgs, config_path: Option<&std::path::Path>) -> Result<u
     magpie.faults.corrupt_every = args.corrupt_every;
     let mut server = PtyServer::open(args.link.as_deref())?;
     outln!("{}", server.path().display());
-    eprintln!(
+    errln!(
         "sim-bus: a simulated MAGPIE (motors {} and {}) holding {} on {} (device {}); Ctrl-C to stop",
         calibration.ids[0],
         calibration.ids[1],
@@ -78,6 +78,6 @@ pub fn run(args: &SimBusArgs, config_path: Option<&std::path::Path>) -> Result<u
     std::io::stdout().flush()?;
     let stop = crate::interrupt::flag();
     let answered = server.serve(&mut magpie, &stop)?;
-    eprintln!("sim-bus: stopped after {answered} replies");
+    errln!("sim-bus: stopped after {answered} replies");
     Ok(super::EXIT_OK)
 }

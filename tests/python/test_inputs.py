@@ -1,5 +1,10 @@
 """One validation for every input: the Python API refuses what `deligrasp plan` and
-`deligrasp grasp` refuse, with the same message."""
+`deligrasp grasp` refuse, with the same message; its exceptions show no raw control
+character and no API key, however the server echoes it."""
+
+import json
+import threading
+from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 
 import pytest
 
@@ -26,3 +31,75 @@ def test_an_unknown_object_with_a_huge_width_is_refused_before_asking():
     with pytest.raises(ValueError) as e:
         deligrasp.plan("grand piano", width_mm=1e308, llm_base_url="http://127.0.0.1:9/v1")
     assert "width_mm" in str(e.value) and "LLM server" not in str(e.value)
+
+
+HOSTILE = "\x1b[31mred\x1b[0m \x7f \x9b2J"
+
+
+@pytest.mark.parametrize(
+    "call",
+    [
+        lambda: deligrasp.read_log(HOSTILE),
+        lambda: deligrasp.plan("raspberry", config=HOSTILE),
+        lambda: deligrasp.grasp("raspberry", config=HOSTILE, log=False),
+    ],
+)
+def test_exception_messages_carry_no_raw_control_characters(call):
+    with pytest.raises((ValueError, OSError)) as e:
+        call()
+    message = str(e.value)
+    raw = [c for c in message if (ord(c) < 0x20 and c not in "\n\t") or 0x7F <= ord(c) <= 0x9F]
+    assert not raw, repr(message)
+    assert "\\u{1b}[31mred" in message, repr(message)
+
+
+KEY = 'sk-Py7/Wz"Kp9Lm3xR8vB2nY5'
+
+
+def _echoing_server(body):
+    """A server on 127.0.0.1 answering every POST with HTTP 401 and ``body``."""
+
+    class Echo(BaseHTTPRequestHandler):
+        def do_POST(self):
+            self.rfile.read(int(self.headers.get("Content-Length", 0)))
+            data = body.encode()
+            self.send_response(401)
+            self.send_header("Content-Type", "application/json")
+            self.send_header("Content-Length", str(len(data)))
+            self.end_headers()
+            self.wfile.write(data)
+
+        def log_message(self, *args):
+            pass
+
+    server = ThreadingHTTPServer(("127.0.0.1", 0), Echo)
+    threading.Thread(target=server.serve_forever, daemon=True).start()
+    return server
+
+
+@pytest.mark.parametrize(
+    "echo",
+    [
+        json.dumps(KEY)[1:-1],
+        json.dumps(KEY)[1:-1].replace("/", "\\/"),
+        "".join(f"\\u{ord(c):04x}" for c in KEY),
+    ],
+)
+def test_a_key_the_server_echoes_is_not_in_the_exception(echo, monkeypatch, tmp_path):
+    server = _echoing_server('{"error": {"message": "Incorrect API key provided: %s"}}' % echo)
+    monkeypatch.setenv("OPENAI_API_KEY", KEY)
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    try:
+        with pytest.raises(ValueError) as e:
+            deligrasp.plan(
+                "a ceramic figurine",
+                width_mm=50,
+                llm_base_url=f"http://127.0.0.1:{server.server_address[1]}/v1",
+                no_cache=True,
+            )
+    finally:
+        server.shutdown()
+    message = str(e.value)
+    assert "401" in message and "<redacted>" in message, message
+    fragments = [KEY[i : i + 8] for i in range(len(KEY) - 7)]
+    assert not [f for f in fragments if f in message], message

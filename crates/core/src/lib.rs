@@ -35,6 +35,7 @@ pub mod limits;
 pub mod magpie;
 pub mod params;
 pub mod physics;
+pub mod printable;
 pub mod secret;
 pub mod sim;
 

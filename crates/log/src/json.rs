@@ -61,6 +61,37 @@ pub fn to_value<T: Serialize + ?Sized>(value: &T) -> Result<Value, serde_json::E
     value.serialize(ValueSerializer)
 }
 
+/// Encodes `value` as a JSON tree to leave the process (stdout, a log, Python): as
+/// [`to_value`], with every string, keys too, redacted of secrets
+/// ([`deligrasp_core::secret::redact`]). Strings are redacted decoded, before they are
+/// escaped, so numbers and the document's structure are never touched.
+///
+/// ```
+/// deligrasp_core::secret::register("sk-doc-outgoing-0123456789");
+/// let doc = deligrasp_log::json::outgoing(&["bad key sk-doc-outgoing-0123456789"]).unwrap();
+/// assert_eq!(doc[0], "bad key <redacted>");
+/// ```
+pub fn outgoing<T: Serialize + ?Sized>(value: &T) -> Result<Value, serde_json::Error> {
+    let mut tree = to_value(value)?;
+    redact_strings(&mut tree);
+    Ok(tree)
+}
+
+fn redact_strings(value: &mut Value) {
+    match value {
+        Value::String(s) => *s = crate::redact::text(std::mem::take(s)),
+        Value::Array(items) => items.iter_mut().for_each(redact_strings),
+        Value::Object(map) => {
+            let entries = std::mem::take(map);
+            for (key, mut item) in entries {
+                redact_strings(&mut item);
+                map.insert(crate::redact::text(key), item);
+            }
+        }
+        Value::Null | Value::Bool(_) | Value::Number(_) => {}
+    }
+}
+
 /// Encodes `value` as compact JSON bytes, non-finite floats as strings.
 pub fn to_vec<T: Serialize + ?Sized>(value: &T) -> Result<Vec<u8>, serde_json::Error> {
     serde_json::to_vec(&to_value(value)?)

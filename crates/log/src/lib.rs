@@ -44,6 +44,7 @@ pub mod messages;
 pub mod observer;
 pub mod reader;
 pub mod recorder;
+mod redact;
 pub mod replay;
 pub mod schema;
 

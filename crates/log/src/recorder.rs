@@ -306,7 +306,7 @@ impl Recorder {
     }
 
     fn put_json<T: Serialize>(&self, channel: Channel, t_s: Option<f64>, value: &T, wait: bool) {
-        match crate::json::to_vec(value) {
+        match crate::json::outgoing(value).and_then(|v| serde_json::to_vec(&v)) {
             Ok(bytes) => {
                 let item = Item::Message {
                     channel,
@@ -406,7 +406,7 @@ impl Recorder {
     pub fn metadata(&self, metadata: &RunMetadata) {
         self.put(Item::Metadata {
             name: RUN_METADATA.to_string(),
-            map: metadata.to_map(),
+            map: crate::redact::map(metadata.to_map()),
         });
     }
 
@@ -414,7 +414,7 @@ impl Recorder {
     pub fn metadata_map(&self, name: &str, map: BTreeMap<String, String>) {
         self.put(Item::Metadata {
             name: name.to_string(),
-            map,
+            map: crate::redact::map(map),
         });
     }
 
@@ -437,7 +437,7 @@ impl Recorder {
         self.put(Item::Attachment {
             name: name.to_string(),
             media_type: media_type.to_string(),
-            data,
+            data: crate::redact::bytes(data),
         });
     }
 

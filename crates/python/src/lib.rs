@@ -61,7 +61,21 @@ pyo3::create_exception!(
     "A motor answered with an unexpected model number."
 );
 
+/// An exception message as the CLI shows text: secrets redacted, control characters
+/// escaped ([`deligrasp_core::printable::for_display`]).
+fn shown(message: impl AsRef<str>) -> String {
+    deligrasp_core::printable::for_display(message.as_ref()).into_owned()
+}
+
+/// A JSON document for Python, every string redacted ([`deligrasp_log::json::outgoing`]).
+fn outgoing_json<T: serde::Serialize + ?Sized>(value: &T) -> PyResult<String> {
+    deligrasp_log::json::outgoing(value)
+        .and_then(|doc| serde_json::to_string(&doc))
+        .map_err(json_err)
+}
+
 fn gripper_err(e: &CoreGripperError, message: String) -> PyErr {
+    let message = shown(message);
     match e {
         CoreGripperError::Timeout { .. } => GripperTimeoutError::new_err(message),
         CoreGripperError::Servo { .. } => ServoFaultError::new_err(message),
@@ -111,7 +125,7 @@ fn python_words(message: &str) -> String {
 /// The runtime's error as the Python exception with the CLI's message, in the Python
 /// API's words.
 fn to_py(e: Error) -> PyErr {
-    let message = python_words(&e.to_string());
+    let message = shown(python_words(&e.to_string()));
     match &e {
         Error::Gripper(g) => gripper_err(g, message),
         Error::Unsafe { safe_state, .. } => gripper_err(safe_state, message),
@@ -121,7 +135,7 @@ fn to_py(e: Error) -> PyErr {
 }
 
 fn perception_err(e: PerceptionError) -> PyErr {
-    PyValueError::new_err(e.to_string())
+    PyValueError::new_err(shown(e.to_string()))
 }
 
 fn json_err(e: serde_json::Error) -> PyErr {
@@ -330,7 +344,7 @@ fn plan(
             .map_err(|e: String| PyValueError::new_err(format!("format: {e}")))?;
     }
     p.validate()
-        .map_err(|e| PyValueError::new_err(e.to_string()))?;
+        .map_err(|e| PyValueError::new_err(shown(e.to_string())))?;
     // The same checks as `deligrasp plan` and `grasp`, before anything is asked.
     let request = GraspRequest {
         verb: verb.to_string(),
@@ -364,8 +378,8 @@ fn plan(
         deligrasp::planning::plan_json(&plan, &answer, &query.description, &query.verb)
             .map_err(|e| format!("internal JSON: {e}"))
     });
-    let doc = result.map_err(PyValueError::new_err)?;
-    deligrasp_log::json::to_string(&doc).map_err(json_err)
+    let doc = result.map_err(|e| PyValueError::new_err(shown(e)))?;
+    outgoing_json(&doc)
 }
 
 /// A simulated MAGPIE holding one catalog object (see `deligrasp objects`).
@@ -774,7 +788,7 @@ fn grasp(
     );
     match result.map_err(to_py)? {
         (_, Some(e)) => Err(e),
-        (doc, None) => deligrasp_log::json::to_string(&doc).map_err(json_err),
+        (doc, None) => outgoing_json(&doc),
     }
 }
 
@@ -788,8 +802,8 @@ fn read_log<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Bound<'py, PyDict>>
     let run = py
         .detach(move || deligrasp_log::Run::read_file(&p))
         .map_err(|e| match e {
-            deligrasp_log::LogError::Io { .. } => PyOSError::new_err(e.to_string()),
-            _ => PyValueError::new_err(e.to_string()),
+            deligrasp_log::LogError::Io { .. } => PyOSError::new_err(shown(e.to_string())),
+            _ => PyValueError::new_err(shown(e.to_string())),
         })?;
     let out = PyDict::new(py);
     let to_json = |v: &dyn erased::Ser| v.json();
