@@ -25,11 +25,11 @@ Examples:
   deligrasp bench --atypical")]
 pub struct BenchArgs {
     /// Trials per object and strategy.
-    #[arg(long, default_value_t = 10)]
+    #[arg(long, default_value_t = 10, allow_hyphen_values = true)]
     pub trials: u32,
 
     /// Seed of the trials (same seed, same tables).
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0, allow_hyphen_values = true)]
     pub seed: u64,
 
     /// Strategies to run, comma-separated [default: all].
@@ -135,7 +135,7 @@ pub fn run(args: &BenchArgs, config_path: Option<&std::path::Path>) -> Result<u8
         bench::print_text(&report);
     }
     if !args.json {
-        eprintln!("bench: {:.1} s", started.elapsed().as_secs_f64());
+        errln!("bench: {:.1} s", started.elapsed().as_secs_f64());
     }
     Ok(super::EXIT_OK)
 }

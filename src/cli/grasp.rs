@@ -53,7 +53,7 @@ pub struct GraspArgs {
     pub verb: String,
 
     /// Perceived object width, mm [default: the catalog's width].
-    #[arg(long, value_name = "W", allow_negative_numbers = true)]
+    #[arg(long, value_name = "W", allow_hyphen_values = true)]
     pub width_mm: Option<f64>,
 
     /// Which gripper runs the grasp [default: magpie with --port, else sim].
@@ -66,7 +66,7 @@ pub struct GraspArgs {
     pub port: Option<String>,
 
     /// Serial speed, baud [default: the calibration's, 1000000].
-    #[arg(long, value_name = "B")]
+    #[arg(long, value_name = "B", allow_hyphen_values = true)]
     pub baud: Option<u32>,
 
     /// MAGPIE calibration file (TOML): motor IDs, linkage, force curve, the hardware's
@@ -79,7 +79,7 @@ pub struct GraspArgs {
     pub object: Option<String>,
 
     /// Estimated mass, g.
-    #[arg(long, value_name = "M", allow_negative_numbers = true)]
+    #[arg(long, value_name = "M", allow_hyphen_values = true)]
     pub mass_g: Option<f64>,
 
     /// Estimated friction coefficient between fingers and object, in (0, 2].
@@ -87,7 +87,7 @@ pub struct GraspArgs {
         long = "friction-coefficient",
         visible_alias = "mu",
         value_name = "MU",
-        allow_negative_numbers = true
+        allow_hyphen_values = true
     )]
     pub mu: Option<f64>,
 
@@ -96,12 +96,12 @@ pub struct GraspArgs {
         long = "k-n-per-m",
         visible_alias = "k",
         value_name = "K",
-        allow_negative_numbers = true
+        allow_hyphen_values = true
     )]
     pub k: Option<f64>,
 
     /// Closing step (and slip closure), mm [default: the reference's, else 2].
-    #[arg(long, value_name = "DX", allow_negative_numbers = true)]
+    #[arg(long, value_name = "DX", allow_hyphen_values = true)]
     pub dx_mm: Option<f64>,
 
     /// Strategy: dg, dg_direct, in_place_10n, in_place_2n, in_motion_1_5n,
@@ -110,7 +110,7 @@ pub struct GraspArgs {
     pub strategy: Strategy,
 
     /// Seed of the simulator's sensor noise (same seed, same run).
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0, allow_hyphen_values = true)]
     pub seed: u64,
 
     /// Pace the simulation at wall-clock speed [default: the config's `[sim] realtime`,
@@ -119,7 +119,7 @@ pub struct GraspArgs {
     pub realtime: bool,
 
     /// How long to hold the object after lifting, s [default: config controller.hold_s].
-    #[arg(long, value_name = "S", allow_negative_numbers = true)]
+    #[arg(long, value_name = "S", allow_hyphen_values = true)]
     pub hold_s: Option<f64>,
 
     /// Print one JSON object (plan and report) instead of text.
@@ -186,7 +186,7 @@ fn perceive_width(args: &GraspArgs, config: &Config) -> Result<Option<f64>, Erro
     };
     let sim_width_mm = seen.map_or(args.width_mm.unwrap_or(50.0), |o| o.width_mm);
     let target = perception_py::perceive(spec, &args.description, sim_width_mm, &options)?;
-    eprintln!(
+    errln!(
         "perceive {spec}: {} points, width {:.1} mm{}",
         target.point_count,
         target.width_mm,
@@ -249,8 +249,8 @@ impl LogEnd {
     fn print(&self, to_stdout: bool) {
         match (&self.path, &self.error) {
             (Some(path), _) if to_stdout => outln!("log     {}", path.display()),
-            (Some(path), _) => eprintln!("log     {}", path.display()),
-            (None, Some(error)) => eprintln!("log     not written: {error}"),
+            (Some(path), _) => errln!("log     {}", path.display()),
+            (None, Some(error)) => errln!("log     not written: {error}"),
             (None, None) => {}
         }
     }
@@ -270,7 +270,7 @@ fn start_log(
     match RunLog::start(&log_target(args), watch, planned, config, ctx) {
         Ok(log) => Ok((log, LogEnd::default())),
         Err(e) if on_failure == LogFailure::Continue => {
-            eprintln!("warning: {e}; going on without a run log (--log-failure continue)");
+            errln!("warning: {e}; going on without a run log (--log-failure continue)");
             let end = LogEnd {
                 path: None,
                 error: Some(e.to_string()),
@@ -293,7 +293,7 @@ fn finish_log(
     match log.finish(result) {
         Ok(finished) => {
             if finished.dropped_messages > 0 {
-                eprintln!(
+                errln!(
                     "warning: {}: {} log messages were dropped (the writer fell behind)",
                     finished.path.display(),
                     finished.dropped_messages
@@ -326,7 +326,7 @@ impl WatchedRecording<'_> {
         }
         if let Some(why) = self.log.failure() {
             self.warned = true;
-            eprintln!(
+            errln!(
                 "warning: the run log failed: {why}; the grasp goes on unrecorded \
                  (--log-failure continue)"
             );
@@ -368,7 +368,7 @@ fn run_on_magpie(
     }
     let magpie = Magpie::open(port, model.calibration.clone(), config.gripper)?;
     for warning in magpie.warnings() {
-        eprintln!("warning: {warning}");
+        errln!("warning: {warning}");
     }
     let mut gripper = Stoppable::new(magpie, stop.clone());
     // On an error the pipeline has already made the gripper safe.

@@ -25,6 +25,7 @@
 //! ```
 
 pub mod baselines;
+pub mod bounds;
 pub mod catalog;
 pub mod controller;
 pub mod dynamixel;
@@ -34,6 +35,8 @@ pub mod limits;
 pub mod magpie;
 pub mod params;
 pub mod physics;
+pub mod printable;
+pub mod secret;
 pub mod sim;
 pub mod stop;
 

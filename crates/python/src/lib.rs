@@ -61,7 +61,21 @@ pyo3::create_exception!(
     "A motor answered with an unexpected model number."
 );
 
+/// An exception message as the CLI shows text: secrets redacted, control characters
+/// escaped ([`deligrasp_core::printable::for_display`]).
+fn shown(message: impl AsRef<str>) -> String {
+    deligrasp_core::printable::for_display(message.as_ref()).into_owned()
+}
+
+/// A JSON document for Python, every string redacted ([`deligrasp_log::json::outgoing`]).
+fn outgoing_json<T: serde::Serialize + ?Sized>(value: &T) -> PyResult<String> {
+    deligrasp_log::json::outgoing(value)
+        .and_then(|doc| serde_json::to_string(&doc))
+        .map_err(json_err)
+}
+
 fn gripper_err(e: &CoreGripperError, message: String) -> PyErr {
+    let message = shown(message);
     match e {
         CoreGripperError::Timeout { .. } => GripperTimeoutError::new_err(message),
         CoreGripperError::Servo { .. } => ServoFaultError::new_err(message),
@@ -113,7 +127,7 @@ fn python_words(message: &str) -> String {
 /// The runtime's error as the Python exception with the CLI's message, in the Python
 /// API's words.
 fn to_py(e: Error) -> PyErr {
-    let message = python_words(&e.to_string());
+    let message = shown(python_words(&e.to_string()));
     match &e {
         Error::Gripper(g) => gripper_err(g, message),
         Error::Unsafe { safe_state, .. } => gripper_err(safe_state, message),
@@ -123,7 +137,7 @@ fn to_py(e: Error) -> PyErr {
 }
 
 fn perception_err(e: PerceptionError) -> PyErr {
-    PyValueError::new_err(e.to_string())
+    PyValueError::new_err(shown(e.to_string()))
 }
 
 fn json_err(e: serde_json::Error) -> PyErr {
@@ -309,7 +323,7 @@ fn plan(
     no_cache: bool,
     refresh: bool,
 ) -> PyResult<String> {
-    use deligrasp_planner::{CachePolicy, PlanQuery};
+    use deligrasp_planner::CachePolicy;
     let (mut cfg, _) = Config::discover(config.as_deref()).map_err(to_py)?;
     let p = &mut cfg.planner;
     if let Some(url) = llm_base_url {
@@ -332,15 +346,15 @@ fn plan(
             .map_err(|e: String| PyValueError::new_err(format!("format: {e}")))?;
     }
     p.validate()
-        .map_err(|e| PyValueError::new_err(e.to_string()))?;
-    let query = PlanQuery {
-        description: description.to_string(),
+        .map_err(|e| PyValueError::new_err(shown(e.to_string())))?;
+    // The same checks as `deligrasp plan` and `grasp`, before anything is asked.
+    let request = GraspRequest {
         verb: verb.to_string(),
-        width_mm: deligrasp::planning::prompt_width_mm(description, width_mm),
-        variant: cfg.planner.variant,
-        format: cfg.planner.format,
-        samples: cfg.planner.samples,
+        width_mm,
+        ..GraspRequest::new(description)
     };
+    let query =
+        deligrasp::planning::query_for(&request, &cfg).map_err(|e| to_py(Error::Input(e)))?;
     let cfg_ref = &cfg;
     let result = py.detach(move || -> Result<serde_json::Value, String> {
         let answer = match response_text {
@@ -366,8 +380,8 @@ fn plan(
         deligrasp::planning::plan_json(&plan, &answer, &query.description, &query.verb)
             .map_err(|e| format!("internal JSON: {e}"))
     });
-    let doc = result.map_err(PyValueError::new_err)?;
-    deligrasp_log::json::to_string(&doc).map_err(json_err)
+    let doc = result.map_err(|e| PyValueError::new_err(shown(e)))?;
+    outgoing_json(&doc)
 }
 
 /// A simulated MAGPIE holding one catalog object (see `deligrasp objects`).
@@ -746,7 +760,7 @@ fn grasp(
     );
     match result.map_err(to_py)? {
         (_, Some(e)) => Err(e),
-        (doc, None) => deligrasp_log::json::to_string(&doc).map_err(json_err),
+        (doc, None) => outgoing_json(&doc),
     }
 }
 
@@ -760,8 +774,8 @@ fn read_log<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Bound<'py, PyDict>>
     let run = py
         .detach(move || deligrasp_log::Run::read_file(&p))
         .map_err(|e| match e {
-            deligrasp_log::LogError::Io { .. } => PyOSError::new_err(e.to_string()),
-            _ => PyValueError::new_err(e.to_string()),
+            deligrasp_log::LogError::Io { .. } => PyOSError::new_err(shown(e.to_string())),
+            _ => PyValueError::new_err(shown(e.to_string())),
         })?;
     let out = PyDict::new(py);
     let to_json = |v: &dyn erased::Ser| v.json();
