@@ -25,7 +25,8 @@ pub struct PtyServer {
 }
 
 impl PtyServer {
-    /// Opens a pty pair; `link`, if given, is made a symlink to the slave's path.
+    /// Opens a pty pair; `link`, if given, is made a symlink to the slave's path. `link`
+    /// must be absent or a symlink (a stale one is replaced); anything else is refused.
     pub fn open(link: Option<&Path>) -> Result<Self, Error> {
         let (mut master, slave) = TTYPort::pair().map_err(|e| {
             std::io::Error::other(format!("cannot open a pseudo-terminal pair: {e}"))
@@ -39,10 +40,7 @@ impl PtyServer {
             .ok_or_else(|| std::io::Error::other("the pty has no name"))?;
         let link = match link {
             Some(link) => {
-                if link.symlink_metadata().is_ok() {
-                    std::fs::remove_file(link)?;
-                }
-                std::os::unix::fs::symlink(&path, link)?;
+                make_link(link, &path)?;
                 Some(link.to_path_buf())
             }
             None => None,
@@ -112,9 +110,78 @@ impl PtyServer {
 }
 
 impl Drop for PtyServer {
+    /// Removes the link, on every way out of `serve` (a stop request or an error), unless
+    /// another server has taken the path over since.
     fn drop(&mut self) {
         if let Some(link) = &self.link {
-            let _ = std::fs::remove_file(link);
+            if std::fs::read_link(link).is_ok_and(|target| target == self.path) {
+                let _ = std::fs::remove_file(link);
+            }
         }
+    }
+}
+
+/// Makes `link` a symlink to `target`. Replaces only a symlink (a link a killed server
+/// left behind): anything else at `link` is refused and left untouched.
+fn make_link(link: &Path, target: &Path) -> Result<(), Error> {
+    let invalid = |hint: String| Error::Invalid {
+        field: "--link",
+        hint: format!("{}: {hint}", link.display()),
+    };
+    match link.symlink_metadata() {
+        Ok(meta) if meta.file_type().is_symlink() => std::fs::remove_file(link)
+            .map_err(|e| invalid(format!("cannot replace the old link: {e}")))?,
+        Ok(_) => {
+            return Err(invalid(
+                "exists and is not a symlink; refusing to replace it (remove it or choose \
+                 another path)"
+                    .into(),
+            ))
+        }
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+        Err(e) => return Err(invalid(e.to_string())),
+    }
+    // Fails rather than overwrites if something appeared at `link` meanwhile.
+    std::os::unix::fs::symlink(target, link)
+        .map_err(|e| invalid(format!("cannot make the link: {e}")))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_regular_file_is_refused_and_kept() {
+        let dir = tempfile::tempdir().unwrap();
+        let file = dir.path().join("data.csv");
+        std::fs::write(&file, "1,2,3").unwrap();
+        let err = PtyServer::open(Some(&file)).err().unwrap().to_string();
+        assert!(
+            err.contains("data.csv") && err.contains("not a symlink"),
+            "{err}"
+        );
+        assert_eq!(std::fs::read_to_string(&file).unwrap(), "1,2,3");
+    }
+
+    #[test]
+    fn the_link_goes_when_the_server_does() {
+        let dir = tempfile::tempdir().unwrap();
+        let link = dir.path().join("magpie");
+        let server = PtyServer::open(Some(&link)).unwrap();
+        assert_eq!(std::fs::read_link(&link).unwrap(), server.device());
+        drop(server);
+        assert!(link.symlink_metadata().is_err());
+    }
+
+    #[test]
+    fn a_link_taken_over_by_another_server_is_left_alone() {
+        let dir = tempfile::tempdir().unwrap();
+        let link = dir.path().join("magpie");
+        let first = PtyServer::open(Some(&link)).unwrap();
+        let second = PtyServer::open(Some(&link)).unwrap();
+        drop(first);
+        assert_eq!(std::fs::read_link(&link).unwrap(), second.device());
+        drop(second);
+        assert!(link.symlink_metadata().is_err());
     }
 }

@@ -3,53 +3,13 @@
 
 #![cfg(unix)]
 
-use std::io::{BufRead, BufReader};
+mod common;
+
 use std::path::Path;
-use std::process::{Child, Command, Output, Stdio};
+use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
-const BIN: &str = env!("CARGO_BIN_EXE_deligrasp");
-
-/// A running `sim-bus`, killed on drop.
-struct SimBus {
-    child: Child,
-    path: String,
-}
-
-impl SimBus {
-    fn start(dir: &Path, object: &str) -> Self {
-        Self::start_with(dir, object, &[])
-    }
-
-    fn start_with(dir: &Path, object: &str, extra: &[&str]) -> Self {
-        let link = dir.join("magpie");
-        let mut child = Command::new(BIN)
-            .args(["sim-bus", "--pty", "--object", object])
-            .args(extra)
-            .arg("--link")
-            .arg(&link)
-            .current_dir(dir)
-            .stdout(Stdio::piped())
-            .stderr(Stdio::null())
-            .spawn()
-            .expect("sim-bus starts");
-        let stdout = child.stdout.take().expect("piped stdout");
-        let mut first = String::new();
-        BufReader::new(stdout)
-            .read_line(&mut first)
-            .expect("sim-bus prints its path");
-        let path = first.trim().to_string();
-        assert_eq!(Path::new(&path), link, "sim-bus prints the link it made");
-        Self { child, path }
-    }
-}
-
-impl Drop for SimBus {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
-}
+use common::{SimBus, BIN};
 
 fn grasp(dir: &Path, args: &[&str]) -> Output {
     Command::new(BIN)

@@ -14,8 +14,10 @@ use crate::Error;
 /// Arguments of `deligrasp sim-bus`.
 #[derive(Debug, Args)]
 #[command(after_help = "\
-Prints the pty's path on the first line of stdout, then serves until Ctrl-C. Point any
-Dynamixel client at it, e.g. in another terminal:
+Prints the pty's path on the first line of stdout, then serves until Ctrl-C, SIGTERM or
+SIGHUP, a normal end (exit 0) that also removes the --link symlink. --link replaces only a
+symlink (a stale one from a killed run): a file at PATH is refused (exit 1) and kept.
+Point any Dynamixel client at it, e.g. in another terminal:
 
   deligrasp sim-bus --pty --link /tmp/magpie --object raspberry
   deligrasp grasp raspberry --gripper magpie --port /tmp/magpie
@@ -27,7 +29,7 @@ pub struct SimBusArgs {
     #[arg(long, required = true)]
     pub pty: bool,
 
-    /// Also make this path a symlink to the pty.
+    /// Also make this path a symlink to the pty (it must be absent or a symlink).
     #[arg(long, value_name = "PATH")]
     pub link: Option<PathBuf>,
 
@@ -52,7 +54,7 @@ pub struct SimBusArgs {
     pub corrupt_every: u32,
 }
 
-/// Serves until Ctrl-C.
+/// Serves until a stop signal (exit 0; the link removed).
 pub fn run(args: &SimBusArgs, config_path: Option<&std::path::Path>) -> Result<u8, Error> {
     let (config, _) = Config::discover(config_path)?;
     let object = catalog::find(&args.object).ok_or_else(|| Error::UnknownObject {
@@ -64,6 +66,9 @@ pub fn run(args: &SimBusArgs, config_path: Option<&std::path::Path>) -> Result<u
     let mut magpie = VirtualMagpie::new(sim, &calibration);
     magpie.faults.drop_every = args.drop_every;
     magpie.faults.corrupt_every = args.corrupt_every;
+    // Before the link exists: a stop signal from then on ends `serve`, and the link goes
+    // with the server.
+    let stop = crate::interrupt::flag();
     let mut server = PtyServer::open(args.link.as_deref())?;
     outln!("{}", server.path().display());
     eprintln!(
@@ -76,7 +81,6 @@ pub fn run(args: &SimBusArgs, config_path: Option<&std::path::Path>) -> Result<u
     );
     use std::io::Write;
     std::io::stdout().flush()?;
-    let stop = crate::interrupt::flag();
     let answered = server.serve(&mut magpie, &stop)?;
     eprintln!("sim-bus: stopped after {answered} replies");
     Ok(super::EXIT_OK)
