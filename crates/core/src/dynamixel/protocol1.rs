@@ -126,6 +126,37 @@ impl ErrorFlags {
         Self(self.0 | other.0)
     }
 
+    /// The flags set in both.
+    pub const fn intersection(self, other: Self) -> Self {
+        Self(self.0 & other.0)
+    }
+
+    /// The flags of `self` not set in `other`.
+    pub const fn difference(self, other: Self) -> Self {
+        Self(self.0 & !other.0)
+    }
+
+    /// The flag named `name` (`"overload"`, `"input voltage"`; `_` or `-` may stand for
+    /// the space), if any.
+    ///
+    /// ```
+    /// use deligrasp_core::dynamixel::protocol1::ErrorFlags;
+    /// assert_eq!(ErrorFlags::from_name("angle_limit"), Some(ErrorFlags::ANGLE_LIMIT));
+    /// assert_eq!(ErrorFlags::from_name("tired"), None);
+    /// ```
+    pub fn from_name(name: &str) -> Option<Self> {
+        let wanted = name.trim().to_lowercase().replace(['_', '-'], " ");
+        Self::NAMED
+            .into_iter()
+            .find(|(_, n)| *n == wanted)
+            .map(|(flag, _)| flag)
+    }
+
+    /// The names [`ErrorFlags::from_name`] knows, lowest bit first.
+    pub fn known_names() -> impl Iterator<Item = &'static str> {
+        Self::NAMED.into_iter().map(|(_, name)| name)
+    }
+
     /// Names of the set flags, lowest bit first (bit 7, reserved, is named "reserved bit 7").
     pub fn names(self) -> impl Iterator<Item = &'static str> {
         let reserved = (self.0 & 0x80 != 0).then_some("reserved bit 7");

@@ -1,5 +1,9 @@
 //! An emulated AX-12A servo: its control table and how it answers Protocol 1.0
-//! instructions (status return level, broadcast, REG_WRITE/ACTION, error bits).
+//! instructions (status return level, broadcast, REG_WRITE/ACTION, error bits), and what
+//! it does with an error condition (overload, overheating, ...): the condition's bit rides
+//! on every status while it lasts, and a condition enabled in Alarm Shutdown (address 18;
+//! overheating and overload by default, as on the real servo) turns torque off until
+//! torque is enabled again.
 //!
 //! It knows nothing of motion: a caller couples it to physics by writing the present
 //! position, speed and load ([`VirtualAx12::set_present`]) before reads and by reading
@@ -48,9 +52,11 @@ pub struct Handled {
 pub struct VirtualAx12 {
     table: [u8; TABLE_LEN],
     registered: Option<(u8, Vec<u8>)>,
-    /// Error flags added to every status this servo sends (fault injection: overload,
-    /// overheating, ...).
+    /// Error conditions present now (fault injection: overload, overheating, ...): added
+    /// to every status this servo sends, and acted on as Alarm Shutdown says.
     pub injected_error: ErrorFlags,
+    /// The conditions the alarm logic has already acted on.
+    alarmed: ErrorFlags,
 }
 
 fn default_table(id: u8) -> [u8; TABLE_LEN] {
@@ -123,7 +129,39 @@ impl VirtualAx12 {
             table: default_table(id),
             registered: None,
             injected_error: ErrorFlags::default(),
+            alarmed: ErrorFlags::default(),
         }
+    }
+
+    /// The present conditions that Alarm Shutdown (address 18) turns torque off for.
+    fn shutdown_conditions(&self) -> ErrorFlags {
+        self.injected_error
+            .intersection(ErrorFlags::from_bits(self.byte(ax12::SHUTDOWN.address)))
+    }
+
+    /// Acts on conditions that appeared since the last call: one enabled in Alarm
+    /// Shutdown turns torque off (the motor goes limp), as the real servo does when it
+    /// detects it. Returns whether torque went off.
+    pub fn update_alarms(&mut self) -> bool {
+        let new = self.injected_error.difference(self.alarmed);
+        self.alarmed = self.injected_error;
+        let trips = !new
+            .intersection(ErrorFlags::from_bits(self.byte(ax12::SHUTDOWN.address)))
+            .is_empty();
+        if trips && self.torque_enabled() {
+            self.set(ax12::TORQUE_ENABLE, 0);
+            return true;
+        }
+        false
+    }
+
+    /// Whether the LED blinks for an alarm: a present condition enabled in Alarm LED
+    /// (address 17). The LED register (25) itself is left as written.
+    pub fn alarm_led(&self) -> bool {
+        !self
+            .injected_error
+            .intersection(ErrorFlags::from_bits(self.byte(ax12::ALARM_LED.address)))
+            .is_empty()
     }
 
     /// Its current ID.
@@ -217,6 +255,11 @@ impl VirtualAx12 {
                 *slot = *b;
             }
         }
+        let torque_enable = usize::from(ax12::TORQUE_ENABLE.address);
+        if (start..end).contains(&torque_enable) && !self.shutdown_conditions().is_empty() {
+            // The condition still lasts: the servo shuts down again at once.
+            self.set(ax12::TORQUE_ENABLE, 0);
+        }
         let motion =
             usize::from(ax12::TORQUE_ENABLE.address)..=usize::from(ax12::TORQUE_LIMIT.address) + 1;
         changed.motion |= (start..end).any(|a| motion.contains(&a));
@@ -230,6 +273,8 @@ impl VirtualAx12 {
         let mine = packet.id == self.id();
         let broadcast = packet.id == BROADCAST_ID;
         let mut handled = Handled::default();
+        // Conditions are detected whatever the bus carries.
+        handled.changed.motion |= self.update_alarms();
         if !mine && !broadcast && !matches!(packet.instruction, Instruction::SyncWrite { .. }) {
             return handled;
         }
@@ -423,6 +468,61 @@ mod tests {
         let h = run(&mut s, |b| protocol1::ping(b, 1).unwrap());
         // The e-manual's overload + overheating status.
         assert_eq!(h.reply.unwrap(), [0xFF, 0xFF, 0x01, 0x02, 0x24, 0xD8]);
+    }
+
+    fn enable_torque(s: &mut VirtualAx12) -> ErrorFlags {
+        let h = run(s, |b| {
+            protocol1::write(b, 1, ax12::TORQUE_ENABLE.address, &[1]).unwrap()
+        });
+        decode_status(&h.reply.unwrap()).result.unwrap().error
+    }
+
+    #[test]
+    fn an_overload_shuts_torque_down_until_it_is_enabled_again() {
+        let mut s = VirtualAx12::new(1);
+        assert!(enable_torque(&mut s).is_empty());
+        // The factory default: Alarm Shutdown and Alarm LED on overheating and overload.
+        assert_eq!(s.get(ax12::SHUTDOWN), 0x24);
+        s.injected_error = ErrorFlags::OVERLOAD;
+        let h = run(&mut s, |b| protocol1::ping(b, 1).unwrap());
+        assert!(h.changed.motion, "the physics must see the motor go limp");
+        assert!(!s.torque_enabled());
+        assert!(s.alarm_led());
+        let reply = h.reply.unwrap();
+        assert_eq!(
+            decode_status(&reply).result.unwrap().error,
+            ErrorFlags::OVERLOAD
+        );
+        // While the overload lasts, enabling torque trips it again at once.
+        assert_eq!(enable_torque(&mut s), ErrorFlags::OVERLOAD);
+        assert!(!s.torque_enabled());
+        // Gone: torque stays off until enabled again, and then it holds.
+        s.injected_error = ErrorFlags::default();
+        run(&mut s, |b| protocol1::ping(b, 1).unwrap());
+        assert!(!s.torque_enabled() && !s.alarm_led());
+        assert!(enable_torque(&mut s).is_empty());
+        assert!(s.torque_enabled());
+    }
+
+    #[test]
+    fn only_conditions_in_alarm_shutdown_turn_torque_off() {
+        let mut s = VirtualAx12::new(1);
+        enable_torque(&mut s);
+        s.injected_error = ErrorFlags::ANGLE_LIMIT | ErrorFlags::INPUT_VOLTAGE;
+        run(&mut s, |b| protocol1::ping(b, 1).unwrap());
+        assert!(s.torque_enabled());
+        s.injected_error = ErrorFlags::default();
+        s.set(ax12::SHUTDOWN, 0);
+        run(&mut s, |b| protocol1::ping(b, 1).unwrap());
+        s.injected_error = ErrorFlags::OVERHEATING;
+        run(&mut s, |b| protocol1::ping(b, 1).unwrap());
+        assert!(s.torque_enabled(), "shutdown disabled");
+        // Any packet on the bus, even for another motor, lets the servo act.
+        s.set(ax12::SHUTDOWN, 0x24);
+        s.injected_error = ErrorFlags::OVERHEATING | ErrorFlags::OVERLOAD;
+        let h = run(&mut s, |b| protocol1::ping(b, 2).unwrap());
+        assert!(h.reply.is_none() && h.changed.motion);
+        assert!(!s.torque_enabled());
     }
 
     #[test]

@@ -17,6 +17,11 @@ use crate::dynamixel::Transport;
 use crate::gripper::{Gripper, GripperCommand};
 use crate::sim::{BusTiming, SimGripper};
 
+mod inject;
+
+use inject::{Fate, Schedule};
+pub use inject::{FaultKind, Injection, InjectionError, Trigger, SYNTAX as INJECTION_SYNTAX};
+
 /// Faults to inject into the emulated bus.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Faults {
@@ -41,6 +46,7 @@ pub struct VirtualMagpie {
     /// Faults to inject.
     pub faults: Faults,
     replies: u64,
+    schedule: Schedule,
 }
 
 impl VirtualMagpie {
@@ -55,6 +61,7 @@ impl VirtualMagpie {
             timing,
             faults: Faults::default(),
             replies: 0,
+            schedule: Schedule::default(),
         };
         magpie.sync_present();
         magpie
@@ -73,6 +80,52 @@ impl VirtualMagpie {
     /// One of the two servos (0: left, 1: right).
     pub fn motor_mut(&mut self, finger: usize) -> Option<&mut VirtualAx12> {
         self.motors.get_mut(finger)
+    }
+
+    /// Injects a fault on one motor from its trigger on. While it lasts it sets the
+    /// motor's [`VirtualAx12::injected_error`] (which this replaces); Alarm Shutdown acts
+    /// on it as a real AX-12A does.
+    ///
+    /// # Errors
+    /// [`InjectionError`] when `injection.id` is not one of the two motors.
+    pub fn inject(&mut self, injection: Injection) -> Result<(), InjectionError> {
+        let ids = self.motors.each_ref().map(VirtualAx12::id);
+        if !ids.contains(&injection.id) {
+            return Err(InjectionError {
+                spec: injection.to_string(),
+                problem: format!(
+                    "motor {} is not on this bus (motors {} and {})",
+                    injection.id, ids[0], ids[1]
+                ),
+            });
+        }
+        if self.schedule.add(injection) {
+            self.sync_conditions();
+        }
+        Ok(())
+    }
+
+    /// Ends every injected fault on motor `id`, or every fault of any kind (the periodic
+    /// [`Faults`] too) for `None`. Torque a fault shut down stays off until a client
+    /// enables it, as on a real servo.
+    pub fn clear_faults(&mut self, id: Option<u8>) {
+        self.schedule.clear(id);
+        if id.is_none() {
+            self.faults = Faults::default();
+        }
+        self.sync_conditions();
+    }
+
+    /// Puts the schedule's conditions into the servos and lets them act on them.
+    fn sync_conditions(&mut self) {
+        let mut limp = false;
+        for motor in &mut self.motors {
+            motor.injected_error = self.schedule.conditions(motor.id());
+            limp |= motor.update_alarms();
+        }
+        if limp {
+            self.apply_goals();
+        }
     }
 
     /// The bus timing used to charge simulated time per transaction.
@@ -147,17 +200,35 @@ impl VirtualMagpie {
         let Ok(packet) = decoded.result else {
             return Vec::new();
         };
+        let sync_write = matches!(packet.instruction, Instruction::SyncWrite { .. });
+        if self.schedule.count_packet(sync_write) {
+            self.sync_conditions();
+        }
         if matches!(packet.instruction, Instruction::Read { .. }) {
             self.sync_present();
         }
         let mut out = Vec::new();
         let mut motion = false;
+        let mut ended = false;
         for motor in &mut self.motors {
             let handled = motor.handle(&packet);
             motion |= handled.changed.motion;
-            if let Some(reply) = handled.reply {
-                out.extend(reply);
+            let Some(mut reply) = handled.reply else {
+                continue;
+            };
+            let (fate, condition_ended) = self.schedule.reply_from(motor.id());
+            ended |= condition_ended;
+            match fate {
+                Fate::Deliver => out.extend(reply),
+                Fate::Corrupt => {
+                    corrupt(&mut reply);
+                    out.extend(reply);
+                }
+                Fate::Drop => {}
             }
+        }
+        if ended {
+            self.sync_conditions();
         }
         if motion {
             self.apply_goals();
@@ -175,9 +246,7 @@ impl VirtualMagpie {
             return Vec::new();
         }
         if f.corrupt_every > 0 && self.replies.is_multiple_of(u64::from(f.corrupt_every)) {
-            if let Some(last) = out.last_mut() {
-                *last ^= 0x5A;
-            }
+            corrupt(&mut out);
         }
         out
     }
@@ -213,6 +282,13 @@ impl VirtualMagpie {
         self.faults
             .unplug_at_s
             .is_some_and(|t| self.sim.now_s() >= t)
+    }
+}
+
+/// Spoils a reply's checksum (its last byte).
+fn corrupt(reply: &mut [u8]) {
+    if let Some(last) = reply.last_mut() {
+        *last ^= 0x5A;
     }
 }
 

@@ -1,8 +1,10 @@
 use super::*;
 use crate::catalog;
-use crate::controller::{run_adaptive, ControllerConfig, Outcome};
+use crate::controller::{
+    run_adaptive, run_adaptive_observed, ControllerConfig, Observer, Outcome, Phase,
+};
 use crate::dynamixel::protocol1::ErrorFlags;
-use crate::gripper::GripperError;
+use crate::gripper::{GripperError, GripperState};
 use crate::magpie::{Magpie, SafeAction};
 use crate::params::{Estimates, GraspParams};
 use crate::sim::{SimConfig, SimObject};
@@ -178,6 +180,168 @@ fn an_overload_stops_the_grasp_and_releases() {
     assert_eq!(magpie.servo_faults()[0].id, 2);
     magpie.make_safe().unwrap();
     assert_eq!(lock(&shared).sim().goal_aperture_mm().round(), 105.0);
+}
+
+/// Both servos' Torque Enable, Torque Limit and Goal Position, as a client reads them.
+fn registers(shared: &SharedMagpie) -> [(u16, u16, u16); 2] {
+    let mut vm = lock(shared);
+    [0, 1].map(|finger| {
+        let m = vm.motor_mut(finger).unwrap();
+        (
+            m.get(ax12::TORQUE_ENABLE),
+            m.get(ax12::TORQUE_LIMIT),
+            m.get(ax12::GOAL_POSITION),
+        )
+    })
+}
+
+/// The last sample the controller read.
+#[derive(Default)]
+struct LastSample(Option<(Phase, GripperState)>);
+
+impl Observer for LastSample {
+    fn sample(&mut self, phase: Phase, state: &GripperState) {
+        self.0 = Some((phase, *state));
+    }
+}
+
+/// The grasp with an overload injected on motor 1 at its third command, then the
+/// pipeline's reaction: the driver's safe action. Returns the error and the last sample.
+fn overload_mid_grasp(
+    calibration: &Calibration,
+) -> (
+    GripperError,
+    GripperState,
+    VirtualMagpieDriver,
+    SharedMagpie,
+) {
+    let raspberry = catalog::find("raspberry").unwrap();
+    let (magpie, shared) = connect(raspberry.sim_object(), calibration);
+    let mut magpie = magpie.unwrap();
+    lock(&shared)
+        .inject("overload:1@sync_write=3".parse().unwrap())
+        .unwrap();
+    let mut last = LastSample::default();
+    let config = ControllerConfig::default();
+    let err = run_adaptive_observed(&mut magpie, &raspberry_plan(), &config, &mut last, "dg")
+        .unwrap_err();
+    magpie.make_safe().unwrap();
+    let (phase, last) = last.0.expect("the grasp read the gripper before the fault");
+    assert_eq!(phase, Phase::Close, "the fault comes mid-grasp");
+    (err, last, magpie, shared)
+}
+
+#[test]
+fn an_overload_mid_grasp_shuts_its_motor_down_and_the_other_releases() {
+    let calibration = Calibration::default();
+    let (err, _, magpie, shared) = overload_mid_grasp(&calibration);
+    assert!(
+        matches!(err, GripperError::Servo { ref device, ref detail }
+            if device.starts_with("motor 1 ") && detail.contains("overload")),
+        "{err}"
+    );
+    assert_eq!(magpie.servo_faults()[0].id, 1);
+    let [overloaded, other] = registers(&shared);
+    // Alarm Shutdown: torque off on motor 1, whatever the driver sent afterwards.
+    assert_eq!(overloaded.0, 0, "motor 1 torque enable");
+    // on_fault = release: motor 2 opens to the release aperture at the smallest force.
+    let curve = calibration.force_curve;
+    let release_torque = curve.load_for_force_n(curve.min_finger_force_n).round() as u16;
+    let release_ticks = calibration
+        .linkage
+        .ticks_for_aperture_mm(calibration.release_aperture_mm)
+        .unwrap();
+    assert_eq!(other.0, 1, "motor 2 torque enable");
+    assert_eq!(other.1, release_torque, "motor 2 torque limit");
+    assert!(
+        (f64::from(other.2) - release_ticks[1]).abs() <= 1.0,
+        "motor 2 goal {} vs {}",
+        other.2,
+        release_ticks[1]
+    );
+    // The overload is still there: every status says so.
+    let mut vm = lock(&shared);
+    assert_eq!(
+        vm.motor_mut(0).unwrap().injected_error,
+        ErrorFlags::OVERLOAD
+    );
+    assert!(vm.motor_mut(0).unwrap().alarm_led());
+}
+
+#[test]
+fn an_overload_mid_grasp_with_hold_on_fault_keeps_the_other_holding() {
+    let calibration = Calibration {
+        on_fault: SafeAction::Hold,
+        ..Default::default()
+    };
+    let (_, last, _, shared) = overload_mid_grasp(&calibration);
+    let [overloaded, other] = registers(&shared);
+    assert_eq!(overloaded.0, 0, "motor 1 torque enable");
+    assert_eq!(other.0, 1, "motor 2 torque enable");
+    let hold_ticks = calibration
+        .linkage
+        .ticks_for_aperture_mm(last.aperture_mm)
+        .unwrap();
+    assert!(
+        (f64::from(other.2) - hold_ticks[1]).abs() <= 1.0,
+        "motor 2 goal {} vs {}",
+        other.2,
+        hold_ticks[1]
+    );
+}
+
+#[test]
+fn injected_drops_and_corruption_on_one_motor_are_retried() {
+    let raspberry = catalog::find("raspberry").unwrap();
+    let (magpie, shared) = connect(raspberry.sim_object(), &Calibration::default());
+    let mut magpie = magpie.unwrap();
+    {
+        let mut vm = lock(&shared);
+        vm.inject("drop:2x1@sync_write=2".parse().unwrap()).unwrap();
+        vm.inject("corrupt:1x1@sync_write=4".parse().unwrap())
+            .unwrap();
+    }
+    let config = ControllerConfig {
+        hold_s: 0.3,
+        ..Default::default()
+    };
+    let r = run_adaptive(&mut magpie, &raspberry_plan(), &config).unwrap();
+    assert_eq!(r.outcome, Outcome::Held, "{r:#?}");
+    let c = magpie.counters();
+    assert_eq!((c.timed_out, c.bad_checksum, c.retried), (1, 1, 2), "{c:?}");
+}
+
+#[test]
+fn an_injection_on_a_motor_not_on_the_bus_is_refused() {
+    let (_, shared) = connect(
+        SimObject::new("box", 40.0, 50.0, 1000.0, 0.5),
+        &Calibration::default(),
+    );
+    let err = lock(&shared)
+        .inject("overload:3".parse().unwrap())
+        .unwrap_err();
+    assert!(
+        err.to_string().contains("motor 3 is not on this bus"),
+        "{err}"
+    );
+}
+
+#[test]
+fn a_cleared_overload_leaves_torque_off_until_enabled() {
+    let (magpie, shared) = connect(
+        SimObject::new("box", 40.0, 50.0, 1000.0, 0.5),
+        &Calibration::default(),
+    );
+    let mut magpie = magpie.unwrap();
+    lock(&shared).inject("overload:2".parse().unwrap()).unwrap();
+    assert_eq!(registers(&shared)[1].0, 0);
+    assert!(matches!(
+        magpie.read_state(),
+        Err(GripperError::Servo { ref device, .. }) if device.starts_with("motor 2 ")
+    ));
+    lock(&shared).clear_faults(None);
+    assert!(magpie.read_state().is_ok());
+    assert_eq!(registers(&shared)[1].0, 0, "still limp");
 }
 
 #[test]
