@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use deligrasp_core::magpie::virtual_bus::VirtualMagpie;
+use deligrasp_core::magpie::virtual_bus::{Injection, VirtualMagpie};
 use serialport::{SerialPort, TTYPort};
 
 use crate::Error;
@@ -64,8 +64,14 @@ impl PtyServer {
     }
 
     /// Serves until `stop` is set: advances the physics with wall-clock time and answers
-    /// every complete instruction packet. Returns the number of packets answered.
-    pub fn serve(&mut self, magpie: &mut VirtualMagpie, stop: &AtomicBool) -> Result<u64, Error> {
+    /// every complete instruction packet. `poll` runs at least every few milliseconds
+    /// between packets (to apply commands). Returns the number of packets answered.
+    pub fn serve(
+        &mut self,
+        magpie: &mut VirtualMagpie,
+        stop: &AtomicBool,
+        poll: &mut dyn FnMut(&mut VirtualMagpie),
+    ) -> Result<u64, Error> {
         use deligrasp_core::Gripper;
         let start = Instant::now();
         let offset_s = magpie.sim().now_s();
@@ -73,6 +79,7 @@ impl PtyServer {
         let mut buf = [0u8; 256];
         let mut answered = 0u64;
         while !stop.load(Ordering::SeqCst) {
+            poll(magpie);
             let n = match self.master.read(&mut buf) {
                 Ok(n) => n,
                 Err(e)
@@ -106,6 +113,61 @@ impl PtyServer {
             }
         }
         Ok(answered)
+    }
+}
+
+/// What a running server's commands (one a line, on `sim-bus --commands`' stdin) look
+/// like, for help texts.
+pub const COMMANDS: &str = "inject SPEC (or inject KIND ID [@WHEN]), clear [ID], help";
+
+/// Runs one command line on `magpie` and returns the answer line: `ok ...` once it has
+/// taken effect, `error: ...` naming what was wrong (nothing changed then).
+///
+/// ```
+/// use deligrasp::sim_bus::answer;
+/// use deligrasp_core::magpie::{virtual_bus::VirtualMagpie, Calibration};
+/// use deligrasp_core::sim::{SimConfig, SimGripper, SimObject};
+/// let sim = SimGripper::new(SimObject::new("box", 40.0, 50.0, 1000.0, 0.5), SimConfig::default(), 0);
+/// let mut magpie = VirtualMagpie::new(sim, &Calibration::default());
+/// assert_eq!(answer(&mut magpie, "inject overload 1 @sync_write=3"), "ok inject overload:1@sync_write=3");
+/// assert_eq!(answer(&mut magpie, "clear"), "ok clear");
+/// assert!(answer(&mut magpie, "inject overload:9").starts_with("error: "));
+/// ```
+pub fn answer(magpie: &mut VirtualMagpie, line: &str) -> String {
+    match run_command(magpie, line) {
+        Ok(done) => format!("ok {done}"),
+        Err(problem) => format!("error: {problem}"),
+    }
+}
+
+fn run_command(magpie: &mut VirtualMagpie, line: &str) -> Result<String, String> {
+    let mut words = line.split_whitespace();
+    match words.next() {
+        Some("inject") => {
+            let words: Vec<&str> = words.collect();
+            let spec = match words.as_slice() {
+                [] => return Err(format!("inject needs a fault (commands: {COMMANDS})")),
+                [spec, ..] if spec.contains(':') => words.concat(),
+                [kind, rest @ ..] => format!("{kind}:{}", rest.concat()),
+            };
+            let injection: Injection = spec.parse().map_err(|e| format!("{e}"))?;
+            magpie.inject(injection).map_err(|e| e.to_string())?;
+            Ok(format!("inject {injection}"))
+        }
+        Some("clear") => {
+            let id = match words.next() {
+                None => None,
+                Some(id) => Some(
+                    id.parse::<u8>()
+                        .map_err(|_| format!("clear: {id:?} is not a motor ID"))?,
+                ),
+            };
+            magpie.clear_faults(id);
+            Ok(id.map_or("clear".into(), |id| format!("clear {id}")))
+        }
+        Some("help") => Ok(format!("commands: {COMMANDS}")),
+        Some(other) => Err(format!("unknown command {other:?} (commands: {COMMANDS})")),
+        None => Err(format!("an empty line (commands: {COMMANDS})")),
     }
 }
 

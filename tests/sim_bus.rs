@@ -8,7 +8,8 @@ mod common;
 use std::io::Read;
 use std::process::{Command, Stdio};
 
-use common::{wait_guarded, SimBus, BIN};
+use common::{read_servo_registers, wait_guarded, SimBus, BIN};
+use deligrasp_core::dynamixel::protocol1::ErrorFlags;
 
 #[test]
 fn link_refuses_to_replace_a_regular_file() {
@@ -75,5 +76,94 @@ fn every_stop_signal_removes_the_link_and_exits_0() {
             "SIG{signal} left the link: {err}"
         );
         assert!(err.contains("stopped after"), "SIG{signal}: {err}");
+    }
+}
+
+fn grasp(dir: &std::path::Path, port: &str) -> std::process::Output {
+    Command::new(BIN)
+        .args(["grasp", "raspberry", "--no-log", "--port", port])
+        .current_dir(dir)
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn an_overload_injected_mid_grasp_fails_it_and_shuts_motor_1_down() {
+    let dir = tempfile::tempdir().unwrap();
+    let bus = SimBus::start_with(
+        dir.path(),
+        "raspberry",
+        &["--inject", "overload:1@sync_write=3"],
+    );
+    let o = grasp(dir.path(), &bus.path);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("motor 1 ") && err.contains("overload"),
+        "{err}"
+    );
+    // sim-bus still serves: the servos, read back as the grasp left them.
+    let [motor1, motor2] = read_servo_registers(&bus.path);
+    assert!(!motor1.torque_enabled, "alarm shutdown: {motor1:?}");
+    assert_eq!(motor1.error, ErrorFlags::OVERLOAD, "the overload lasts");
+    assert!(motor2.is_released(), "on_fault = release: {motor2:?}");
+    assert!(motor2.error.is_empty());
+}
+
+#[test]
+fn faults_are_injected_and_cleared_on_command() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut bus = SimBus::start_with(dir.path(), "raspberry", &["--commands"]);
+    assert_eq!(bus.command("inject overload 2"), "ok inject overload:2");
+    let o = grasp(dir.path(), &bus.path);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("motor 2 ") && err.contains("overload"),
+        "{err}"
+    );
+    assert_eq!(
+        read_servo_registers(&bus.path)[1].error,
+        ErrorFlags::OVERLOAD
+    );
+    assert_eq!(bus.command("clear"), "ok clear");
+    let o = grasp(dir.path(), &bus.path);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let registers = read_servo_registers(&bus.path);
+    assert!(
+        registers.iter().all(|r| r.error.is_empty()),
+        "{registers:?}"
+    );
+    // Bad commands are answered and change nothing.
+    let answer = bus.command("inject melted:1");
+    assert!(
+        answer.starts_with("error: ") && answer.contains("\"melted\""),
+        "{answer}"
+    );
+    let answer = bus.command("inject overload:7");
+    assert!(answer.contains("motor 7 is not on this bus"), "{answer}");
+    assert!(bus.command("explode").starts_with("error: unknown command"));
+}
+
+#[test]
+fn a_bad_inject_flag_is_named() {
+    for (spec, problem) in [
+        ("melted:1", "unknown kind \"melted\""),
+        ("overload:7", "motor 7 is not on this bus"),
+        ("overload:1@soon", "unknown trigger \"soon\""),
+    ] {
+        let o = Command::new(BIN)
+            .args(["sim-bus", "--pty", "--inject", spec])
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "{spec}: {err}");
+        assert!(err.contains(spec) && err.contains(problem), "{spec}: {err}");
+        assert!(o.stdout.is_empty(), "{spec}: served anyway");
     }
 }

@@ -1,14 +1,15 @@
 //! `deligrasp sim-bus`: the simulated MAGPIE on a pseudo-terminal.
 
 use std::path::PathBuf;
+use std::sync::mpsc::{self, Receiver};
 
 use clap::Args;
 use deligrasp_core::catalog;
-use deligrasp_core::magpie::virtual_bus::VirtualMagpie;
+use deligrasp_core::magpie::virtual_bus::{Injection, VirtualMagpie};
 use deligrasp_core::sim::SimGripper;
 
 use crate::config::Config;
-use crate::sim_bus::PtyServer;
+use crate::sim_bus::{self, PtyServer};
 use crate::Error;
 
 /// Arguments of `deligrasp sim-bus`.
@@ -23,7 +24,29 @@ Point any Dynamixel client at it, e.g. in another terminal:
   deligrasp grasp raspberry --gripper magpie --port /tmp/magpie
 
 The two AX-12A servos (IDs from the calibration, 1 and 2 by default) answer Protocol 1.0
-at any baud rate; their positions and loads are the simulator's, in real time.")]
+at any baud rate; their positions and loads are the simulator's, in real time.
+
+Faults (--inject, repeatable): KIND:ID[xN][@packet=N|@sync_write=N]
+  KIND   a servo error condition: input_voltage, angle_limit, overheating, range,
+         checksum, overload, instruction (several joined with +); its bit rides on every
+         status the motor sends while it lasts, and one enabled in the servo's Alarm
+         Shutdown register (overheating and overload by default) turns its torque off
+         (Torque Enable reads 0, the motor goes limp) until a client enables it again.
+         Or drop (the motor's replies are lost) or corrupt (they arrive with a bad
+         checksum).
+  ID     the motor (a servo ID of the calibration).
+  xN     only the motor's next N replies (then the fault ends); default: until cleared.
+  @WHEN  from the N-th instruction packet on (start-up included), or from the N-th
+         SYNC_WRITE on (one per grasp command, none at start-up, so @sync_write=3 is the
+         grasp's third command); default: at once.
+  e.g. --inject overload:1@sync_write=3 fails a grasp mid-closing on motor 1.
+
+With --commands, sim-bus reads commands from stdin, one a line, and answers each with
+one line on stdout, `ok ...` once it has taken effect or `error: ...`:
+  inject SPEC        as --inject (also `inject overload 1 @sync_write=3`)
+  clear [ID]         end every fault (--drop-every and --corrupt-every too), or motor
+                     ID's; a motor shut down stays torque-off until a client enables it
+  help               list the commands")]
 pub struct SimBusArgs {
     /// Serve on a pseudo-terminal (the only transport so far).
     #[arg(long, required = true)]
@@ -52,6 +75,18 @@ pub struct SimBusArgs {
     /// Fault injection: corrupt the checksum of every N-th reply (0: never).
     #[arg(long, value_name = "N", default_value_t = 0)]
     pub corrupt_every: u32,
+
+    /// Fault injection on one motor from a given packet on (see below), repeatable.
+    #[arg(long, value_name = "SPEC", value_parser = parse_injection)]
+    pub inject: Vec<Injection>,
+
+    /// Read commands (inject, clear) from stdin while serving (see below).
+    #[arg(long)]
+    pub commands: bool,
+}
+
+fn parse_injection(spec: &str) -> Result<Injection, String> {
+    spec.parse().map_err(|e| format!("{e}"))
 }
 
 /// Serves until a stop signal (exit 0; the link removed).
@@ -66,6 +101,12 @@ pub fn run(args: &SimBusArgs, config_path: Option<&std::path::Path>) -> Result<u
     let mut magpie = VirtualMagpie::new(sim, &calibration);
     magpie.faults.drop_every = args.drop_every;
     magpie.faults.corrupt_every = args.corrupt_every;
+    for injection in &args.inject {
+        magpie.inject(*injection).map_err(|e| Error::Invalid {
+            field: "--inject",
+            hint: e.to_string(),
+        })?;
+    }
     // Before the link exists: a stop signal from then on ends `serve`, and the link goes
     // with the server.
     let stop = crate::interrupt::flag();
@@ -79,9 +120,30 @@ pub fn run(args: &SimBusArgs, config_path: Option<&std::path::Path>) -> Result<u
         server.path().display(),
         server.device().display()
     );
-    use std::io::Write;
-    std::io::stdout().flush()?;
-    let answered = server.serve(&mut magpie, &stop)?;
+    for injection in &args.inject {
+        eprintln!("sim-bus: fault {injection}");
+    }
+    let commands = args.commands.then(read_commands);
+    let mut poll = |magpie: &mut VirtualMagpie| {
+        for line in commands.iter().flat_map(Receiver::try_iter) {
+            outln!("{}", sim_bus::answer(magpie, &line));
+        }
+    };
+    let answered = server.serve(&mut magpie, &stop, &mut poll)?;
     eprintln!("sim-bus: stopped after {answered} replies");
     Ok(super::EXIT_OK)
+}
+
+/// Stdin's lines, read on a thread of their own so serving never waits for them.
+fn read_commands() -> Receiver<String> {
+    let (tx, rx) = mpsc::channel();
+    std::thread::spawn(move || {
+        for line in std::io::stdin().lines() {
+            let Ok(line) = line else { break };
+            if !line.trim().is_empty() && tx.send(line).is_err() {
+                break;
+            }
+        }
+    });
+    rx
 }

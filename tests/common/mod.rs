@@ -15,6 +15,7 @@ use std::time::{Duration, Instant};
 use deligrasp_core::dynamixel::protocol1::ErrorFlags;
 use deligrasp_core::dynamixel::transport::open_serial;
 use deligrasp_core::dynamixel::{ax12, Bus, BusConfig, BusError, ServoError};
+use deligrasp_core::magpie::Calibration;
 
 /// The `deligrasp` binary under test.
 pub const BIN: &str = env!("CARGO_BIN_EXE_deligrasp");
@@ -148,6 +149,23 @@ pub struct ServoRegisters {
     pub goal_position_ticks: u16,
     /// The error flags its status carried (an alarm still present), empty if none.
     pub error: ErrorFlags,
+}
+
+impl ServoRegisters {
+    /// Whether this servo holds the default calibration's release command (`on_fault =
+    /// "release"`): open to the release aperture at the smallest force, torque on.
+    pub fn is_released(&self) -> bool {
+        let calibration = Calibration::default();
+        let curve = calibration.force_curve;
+        let torque_limit = curve.load_for_force_n(curve.min_finger_force_n).round();
+        let goal = calibration
+            .linkage
+            .ticks_for_aperture_mm(calibration.release_aperture_mm)
+            .and_then(|ticks| ticks.get(usize::from(self.id).wrapping_sub(1)).copied());
+        self.torque_enabled
+            && f64::from(self.torque_limit) == torque_limit
+            && goal.is_some_and(|goal| (f64::from(self.goal_position_ticks) - goal).abs() <= 1.0)
+    }
 }
 
 /// Reads both servos (IDs 1 and 2, the default calibration's) over the pty at `path`,

@@ -63,7 +63,7 @@ pub struct Injection {
 
 /// A fault written wrongly, or naming a motor that is not on the bus.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("fault {spec:?}: {problem} (the form is {SYNTAX})")]
+#[error("fault {spec:?}: {problem}")]
 pub struct InjectionError {
     /// The fault as written.
     pub spec: String,
@@ -82,7 +82,7 @@ impl FromStr for Injection {
     fn from_str(spec: &str) -> Result<Self, Self::Err> {
         let fail = |problem: String| InjectionError {
             spec: spec.to_string(),
-            problem,
+            problem: format!("{problem} (the form is {SYNTAX})"),
         };
         let (what, trigger) = match spec.trim().split_once('@') {
             Some((what, when)) => (what, parse_trigger(when).map_err(&fail)?),
