@@ -351,6 +351,18 @@ pub fn bulk_read(buf: &mut [u8], entries: &[BulkReadEntry]) -> Result<usize, Enc
     })
 }
 
+/// Encodes any frame: `code` (instruction or error byte) and `params` as given, for tests
+/// that re-encode what a decoder accepted.
+#[cfg(test)]
+pub(crate) fn encode_raw(
+    buf: &mut [u8],
+    id: u8,
+    code: u8,
+    params: &[u8],
+) -> Result<usize, EncodeError> {
+    encode_frame(buf, id, code, params.len(), |w| w.extend(params))
+}
+
 /// Encodes a status packet (as a motor would send it; for emulators and tests).
 pub fn encode_status(
     buf: &mut [u8],

@@ -485,6 +485,18 @@ pub fn bulk_write(buf: &mut [u8], entries: &[BulkWriteEntry<'_>]) -> Result<usiz
     })
 }
 
+/// Encodes any frame: `code` (instruction or error byte) and `params` as given, for tests
+/// that re-encode what a decoder accepted.
+#[cfg(test)]
+pub(crate) fn encode_raw(
+    buf: &mut [u8],
+    id: u8,
+    code: u8,
+    params: &[u8],
+) -> Result<usize, EncodeError> {
+    encode_packet(buf, id, code, |b| b.extend(params))
+}
+
 /// Encodes a status packet (as a motor would send it; for emulators and tests).
 pub fn encode_status(
     buf: &mut [u8],
