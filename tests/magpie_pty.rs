@@ -5,11 +5,11 @@
 
 mod common;
 
+use std::io::{BufRead, BufReader};
 use std::path::Path;
 use std::process::{Command, Output, Stdio};
-use std::time::{Duration, Instant};
 
-use common::{SimBus, BIN};
+use common::{wait_guarded, SimBus, BIN};
 
 fn grasp(dir: &Path, args: &[&str]) -> Output {
     Command::new(BIN)
@@ -116,37 +116,39 @@ fn scan_finds_both_ax12a() {
     assert!(rows[0].trim_start().starts_with('1') && rows[1].trim_start().starts_with('2'));
 }
 
+/// Unplugged mid-grasp, the grasp ends on the port's own error (at the first failed
+/// write), not by waiting out reply deadlines and retries.
 #[test]
-fn an_unplugged_gripper_is_a_clear_error_within_a_second() {
+fn an_unplugged_gripper_is_a_clear_error_at_once() {
     let dir = tempfile::tempdir().unwrap();
     let mut bus = SimBus::start(dir.path(), "mandarin");
     let mut child = Command::new(BIN)
-        .args(["grasp", "mandarin", "--hold-s", "10", "--port", &bus.path])
+        .args([
+            "grasp", "mandarin", "--hold-s", "10", "--no-log", "--port", &bus.path,
+        ])
         .current_dir(dir.path())
-        .stdout(Stdio::null())
+        .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    std::thread::sleep(Duration::from_millis(1500));
+    // Mid-grasp: the first closing step is printed (the hold lasts 10 s more).
+    let stdout = BufReader::new(child.stdout.take().unwrap());
+    let mut lines = stdout.lines().map_while(Result::ok);
+    let step = lines.by_ref().find(|l| l.contains(" close "));
+    assert!(step.is_some(), "the grasp never closed");
     bus.child.kill().unwrap();
     bus.child.wait().unwrap();
-    let unplugged = Instant::now();
-    let status = loop {
-        if let Some(status) = child.try_wait().unwrap() {
-            break status;
-        }
-        assert!(
-            unplugged.elapsed() < Duration::from_secs(5),
-            "grasp hangs after unplugging"
-        );
-        std::thread::sleep(Duration::from_millis(20));
-    };
-    let waited = unplugged.elapsed();
+    let status = wait_guarded(&mut child, "grasp after unplugging");
+    let rest: Vec<String> = lines.collect();
     let mut err = String::new();
     std::io::Read::read_to_string(&mut child.stderr.take().unwrap(), &mut err).unwrap();
     assert_eq!(status.code(), Some(1), "{err}");
-    assert!(waited < Duration::from_secs(1), "took {waited:?}: {err}");
-    assert!(err.contains("magpie") || err.contains("motor"), "{err}");
+    assert!(
+        err.contains(&bus.path) && err.contains("connection failed"),
+        "{err}"
+    );
+    assert!(!err.contains("no valid reply"), "waited for replies: {err}");
+    assert!(!rest.iter().any(|l| l.starts_with("outcome")), "{rest:?}");
 }
 
 #[test]

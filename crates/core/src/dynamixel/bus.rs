@@ -433,7 +433,7 @@ impl<T: Transport, P: Protocol> Bus<T, P> {
 
     /// Reads into the receive buffer until `deadline`; returns bytes added.
     fn fill(&mut self, deadline: Instant) -> Result<Option<usize>, io::Error> {
-        let remaining = deadline.saturating_duration_since(Instant::now());
+        let remaining = deadline.saturating_duration_since(self.transport.now());
         if remaining.is_zero() {
             return Ok(None);
         }
@@ -448,7 +448,7 @@ impl<T: Transport, P: Protocol> Bus<T, P> {
     /// After a request that gets no reply, waits for its echo so it cannot be
     /// mistaken for the next transaction's status.
     fn swallow_echo(&mut self, tx_len: usize) -> Result<(), io::Error> {
-        let deadline = deadline_after(self.config.reply_timeout);
+        let deadline = deadline_after(self.transport.now(), self.config.reply_timeout);
         self.rx_len = 0;
         while self.rx_len < tx_len {
             if self.fill(deadline)?.is_none() {
@@ -471,7 +471,7 @@ impl<T: Transport, P: Protocol> Bus<T, P> {
         tx_len: usize,
         expected_data: Option<usize>,
     ) -> Result<Outcome, io::Error> {
-        let deadline = deadline_after(self.config.reply_timeout);
+        let deadline = deadline_after(self.transport.now(), self.config.reply_timeout);
         self.rx_len = 0;
         let mut echo_pending = self.config.discard_echo;
         let mut problem = None;
@@ -646,8 +646,7 @@ impl<T: Transport, P: Protocol> Bus<T, P> {
 }
 
 /// `now + timeout`, saturating instead of panicking on absurd timeouts.
-fn deadline_after(timeout: Duration) -> Instant {
-    let now = Instant::now();
+fn deadline_after(now: Instant, timeout: Duration) -> Instant {
     now.checked_add(timeout)
         .or_else(|| now.checked_add(Duration::from_secs(86_400)))
         .unwrap_or(now)

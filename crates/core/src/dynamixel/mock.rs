@@ -3,7 +3,7 @@
 
 use std::collections::VecDeque;
 use std::io;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use super::transport::Transport;
 
@@ -23,8 +23,10 @@ pub type Responder = Box<dyn FnMut(&[u8]) -> Option<Vec<u8>> + Send>;
 ///
 /// Each `write_all` is logged, optionally echoed (half-duplex adapter), and
 /// answered by the responder if one is set, else by the next scripted reply
-/// (silence when the script is empty). `read` with no input sleeps for the
-/// whole timeout, like a real port, so deadlines are exercised.
+/// (silence when the script is empty). Time is the mock's own ([`Transport::now`]):
+/// `read` with no input waits out the whole timeout, like a real port, but on that
+/// clock and at once; [`MockTransport::elapsed`] says how much passed, so tests check
+/// deadlines exactly and without sleeping.
 ///
 /// ```
 /// use deligrasp_core::dynamixel::{Bus, mock::MockTransport};
@@ -43,6 +45,9 @@ pub struct MockTransport {
     max_read_len: usize,
     clears: usize,
     responder: Option<Responder>,
+    origin: Instant,
+    elapsed: Duration,
+    read_cost: Duration,
 }
 
 impl std::fmt::Debug for MockTransport {
@@ -53,6 +58,7 @@ impl std::fmt::Debug for MockTransport {
             .field("input", &self.input)
             .field("written", &self.written)
             .field("echo", &self.echo)
+            .field("elapsed", &self.elapsed)
             .finish_non_exhaustive()
     }
 }
@@ -69,7 +75,21 @@ impl MockTransport {
             max_read_len: usize::MAX,
             clears: 0,
             responder: None,
+            origin: Instant::now(),
+            elapsed: Duration::ZERO,
+            read_cost: Duration::ZERO,
         }
+    }
+
+    /// How long each `read` that delivers bytes takes on the mock's clock (default 0):
+    /// a slow, trickling port.
+    pub fn set_read_cost(&mut self, cost: Duration) {
+        self.read_cost = cost;
+    }
+
+    /// Time passed on the mock's clock: the deadlines waited out and the read costs.
+    pub fn elapsed(&self) -> Duration {
+        self.elapsed
     }
 
     /// Echo every write back as input, like a half-duplex adapter.
@@ -136,9 +156,10 @@ impl Transport for MockTransport {
 
     fn read(&mut self, buf: &mut [u8], timeout: Duration) -> io::Result<usize> {
         if self.input.is_empty() {
-            std::thread::sleep(timeout);
+            self.elapsed = self.elapsed.saturating_add(timeout);
             return Ok(0);
         }
+        self.elapsed = self.elapsed.saturating_add(self.read_cost);
         let n = buf.len().min(self.input.len()).min(self.max_read_len);
         for (slot, byte) in buf.iter_mut().zip(self.input.drain(..n)) {
             *slot = byte;
@@ -154,5 +175,17 @@ impl Transport for MockTransport {
 
     fn name(&self) -> String {
         self.name.clone()
+    }
+
+    fn now(&self) -> Instant {
+        // Past what an Instant holds (absurd timeouts), a century on: still later than
+        // any deadline the bus sets (it caps them at a day).
+        self.origin
+            .checked_add(self.elapsed)
+            .or_else(|| {
+                self.origin
+                    .checked_add(Duration::from_secs(100 * 365 * 86_400))
+            })
+            .unwrap_or(self.origin)
     }
 }

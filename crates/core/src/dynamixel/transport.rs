@@ -1,7 +1,7 @@
 //! Byte transport under the bus: a serial port, or an in-memory mock in tests.
 
 use std::io;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 /// A half- or full-duplex byte link to the motors.
 ///
@@ -20,6 +20,13 @@ pub trait Transport {
 
     /// Port name for error messages (e.g. `/dev/ttyUSB0`).
     fn name(&self) -> String;
+
+    /// The clock the bus measures its reply deadlines on: the monotonic wall clock for a
+    /// real port (the default). A simulated transport returns its own time, advanced as
+    /// `read` waits, so deadlines are exact and cost no real time.
+    fn now(&self) -> Instant {
+        Instant::now()
+    }
 }
 
 impl<T: Transport + ?Sized> Transport for &mut T {
@@ -34,6 +41,9 @@ impl<T: Transport + ?Sized> Transport for &mut T {
     }
     fn name(&self) -> String {
         (**self).name()
+    }
+    fn now(&self) -> Instant {
+        (**self).now()
     }
 }
 

@@ -5,7 +5,7 @@
 
 use std::io;
 use std::sync::{Arc, Mutex, MutexGuard};
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use super::calibration::Calibration;
 use super::linkage::{FingerServo, Linkage};
@@ -325,6 +325,8 @@ fn lock(shared: &SharedMagpie) -> MutexGuard<'_, VirtualMagpie> {
 pub struct VirtualBus {
     shared: SharedMagpie,
     pending: Vec<u8>,
+    /// The instant simulated time 0 stands for, for [`Transport::now`].
+    origin: Instant,
 }
 
 /// The simulation's clock, for a driver talking to a [`VirtualBus`].
@@ -343,6 +345,7 @@ pub fn in_memory(
         VirtualBus {
             shared: shared.clone(),
             pending: Vec::new(),
+            origin: Instant::now(),
         },
         VirtualClock {
             shared: shared.clone(),
@@ -369,10 +372,9 @@ impl Transport for VirtualBus {
 
     fn read(&mut self, buf: &mut [u8], timeout: Duration) -> io::Result<usize> {
         if self.pending.is_empty() {
-            // Nothing will come: the deadline passes in simulated time, and in real time
-            // too so the bus's own deadline expires.
+            // Nothing will come: the deadline passes in simulated time, which is the
+            // time the bus measures it on (`now`).
             lock(&self.shared).sim.advance(timeout.as_secs_f64());
-            std::thread::sleep(timeout);
             return Ok(0);
         }
         let n = buf.len().min(self.pending.len());
@@ -389,6 +391,15 @@ impl Transport for VirtualBus {
 
     fn name(&self) -> String {
         "virtual-magpie".to_string()
+    }
+
+    /// Simulated time, so the bus's deadlines pass as the simulation does.
+    fn now(&self) -> Instant {
+        let sim_s = lock(&self.shared).sim.now_s();
+        Duration::try_from_secs_f64(sim_s)
+            .ok()
+            .and_then(|t| self.origin.checked_add(t))
+            .unwrap_or(self.origin)
     }
 }
 

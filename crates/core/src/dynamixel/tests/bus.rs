@@ -1,7 +1,10 @@
 //! Bus behaviour over the mock transport: retries, corruption, garbage, echo,
 //! timeouts, status return level, and a tiny virtual servo via the responder.
+//!
+//! Deadlines are checked on the mock's own clock (time passes only as the bus waits
+//! for input), never on the wall clock: exact, and immune to a loaded machine.
 
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use crate::dynamixel::bus::{Bus, BusConfig, BusError, Protocol2, ServoError};
 use crate::dynamixel::mock::MockTransport;
@@ -73,10 +76,10 @@ fn retries_at_once_after_corrupt_reply() {
         Some(corrupt),
         Some(status1(1, ErrorFlags::default(), &[0x00, 0x02])),
     ]);
-    let start = Instant::now();
     assert_eq!(bus.read_register(1, ax12::GOAL_POSITION).unwrap(), 512);
-    assert!(
-        start.elapsed() < TIMEOUT,
+    assert_eq!(
+        bus.transport().elapsed(),
+        Duration::ZERO,
         "no wait for the deadline on corruption"
     );
     let c = bus.counters();
@@ -146,15 +149,10 @@ fn echo_expected_but_absent_still_reads() {
 #[test]
 fn silent_motor_gives_named_error_within_deadline() {
     let mut bus = bus_with([]);
-    let start = Instant::now();
     let err = bus.read(7, 36, &mut [0u8; 6]).unwrap_err();
-    let elapsed = start.elapsed();
+    // Each attempt waits out exactly one deadline.
     let attempts = config().retries + 1;
-    assert!(elapsed >= TIMEOUT * attempts, "{elapsed:?}");
-    assert!(
-        elapsed < TIMEOUT * attempts + Duration::from_millis(50),
-        "{elapsed:?}"
-    );
+    assert_eq!(bus.transport().elapsed(), TIMEOUT * attempts);
     match &err {
         BusError::NoReply {
             id: 7,
@@ -172,6 +170,26 @@ fn silent_motor_gives_named_error_within_deadline() {
     );
     let c = bus.counters();
     assert_eq!((c.sent, c.retried, c.timed_out, c.failed), (3, 2, 3, 1));
+}
+
+/// A port that trickles noise (a byte per read, each taking 3 ms) cannot stretch a
+/// transaction: the deadline is overall, not per read.
+#[test]
+fn a_trickling_port_cannot_stretch_the_deadline() {
+    let noise = || Some(vec![0x00; 500]);
+    let mut bus = bus_with([noise(), noise(), noise()]);
+    bus.transport_mut().set_max_read_len(1);
+    bus.transport_mut().set_read_cost(Duration::from_millis(3));
+    let err = bus.read(1, 36, &mut [0u8; 6]).unwrap_err();
+    assert!(matches!(err, BusError::NoReply { id: 1, .. }), "{err}");
+    // Each attempt ends at its deadline, give or take the read under way.
+    let attempts = config().retries + 1;
+    let elapsed = bus.transport().elapsed();
+    assert!(elapsed >= TIMEOUT * attempts, "{elapsed:?}");
+    assert!(
+        elapsed <= (TIMEOUT + Duration::from_millis(3)) * attempts,
+        "{elapsed:?}"
+    );
 }
 
 #[test]
@@ -211,9 +229,8 @@ fn status_return_level_controls_waiting() {
     // Level 1: WRITE does not wait, READ still does.
     let mut bus = bus_with([None]);
     bus.set_status_return_level(StatusReturnLevel::PingAndRead);
-    let start = Instant::now();
     bus.write(1, 24, &[1]).unwrap();
-    assert!(start.elapsed() < TIMEOUT);
+    assert_eq!(bus.transport().elapsed(), Duration::ZERO);
     assert_eq!(bus.counters().timed_out, 0);
     // Level 0: READ is impossible.
     bus.set_status_return_level(StatusReturnLevel::PingOnly);
@@ -226,12 +243,11 @@ fn status_return_level_controls_waiting() {
 #[test]
 fn broadcast_never_waits() {
     let mut bus = bus_with([]);
-    let start = Instant::now();
     bus.sync_write(30, 2, &[(1, &[0x00, 0x02]), (2, &[0xFF, 0x01])])
         .unwrap();
     bus.action(BROADCAST_ID).unwrap();
     bus.write(BROADCAST_ID, 3, &[1]).unwrap();
-    assert!(start.elapsed() < TIMEOUT);
+    assert_eq!(bus.transport().elapsed(), Duration::ZERO);
     assert_eq!(bus.counters().sent, 3);
     assert_eq!(
         bus.transport().written()[2],
@@ -376,10 +392,11 @@ proptest::proptest! {
         mock.set_echo(echo);
         let cfg = BusConfig { reply_timeout: Duration::from_millis(1), retries: 1, discard_echo: echo, ..BusConfig::default() };
         let mut bus = Bus::with_config(mock, cfg);
-        let start = Instant::now();
         let _ = bus.read(1, 36, &mut [0u8; 6]);
         let mut bus2: Bus<_, Protocol2> = Bus::with_protocol(bus.into_transport(), cfg);
         let _ = bus2.read(1, 132, &mut [0u8; 4]);
-        proptest::prop_assert!(start.elapsed() < Duration::from_millis(200));
+        // Two reads of two attempts: never more than one deadline each.
+        let bound = cfg.reply_timeout * 2 * (cfg.retries + 1);
+        proptest::prop_assert!(bus2.transport().elapsed() <= bound);
     }
 }

@@ -378,11 +378,13 @@ fn an_unplugged_port_is_a_connection_error_at_once() {
     let mut magpie = magpie.unwrap();
     let now = lock(&shared).sim().now_s();
     lock(&shared).faults.unplug_at_s = Some(now + 0.05);
-    let started = std::time::Instant::now();
     let err =
         run_adaptive(&mut magpie, &raspberry_plan(), &ControllerConfig::default()).unwrap_err();
     assert!(matches!(err, GripperError::Connection { .. }), "{err}");
-    assert!(started.elapsed() < std::time::Duration::from_secs(1));
+    // At once: the first write to the gone port ends it, with no reply waited for
+    // and nothing retried.
+    let c = magpie.counters();
+    assert_eq!((c.timed_out, c.retried, c.failed), (0, 0, 0), "{c:?}");
 }
 
 #[test]
