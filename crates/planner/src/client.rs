@@ -13,6 +13,8 @@ use rand::Rng;
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
+use crate::sleep::{Sleeper, TokioSleeper};
+
 /// An API key. Its `Debug` prints `ApiKey(<redacted>)`; it has no `Display`.
 ///
 /// ```
@@ -250,6 +252,7 @@ pub struct LlmClient {
     url: Arc<String>,
     key: Option<ApiKey>,
     n_unsupported: Arc<AtomicBool>,
+    sleeper: Arc<dyn Sleeper>,
 }
 
 /// Largest response body read, bytes (16 MiB: a chat completion is a few KiB; this
@@ -311,7 +314,15 @@ impl LlmClient {
             url: Arc::new(url),
             key,
             n_unsupported: Arc::new(AtomicBool::new(false)),
+            sleeper: Arc::new(TokioSleeper),
         })
+    }
+
+    /// Waits between attempts with `sleeper` instead of tokio's timer (tests record the
+    /// waits asked for).
+    pub fn with_sleeper(mut self, sleeper: Arc<dyn Sleeper>) -> Self {
+        self.sleeper = sleeper;
+        self
     }
 
     /// The configuration.
@@ -400,7 +411,7 @@ impl LlmClient {
                         Some(w) => w,
                         None => self.backoff(attempts - 1),
                     };
-                    tokio::time::sleep(wait).await;
+                    self.sleeper.sleep(wait).await;
                 }
             }
         }

@@ -40,6 +40,7 @@ mod plan;
 mod planner;
 mod prompts;
 mod re;
+mod sleep;
 mod template;
 mod text;
 mod validate;
@@ -69,6 +70,7 @@ pub use planner::{
 pub use prompts::{
     render, render_str, PromptInputs, PromptVariant, RenderError, StiffnessMeasurement,
 };
+pub use sleep::{SleepFuture, Sleeper, TokioSleeper};
 pub use template::{parse_descriptor, parse_direct, parse_ripeness};
 
 /// `true` for verbs that ask to feel the object rather than pick it up (an incomplete

@@ -1,14 +1,21 @@
 //! The LLM client and planner against wiremock servers on 127.0.0.1 only.
+//!
+//! Waits are checked as the client asked for them (a recording [`Sleeper`]) and
+//! concurrency by a server that answers only once every request is in, never by
+//! timing on the wall clock.
 
-use std::time::{Duration, Instant};
+use std::io::{BufRead, BufReader, Read, Write};
+use std::net::{TcpListener, TcpStream};
+use std::sync::{Arc, Condvar, Mutex};
+use std::time::Duration;
 
 use deligrasp_planner::{
     ApiKey, ChatMessage, ClientConfig, LlmClient, LlmError, PlanError, PlanQuery, Planner,
-    SamplingMode,
+    SamplingMode, SleepFuture, Sleeper,
 };
 use serde_json::{json, Value};
 use wiremock::matchers::{header, method, path};
-use wiremock::{Mock, MockServer, Request, Respond, ResponseTemplate};
+use wiremock::{Mock, MockServer, ResponseTemplate};
 
 const KEY: &str = "sk-test-SECRET-0123456789";
 
@@ -34,6 +41,32 @@ fn config(server: &MockServer) -> ClientConfig {
         max_retry_after: Duration::from_secs(2),
         ..ClientConfig::default()
     }
+}
+
+/// Records every wait the client asks for and returns at once.
+#[derive(Debug, Default)]
+struct RecordedWaits(Mutex<Vec<Duration>>);
+
+impl RecordedWaits {
+    fn waits(&self) -> Vec<Duration> {
+        self.0.lock().unwrap().clone()
+    }
+}
+
+impl Sleeper for RecordedWaits {
+    fn sleep(&self, duration: Duration) -> SleepFuture {
+        self.0.lock().unwrap().push(duration);
+        Box::pin(std::future::ready(()))
+    }
+}
+
+/// A client for `server` whose waits are recorded.
+fn recorded_client(config: ClientConfig) -> (LlmClient, Arc<RecordedWaits>) {
+    let waits = Arc::new(RecordedWaits::default());
+    let client = LlmClient::new(config, None)
+        .unwrap()
+        .with_sleeper(waits.clone());
+    (client, waits)
 }
 
 fn descriptor(mass_g: f64) -> String {
@@ -81,17 +114,12 @@ async fn retry_after_429_then_success() {
         .respond_with(ResponseTemplate::new(200).set_body_json(reply(&["ok"])))
         .mount(&server)
         .await;
-    let client = LlmClient::new(config(&server), None).unwrap();
-    let start = Instant::now();
+    let (client, waits) = recorded_client(config(&server));
     let c = client.chat(&msgs(), 1, None).await.unwrap();
     assert_eq!(c.choices, ["ok"]);
     assert_eq!(c.attempts, 2);
     // Retry-After (200 ms) was honoured, not the 5 ms backoff.
-    assert!(
-        start.elapsed() >= Duration::from_millis(190),
-        "{:?}",
-        start.elapsed()
-    );
+    assert_eq!(waits.waits(), [Duration::from_millis(200)]);
 }
 
 #[tokio::test]
@@ -107,10 +135,9 @@ async fn retry_after_ms_is_honoured() {
         .respond_with(ResponseTemplate::new(200).set_body_json(reply(&["ok"])))
         .mount(&server)
         .await;
-    let client = LlmClient::new(config(&server), None).unwrap();
-    let start = Instant::now();
+    let (client, waits) = recorded_client(config(&server));
     client.chat(&msgs(), 1, None).await.unwrap();
-    assert!(start.elapsed() >= Duration::from_millis(140));
+    assert_eq!(waits.waits(), [Duration::from_millis(150)]);
 }
 
 #[tokio::test]
@@ -154,16 +181,21 @@ async fn server_errors_give_up_within_the_bound() {
         .expect(4)
         .mount(&server)
         .await;
-    let client = LlmClient::new(config(&server), None).unwrap();
-    let start = Instant::now();
+    let cfg = config(&server);
+    let (client, waits) = recorded_client(cfg.clone());
     let err = client.chat(&msgs(), 1, None).await.unwrap_err();
-    // 3 backoffs of at most 20 ms each, plus 4 fast requests.
-    assert!(
-        start.elapsed() < Duration::from_millis(1000),
-        "{:?}",
-        start.elapsed()
-    );
     assert!(matches!(err, LlmError::GaveUp { attempts: 4, .. }), "{err}");
+    // 3 backoffs: 5 ms doubling per retry, capped at 20 ms, each with 50-100 % jitter.
+    let waits = waits.waits();
+    assert_eq!(waits.len(), 3, "{waits:?}");
+    for (retry, wait) in waits.iter().enumerate() {
+        let full = (cfg.backoff_initial * 2u32.pow(retry as u32)).min(cfg.backoff_max);
+        assert!(
+            *wait >= full / 2 && *wait <= full,
+            "retry {retry}: {wait:?} not in {:?}..={full:?}",
+            full / 2
+        );
+    }
     assert!(
         err.to_string().contains("HTTP 500") && err.to_string().contains("boom"),
         "{err}"
@@ -186,15 +218,12 @@ async fn a_slow_server_hits_the_timeout() {
         max_retries: 1,
         ..config(&server)
     };
-    let client = LlmClient::new(cfg, None).unwrap();
-    let start = Instant::now();
+    let (client, waits) = recorded_client(cfg);
     let err = client.chat(&msgs(), 1, None).await.unwrap_err();
-    assert!(
-        start.elapsed() < Duration::from_millis(1000),
-        "{:?}",
-        start.elapsed()
-    );
+    // Both attempts ended at the 100 ms timeout, not with the late answer.
+    assert!(matches!(err, LlmError::GaveUp { attempts: 2, .. }), "{err}");
     assert!(err.to_string().contains("timed out"), "{err}");
+    assert_eq!(waits.waits().len(), 1);
 }
 
 #[tokio::test]
@@ -257,42 +286,92 @@ async fn n_choices_in_one_request() {
     assert_eq!((mass.agreeing, mass.valid), (2, 3));
 }
 
-/// A server that ignores `n` (like llama.cpp) and answers one choice per request.
-struct OneChoice;
-impl Respond for OneChoice {
-    fn respond(&self, _: &Request) -> ResponseTemplate {
-        ResponseTemplate::new(200)
-            .set_body_json(reply(&[&descriptor(200.0)]))
-            .set_delay(Duration::from_millis(100))
+/// A loopback server that ignores `n` (like llama.cpp), answers one choice per request,
+/// and answers none until `n` requests are in at once: only a client that sends them
+/// concurrently gets answers. (Should they not all come, each gets a 503 after `give_up`,
+/// a hang guard.)
+struct GatheringServer {
+    url: String,
+    arrived: Arc<(Mutex<usize>, Condvar)>,
+}
+
+impl GatheringServer {
+    fn start(n: usize, give_up: Duration) -> Self {
+        let listener = TcpListener::bind("127.0.0.1:0").unwrap();
+        let url = format!("http://{}/v1", listener.local_addr().unwrap());
+        let arrived = Arc::new((Mutex::new(0usize), Condvar::new()));
+        let gate = arrived.clone();
+        std::thread::spawn(move || {
+            for stream in listener.incoming().map_while(Result::ok) {
+                let gate = gate.clone();
+                std::thread::spawn(move || Self::answer(stream, &gate, n, give_up));
+            }
+        });
+        Self { url, arrived }
+    }
+
+    fn arrived(&self) -> usize {
+        *self.arrived.0.lock().unwrap()
+    }
+
+    fn answer(mut stream: TcpStream, gate: &(Mutex<usize>, Condvar), n: usize, give_up: Duration) {
+        let mut reader = BufReader::new(stream.try_clone().unwrap());
+        let mut content_length = 0;
+        loop {
+            let mut line = String::new();
+            if reader.read_line(&mut line).unwrap_or(0) == 0 || line.trim().is_empty() {
+                break;
+            }
+            if let Some((name, value)) = line.split_once(':') {
+                if name.eq_ignore_ascii_case("content-length") {
+                    content_length = value.trim().parse().unwrap_or(0);
+                }
+            }
+        }
+        let mut body = vec![0; content_length];
+        let _ = reader.read_exact(&mut body);
+        let (count, all_in) = gate;
+        let mut count = count.lock().unwrap();
+        *count += 1;
+        all_in.notify_all();
+        let (_count, wait) = all_in
+            .wait_timeout_while(count, give_up, |count| *count < n)
+            .unwrap();
+        let (status, body) = if wait.timed_out() {
+            ("503 Service Unavailable", "{}".to_string())
+        } else {
+            ("200 OK", reply(&[&descriptor(200.0)]).to_string())
+        };
+        let _ = write!(
+            stream,
+            "HTTP/1.1 {status}\r\nContent-Type: application/json\r\nContent-Length: {}\r\n\
+             Connection: close\r\n\r\n{body}",
+            body.len()
+        );
     }
 }
 
 #[tokio::test]
 async fn servers_without_n_get_concurrent_requests() {
-    let server = MockServer::start().await;
-    Mock::given(method("POST"))
-        .respond_with(OneChoice)
-        .mount(&server)
-        .await;
+    let server = GatheringServer::start(6, Duration::from_secs(10));
     let cfg = ClientConfig {
+        base_url: server.url.clone(),
+        model: "test-model".into(),
         sampling: SamplingMode::Parallel,
-        ..config(&server)
+        // One attempt each, waiting longer than the server's guard: retries or a
+        // timeout must not make up the six arrivals.
+        max_retries: 0,
+        timeout: Duration::from_secs(60),
+        ..ClientConfig::default()
     };
     let planner = Planner::new(
         Some(LlmClient::new(cfg, None).unwrap()),
         Default::default(),
         Default::default(),
     );
-    let start = Instant::now();
     let answer = planner.ask(&query(6)).await.unwrap();
     assert_eq!(answer.samples_valid, 6);
-    assert_eq!(server.received_requests().await.unwrap().len(), 6);
-    // Concurrent: about one request's 100 ms, not six.
-    assert!(
-        start.elapsed() < Duration::from_millis(450),
-        "{:?}",
-        start.elapsed()
-    );
+    assert_eq!(server.arrived(), 6);
 }
 
 #[tokio::test]
