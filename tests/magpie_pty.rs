@@ -6,19 +6,9 @@
 mod common;
 
 use std::io::{BufRead, BufReader};
-use std::path::Path;
-use std::process::{Command, Output, Stdio};
+use std::process::{Command, Stdio};
 
-use common::{wait_guarded, SimBus, BIN};
-
-fn grasp(dir: &Path, args: &[&str]) -> Output {
-    Command::new(BIN)
-        .arg("grasp")
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("grasp runs")
-}
+use common::{grasp, wait_guarded, SimBus, BIN};
 
 #[test]
 fn the_raspberry_is_held_through_the_serial_path() {

@@ -80,11 +80,7 @@ fn every_stop_signal_removes_the_link_and_exits_0() {
 }
 
 fn grasp(dir: &std::path::Path, port: &str) -> std::process::Output {
-    Command::new(BIN)
-        .args(["grasp", "raspberry", "--no-log", "--port", port])
-        .current_dir(dir)
-        .output()
-        .unwrap()
+    common::grasp(dir, &["raspberry", "--no-log", "--port", port])
 }
 
 #[test]

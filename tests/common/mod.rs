@@ -9,7 +9,7 @@
 use std::fs::File;
 use std::io::{BufRead, BufReader, Write};
 use std::path::{Path, PathBuf};
-use std::process::{Child, ChildStdin, ChildStdout, Command, ExitStatus, Stdio};
+use std::process::{Child, ChildStdin, ChildStdout, Command, ExitStatus, Output, Stdio};
 use std::time::{Duration, Instant};
 
 use deligrasp_core::dynamixel::protocol1::ErrorFlags;
@@ -109,6 +109,16 @@ impl Drop for SimBus {
         let _ = self.child.kill();
         let _ = self.child.wait();
     }
+}
+
+/// Runs `deligrasp grasp ARGS` in `dir` to the end.
+pub fn grasp(dir: &Path, args: &[&str]) -> Output {
+    Command::new(BIN)
+        .arg("grasp")
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("grasp runs")
 }
 
 /// Sends `signal` (a name `kill -s` knows: `TERM`, `HUP`, `INT`) to `child`.

@@ -181,23 +181,18 @@ fn accepted(protocol2: bool, input: &[u8]) -> Vec<Accepted> {
     let mut rest = input.to_vec();
     let mut base = 0;
     while !rest.is_empty() {
-        let (consumed, frame, incomplete) = if protocol2 {
-            let d = protocol2::decode_frame(&mut rest);
-            let frame = d.result.as_ref().ok().map(|f| {
-                let params = rest.get(f.params.clone()).unwrap_or_default().to_vec();
-                (f.start, f.id, f.code, params)
-            });
-            let incomplete = matches!(d.result, Err(DecodeError::Incomplete { .. }));
-            (d.consumed, frame, incomplete)
+        // Both protocols' frames, as (start, id, code, parameter range).
+        let decoded = if protocol2 {
+            protocol2::decode_frame(&mut rest).map(|f| (f.start, f.id, f.code, f.params))
         } else {
-            let d = protocol1::decode_frame(&rest);
-            let frame = d.result.as_ref().ok().map(|f| {
-                let params = rest.get(f.params.clone()).unwrap_or_default().to_vec();
-                (f.start, f.id, f.code, params)
-            });
-            let incomplete = matches!(d.result, Err(DecodeError::Incomplete { .. }));
-            (d.consumed, frame, incomplete)
+            protocol1::decode_frame(&rest).map(|f| (f.start, f.id, f.code, f.params))
         };
+        let consumed = decoded.consumed;
+        let incomplete = matches!(decoded.result, Err(DecodeError::Incomplete { .. }));
+        let frame = decoded.result.ok().map(|(start, id, code, params)| {
+            let params = rest.get(params).unwrap_or_default().to_vec();
+            (start, id, code, params)
+        });
         if let Some((start, id, code, params)) = frame {
             found.push(Accepted {
                 start: base + start,
