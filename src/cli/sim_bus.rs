@@ -31,9 +31,9 @@ Faults (--inject, repeatable): KIND:ID[xN][@packet=N|@sync_write=N]
          checksum, overload, instruction (several joined with +); its bit rides on every
          status the motor sends while it lasts, and one enabled in the servo's Alarm
          Shutdown register (overheating and overload by default) turns its torque off
-         (Torque Enable reads 0, the motor goes limp) until a client enables it again.
-         Or drop (the motor's replies are lost) or corrupt (they arrive with a bad
-         checksum).
+         (Torque Enable reads 0, the motor goes limp) until a client enables it again
+         (while the condition lasts, that trips it again at once). Or drop (the motor's
+         replies are lost) or corrupt (they arrive with a bad checksum).
   ID     the motor (a servo ID of the calibration).
   xN     only the motor's next N replies (then the fault ends); default: until cleared.
   @WHEN  from the N-th instruction packet on (start-up included), or from the N-th
