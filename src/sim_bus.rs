@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use deligrasp_core::magpie::virtual_bus::VirtualMagpie;
+use deligrasp_core::magpie::virtual_bus::{Injection, VirtualMagpie};
 use serialport::{SerialPort, TTYPort};
 
 use crate::Error;
@@ -25,7 +25,8 @@ pub struct PtyServer {
 }
 
 impl PtyServer {
-    /// Opens a pty pair; `link`, if given, is made a symlink to the slave's path.
+    /// Opens a pty pair; `link`, if given, is made a symlink to the slave's path. `link`
+    /// must be absent or a symlink (a stale one is replaced); anything else is refused.
     pub fn open(link: Option<&Path>) -> Result<Self, Error> {
         let (mut master, slave) = TTYPort::pair().map_err(|e| {
             std::io::Error::other(format!("cannot open a pseudo-terminal pair: {e}"))
@@ -39,10 +40,7 @@ impl PtyServer {
             .ok_or_else(|| std::io::Error::other("the pty has no name"))?;
         let link = match link {
             Some(link) => {
-                if link.symlink_metadata().is_ok() {
-                    std::fs::remove_file(link)?;
-                }
-                std::os::unix::fs::symlink(&path, link)?;
+                make_link(link, &path)?;
                 Some(link.to_path_buf())
             }
             None => None,
@@ -66,8 +64,14 @@ impl PtyServer {
     }
 
     /// Serves until `stop` is set: advances the physics with wall-clock time and answers
-    /// every complete instruction packet. Returns the number of packets answered.
-    pub fn serve(&mut self, magpie: &mut VirtualMagpie, stop: &AtomicBool) -> Result<u64, Error> {
+    /// every complete instruction packet. `poll` runs at least every few milliseconds
+    /// between packets (to apply commands). Returns the number of packets answered.
+    pub fn serve(
+        &mut self,
+        magpie: &mut VirtualMagpie,
+        stop: &AtomicBool,
+        poll: &mut dyn FnMut(&mut VirtualMagpie),
+    ) -> Result<u64, Error> {
         use deligrasp_core::Gripper;
         let start = Instant::now();
         let offset_s = magpie.sim().now_s();
@@ -75,6 +79,7 @@ impl PtyServer {
         let mut buf = [0u8; 256];
         let mut answered = 0u64;
         while !stop.load(Ordering::SeqCst) {
+            poll(magpie);
             let n = match self.master.read(&mut buf) {
                 Ok(n) => n,
                 Err(e)
@@ -111,10 +116,134 @@ impl PtyServer {
     }
 }
 
+/// What a running server's commands (one a line, on `sim-bus --commands`' stdin) look
+/// like, for help texts.
+pub const COMMANDS: &str = "inject SPEC (or inject KIND ID [@WHEN]), clear [ID], help";
+
+/// Runs one command line on `magpie` and returns the answer line: `ok ...` once it has
+/// taken effect, `error: ...` naming what was wrong (nothing changed then).
+///
+/// ```
+/// use deligrasp::sim_bus::answer;
+/// use deligrasp_core::magpie::{virtual_bus::VirtualMagpie, Calibration};
+/// use deligrasp_core::sim::{SimConfig, SimGripper, SimObject};
+/// let sim = SimGripper::new(SimObject::new("box", 40.0, 50.0, 1000.0, 0.5), SimConfig::default(), 0);
+/// let mut magpie = VirtualMagpie::new(sim, &Calibration::default());
+/// assert_eq!(answer(&mut magpie, "inject overload 1 @sync_write=3"), "ok inject overload:1@sync_write=3");
+/// assert_eq!(answer(&mut magpie, "clear"), "ok clear");
+/// assert!(answer(&mut magpie, "inject overload:9").starts_with("error: "));
+/// ```
+pub fn answer(magpie: &mut VirtualMagpie, line: &str) -> String {
+    match run_command(magpie, line) {
+        Ok(done) => format!("ok {done}"),
+        Err(problem) => format!("error: {problem}"),
+    }
+}
+
+fn run_command(magpie: &mut VirtualMagpie, line: &str) -> Result<String, String> {
+    let mut words = line.split_whitespace();
+    match words.next() {
+        Some("inject") => {
+            let words: Vec<&str> = words.collect();
+            let spec = match words.as_slice() {
+                [] => return Err(format!("inject needs a fault (commands: {COMMANDS})")),
+                [spec, ..] if spec.contains(':') => words.concat(),
+                [kind, rest @ ..] => format!("{kind}:{}", rest.concat()),
+            };
+            let injection: Injection = spec.parse().map_err(|e| format!("{e}"))?;
+            magpie.inject(injection).map_err(|e| e.to_string())?;
+            Ok(format!("inject {injection}"))
+        }
+        Some("clear") => {
+            let id = match words.next() {
+                None => None,
+                Some(id) => Some(
+                    id.parse::<u8>()
+                        .map_err(|_| format!("clear: {id:?} is not a motor ID"))?,
+                ),
+            };
+            magpie.clear_faults(id);
+            Ok(id.map_or("clear".into(), |id| format!("clear {id}")))
+        }
+        Some("help") => Ok(format!("commands: {COMMANDS}")),
+        Some(other) => Err(format!("unknown command {other:?} (commands: {COMMANDS})")),
+        None => Err(format!("an empty line (commands: {COMMANDS})")),
+    }
+}
+
 impl Drop for PtyServer {
+    /// Removes the link, on every way out of `serve` (a stop request or an error), unless
+    /// another server has taken the path over since.
     fn drop(&mut self) {
         if let Some(link) = &self.link {
-            let _ = std::fs::remove_file(link);
+            if std::fs::read_link(link).is_ok_and(|target| target == self.path) {
+                let _ = std::fs::remove_file(link);
+            }
         }
+    }
+}
+
+/// Makes `link` a symlink to `target`. Replaces only a symlink (a link a killed server
+/// left behind): anything else at `link` is refused and left untouched.
+fn make_link(link: &Path, target: &Path) -> Result<(), Error> {
+    let invalid = |hint: String| Error::Invalid {
+        field: "--link",
+        hint: format!("{}: {hint}", link.display()),
+    };
+    match link.symlink_metadata() {
+        Ok(meta) if meta.file_type().is_symlink() => std::fs::remove_file(link)
+            .map_err(|e| invalid(format!("cannot replace the old link: {e}")))?,
+        Ok(_) => {
+            return Err(invalid(
+                "exists and is not a symlink; refusing to replace it (remove it or choose \
+                 another path)"
+                    .into(),
+            ))
+        }
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+        Err(e) => return Err(invalid(e.to_string())),
+    }
+    // Fails rather than overwrites if something appeared at `link` meanwhile.
+    std::os::unix::fs::symlink(target, link)
+        .map_err(|e| invalid(format!("cannot make the link: {e}")))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_regular_file_is_refused_and_kept() {
+        let dir = tempfile::tempdir().unwrap();
+        let file = dir.path().join("data.csv");
+        std::fs::write(&file, "1,2,3").unwrap();
+        let err = PtyServer::open(Some(&file)).err().unwrap().to_string();
+        assert!(
+            err.contains("data.csv") && err.contains("not a symlink"),
+            "{err}"
+        );
+        assert_eq!(std::fs::read_to_string(&file).unwrap(), "1,2,3");
+    }
+
+    #[test]
+    fn the_link_goes_when_the_server_does() {
+        let dir = tempfile::tempdir().unwrap();
+        let link = dir.path().join("magpie");
+        let server = PtyServer::open(Some(&link)).unwrap();
+        assert_eq!(std::fs::read_link(&link).unwrap(), server.device());
+        drop(server);
+        assert!(link.symlink_metadata().is_err());
+    }
+
+    #[test]
+    fn a_link_taken_over_by_another_server_is_left_alone() {
+        let dir = tempfile::tempdir().unwrap();
+        let link = dir.path().join("magpie");
+        let first = PtyServer::open(Some(&link)).unwrap();
+        let second = PtyServer::open(Some(&link)).unwrap();
+        drop(first);
+        assert_eq!(std::fs::read_link(&link).unwrap(), second.device());
+        drop(second);
+        assert!(link.symlink_metadata().is_err());
     }
 }
