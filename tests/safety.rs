@@ -4,18 +4,14 @@
 
 #![cfg(unix)]
 
+mod common;
+
 use std::io::{BufRead, BufReader};
 use std::path::Path;
 use std::process::{Child, Command, Output, Stdio};
-use std::time::{Duration, Instant};
 
+use common::{read_servo_registers, send_signal, wait_guarded, ServoRegisters, SimBus, BIN};
 use deligrasp_log::Run;
-
-const BIN: &str = env!("CARGO_BIN_EXE_deligrasp");
-
-/// Longest a run may take before the test calls it hung (not a speed claim: a broken
-/// stop path would otherwise hang the suite).
-const HANG_GUARD: Duration = Duration::from_secs(60);
 
 fn text(o: &Output) -> String {
     format!(
@@ -23,16 +19,6 @@ fn text(o: &Output) -> String {
         String::from_utf8_lossy(&o.stdout),
         String::from_utf8_lossy(&o.stderr)
     )
-}
-
-/// Sends `signal` (`TERM`, `INT`, `HUP`) to `child` with kill(1).
-fn send(child: &Child, signal: &str) {
-    let status = Command::new("kill")
-        .arg(format!("-{signal}"))
-        .arg(child.id().to_string())
-        .status()
-        .unwrap();
-    assert!(status.success(), "kill -{signal}");
 }
 
 /// Starts `grasp ARGS` with stdout piped and returns once it prints a closing step, so
@@ -64,14 +50,7 @@ fn grasp_until_closing(dir: &Path, args: &[&str]) -> (Child, String) {
 
 /// Waits for `child` to exit; its exit code and stderr.
 fn finish(mut child: Child) -> (Option<i32>, String) {
-    let started = Instant::now();
-    let status = loop {
-        if let Some(status) = child.try_wait().unwrap() {
-            break status;
-        }
-        assert!(started.elapsed() < HANG_GUARD, "the grasp hangs");
-        std::thread::sleep(Duration::from_millis(10));
-    };
+    let status = wait_guarded(&mut child, "the grasp");
     let mut err = String::new();
     std::io::Read::read_to_string(&mut child.stderr.take().unwrap(), &mut err).unwrap();
     (status.code(), err)
@@ -93,7 +72,7 @@ fn each_stop_signal_mid_grasp_stops_it_finishes_the_log_and_exits_1() {
                 log.to_str().unwrap(),
             ],
         );
-        send(&child, signal);
+        send_signal(&child, signal);
         let (code, err) = finish(child);
         assert_eq!(code, Some(1), "{name}: {err}");
         assert!(
@@ -131,7 +110,7 @@ fn a_signal_while_the_llm_is_asked_stops_before_anything_moves() {
         .spawn()
         .unwrap();
     let (_asking, _) = llm.accept().unwrap();
-    send(&child, "TERM");
+    send_signal(&child, "TERM");
     let (code, err) = finish(child);
     assert_eq!(code, Some(1), "{err}");
     assert!(err.contains("SIGTERM: stopping"), "{err}");
@@ -171,34 +150,27 @@ fn a_log_that_cannot_be_written_stops_the_grasp_before_it_starts() {
     );
 }
 
-#[test]
-fn a_log_that_fails_mid_grasp_stops_it_at_once_and_names_the_os_error() {
-    // The log streams into a FIFO whose reader goes away mid-grasp, as a log consumer
-    // that dies would: the next write fails with EPIPE.
-    let dir = tempfile::tempdir().unwrap();
-    let fifo = dir.path().join("log.fifo");
-    assert!(Command::new("mkfifo")
-        .arg(&fifo)
-        .status()
-        .unwrap()
-        .success());
+/// Runs `grasp ARGS --hold-s 30 --log FIFO` where the FIFO's reader goes away mid-grasp,
+/// as a log consumer that dies would: the log's next write fails with EPIPE.
+fn grasp_into_a_fifo_that_closes(dir: &Path, args: &[&str]) -> (Option<i32>, String) {
+    let fifo = dir.join("log.fifo");
+    let made = Command::new("mkfifo").arg(&fifo).status().unwrap();
+    assert!(made.success(), "mkfifo");
     let reader = {
         let fifo = fifo.clone();
         std::thread::spawn(move || std::fs::File::open(fifo).unwrap())
     };
-    let (child, _) = grasp_until_closing(
-        dir.path(),
-        &[
-            "raspberry",
-            "--realtime",
-            "--hold-s",
-            "30",
-            "--log",
-            fifo.to_str().unwrap(),
-        ],
-    );
+    let fifo = fifo.to_str().unwrap();
+    let args = [args, &["--hold-s", "30", "--log", fifo]].concat();
+    let (child, _) = grasp_until_closing(dir, &args);
     drop(reader.join().unwrap());
-    let (code, err) = finish(child);
+    finish(child)
+}
+
+#[test]
+fn a_log_that_fails_mid_grasp_stops_it_at_once_and_names_the_os_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let (code, err) = grasp_into_a_fifo_that_closes(dir.path(), &["raspberry", "--realtime"]);
     assert_eq!(code, Some(1), "{err}");
     assert!(err.contains("the run log could not be written"), "{err}");
     assert!(err.contains("Broken pipe"), "{err}");
@@ -220,4 +192,230 @@ fn with_log_failure_continue_the_grasp_goes_on_without_a_log() {
         "{doc}"
     );
     assert!(err.contains("warning"), "{err}");
+}
+
+// ---- The serial path: `deligrasp sim-bus` serves two emulated AX-12A, and after each
+// ---- run the test reads their registers back over the pty.
+
+/// As the servos power up: torque off, goal and torque limit at their defaults.
+fn untouched(servo: &ServoRegisters) -> bool {
+    !servo.torque_enabled && servo.goal_position_ticks == 512 && servo.torque_limit == 1023
+}
+
+fn assert_released(bus: &SimBus, what: &str) {
+    let servos = read_servo_registers(&bus.path);
+    assert!(
+        servos.iter().all(ServoRegisters::is_released),
+        "{what}: not released: {servos:?}"
+    );
+}
+
+fn assert_untouched(bus: &SimBus, what: &str) {
+    let servos = read_servo_registers(&bus.path);
+    assert!(servos.iter().all(untouched), "{what}: moved: {servos:?}");
+}
+
+/// Runs `grasp ARGS --port LINK` against a fresh sim-bus serving `object` with `extra`
+/// sim-bus arguments; the sim-bus stays up for the registers to be read.
+fn grasp_on_sim_bus(dir: &Path, object: &str, extra: &[&str], args: &[&str]) -> (SimBus, Output) {
+    let bus = SimBus::start_with(dir, object, extra);
+    let o = common::grasp(dir, &[args, &["--port", &bus.path]].concat());
+    (bus, o)
+}
+
+#[test]
+fn a_held_grasp_on_the_serial_path_releases_the_gripper_and_finishes_the_log() {
+    let dir = tempfile::tempdir().unwrap();
+    let log = dir.path().join("held.mcap");
+    let args = [
+        "raspberry",
+        "--hold-s",
+        "0.2",
+        "--log",
+        log.to_str().unwrap(),
+    ];
+    let (bus, o) = grasp_on_sim_bus(dir.path(), "raspberry", &[], &args);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    assert!(text(&o).contains("gripper released"), "{}", text(&o));
+    assert_released(&bus, "held");
+    let run = Run::read_file(&log).unwrap();
+    assert!(!run.truncated && run.outcome.unwrap().report.is_some());
+}
+
+#[test]
+fn a_failed_grasp_on_the_serial_path_releases_the_gripper() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("deligrasp.toml"),
+        "[controller]\nmax_steps = 2\n",
+    )
+    .unwrap();
+    let (bus, o) = grasp_on_sim_bus(dir.path(), "raspberry", &[], &["raspberry", "--no-log"]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("ABORTED"), "{}", text(&o));
+    assert_released(&bus, "aborted by a guard");
+}
+
+#[test]
+fn refusals_before_the_grasp_never_open_the_port() {
+    let dir = tempfile::tempdir().unwrap();
+    let calibration = dir.path().join("bad.toml");
+    std::fs::write(&calibration, "ids = [1, 1]\n").unwrap();
+    for (args, code, what) in [
+        (&["bag of rice", "--no-log"][..], 2, "infeasible"),
+        (&["raspberry", "--mass-g", "-1", "--no-log"], 1, "bad input"),
+        (
+            &[
+                "raspberry",
+                "--no-log",
+                "--calibration",
+                calibration.to_str().unwrap(),
+            ],
+            1,
+            "a bad calibration",
+        ),
+        (
+            &["raspberry", "--log", "/dev/full"],
+            1,
+            "a log that cannot be written",
+        ),
+    ] {
+        let (bus, o) = grasp_on_sim_bus(dir.path(), "raspberry", &[], args);
+        assert_eq!(o.status.code(), Some(code), "{what}: {}", text(&o));
+        assert_untouched(&bus, what);
+    }
+}
+
+#[test]
+fn a_servo_fault_mid_grasp_fails_it_naming_the_motor_and_leaves_it_safe() {
+    let dir = tempfile::tempdir().unwrap();
+    let log = dir.path().join("fault.mcap");
+    let (bus, o) = grasp_on_sim_bus(
+        dir.path(),
+        "raspberry",
+        &["--inject", "overload:1@sync_write=3"],
+        &["raspberry", "--log", log.to_str().unwrap()],
+    );
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    assert!(
+        text(&o).contains("motor 1") && text(&o).contains("overload"),
+        "{}",
+        text(&o)
+    );
+    let [left, right] = read_servo_registers(&bus.path);
+    // The overloaded motor's Alarm Shutdown turned its torque off; the other was released.
+    assert!(!left.torque_enabled, "{left:?}");
+    assert!(right.is_released(), "{right:?}");
+    let run = Run::read_file(&log).unwrap();
+    assert!(!run.truncated);
+    assert!(run.outcome.unwrap().error.unwrap().contains("motor 1"));
+    assert!(!run.servo_errors.is_empty());
+}
+
+#[test]
+fn lost_replies_fail_the_grasp_and_the_release_still_reaches_the_servos() {
+    let dir = tempfile::tempdir().unwrap();
+    let (mut bus, o) = grasp_on_sim_bus(
+        dir.path(),
+        "raspberry",
+        &["--commands", "--inject", "drop:1@sync_write=3"],
+        &["raspberry", "--no-log"],
+    );
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    assert!(text(&o).contains("motor 1"), "{}", text(&o));
+    // The safe command needs no reply, so it got through; now let the replies through
+    // to read the registers.
+    assert!(bus.command("clear").starts_with("ok"));
+    assert_released(&bus, "lost replies");
+}
+
+/// Starts a long raspberry grasp on `bus` logging to `log`, returning mid-closing.
+fn serial_grasp_until_closing(dir: &Path, bus: &SimBus, log: &Path, extra: &[&str]) -> Child {
+    let log = log.to_str().unwrap();
+    let args = [
+        "raspberry",
+        "--hold-s",
+        "30",
+        "--port",
+        &bus.path,
+        "--log",
+        log,
+    ];
+    grasp_until_closing(dir, &[&args[..], extra].concat()).0
+}
+
+#[test]
+fn a_port_lost_mid_grasp_ends_it_with_the_log_finished() {
+    let dir = tempfile::tempdir().unwrap();
+    let log = dir.path().join("lost.mcap");
+    let mut bus = SimBus::start(dir.path(), "raspberry");
+    let child = serial_grasp_until_closing(dir.path(), &bus, &log, &[]);
+    bus.child.kill().unwrap();
+    bus.child.wait().unwrap();
+    let (code, err) = finish(child);
+    assert_eq!(code, Some(1), "{err}");
+    assert!(err.contains(&bus.path) || err.contains("motor"), "{err}");
+    // The gripper is gone with the port, and the error says its safe state was not
+    // reached; the log is finished and says why the run ended.
+    assert!(err.contains("making the gripper safe failed"), "{err}");
+    let run = Run::read_file(&log).unwrap();
+    assert!(!run.truncated);
+    assert!(run.outcome.unwrap().error.is_some());
+}
+
+#[test]
+fn each_stop_signal_on_the_serial_path_leaves_the_gripper_as_on_fault_says() {
+    for (on_fault, signal) in [
+        ("release", "INT"),
+        ("release", "TERM"),
+        ("release", "HUP"),
+        ("hold", "TERM"),
+        ("torque_off", "TERM"),
+    ] {
+        let dir = tempfile::tempdir().unwrap();
+        let calibration = dir.path().join("cal.toml");
+        std::fs::write(&calibration, format!("on_fault = \"{on_fault}\"\n")).unwrap();
+        let log = dir.path().join("stopped.mcap");
+        let bus = SimBus::start(dir.path(), "raspberry");
+        let calibration = ["--calibration", calibration.to_str().unwrap()];
+        let child = serial_grasp_until_closing(dir.path(), &bus, &log, &calibration);
+        send_signal(&child, signal);
+        let (code, err) = finish(child);
+        let what = format!("{on_fault} on SIG{signal}");
+        assert_eq!(code, Some(1), "{what}: {err}");
+        assert!(
+            err.contains(&format!("interrupted by SIG{signal}")),
+            "{what}: {err}"
+        );
+        let servos = read_servo_registers(&bus.path);
+        let released = ServoRegisters::is_released;
+        match on_fault {
+            "release" => assert!(servos.iter().all(released), "{what}: {servos:?}"),
+            // Still holding the grasp's force, above the release's smallest.
+            "hold" => assert!(
+                servos
+                    .iter()
+                    .all(|s| s.torque_enabled && !released(s) && s.torque_limit > 30),
+                "{what}: {servos:?}"
+            ),
+            _ => assert!(
+                servos.iter().all(|s| !s.torque_enabled),
+                "{what}: {servos:?}"
+            ),
+        }
+        let run = Run::read_file(&log).unwrap();
+        assert!(!run.truncated, "{what}");
+        assert!(run.outcome.unwrap().interrupted, "{what}");
+    }
+}
+
+#[test]
+fn a_log_that_fails_mid_grasp_on_the_serial_path_releases_the_gripper() {
+    let dir = tempfile::tempdir().unwrap();
+    let bus = SimBus::start(dir.path(), "raspberry");
+    let (code, err) =
+        grasp_into_a_fifo_that_closes(dir.path(), &["raspberry", "--port", &bus.path]);
+    assert_eq!(code, Some(1), "{err}");
+    assert!(err.contains("Broken pipe"), "{err}");
+    assert_released(&bus, "a log that failed mid-grasp");
 }
