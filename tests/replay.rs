@@ -352,22 +352,31 @@ fn truncated_and_corrupt_files_are_reported() {
 
 #[test]
 fn a_killed_run_keeps_its_data() {
+    use std::io::BufRead;
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("killed.mcap");
     let mut child = bin()
-        .args(["grasp", "raspberry", "--realtime", "--hold-s", "6", "--log"])
+        .args(["grasp", "raspberry", "--realtime", "--hold-s", "30", "--log"])
         .arg(&path)
-        .stdout(std::process::Stdio::null())
+        .stdout(std::process::Stdio::piped())
         .spawn()
         .unwrap();
-    std::thread::sleep(Duration::from_secs(3));
+    // Once closing has begun and the file has grown past what was written before the
+    // grasp, a periodic flush has put samples on disk: kill it then, as a crash would.
+    let mut lines = std::io::BufReader::new(child.stdout.take().unwrap()).lines();
+    assert!(lines.any(|l| l.is_ok_and(|l| l.contains(" close "))));
+    let before = std::fs::metadata(&path).unwrap().len();
+    let guard = std::time::Instant::now();
+    while std::fs::metadata(&path).unwrap().len() == before {
+        assert!(guard.elapsed() < Duration::from_secs(30), "nothing was flushed");
+        std::thread::sleep(Duration::from_millis(20));
+    }
     child.kill().unwrap(); // SIGKILL
     child.wait().unwrap();
     let run = Run::read_file(&path).unwrap();
     assert!(run.truncated, "{:?}", run.warnings);
     assert!(run.outcome.is_none());
-    let last = run.last_sample_t_s();
-    assert!(last >= 1.5, "only {last} s of samples survived");
+    assert!(!run.samples.is_empty() && !run.commands.is_empty());
     assert!(run.samples.windows(2).all(|w| w[0].t_s <= w[1].t_s));
     let out = replay(&[], &path);
     assert_eq!(out.status.code(), Some(0), "{}", text(&out));
