@@ -356,7 +356,14 @@ fn a_killed_run_keeps_its_data() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("killed.mcap");
     let mut child = bin()
-        .args(["grasp", "raspberry", "--realtime", "--hold-s", "30", "--log"])
+        .args([
+            "grasp",
+            "raspberry",
+            "--realtime",
+            "--hold-s",
+            "30",
+            "--log",
+        ])
         .arg(&path)
         .stdout(std::process::Stdio::piped())
         .spawn()
@@ -368,7 +375,10 @@ fn a_killed_run_keeps_its_data() {
     let before = std::fs::metadata(&path).unwrap().len();
     let guard = std::time::Instant::now();
     while std::fs::metadata(&path).unwrap().len() == before {
-        assert!(guard.elapsed() < Duration::from_secs(30), "nothing was flushed");
+        assert!(
+            guard.elapsed() < Duration::from_secs(30),
+            "nothing was flushed"
+        );
         std::thread::sleep(Duration::from_millis(20));
     }
     child.kill().unwrap(); // SIGKILL

@@ -261,29 +261,38 @@ fn refusals_before_the_grasp_never_open_the_port() {
     let dir = tempfile::tempdir().unwrap();
     let calibration = dir.path().join("bad.toml");
     std::fs::write(&calibration, "ids = [1, 1]\n").unwrap();
-    for (args, code, what) in [
-        (&["bag of rice", "--no-log"][..], 2, "infeasible"),
-        (&["raspberry", "--mass-g", "-1", "--no-log"], 1, "bad input"),
-        (
-            &[
-                "raspberry",
-                "--no-log",
-                "--calibration",
-                calibration.to_str().unwrap(),
-            ],
-            1,
-            "a bad calibration",
-        ),
-        (
-            &["raspberry", "--log", "/dev/full"],
-            1,
-            "a log that cannot be written",
-        ),
+    let log = dir.path().join("refused.mcap");
+    let log_arg = log.to_str().unwrap();
+    let cal_arg = calibration.to_str().unwrap();
+    // (arguments, exit code, what the error names, whether a log is written)
+    for (args, code, named, logged) in [
+        (&["bag of rice"][..], 2, "INFEASIBLE", true),
+        (&["raspberry", "--mass-g", "-1"], 1, "mass_g", false),
+        (&["raspberry", "--calibration", cal_arg], 1, "ids", false),
     ] {
-        let (bus, o) = grasp_on_sim_bus(dir.path(), "raspberry", &[], args);
-        assert_eq!(o.status.code(), Some(code), "{what}: {}", text(&o));
-        assert_untouched(&bus, what);
+        let _ = std::fs::remove_file(&log);
+        let args = [args, &["--log", log_arg]].concat();
+        let (bus, o) = grasp_on_sim_bus(dir.path(), "raspberry", &[], &args);
+        assert_eq!(o.status.code(), Some(code), "{named}: {}", text(&o));
+        assert!(text(&o).contains(named), "{}", text(&o));
+        assert_untouched(&bus, named);
+        // An infeasible plan is a run that ended before moving, and is recorded; bad
+        // input is refused before a log is started.
+        assert_eq!(log.exists(), logged, "{named}");
+        if logged {
+            let outcome = Run::read_file(&log).unwrap().outcome.unwrap();
+            assert_eq!(outcome.report.unwrap().outcome.name(), "infeasible");
+        }
     }
+    let (bus, o) = grasp_on_sim_bus(
+        dir.path(),
+        "raspberry",
+        &[],
+        &["raspberry", "--log", "/dev/full"],
+    );
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    assert!(text(&o).contains("No space left on device"), "{}", text(&o));
+    assert_untouched(&bus, "a log that cannot be written");
 }
 
 #[test]
