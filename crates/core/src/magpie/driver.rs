@@ -2,8 +2,6 @@
 //! command, one block READ per motor per sample, servo faults as typed errors, and a safe
 //! state on any fault or interruption.
 
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
 use std::time::Duration;
 
 use super::calibration::{Calibration, SafeAction};
@@ -53,7 +51,6 @@ pub struct Magpie<T: Transport, C: Clock = WallClock> {
     ranges: RegisterRanges,
     clock: C,
     port: String,
-    interrupt: Option<Arc<AtomicBool>>,
     last_command: Option<GripperCommand>,
     last_state: Option<GripperState>,
     warnings: Vec<String>,
@@ -129,7 +126,6 @@ impl<T: Transport, C: Clock> Magpie<T, C> {
             ranges,
             clock,
             port,
-            interrupt: None,
             last_command: None,
             last_state: None,
             warnings: Vec::new(),
@@ -256,19 +252,6 @@ impl<T: Transport, C: Clock> Magpie<T, C> {
         &self.limits
     }
 
-    /// A flag that, once set (by a Ctrl-C handler), makes the next command or read fail
-    /// with [`GripperError::Interrupted`].
-    pub fn set_interrupt_flag(&mut self, flag: Arc<AtomicBool>) {
-        self.interrupt = Some(flag);
-    }
-
-    fn check_interrupt(&self) -> Result<(), GripperError> {
-        match &self.interrupt {
-            Some(flag) if flag.load(Ordering::SeqCst) => Err(GripperError::Interrupted),
-            _ => Ok(()),
-        }
-    }
-
     /// Turns a bus error into a gripper error, recording servo faults.
     fn error(&mut self, e: BusError) -> GripperError {
         match e {
@@ -361,7 +344,6 @@ impl<T: Transport, C: Clock> Magpie<T, C> {
 
 impl<T: Transport, C: Clock> Gripper for Magpie<T, C> {
     fn command(&mut self, command: GripperCommand) -> Result<(), GripperError> {
-        self.check_interrupt()?;
         if !command.aperture_mm.is_finite() || !command.force_limit_n.is_finite() {
             return Err(GripperError::InvalidCommand(format!(
                 "aperture {} mm, force limit {} N",
@@ -372,7 +354,6 @@ impl<T: Transport, C: Clock> Gripper for Magpie<T, C> {
     }
 
     fn read_state(&mut self) -> Result<GripperState, GripperError> {
-        self.check_interrupt()?;
         let [id0, id1] = self.calibration.ids;
         let fingers = [self.read_finger(id0)?, self.read_finger(id1)?];
         let cal = &self.calibration;
@@ -434,7 +415,6 @@ impl<T: Transport, C: Clock> Gripper for Magpie<T, C> {
             },
             SafeAction::TorqueOff => return self.torque_off(),
         };
-        // Ignores the interrupt flag: this is what the interruption is for.
         self.send(command)
     }
 }

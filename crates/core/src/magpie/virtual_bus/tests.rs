@@ -388,18 +388,24 @@ fn an_unplugged_port_is_a_connection_error_at_once() {
 }
 
 #[test]
-fn an_interrupt_flag_ends_the_grasp() {
-    let (magpie, _) = connect(
+fn a_stop_request_ends_the_grasp_and_the_release_still_goes_out() {
+    let (magpie, shared) = connect(
         SimObject::new("box", 40.0, 50.0, 1000.0, 0.5),
         &Calibration::default(),
     );
-    let mut magpie = magpie.unwrap();
-    let flag = Arc::new(std::sync::atomic::AtomicBool::new(true));
-    magpie.set_interrupt_flag(flag);
+    let stop = crate::stop::StopRequest::new();
+    let mut magpie = crate::stop::Stoppable::new(magpie.unwrap(), stop.clone());
+    stop.request(GripperError::Interrupted);
     let err =
         run_adaptive(&mut magpie, &raspberry_plan(), &ControllerConfig::default()).unwrap_err();
     assert_eq!(err, GripperError::Interrupted);
     assert!(magpie.make_safe().is_ok());
+    // Released: both motors at the smallest force's torque limit.
+    let curve = Calibration::default().force_curve;
+    let released = curve.load_for_force_n(curve.min_finger_force_n).round() as u16;
+    for (torque_enable, torque_limit, _) in registers(&shared) {
+        assert_eq!((torque_enable, torque_limit), (1, released));
+    }
 }
 
 #[test]
