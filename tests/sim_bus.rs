@@ -79,6 +79,28 @@ fn every_stop_signal_removes_the_link_and_exits_0() {
     }
 }
 
+/// Two signals at once: whether the first ends the server normally or the second ends
+/// the process at once (128 + 15), the link is gone either way.
+#[test]
+fn a_second_signal_still_removes_the_link() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut bus = SimBus::start(dir.path(), "raspberry");
+    let link = std::path::PathBuf::from(&bus.path);
+    common::send_signal(&bus.child, "INT");
+    common::send_signal(&bus.child, "TERM");
+    let status = common::wait_guarded(&mut bus.child, "sim-bus");
+    assert!(
+        matches!(status.code(), Some(0 | 143)),
+        "{status:?}: {}",
+        bus.stderr()
+    );
+    assert!(
+        link.symlink_metadata().is_err(),
+        "the link is left: {}",
+        bus.stderr()
+    );
+}
+
 fn grasp(dir: &std::path::Path, port: &str) -> std::process::Output {
     common::grasp(dir, &["raspberry", "--no-log", "--port", port])
 }
@@ -100,7 +122,8 @@ fn an_overload_injected_mid_grasp_fails_it_and_shuts_motor_1_down() {
     );
     // sim-bus still serves: the servos, read back as the grasp left them.
     let [motor1, motor2] = read_servo_registers(&bus.path);
-    assert!(!motor1.torque_enabled, "alarm shutdown: {motor1:?}");
+    assert_eq!(motor1.torque_limit, 0, "alarm shutdown: {motor1:?}");
+    assert!(!motor1.has_torque(), "{motor1:?}");
     assert_eq!(motor1.error, ErrorFlags::OVERLOAD, "the overload lasts");
     assert!(motor2.is_released(), "on_fault = release: {motor2:?}");
     assert!(motor2.error.is_empty());

@@ -30,10 +30,11 @@ Faults (--inject, repeatable): KIND:ID[xN][@packet=N|@sync_write=N]
   KIND   a servo error condition: input_voltage, angle_limit, overheating, range,
          checksum, overload, instruction (several joined with +); its bit rides on every
          status the motor sends while it lasts, and one enabled in the servo's Alarm
-         Shutdown register (overheating and overload by default) turns its torque off
-         (Torque Enable reads 0, the motor goes limp) until a client enables it again
-         (while the condition lasts, that trips it again at once). Or drop (the motor's
-         replies are lost) or corrupt (they arrive with a bad checksum).
+         Shutdown register (overheating and overload by default) resets its Torque Limit
+         to 0, as an AX-12A does (the motor goes limp) until, the condition gone, a
+         client writes a non-zero Torque Limit (while it lasts, that trips it again at
+         once). Or drop (the motor's replies are lost) or corrupt (they arrive with a
+         bad checksum).
   ID     the motor (a servo ID of the calibration).
   xN     only the motor's next N replies (then the fault ends); default: until cleared.
   @WHEN  from the N-th instruction packet on (start-up included), or from the N-th
@@ -113,6 +114,10 @@ pub fn run(args: &SimBusArgs, config_path: Option<&std::path::Path>) -> Result<u
     // with the server.
     let stop = crate::interrupt::flag();
     let mut server = PtyServer::open(args.link.as_deref())?;
+    if let Some(link) = &args.link {
+        // A second signal ends the process at once, past every Drop: the link goes too.
+        crate::interrupt::remove_on_forced_exit(link.clone());
+    }
     outln!("{}", server.path().display());
     errln!(
         "sim-bus: a simulated MAGPIE (motors {} and {}) holding {} on {} (device {}); Ctrl-C to stop",

@@ -162,6 +162,12 @@ pub struct ServoRegisters {
 }
 
 impl ServoRegisters {
+    /// Whether the motor can push at all: torque enabled and a non-zero Torque Limit
+    /// (an Alarm Shutdown resets it to 0).
+    pub fn has_torque(&self) -> bool {
+        self.torque_enabled && self.torque_limit != 0
+    }
+
     /// Whether this servo holds the default calibration's release command (`on_fault =
     /// "release"`): open to the release aperture at the smallest force, torque on.
     pub fn is_released(&self) -> bool {

@@ -161,8 +161,14 @@ fn check(
             !commanded || (lo <= goal && goal <= hi),
             "{servo:?} outside {lo}..{hi}"
         );
-        prop_assert!(servo.torque_limit <= narrowed.max_torque_limit, "{servo:?}");
-        prop_assert!(servo.torque_limit <= hardware.max_torque_limit, "{servo:?}");
+        prop_assert!(
+            servo.torque_limit <= narrowed.max_torque_limit_register,
+            "{servo:?}"
+        );
+        prop_assert!(
+            servo.torque_limit <= hardware.max_torque_limit_register,
+            "{servo:?}"
+        );
         prop_assert!(servo.moving_speed <= 1023, "{servo:?}");
         prop_assert!(servo.torque_enable <= 1, "{servo:?}");
     }

@@ -222,6 +222,8 @@ pub const PRESENT_STATE_LEN: u8 = 6;
 pub const POSITION_MAX_TICKS: u16 = 1023;
 /// Angle covered by `0..=POSITION_MAX_TICKS`.
 pub const POSITION_RANGE_DEGREES: f64 = 300.0;
+/// Position ticks per degree: 1023 ticks over 300 degrees.
+pub const TICKS_PER_DEGREE: f64 = POSITION_MAX_TICKS as f64 / POSITION_RANGE_DEGREES;
 /// Moving/present speed resolution.
 pub const SPEED_RPM_PER_UNIT: f64 = 0.111;
 /// Mask of the 10-bit magnitude in speed and load values.

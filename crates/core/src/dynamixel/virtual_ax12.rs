@@ -133,26 +133,33 @@ impl VirtualAx12 {
         }
     }
 
-    /// The present conditions that Alarm Shutdown (address 18) turns torque off for.
+    /// The present conditions that Alarm Shutdown (address 18) takes the torque for.
     fn shutdown_conditions(&self) -> ErrorFlags {
         self.injected_error
             .intersection(ErrorFlags::from_bits(self.byte(ax12::SHUTDOWN.address)))
     }
 
     /// Acts on conditions that appeared since the last call: one enabled in Alarm
-    /// Shutdown turns torque off (the motor goes limp), as the real servo does when it
-    /// detects it. Returns whether torque went off.
+    /// Shutdown resets Torque Limit (34) to 0, so the motor goes limp, as the ROBOTIS
+    /// e-manual describes the AX-12A (Torque Enable is left as it is). Returns whether
+    /// the motor lost its torque.
     pub fn update_alarms(&mut self) -> bool {
         let new = self.injected_error.difference(self.alarmed);
         self.alarmed = self.injected_error;
         let trips = !new
             .intersection(ErrorFlags::from_bits(self.byte(ax12::SHUTDOWN.address)))
             .is_empty();
-        if trips && self.torque_enabled() {
-            self.set(ax12::TORQUE_ENABLE, 0);
+        if trips && self.get(ax12::TORQUE_LIMIT) != 0 {
+            self.set(ax12::TORQUE_LIMIT, 0);
             return true;
         }
         false
+    }
+
+    /// Whether the motor can push: torque enabled and a non-zero Torque Limit (an Alarm
+    /// Shutdown sets it to 0).
+    pub fn has_torque(&self) -> bool {
+        self.torque_enabled() && self.get(ax12::TORQUE_LIMIT) != 0
     }
 
     /// Whether the LED blinks for an alarm: a present condition enabled in Alarm LED
@@ -255,10 +262,12 @@ impl VirtualAx12 {
                 *slot = *b;
             }
         }
-        let torque_enable = usize::from(ax12::TORQUE_ENABLE.address);
-        if (start..end).contains(&torque_enable) && !self.shutdown_conditions().is_empty() {
-            // The condition still lasts: the servo shuts down again at once.
-            self.set(ax12::TORQUE_ENABLE, 0);
+        let torque_limit = usize::from(ax12::TORQUE_LIMIT.address);
+        let limit_written = (start..end).any(|a| a == torque_limit || a == torque_limit + 1);
+        if limit_written && !self.shutdown_conditions().is_empty() {
+            // The condition still lasts: the servo shuts down again at once; only once it
+            // is gone does a non-zero Torque Limit give the torque back.
+            self.set(ax12::TORQUE_LIMIT, 0);
         }
         let motion =
             usize::from(ax12::TORQUE_ENABLE.address)..=usize::from(ax12::TORQUE_LIMIT.address) + 1;
@@ -477,8 +486,15 @@ mod tests {
         decode_status(&h.reply.unwrap()).result.unwrap().error
     }
 
+    fn write_torque_limit(s: &mut VirtualAx12, limit: u16) -> ErrorFlags {
+        let h = run(s, |b| {
+            protocol1::write(b, 1, ax12::TORQUE_LIMIT.address, &limit.to_le_bytes()).unwrap()
+        });
+        decode_status(&h.reply.unwrap()).result.unwrap().error
+    }
+
     #[test]
-    fn an_overload_shuts_torque_down_until_it_is_enabled_again() {
+    fn an_overload_takes_the_torque_limit_to_0_until_it_is_gone_and_written_again() {
         let mut s = VirtualAx12::new(1);
         assert!(enable_torque(&mut s).is_empty());
         // The factory default: Alarm Shutdown and Alarm LED on overheating and overload.
@@ -486,22 +502,24 @@ mod tests {
         s.injected_error = ErrorFlags::OVERLOAD;
         let h = run(&mut s, |b| protocol1::ping(b, 1).unwrap());
         assert!(h.changed.motion, "the physics must see the motor go limp");
-        assert!(!s.torque_enabled());
+        // The e-manual: Torque Limit becomes 0; Torque Enable is left as it was.
+        assert_eq!(s.get(ax12::TORQUE_LIMIT), 0);
+        assert!(s.torque_enabled() && !s.has_torque());
         assert!(s.alarm_led());
         let reply = h.reply.unwrap();
         assert_eq!(
             decode_status(&reply).result.unwrap().error,
             ErrorFlags::OVERLOAD
         );
-        // While the overload lasts, enabling torque trips it again at once.
-        assert_eq!(enable_torque(&mut s), ErrorFlags::OVERLOAD);
-        assert!(!s.torque_enabled());
-        // Gone: torque stays off until enabled again, and then it holds.
+        // While the overload lasts, a new Torque Limit trips it again at once.
+        assert_eq!(write_torque_limit(&mut s, 200), ErrorFlags::OVERLOAD);
+        assert!(!s.has_torque());
+        // Gone: the motor stays limp until a non-zero Torque Limit is written.
         s.injected_error = ErrorFlags::default();
         run(&mut s, |b| protocol1::ping(b, 1).unwrap());
-        assert!(!s.torque_enabled() && !s.alarm_led());
-        assert!(enable_torque(&mut s).is_empty());
-        assert!(s.torque_enabled());
+        assert!(!s.has_torque() && !s.alarm_led());
+        assert!(write_torque_limit(&mut s, 200).is_empty());
+        assert!(s.has_torque());
     }
 
     #[test]
@@ -510,19 +528,19 @@ mod tests {
         enable_torque(&mut s);
         s.injected_error = ErrorFlags::ANGLE_LIMIT | ErrorFlags::INPUT_VOLTAGE;
         run(&mut s, |b| protocol1::ping(b, 1).unwrap());
-        assert!(s.torque_enabled());
+        assert!(s.has_torque());
         s.injected_error = ErrorFlags::default();
         s.set(ax12::SHUTDOWN, 0);
         run(&mut s, |b| protocol1::ping(b, 1).unwrap());
         s.injected_error = ErrorFlags::OVERHEATING;
         run(&mut s, |b| protocol1::ping(b, 1).unwrap());
-        assert!(s.torque_enabled(), "shutdown disabled");
+        assert!(s.has_torque(), "shutdown disabled");
         // Any packet on the bus, even for another motor, lets the servo act.
         s.set(ax12::SHUTDOWN, 0x24);
         s.injected_error = ErrorFlags::OVERHEATING | ErrorFlags::OVERLOAD;
         let h = run(&mut s, |b| protocol1::ping(b, 2).unwrap());
         assert!(h.reply.is_none() && h.changed.motion);
-        assert!(!s.torque_enabled());
+        assert!(!s.has_torque());
     }
 
     #[test]

@@ -9,13 +9,14 @@ use super::clock::{Clock, WallClock};
 use super::registers::RegisterRanges;
 use crate::dynamixel::ax12::{self, PresentState};
 use crate::dynamixel::bus::{BusConfig, BusCounters, BusError};
+use crate::dynamixel::protocol1::ErrorFlags;
 use crate::dynamixel::transport::{ftdi_latency_timer_ms, open_serial};
 use crate::dynamixel::{Bus, StatusReturnLevel, Transport};
 use crate::gripper::{Gripper, GripperCommand, GripperError, GripperState};
 use crate::limits::GripperLimits;
 
 /// Bytes per motor in the goal SYNC_WRITE: goal position, moving speed, torque limit.
-const GOAL_BLOCK_LEN: u8 = 6;
+const GOAL_BLOCK_BYTES: u8 = 6;
 
 /// A servo fault seen during the run, for logs.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -135,65 +136,94 @@ impl<T: Transport, C: Clock> Magpie<T, C> {
         Ok(magpie)
     }
 
+    /// Checks and sets up both motors, and only then powers them: a second motor that
+    /// fails its checks never leaves the first one holding. If powering fails part way,
+    /// torque goes off on both again.
     fn start(&mut self) -> Result<(), GripperError> {
-        let cal = self.calibration.clone();
-        for (finger, id) in cal.ids.into_iter().enumerate() {
-            self.bus.ping(id).map_err(|e| match e {
-                BusError::NoReply { .. } => GripperError::Timeout {
-                    device: format!("motor {id} on {}", self.port),
-                    detail: format!(
-                        "no answer to PING at {} baud; check power, wiring, the baud rate and \
-                         the motor IDs (deligrasp scan --port {})",
-                        cal.baud, self.port
-                    ),
-                },
-                other => self.error(other),
-            })?;
-            let model = self.bus.read_model_number(id).map_err(|e| self.error(e))?;
-            if model != cal.model_number {
-                return Err(GripperError::WrongModel {
-                    device: format!("motor {id} on {}", self.port),
-                    found: model,
-                    expected: cal.model_number,
-                });
-            }
-            let level = self
-                .bus
-                .read_register(id, ax12::STATUS_RETURN_LEVEL)
-                .map_err(|e| self.error(e))?;
-            if let Some(level) = u8::try_from(level)
-                .ok()
-                .and_then(StatusReturnLevel::from_register_value)
-            {
-                self.bus.set_status_return_level(level);
-            }
-            let delay = u16::from(ax12::register_from_return_delay_us(cal.return_delay_us));
-            // EEPROM: write only when it differs, to spare its write cycles.
-            let current = self
-                .bus
-                .read_register(id, ax12::RETURN_DELAY_TIME)
-                .map_err(|e| self.error(e))?;
-            if current != delay {
-                self.bus
-                    .write_register(id, ax12::RETURN_DELAY_TIME, delay)
-                    .map_err(|e| self.error(e))?;
-            }
-            // Both rotation directions: the original driver set only CW.
-            let compliance = [
-                cal.compliance_margin,
-                cal.compliance_margin,
-                cal.compliance_slope,
-                cal.compliance_slope,
-            ];
-            self.bus
-                .write(id, ax12::CW_COMPLIANCE_MARGIN.address, &compliance)
-                .map_err(|e| self.error(e))?;
-            self.hold_still(finger, id)?;
-            self.bus
-                .write_register(id, ax12::TORQUE_ENABLE, 1)
-                .map_err(|e| self.error(e))?;
+        let ids = self.calibration.ids;
+        for id in ids {
+            self.check_motor(id)?;
+        }
+        for id in ids {
+            self.configure_motor(id)?;
+        }
+        let powered = ids
+            .into_iter()
+            .enumerate()
+            .try_for_each(|(finger, id)| self.power_motor(finger, id));
+        if powered.is_err() {
+            // Best effort: the error that stopped the start is what the caller needs.
+            let _ = self.torque_off(&ids);
+        }
+        powered
+    }
+
+    /// Pings `id` and checks its model number and status return level.
+    fn check_motor(&mut self, id: u8) -> Result<(), GripperError> {
+        let (baud, port) = (self.calibration.baud, self.port.clone());
+        self.bus.ping(id).map_err(|e| match e {
+            BusError::NoReply { .. } => GripperError::Timeout {
+                device: format!("motor {id} on {port}"),
+                detail: format!(
+                    "no answer to PING at {baud} baud; check power, wiring, the baud rate and \
+                     the motor IDs (deligrasp scan --port {port})"
+                ),
+            },
+            other => self.error(other),
+        })?;
+        let model = self.bus.read_model_number(id).map_err(|e| self.error(e))?;
+        if model != self.calibration.model_number {
+            return Err(GripperError::WrongModel {
+                device: format!("motor {id} on {port}"),
+                found: model,
+                expected: self.calibration.model_number,
+            });
+        }
+        let level = self
+            .bus
+            .read_register(id, ax12::STATUS_RETURN_LEVEL)
+            .map_err(|e| self.error(e))?;
+        if let Some(level) = u8::try_from(level)
+            .ok()
+            .and_then(StatusReturnLevel::from_register_value)
+        {
+            self.bus.set_status_return_level(level);
         }
         Ok(())
+    }
+
+    /// Return Delay Time and both directions' compliance on `id` (torque still off).
+    fn configure_motor(&mut self, id: u8) -> Result<(), GripperError> {
+        let cal = &self.calibration;
+        let delay = u16::from(ax12::register_from_return_delay_us(cal.return_delay_us));
+        // Both rotation directions: the original driver set only CW.
+        let compliance = [
+            cal.compliance_margin,
+            cal.compliance_margin,
+            cal.compliance_slope,
+            cal.compliance_slope,
+        ];
+        // EEPROM: write only when it differs, to spare its write cycles.
+        let current = self
+            .bus
+            .read_register(id, ax12::RETURN_DELAY_TIME)
+            .map_err(|e| self.error(e))?;
+        if current != delay {
+            self.bus
+                .write_register(id, ax12::RETURN_DELAY_TIME, delay)
+                .map_err(|e| self.error(e))?;
+        }
+        self.bus
+            .write(id, ax12::CW_COMPLIANCE_MARGIN.address, &compliance)
+            .map_err(|e| self.error(e))
+    }
+
+    /// Holds `id` still where it is at the default force, then enables its torque.
+    fn power_motor(&mut self, finger: usize, id: u8) -> Result<(), GripperError> {
+        self.hold_still(finger, id)?;
+        self.bus
+            .write_register(id, ax12::TORQUE_ENABLE, 1)
+            .map_err(|e| self.error(e))
     }
 
     /// Before torque comes on: the goal where the finger is (within its angle limits)
@@ -212,13 +242,16 @@ impl<T: Transport, C: Clock> Magpie<T, C> {
 
     /// Goal position, moving speed and torque limit of one motor, as written: each
     /// within the register ranges.
-    fn goal_block(&self, goal_ticks: u16, force_limit_n: f64) -> [u8; GOAL_BLOCK_LEN as usize] {
+    fn goal_block(&self, goal_ticks: u16, force_limit_n: f64) -> [u8; GOAL_BLOCK_BYTES as usize] {
         let ranges = &self.ranges;
         let torque = self
             .calibration
             .torque_limit_for_force_n(force_limit_n)
-            .min(ranges.max_torque_limit);
-        let speed = self.calibration.moving_speed.min(ranges.max_moving_speed);
+            .min(ranges.max_torque_limit_register);
+        let speed = self
+            .calibration
+            .moving_speed
+            .min(ranges.max_moving_speed_register);
         let ([g0, g1], [s0, s1], [t0, t1]) = (
             goal_ticks.to_le_bytes(),
             speed.to_le_bytes(),
@@ -298,6 +331,11 @@ impl<T: Transport, C: Clock> Magpie<T, C> {
     /// register kept within the hardware's ranges and the limits in effect, whatever
     /// the command (defence in depth: callers clamp too).
     fn send(&mut self, command: GripperCommand) -> Result<(), GripperError> {
+        self.send_except(command, &[])
+    }
+
+    /// [`Magpie::send`] to every motor but those in `skip`.
+    fn send_except(&mut self, command: GripperCommand, skip: &[u8]) -> Result<(), GripperError> {
         let aperture_mm = self.limits.clamp_aperture_mm(command.aperture_mm);
         let force_limit_n = command.force_limit_n.clamp(0.0, self.limits.max_force_n);
         let ticks = self
@@ -315,11 +353,19 @@ impl<T: Transport, C: Clock> Magpie<T, C> {
             self.ranges.goal_ticks(1, right),
         ];
         let blocks = goals.map(|goal| self.goal_block(goal, force_limit_n));
-        let [id0, id1] = self.calibration.ids;
-        let entries = [(id0, &blocks[0][..]), (id1, &blocks[1][..])];
-        self.bus
-            .sync_write(ax12::GOAL_POSITION.address, GOAL_BLOCK_LEN, &entries)
-            .map_err(|e| self.error(e))?;
+        let entries: Vec<(u8, &[u8])> = self
+            .calibration
+            .ids
+            .iter()
+            .zip(&blocks)
+            .filter(|(id, _)| !skip.contains(id))
+            .map(|(&id, block)| (id, &block[..]))
+            .collect();
+        if !entries.is_empty() {
+            self.bus
+                .sync_write(ax12::GOAL_POSITION.address, GOAL_BLOCK_BYTES, &entries)
+                .map_err(|e| self.error(e))?;
+        }
         self.last_command = Some(GripperCommand {
             aperture_mm,
             force_limit_n,
@@ -327,14 +373,36 @@ impl<T: Transport, C: Clock> Magpie<T, C> {
         Ok(())
     }
 
-    /// Torque Enable 0 on both motors in one SYNC_WRITE (no reply to wait for, so it
-    /// reaches the servos even when their replies are being lost).
-    fn torque_off(&mut self) -> Result<(), GripperError> {
-        let [id0, id1] = self.calibration.ids;
-        let entries = [(id0, &[0u8][..]), (id1, &[0u8][..])];
+    /// Torque Enable 0 on `ids` in one SYNC_WRITE (no reply to wait for, so it reaches
+    /// the servos even when their replies are being lost).
+    fn torque_off(&mut self, ids: &[u8]) -> Result<(), GripperError> {
+        if ids.is_empty() {
+            return Ok(());
+        }
+        let entries: Vec<(u8, &[u8])> = ids.iter().map(|&id| (id, &[0u8][..])).collect();
         self.bus
             .sync_write(ax12::TORQUE_ENABLE.address, 1, &entries)
             .map_err(|e| self.error(e))
+    }
+
+    /// The motors that reported a hardware condition this session, in ID order.
+    fn motors_with_conditions(&self) -> Vec<u8> {
+        let conditions = ErrorFlags::INPUT_VOLTAGE
+            .union(ErrorFlags::OVERHEATING)
+            .union(ErrorFlags::OVERLOAD);
+        let mut ids: Vec<u8> = self
+            .faults
+            .iter()
+            .filter(|f| {
+                !ErrorFlags::from_bits(f.bits)
+                    .intersection(conditions)
+                    .is_empty()
+            })
+            .map(|f| f.id)
+            .collect();
+        ids.sort_unstable();
+        ids.dedup();
+        ids
     }
 
     fn read_finger(&mut self, id: u8) -> Result<PresentState, GripperError> {
@@ -396,7 +464,13 @@ impl<T: Transport, C: Clock> Gripper for Magpie<T, C> {
         format!("magpie:{}", self.port)
     }
 
+    /// Leaves the gripper as `on_fault` says. A motor that reported a hardware condition
+    /// (overload, overheating, input voltage) is never powered again: its Alarm Shutdown
+    /// may have set its Torque Limit to 0, and writing a non-zero one would give the
+    /// torque back (ROBOTIS e-manual, Torque Limit); its torque goes off instead.
     fn make_safe(&mut self) -> Result<(), GripperError> {
+        let faulted = self.motors_with_conditions();
+        self.torque_off(&faulted)?;
         let command = match self.calibration.on_fault {
             SafeAction::Hold => {
                 let Some(state) = self.last_state else {
@@ -413,8 +487,8 @@ impl<T: Transport, C: Clock> Gripper for Magpie<T, C> {
                 aperture_mm: self.calibration.release_aperture_mm,
                 force_limit_n: self.limits.min_force_n,
             },
-            SafeAction::TorqueOff => return self.torque_off(),
+            SafeAction::TorqueOff => return self.torque_off(&self.calibration.ids.clone()),
         };
-        self.send(command)
+        self.send_except(command, &faulted)
     }
 }

@@ -5,8 +5,7 @@ use serde::{Deserialize, Serialize};
 use crate::dynamixel::ax12::Direction;
 use crate::error::{check_range, InputError};
 
-/// Ticks per degree of an AX-12A: 1023 ticks over 300 degrees.
-const TICKS_PER_DEG: f64 = 1023.0 / 300.0;
+use crate::dynamixel::ax12::TICKS_PER_DEGREE as TICKS_PER_DEG;
 
 /// One finger's servo: its position at crank angle 0 and its rotation sense.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

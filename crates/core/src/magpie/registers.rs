@@ -13,7 +13,7 @@ use crate::limits::GripperLimits;
 /// let cal = Calibration::default();
 /// let ranges = cal.register_ranges(&GripperLimits::magpie());
 /// // 16 N in all is 8 N per finger: load 361 on the MAGPIE's force curve.
-/// assert_eq!(ranges.max_torque_limit, 361);
+/// assert_eq!(ranges.max_torque_limit_register, 361);
 /// // Finger 1 may turn 85-176 degrees: ticks 290-600.
 /// assert_eq!(ranges.goal_position_ticks[0], [290, 600]);
 /// ```
@@ -22,9 +22,9 @@ pub struct RegisterRanges {
     /// Goal Position of each finger's servo, ticks (lowest, highest): its angle limits.
     pub goal_position_ticks: [[u16; 2]; 2],
     /// Highest Torque Limit: the load the maximum force maps to (half per finger).
-    pub max_torque_limit: u16,
+    pub max_torque_limit_register: u16,
     /// Highest Moving Speed (the register's 1023).
-    pub max_moving_speed: u16,
+    pub max_moving_speed_register: u16,
 }
 
 impl RegisterRanges {
@@ -43,7 +43,7 @@ impl RegisterRanges {
 impl Calibration {
     /// The register ranges the driver may write with `limits` in effect.
     pub fn register_ranges(&self, limits: &GripperLimits) -> RegisterRanges {
-        let ticks_per_deg = f64::from(ax12::POSITION_MAX_TICKS) / ax12::POSITION_RANGE_DEGREES;
+        let ticks_per_deg = ax12::TICKS_PER_DEGREE;
         // Inward rounding: a goal never lies past an angle limit.
         let goal_position_ticks = self.finger_angle_limits_deg.map(|[lo, hi]| {
             [
@@ -53,8 +53,8 @@ impl Calibration {
         });
         RegisterRanges {
             goal_position_ticks,
-            max_torque_limit: self.torque_limit_for_force_n(limits.max_force_n),
-            max_moving_speed: 1023,
+            max_torque_limit_register: self.torque_limit_for_force_n(limits.max_force_n),
+            max_moving_speed_register: 1023,
         }
     }
 

@@ -181,7 +181,7 @@ impl VirtualMagpie {
         let force_limit_n: f64 = self
             .motors
             .iter()
-            .filter(|m| m.torque_enabled())
+            .filter(|m| m.has_torque())
             .map(|m| {
                 self.force_curve
                     .force_n_for_load(f64::from(m.get(ax12::TORQUE_LIMIT)))

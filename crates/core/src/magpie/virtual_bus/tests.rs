@@ -157,12 +157,15 @@ fn missing_motors_are_named() {
         SimConfig::default(),
         3,
     );
-    let (bus, clock, _) = in_memory(sim, &Calibration::default());
+    let (bus, clock, shared) = in_memory(sim, &Calibration::default());
     let err = Magpie::connect(bus, calibration, GripperLimits::magpie(), clock).unwrap_err();
     assert!(
         matches!(err, GripperError::Timeout { ref device, .. } if device.starts_with("motor 7")),
         "{err}"
     );
+    // Both motors are checked before either is powered: motor 1 was never left holding.
+    let [motor1, _] = registers(&shared);
+    assert_eq!(motor1.0, 0, "motor 1 torque enable");
 }
 
 #[test]
@@ -179,7 +182,25 @@ fn an_overload_stops_the_grasp_and_releases() {
     );
     assert_eq!(magpie.servo_faults()[0].id, 2);
     magpie.make_safe().unwrap();
-    assert_eq!(lock(&shared).sim().goal_aperture_mm().round(), 105.0);
+    // The healthy motor is released; the overloaded one, limp by its own Alarm Shutdown
+    // (Torque Limit 0), is not powered again but has its torque turned off.
+    let [left, right] = registers(&shared);
+    let (released, ticks) = release_registers(&Calibration::default());
+    assert_eq!((left.0, left.1), (1, released), "{left:?}");
+    assert!((f64::from(left.2) - ticks[0]).abs() <= 1.0, "{left:?}");
+    assert_eq!((right.0, right.1), (0, 0), "{right:?}");
+}
+
+/// What `on_fault = "release"` writes: the smallest force's Torque Limit and each
+/// finger's goal at the release aperture, ticks.
+fn release_registers(calibration: &Calibration) -> (u16, [f64; 2]) {
+    let curve = calibration.force_curve;
+    let torque_limit = curve.load_for_force_n(curve.min_finger_force_n).round() as u16;
+    let ticks = calibration
+        .linkage
+        .ticks_for_aperture_mm(calibration.release_aperture_mm)
+        .unwrap();
+    (torque_limit, ticks)
 }
 
 /// Both servos' Torque Enable, Torque Limit and Goal Position, as a client reads them.
@@ -242,15 +263,15 @@ fn an_overload_mid_grasp_shuts_its_motor_down_and_the_other_releases() {
     );
     assert_eq!(magpie.servo_faults()[0].id, 1);
     let [overloaded, other] = registers(&shared);
-    // Alarm Shutdown: torque off on motor 1, whatever the driver sent afterwards.
-    assert_eq!(overloaded.0, 0, "motor 1 torque enable");
+    // Alarm Shutdown took motor 1's Torque Limit to 0; the driver, rather than power it
+    // again, turned its torque off.
+    assert_eq!(
+        (overloaded.0, overloaded.1),
+        (0, 0),
+        "motor 1 torque enable, limit"
+    );
     // on_fault = release: motor 2 opens to the release aperture at the smallest force.
-    let curve = calibration.force_curve;
-    let release_torque = curve.load_for_force_n(curve.min_finger_force_n).round() as u16;
-    let release_ticks = calibration
-        .linkage
-        .ticks_for_aperture_mm(calibration.release_aperture_mm)
-        .unwrap();
+    let (release_torque, release_ticks) = release_registers(&calibration);
     assert_eq!(other.0, 1, "motor 2 torque enable");
     assert_eq!(other.1, release_torque, "motor 2 torque limit");
     assert!(
@@ -327,21 +348,21 @@ fn an_injection_on_a_motor_not_on_the_bus_is_refused() {
 }
 
 #[test]
-fn a_cleared_overload_leaves_torque_off_until_enabled() {
+fn a_cleared_overload_leaves_the_motor_limp_until_its_torque_limit_is_written() {
     let (magpie, shared) = connect(
         SimObject::new("box", 40.0, 50.0, 1000.0, 0.5),
         &Calibration::default(),
     );
     let mut magpie = magpie.unwrap();
     lock(&shared).inject("overload:2".parse().unwrap()).unwrap();
-    assert_eq!(registers(&shared)[1].0, 0);
+    assert_eq!(registers(&shared)[1].1, 0, "Torque Limit");
     assert!(matches!(
         magpie.read_state(),
         Err(GripperError::Servo { ref device, .. }) if device.starts_with("motor 2 ")
     ));
     lock(&shared).clear_faults(None);
     assert!(magpie.read_state().is_ok());
-    assert_eq!(registers(&shared)[1].0, 0, "still limp");
+    assert_eq!(registers(&shared)[1].1, 0, "still limp");
 }
 
 #[test]
