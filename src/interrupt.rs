@@ -5,8 +5,10 @@
 //! The handler is installed by the first call to [`flag`]; before that the operating
 //! system's default (end the process) applies, which is safe while nothing has moved.
 
+use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, AtomicI32, Ordering};
-use std::sync::{Arc, OnceLock};
+use std::sync::{Arc, Mutex, OnceLock};
+use std::time::Duration;
 
 use deligrasp_core::stop::StopRequest;
 use deligrasp_core::GripperError;
@@ -68,7 +70,7 @@ fn install(flag: Arc<AtomicBool>, stop: StopRequest) -> std::io::Result<()> {
                     std::process::exit(code);
                 }
                 eprintln!(
-                    "{}: stopping and leaving the gripper safe (send it again to quit at once)",
+                    "{}: stopping (send it again to quit at once)",
                     signal_name(signal)
                 );
             }
@@ -76,15 +78,38 @@ fn install(flag: Arc<AtomicBool>, stop: StopRequest) -> std::io::Result<()> {
     Ok(())
 }
 
+/// Longest a second signal waits for a release already under way before the process ends.
+const SAFE_WAIT: Duration = Duration::from_secs(1);
+
 /// What a stop signal does: the first asks the run to stop (`None`: go on); a second,
-/// any of the three, is the user insisting: the exit code to end with at once.
+/// any of the three, is the user insisting: the exit code to end with, once the gripper
+/// the first one is making safe is safe (waited for at most [`SAFE_WAIT`]).
 fn respond(flag: &AtomicBool, stop: &StopRequest, signal: i32) -> Option<i32> {
     if flag.swap(true, Ordering::SeqCst) {
+        stop.wait_until_safe(SAFE_WAIT);
+        remove_forced_exit_files();
         return Some(128 + signal);
     }
     RECEIVED.store(signal, Ordering::SeqCst);
     stop.request(GripperError::Interrupted);
     None
+}
+
+/// Files to remove if a second signal ends the process at once, skipping every `Drop`
+/// (the `sim-bus --link` symlink).
+static FORCED_EXIT_FILES: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
+
+/// Removes `path` should a second signal end the process at once.
+pub fn remove_on_forced_exit(path: PathBuf) {
+    let mut files = FORCED_EXIT_FILES.lock().unwrap_or_else(|p| p.into_inner());
+    files.push(path);
+}
+
+fn remove_forced_exit_files() {
+    let files = FORCED_EXIT_FILES.lock().unwrap_or_else(|p| p.into_inner());
+    for path in files.iter() {
+        let _ = std::fs::remove_file(path);
+    }
 }
 
 /// Whether a stop signal arrived.

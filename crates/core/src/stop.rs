@@ -18,6 +18,7 @@
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
 
 use crate::gripper::{Gripper, GripperCommand, GripperError, GripperState, GroundTruth};
 use crate::LiftProfile;
@@ -32,7 +33,14 @@ pub struct StopRequest {
 struct Inner {
     requested: AtomicBool,
     why: Mutex<Option<GripperError>>,
+    /// A [`Stoppable`] gripper is watching this request.
+    armed: AtomicBool,
+    /// Its [`Gripper::make_safe`] has returned since.
+    safe: AtomicBool,
 }
+
+/// How often [`StopRequest::wait_until_safe`] looks.
+const SAFE_POLL: Duration = Duration::from_millis(5);
 
 impl StopRequest {
     /// A request nobody has made yet.
@@ -72,6 +80,24 @@ impl StopRequest {
             None => Ok(()),
         }
     }
+
+    /// Waits until the gripper watching this request (if any) has been made safe, for at
+    /// most `timeout`; `true` if it was (or none is watching). Whoever must end the
+    /// process at once (a second Ctrl-C) waits here first, so the release already on its
+    /// way reaches the servos.
+    pub fn wait_until_safe(&self, timeout: Duration) -> bool {
+        let started = Instant::now();
+        loop {
+            let i = &self.inner;
+            if !i.armed.load(Ordering::SeqCst) || i.safe.load(Ordering::SeqCst) {
+                return true;
+            }
+            if started.elapsed() >= timeout {
+                return false;
+            }
+            std::thread::sleep(SAFE_POLL);
+        }
+    }
 }
 
 /// Whatever may stop a run, asked before each command, read and lift: a
@@ -80,11 +106,26 @@ impl StopRequest {
 pub trait StopSource {
     /// `Err` with the reason once the run must stop.
     fn check(&mut self) -> Result<(), GripperError>;
+
+    /// A gripper now watches this source (see [`StopRequest::wait_until_safe`]).
+    fn arm(&self) {}
+
+    /// That gripper's [`Gripper::make_safe`] has returned.
+    fn made_safe(&self) {}
 }
 
 impl StopSource for StopRequest {
     fn check(&mut self) -> Result<(), GripperError> {
         StopRequest::check(self)
+    }
+
+    fn arm(&self) {
+        self.inner.safe.store(false, Ordering::SeqCst);
+        self.inner.armed.store(true, Ordering::SeqCst);
+    }
+
+    fn made_safe(&self) {
+        self.inner.safe.store(true, Ordering::SeqCst);
     }
 }
 
@@ -100,6 +141,7 @@ pub struct Stoppable<G, S = StopRequest> {
 impl<G: Gripper, S: StopSource> Stoppable<G, S> {
     /// Wraps `gripper`, watching `stop`.
     pub fn new(gripper: G, stop: S) -> Self {
+        stop.arm();
         Self { gripper, stop }
     }
 
@@ -150,7 +192,9 @@ impl<G: Gripper, S: StopSource> Gripper for Stoppable<G, S> {
         self.gripper.name()
     }
     fn make_safe(&mut self) -> Result<(), GripperError> {
-        self.gripper.make_safe()
+        let made = self.gripper.make_safe();
+        self.stop.made_safe();
+        made
     }
 }
 
@@ -169,5 +213,18 @@ mod tests {
             Err(GripperError::Stopped("the log failed".into()))
         );
         assert!(stop.clone().is_requested());
+    }
+
+    #[test]
+    fn waiting_for_the_safe_state_ends_once_the_gripper_is_safe() {
+        let stop = StopRequest::new();
+        // Nobody watching: nothing to wait for.
+        assert!(stop.wait_until_safe(Duration::ZERO));
+        let berry = crate::catalog::find("raspberry").unwrap().sim_object();
+        let sim = crate::sim::SimGripper::new(berry, Default::default(), 0);
+        let mut gripper = Stoppable::new(sim, stop.clone());
+        assert!(!stop.wait_until_safe(Duration::ZERO), "armed, not yet safe");
+        gripper.make_safe().unwrap();
+        assert!(stop.wait_until_safe(Duration::ZERO));
     }
 }

@@ -433,6 +433,7 @@ type SerialMagpie = deligrasp_core::magpie::Magpie<Box<dyn serialport::SerialPor
 /// The real MAGPIE gripper on a serial port, opened and started at construction.
 #[pyclass(module = "deligrasp._native", frozen)]
 struct Magpie {
+    /// `None` once closed.
     inner: Mutex<Option<SerialMagpie>>,
     #[pyo3(get)]
     port: String,
@@ -475,7 +476,8 @@ impl Magpie {
 
     /// Leaves the gripper safe and closes the port.
     fn close(&self, py: Python<'_>) -> PyResult<()> {
-        let taken = self.inner.lock().ok().and_then(|mut g| g.take());
+        // A lock poisoned by a panic elsewhere still holds the gripper to make safe.
+        let taken = self.inner.lock().unwrap_or_else(|p| p.into_inner()).take();
         if let Some(mut m) = taken {
             py.detach(move || m.make_safe())
                 .map_err(|e| to_py(Error::Gripper(e)))?;
@@ -485,6 +487,23 @@ impl Magpie {
 
     fn __repr__(&self) -> String {
         format!("Magpie(port={:?})", self.port)
+    }
+}
+
+/// A `Magpie` the script let go of without `close()` (or at interpreter exit) still
+/// leaves the gripper as its `on_fault` says: a grasp from Python holds on success, for the
+/// script to lift, so nobody else would release it.
+impl Drop for Magpie {
+    fn drop(&mut self) {
+        let taken = self
+            .inner
+            .get_mut()
+            .unwrap_or_else(|p| p.into_inner())
+            .take();
+        if let Some(mut m) = taken {
+            // Nothing to report to: the object is going away.
+            let _ = m.make_safe();
+        }
     }
 }
 
@@ -508,6 +527,14 @@ impl PythonStops {
 }
 
 impl StopSource for PythonStops {
+    fn arm(&self) {
+        self.stop.arm();
+    }
+
+    fn made_safe(&self) {
+        self.stop.made_safe();
+    }
+
     fn check(&mut self) -> Result<(), CoreGripperError> {
         self.stop.check()?;
         if self.error.is_some() {
