@@ -46,6 +46,15 @@ use crate::messages::{
 };
 use crate::schema;
 
+/// Longest a cold message (plan, outcome, attachment) waits for room in the channel.
+const PUT_TIMEOUT: Duration = Duration::from_secs(2);
+/// How often a waiting cold message tries again.
+const PUT_POLL: Duration = Duration::from_millis(1);
+/// Longest [`Recorder::sync`] waits for the writer to reach the file.
+const SYNC_TIMEOUT: Duration = Duration::from_secs(5);
+/// Longest [`Recorder::finish`] waits for the writer thread to write the summary and end.
+const FINISH_TIMEOUT: Duration = Duration::from_secs(10);
+
 /// How a [`Recorder`] writes: an options builder, like `mcap::WriteOptions`.
 ///
 /// ```
@@ -168,10 +177,13 @@ impl RecorderOptions {
         let thread_shared = Arc::clone(&shared);
         let thread_path = path.clone();
         let interval = self.flush_interval;
+        let (done_tx, done) = mpsc::sync_channel(1);
         let thread = std::thread::Builder::new()
             .name("deligrasp-log".into())
             .spawn(move || {
-                WriterThread::new(mcap, thread_path, interval, thread_shared).run(rx, start_unix_ns)
+                let writer = WriterThread::new(mcap, thread_path, interval, thread_shared);
+                // Nobody waiting any more (finish timed out) is no error of the writer's.
+                let _ = done_tx.send(writer.run(rx, start_unix_ns));
             })
             .map_err(|source| LogError::Io {
                 path: path.clone(),
@@ -181,6 +193,7 @@ impl RecorderOptions {
         Ok(Recorder {
             tx: Some(tx),
             thread: Some(thread),
+            done: Some(done),
             shared,
             path,
             start_unix_ns,
@@ -219,7 +232,7 @@ fn create_new_or_stream(path: &Path) -> Result<File, LogError> {
         Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
             let kind = std::fs::metadata(path).map_err(io)?.file_type();
             if is_stream(&kind) {
-                OpenOptions::new().write(true).open(path).map_err(io)
+                open_stream(path, &kind).map_err(io)
             } else {
                 Err(LogError::Exists {
                     path: path.to_path_buf(),
@@ -266,6 +279,39 @@ impl<W> Seek for Positioned<W> {
             )),
         }
     }
+}
+
+/// Opens an existing FIFO or device for writing. A FIFO nobody reads is refused at once
+/// (opening it would wait for a reader forever); once open, it is written to blocking.
+#[cfg(unix)]
+fn open_stream(path: &Path, kind: &std::fs::FileType) -> std::io::Result<File> {
+    use nix::fcntl::{fcntl, FcntlArg, OFlag};
+    use std::os::unix::fs::{FileTypeExt, OpenOptionsExt};
+    use std::os::unix::io::AsRawFd;
+    if !kind.is_fifo() {
+        return OpenOptions::new().write(true).open(path);
+    }
+    let file = OpenOptions::new()
+        .write(true)
+        .custom_flags(OFlag::O_NONBLOCK.bits())
+        .open(path)
+        .map_err(|e| match e.raw_os_error() {
+            Some(code) if code == nix::errno::Errno::ENXIO as i32 => std::io::Error::new(
+                e.kind(),
+                "a FIFO that no process is reading (start its reader first)",
+            ),
+            _ => e,
+        })?;
+    let fd = file.as_raw_fd();
+    let flags = fcntl(fd, FcntlArg::F_GETFL).map_err(std::io::Error::from)?;
+    let blocking = OFlag::from_bits_truncate(flags).difference(OFlag::O_NONBLOCK);
+    fcntl(fd, FcntlArg::F_SETFL(blocking)).map_err(std::io::Error::from)?;
+    Ok(file)
+}
+
+#[cfg(not(unix))]
+fn open_stream(path: &Path, _kind: &std::fs::FileType) -> std::io::Result<File> {
+    OpenOptions::new().write(true).open(path)
 }
 
 #[cfg(unix)]
@@ -375,7 +421,6 @@ enum Item {
     Flush,
     /// Flush to the file, then answer: the caller waits to learn whether it can write.
     Sync(SyncSender<()>),
-    Finish,
 }
 
 /// A run being recorded. Cheap to call from the control loop: see the
@@ -383,7 +428,9 @@ enum Item {
 #[derive(Debug)]
 pub struct Recorder {
     tx: Option<SyncSender<Item>>,
-    thread: Option<JoinHandle<Result<RecorderStats, LogError>>>,
+    thread: Option<JoinHandle<()>>,
+    /// What the writer thread ended with, sent as it ends.
+    done: Option<mpsc::Receiver<Result<RecorderStats, LogError>>>,
     shared: Arc<Shared>,
     path: PathBuf,
     start_unix_ns: u64,
@@ -417,19 +464,45 @@ impl Recorder {
         let Some(tx) = &self.tx else { return };
         match tx.try_send(item) {
             Ok(()) => {}
-            Err(TrySendError::Full(_)) | Err(TrySendError::Disconnected(_)) => {
+            Err(TrySendError::Full(_)) => {
                 self.shared.dropped.fetch_add(1, Ordering::Relaxed);
+            }
+            Err(TrySendError::Disconnected(_)) => self.writer_gone(),
+        }
+    }
+
+    /// Hands `item` over, waiting for room (for what is written outside the loop), for
+    /// at most [`PUT_TIMEOUT`]: a writer that takes nothing for that long is stuck (a
+    /// FIFO whose reader stopped reading), which is a log failure.
+    fn put(&self, item: Item) {
+        let Some(tx) = &self.tx else { return };
+        let started = Instant::now();
+        let mut item = item;
+        loop {
+            match tx.try_send(item) {
+                Ok(()) => return,
+                Err(TrySendError::Disconnected(_)) => return self.writer_gone(),
+                Err(TrySendError::Full(back)) if started.elapsed() < PUT_TIMEOUT => {
+                    item = back;
+                    std::thread::sleep(PUT_POLL);
+                }
+                Err(TrySendError::Full(_)) => {
+                    self.shared.dropped.fetch_add(1, Ordering::Relaxed);
+                    self.shared.failed(&format!(
+                        "the log writer took nothing for {} s (a reader that stopped reading?)",
+                        PUT_TIMEOUT.as_secs()
+                    ));
+                    return;
+                }
             }
         }
     }
 
-    /// Hands `item` over, waiting for room (for what is written outside the loop).
-    fn put(&self, item: Item) {
-        if let Some(tx) = &self.tx {
-            if tx.send(item).is_err() {
-                self.shared.dropped.fetch_add(1, Ordering::Relaxed);
-            }
-        }
+    /// The writer thread has ended before the recorder (it panicked): nothing more can
+    /// be written, which is a log failure.
+    fn writer_gone(&self) {
+        self.shared.dropped.fetch_add(1, Ordering::Relaxed);
+        self.shared.failed("the log writer thread stopped");
     }
 
     fn put_json<T: Serialize>(&self, channel: Channel, t_s: Option<f64>, value: &T, wait: bool) {
@@ -586,9 +659,21 @@ impl Recorder {
         let (ack_tx, ack_rx) = mpsc::sync_channel(1);
         tx.send(Item::Sync(ack_tx))
             .map_err(|_| gone("the writer thread has stopped"))?;
-        ack_rx
-            .recv()
-            .map_err(|_| gone("the writer thread has stopped"))?;
+        match ack_rx.recv_timeout(SYNC_TIMEOUT) {
+            Ok(()) => {}
+            Err(RecvTimeoutError::Timeout) => {
+                let why = format!(
+                    "the log could not be written through within {} s (a reader that \
+                     stopped reading?)",
+                    SYNC_TIMEOUT.as_secs()
+                );
+                self.shared.failed(&why);
+                return Err(gone(&why));
+            }
+            Err(RecvTimeoutError::Disconnected) => {
+                return Err(gone("the writer thread has stopped"))
+            }
+        }
         match self.failure() {
             Some(detail) => Err(LogError::Write {
                 path: self.path.clone(),
@@ -607,21 +692,32 @@ impl Recorder {
         self.close()
     }
 
+    /// Asks the writer to finish and waits for it, for at most [`FINISH_TIMEOUT`]: a
+    /// writer stuck on a file that takes nothing (a FIFO whose reader stopped) is left
+    /// behind rather than waited for forever.
     fn close(&mut self) -> Result<RecorderStats, LogError> {
-        if let Some(tx) = self.tx.take() {
-            let _ = tx.send(Item::Finish);
-        }
-        match self.thread.take() {
-            Some(thread) => thread.join().unwrap_or_else(|_| {
-                Err(LogError::WriterGone {
-                    path: self.path.clone(),
-                    detail: "the writer thread panicked".into(),
-                })
-            }),
-            None => Err(LogError::WriterGone {
-                path: self.path.clone(),
-                detail: "already finished".into(),
-            }),
+        let gone = |detail: &str| LogError::WriterGone {
+            path: self.path.clone(),
+            detail: detail.to_string(),
+        };
+        // With the only sender gone, the writer takes what is queued, then finishes.
+        drop(self.tx.take());
+        let thread = self.thread.take();
+        let Some(done) = self.done.take() else {
+            return Err(gone("already finished"));
+        };
+        match done.recv_timeout(FINISH_TIMEOUT) {
+            Ok(result) => {
+                if let Some(thread) = thread {
+                    let _ = thread.join();
+                }
+                result
+            }
+            Err(RecvTimeoutError::Timeout) => Err(gone(&format!(
+                "it did not finish within {} s (a reader that stopped reading?)",
+                FINISH_TIMEOUT.as_secs()
+            ))),
+            Err(RecvTimeoutError::Disconnected) => Err(gone("the writer thread panicked")),
         }
     }
 }
@@ -698,7 +794,6 @@ impl<W: Write + Seek> WriterThread<W> {
                 Err(RecvTimeoutError::Disconnected) => break,
             };
             match item {
-                Some(Item::Finish) => break,
                 Some(Item::Flush) => self.flush(&mut last_flush),
                 Some(Item::Sync(ack)) => {
                     self.flush(&mut last_flush);
@@ -800,7 +895,7 @@ impl<W: Write + Seek> WriterThread<W> {
                     data: std::borrow::Cow::Owned(data),
                 })
             }
-            Item::Flush | Item::Sync(_) | Item::Finish => Ok(()),
+            Item::Flush | Item::Sync(_) => Ok(()),
         };
         self.dirty = true;
         if let Err(e) = result {
@@ -966,6 +1061,23 @@ mod tests {
         let err = RecorderOptions::new().create(&path).unwrap_err();
         assert!(matches!(err, LogError::Exists { .. }), "{err}");
         assert_eq!(std::fs::read(&path).unwrap(), b"an earlier run");
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn a_fifo_nobody_reads_is_refused_at_once_not_waited_on() {
+        let dir = tempfile::tempdir().unwrap();
+        let fifo = dir.path().join("log.fifo");
+        let made = std::process::Command::new("mkfifo")
+            .arg(&fifo)
+            .status()
+            .unwrap();
+        assert!(made.success());
+        let err = RecorderOptions::new()
+            .create(&fifo)
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("no process is reading"), "{err}");
     }
 
     #[cfg(unix)]
