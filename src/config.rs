@@ -79,7 +79,8 @@ impl Config {
 
     /// Reads `path` for the gripper `model`.
     pub fn load_for(path: &Path, model: &GripperModel) -> Result<Self, Error> {
-        let text = std::fs::read_to_string(path).map_err(|e| Error::Config {
+        use deligrasp_core::capped::{read_text_capped, MAX_SETTINGS_FILE_BYTES};
+        let text = read_text_capped(path, MAX_SETTINGS_FILE_BYTES).map_err(|e| Error::Config {
             path: path.display().to_string(),
             message: e.to_string(),
         })?;

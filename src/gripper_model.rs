@@ -45,7 +45,11 @@ impl GripperModel {
             message,
             read,
         };
-        let text = std::fs::read_to_string(path).map_err(|e| refused(e.to_string(), Some(e)))?;
+        use deligrasp_core::capped::{read_text_capped, ReadTextError, MAX_SETTINGS_FILE_BYTES};
+        let text = read_text_capped(path, MAX_SETTINGS_FILE_BYTES).map_err(|e| match e {
+            ReadTextError::Io(io) => refused(io.to_string(), Some(io)),
+            other => refused(other.to_string(), None),
+        })?;
         let calibration = Calibration::from_toml(&text).map_err(|m| refused(m, None))?;
         Ok(Self {
             calibration,

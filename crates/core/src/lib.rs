@@ -26,6 +26,7 @@
 
 pub mod baselines;
 pub mod bounds;
+pub mod capped;
 pub mod catalog;
 pub mod controller;
 pub mod dynamixel;

@@ -3,6 +3,7 @@
 //! paper's estimates for its twelve objects (handed in by the runtime, which owns that
 //! table), so the catalog objects plan with no LLM at all.
 
+use deligrasp_core::capped::{read_text_capped, ReadTextError};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
@@ -184,6 +185,9 @@ fn now_unix_s() -> u64 {
         .unwrap_or(0)
 }
 
+/// Largest property cache file read: 64 MiB (thousands of answers are a few MB).
+pub const MAX_CACHE_FILE_BYTES: u64 = 64 << 20;
+
 impl PropertyCache {
     /// Opens `path` (a missing file is an empty cache). A file that does not parse is
     /// ignored with a warning in [`PropertyCache::warnings`] and replaced on the next
@@ -193,7 +197,7 @@ impl PropertyCache {
     /// [`CacheError::Io`] when the file exists but cannot be read.
     pub fn open(path: &Path, seeds: Vec<Seed>) -> Result<Self, CacheError> {
         let mut warnings = Vec::new();
-        let file = match std::fs::read_to_string(path) {
+        let file = match read_text_capped(path, MAX_CACHE_FILE_BYTES) {
             Ok(text) => match serde_json::from_str::<CacheFile>(&text) {
                 Ok(f) if f.version == CACHE_VERSION => f,
                 Ok(f) => {
@@ -214,7 +218,17 @@ impl PropertyCache {
                     CacheFile::default()
                 }
             },
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => CacheFile::default(),
+            Err(ReadTextError::Io(e)) if e.kind() == std::io::ErrorKind::NotFound => {
+                CacheFile::default()
+            }
+            Err(e @ (ReadTextError::TooLarge { .. } | ReadTextError::NotUtf8(_))) => {
+                warnings.push(format!(
+                    "property cache {}: {e}; ignoring it (it will be replaced on the next \
+                     write)",
+                    path.display()
+                ));
+                CacheFile::default()
+            }
             Err(e) => {
                 return Err(CacheError::Io {
                     path: path.to_path_buf(),
