@@ -68,6 +68,14 @@ pub enum Error {
         /// Why the safe state was not reached.
         safe_state: GripperError,
     },
+    /// The grasp ended with a report, then leaving the gripper safe failed.
+    #[error("the grasp ended ({}), but leaving the gripper safe failed: {safe_state}", report.outcome.name())]
+    NotLeftSafe {
+        /// How the grasp itself ended.
+        report: Box<deligrasp_core::GraspReport>,
+        /// Why the safe state was not reached.
+        safe_state: GripperError,
+    },
     /// A run log could not be read or does not hold what is asked of it (the message
     /// starts with the file).
     #[error("{0}")]
@@ -85,6 +93,11 @@ pub enum Error {
 }
 
 impl Error {
+    /// Whether leaving the gripper safe failed after this error (or after the grasp).
+    pub fn left_unsafe(&self) -> bool {
+        matches!(self, Error::Unsafe { .. } | Error::NotLeftSafe { .. })
+    }
+
     /// Whether the run ended because the user interrupted it (a stop signal), also when
     /// making the gripper safe failed afterwards.
     pub fn is_interrupted(&self) -> bool {

@@ -356,6 +356,30 @@ pub fn run<G: Gripper>(
     }
 }
 
+/// [`run`] on a gripper the caller will not watch over afterwards (a process about to
+/// exit): however the run ends, with a report or an error, the gripper is left as its
+/// [`Gripper::make_safe`] says (on the MAGPIE, the calibration's `on_fault`).
+///
+/// # Errors
+/// As [`run`]; [`Error::NotLeftSafe`] (with the report) when the grasp ended but the
+/// safe state was not reached.
+pub fn run_and_leave_safe<G: Gripper>(
+    planned: &Planned,
+    gripper: &mut G,
+    config: &Config,
+    observer: &mut dyn Observer,
+) -> Result<GraspReport, Error> {
+    // On an error, `run` has already made the gripper safe.
+    let report = run(planned, gripper, config, observer)?;
+    match gripper.make_safe() {
+        Ok(()) => Ok(report),
+        Err(safe_state) => Err(Error::NotLeftSafe {
+            report: Box::new(report),
+            safe_state,
+        }),
+    }
+}
+
 fn run_baseline<G: Gripper>(
     baseline: Baseline,
     planned: &Planned,

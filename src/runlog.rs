@@ -316,6 +316,13 @@ impl RunLog {
                 error: None,
                 interrupted: false,
             },
+            // The grasp ended, then the safe state was not reached: both are recorded.
+            Err(e @ Error::NotLeftSafe { report, .. }) => OutcomeMessage {
+                t_s: Some(report.timings.total_s),
+                report: Some((**report).clone()),
+                error: Some(e.to_string()),
+                interrupted: false,
+            },
             Err(e) => OutcomeMessage {
                 t_s: None,
                 report: None,

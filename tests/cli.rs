@@ -342,3 +342,16 @@ fn a_log_never_overwrites_an_existing_file() {
     // Nothing ran: the refusal comes before the grasp.
     assert!(!stdout(&o).contains("close"), "{}", stdout(&o));
 }
+
+#[test]
+fn settings_files_are_read_within_a_cap() {
+    for flag in ["--config", "--calibration"] {
+        let o = deligrasp(&["grasp", "raspberry", flag, "/dev/zero"]);
+        assert_eq!(o.status.code(), Some(1), "{flag}: {}", stderr(&o));
+        assert!(
+            stderr(&o).contains("/dev/zero") && stderr(&o).contains("larger than 1 MiB"),
+            "{flag}: {}",
+            stderr(&o)
+        );
+    }
+}

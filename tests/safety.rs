@@ -42,7 +42,10 @@ fn grasp_until_closing(dir: &Path, args: &[&str]) -> (Child, String) {
             break;
         }
     }
-    assert!(seen.contains(" close "), "no closing step: {seen}");
+    if !seen.contains(" close ") {
+        let (code, err) = finish(child);
+        panic!("no closing step (exit {code:?}): {seen}{err}");
+    }
     // Keep draining stdout so the grasp never blocks on a full pipe.
     std::thread::spawn(move || lines.for_each(drop));
     (child, seen)
@@ -215,11 +218,27 @@ fn assert_untouched(bus: &SimBus, what: &str) {
     assert!(servos.iter().all(untouched), "{what}: moved: {servos:?}");
 }
 
+/// A calibration file in `dir`: the MAGPIE's, leaving the gripper as `on_fault` says, with
+/// reply deadlines generous enough for a loaded test machine (many sim-bus servers and
+/// grasps run at once; a starved one must not read as a silent motor).
+fn calibration(dir: &Path, on_fault: &str) -> String {
+    let path = dir.join(format!("{on_fault}.toml"));
+    let text = format!("on_fault = \"{on_fault}\"\nreply_timeout_ms = 250\nretries = 4\n");
+    std::fs::write(&path, text).unwrap();
+    path.to_str().unwrap().to_string()
+}
+
 /// Runs `grasp ARGS --port LINK` against a fresh sim-bus serving `object` with `extra`
-/// sim-bus arguments; the sim-bus stays up for the registers to be read.
+/// sim-bus arguments; the sim-bus stays up for the registers to be read. Without a
+/// `--calibration` in ARGS, the MAGPIE's with [`calibration`]'s deadlines is used.
 fn grasp_on_sim_bus(dir: &Path, object: &str, extra: &[&str], args: &[&str]) -> (SimBus, Output) {
     let bus = SimBus::start_with(dir, object, extra);
-    let o = common::grasp(dir, &[args, &["--port", &bus.path]].concat());
+    let mut args = [args, &["--port", &bus.path]].concat();
+    let tolerant = calibration(dir, "release");
+    if !args.contains(&"--calibration") {
+        args.extend(["--calibration", &tolerant]);
+    }
+    let o = common::grasp(dir, &args);
     (bus, o)
 }
 
@@ -312,8 +331,9 @@ fn a_servo_fault_mid_grasp_fails_it_naming_the_motor_and_leaves_it_safe() {
         text(&o)
     );
     let [left, right] = read_servo_registers(&bus.path);
-    // The overloaded motor's Alarm Shutdown turned its torque off; the other was released.
-    assert!(!left.torque_enabled, "{left:?}");
+    // The overloaded motor's Alarm Shutdown took its Torque Limit to 0 and the driver
+    // turned its torque off rather than power it again; the other was released.
+    assert!(left.torque_limit == 0 && !left.torque_enabled, "{left:?}");
     assert!(right.is_released(), "{right:?}");
     let run = Run::read_file(&log).unwrap();
     assert!(!run.truncated);
@@ -338,9 +358,10 @@ fn lost_replies_fail_the_grasp_and_the_release_still_reaches_the_servos() {
     assert_released(&bus, "lost replies");
 }
 
-/// Starts a long raspberry grasp on `bus` logging to `log`, returning mid-closing.
-fn serial_grasp_until_closing(dir: &Path, bus: &SimBus, log: &Path, extra: &[&str]) -> Child {
-    let log = log.to_str().unwrap();
+/// Starts a long raspberry grasp on `bus` logging to `log`, leaving the gripper as
+/// `on_fault` says, and returns mid-closing.
+fn serial_grasp_until_closing(dir: &Path, bus: &SimBus, log: &Path, on_fault: &str) -> Child {
+    let (log, calibration) = (log.to_str().unwrap(), calibration(dir, on_fault));
     let args = [
         "raspberry",
         "--hold-s",
@@ -349,8 +370,10 @@ fn serial_grasp_until_closing(dir: &Path, bus: &SimBus, log: &Path, extra: &[&st
         &bus.path,
         "--log",
         log,
+        "--calibration",
+        &calibration,
     ];
-    grasp_until_closing(dir, &[&args[..], extra].concat()).0
+    grasp_until_closing(dir, &args).0
 }
 
 #[test]
@@ -358,7 +381,7 @@ fn a_port_lost_mid_grasp_ends_it_with_the_log_finished() {
     let dir = tempfile::tempdir().unwrap();
     let log = dir.path().join("lost.mcap");
     let mut bus = SimBus::start(dir.path(), "raspberry");
-    let child = serial_grasp_until_closing(dir.path(), &bus, &log, &[]);
+    let child = serial_grasp_until_closing(dir.path(), &bus, &log, "release");
     bus.child.kill().unwrap();
     bus.child.wait().unwrap();
     let (code, err) = finish(child);
@@ -382,12 +405,9 @@ fn each_stop_signal_on_the_serial_path_leaves_the_gripper_as_on_fault_says() {
         ("torque_off", "TERM"),
     ] {
         let dir = tempfile::tempdir().unwrap();
-        let calibration = dir.path().join("cal.toml");
-        std::fs::write(&calibration, format!("on_fault = \"{on_fault}\"\n")).unwrap();
         let log = dir.path().join("stopped.mcap");
         let bus = SimBus::start(dir.path(), "raspberry");
-        let calibration = ["--calibration", calibration.to_str().unwrap()];
-        let child = serial_grasp_until_closing(dir.path(), &bus, &log, &calibration);
+        let child = serial_grasp_until_closing(dir.path(), &bus, &log, on_fault);
         send_signal(&child, signal);
         let (code, err) = finish(child);
         let what = format!("{on_fault} on SIG{signal}");
@@ -422,9 +442,80 @@ fn each_stop_signal_on_the_serial_path_leaves_the_gripper_as_on_fault_says() {
 fn a_log_that_fails_mid_grasp_on_the_serial_path_releases_the_gripper() {
     let dir = tempfile::tempdir().unwrap();
     let bus = SimBus::start(dir.path(), "raspberry");
-    let (code, err) =
-        grasp_into_a_fifo_that_closes(dir.path(), &["raspberry", "--port", &bus.path]);
+    let calibration = calibration(dir.path(), "release");
+    let args = [
+        "raspberry",
+        "--port",
+        &bus.path,
+        "--calibration",
+        &calibration,
+    ];
+    let (code, err) = grasp_into_a_fifo_that_closes(dir.path(), &args);
     assert_eq!(code, Some(1), "{err}");
     assert!(err.contains("Broken pipe"), "{err}");
     assert_released(&bus, "a log that failed mid-grasp");
+}
+
+/// The servos hold the grasp: torque on at more than the release's smallest force.
+fn holding(servo: &ServoRegisters) -> bool {
+    servo.torque_enabled && servo.torque_limit > 30 && !servo.is_released()
+}
+
+#[test]
+fn a_held_grasp_and_a_servo_fault_end_as_each_on_fault_says() {
+    for on_fault in ["hold", "torque_off"] {
+        let dir = tempfile::tempdir().unwrap();
+        let cal = calibration(dir.path(), on_fault);
+        let args = ["raspberry", "--hold-s", "0.2", "--no-log", "--json"];
+        let args = [&args[..], &["--calibration", &cal]].concat();
+        let (bus, o) = grasp_on_sim_bus(dir.path(), "raspberry", &[], &args);
+        assert_eq!(o.status.code(), Some(0), "{on_fault}: {}", text(&o));
+        let doc: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        assert_eq!(doc["safe_state"], on_fault, "{doc}");
+        let servos = read_servo_registers(&bus.path);
+        match on_fault {
+            "hold" => assert!(servos.iter().all(holding), "held, {on_fault}: {servos:?}"),
+            _ => assert!(
+                !servos.iter().any(|s| s.torque_enabled),
+                "held, {on_fault}: {servos:?}"
+            ),
+        }
+        // A servo fault: the error document says how the gripper was left.
+        let dir = tempfile::tempdir().unwrap();
+        let calibration = calibration(dir.path(), on_fault);
+        let args = [
+            "raspberry",
+            "--no-log",
+            "--json",
+            "--calibration",
+            &calibration,
+        ];
+        let inject = ["--inject", "overload:1@sync_write=3"];
+        let (bus, o) = grasp_on_sim_bus(dir.path(), "raspberry", &inject, &args);
+        assert_eq!(o.status.code(), Some(1), "{on_fault}: {}", text(&o));
+        let doc: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        assert_eq!(
+            (&doc["ok"], &doc["safe_state"]),
+            (&false.into(), &on_fault.into())
+        );
+        let [left, right] = read_servo_registers(&bus.path);
+        assert!(!left.has_torque(), "the overloaded motor: {left:?}");
+        match on_fault {
+            "hold" => assert!(holding(&right), "fault, {on_fault}: {right:?}"),
+            _ => assert!(!right.torque_enabled, "fault, {on_fault}: {right:?}"),
+        }
+    }
+}
+
+#[test]
+fn every_json_document_of_a_grasp_says_where_its_log_and_gripper_are() {
+    let dir = tempfile::tempdir().unwrap();
+    let refused = common::grasp(dir.path(), &["raspberry", "--mass-g", "-1", "--json"]);
+    let held = common::grasp(dir.path(), &["raspberry", "--json", "--no-log"]);
+    for o in [refused, held] {
+        let doc: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        for key in ["log_path", "log_error", "safe_state"] {
+            assert!(doc.get(key).is_some(), "no {key}: {doc}");
+        }
+    }
 }

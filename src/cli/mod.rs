@@ -82,19 +82,17 @@ pub const MAX_RESPONSE_FILE_BYTES: u64 = 1 << 20;
 /// Reads a saved LLM answer (`--response-file`): UTF-8 text of at most
 /// [`MAX_RESPONSE_FILE_BYTES`]. An endless file (`/dev/zero`) stops one byte past it.
 pub(crate) fn read_response_file(path: &std::path::Path) -> Result<String, String> {
-    use deligrasp_log::bounded::{read_capped, size_text};
-    let named = |e: String| format!("--response-file {}: {e}", path.display());
-    let mut file = std::fs::File::open(path).map_err(|e| named(e.to_string()))?;
-    let mut bytes = Vec::new();
-    if !read_capped(&mut file, &mut bytes, MAX_RESPONSE_FILE_BYTES)
-        .map_err(|e| named(e.to_string()))?
-    {
-        return Err(named(format!(
-            "larger than {}, the most a saved answer may be",
-            size_text(MAX_RESPONSE_FILE_BYTES)
-        )));
-    }
-    String::from_utf8(bytes).map_err(|e| named(format!("not UTF-8 text: {e}")))
+    use deligrasp_core::capped::{read_text_capped, size_text, ReadTextError};
+    read_text_capped(path, MAX_RESPONSE_FILE_BYTES).map_err(|e| {
+        let why = match e {
+            ReadTextError::TooLarge { max_bytes } => format!(
+                "larger than {}, the most a saved answer may be",
+                size_text(max_bytes)
+            ),
+            other => other.to_string(),
+        };
+        format!("--response-file {}: {why}", path.display())
+    })
 }
 
 /// Exit code for success: the object was held, or a check completed.
@@ -113,7 +111,8 @@ Exit codes:
          answer; for replay, a file that fails its checks (--verify: or a difference)
   2      grasp only: the grasp failed (slipped, damaged, aborted by a guard) or the plan
          is infeasible (nothing moved)
-  128+N  a second stop signal N (130 for Ctrl-C): the process ends at once
+  128+N  a second stop signal N (130 for Ctrl-C): the process ends at once (after a
+         release already under way, waited for at most 1 s)
 However a grasp on a real gripper ends (with 0, 1 or 2), the gripper is left as its
 calibration's on_fault says (release, hold or torque_off) and the run log is finished,
 or its failure named.

@@ -1,6 +1,8 @@
 """The runtime from Python: a simulated grasp, its log read into numpy, plans, grippers
 and their errors."""
 
+import contextlib
+import gc
 import json
 import math
 import os
@@ -130,13 +132,7 @@ def test_a_grasp_on_a_magpie_logs_its_bus_counters_like_the_cli(tmp_path):
     # `deligrasp sim-bus --pty` serves a simulated MAGPIE on a pseudo-terminal: the real
     # serial path, bytes and all.
     binary = os.environ["DELIGRASP_BIN"]
-    bus = subprocess.Popen(
-        [binary, "sim-bus", "--pty", "--object", "raspberry", "--link", str(tmp_path / "magpie")],
-        stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True,
-    )
-    try:
-        port = bus.stdout.readline().strip()
-        assert port, "sim-bus printed no port"
+    with sim_bus(tmp_path) as port:
         magpie = deligrasp.Magpie(port)
         sent = []
         for _ in range(2):
@@ -151,9 +147,6 @@ def test_a_grasp_on_a_magpie_logs_its_bus_counters_like_the_cli(tmp_path):
             sent.append(int(lines[0].split("sent ")[1].split(",")[0]))
         # One Magpie, two grasps: each log counts its own grasp's requests, not the total.
         assert 0 < sent[1] < 1.5 * sent[0], sent
-    finally:
-        bus.kill()
-        bus.wait()
 
 
 def test_strategy_and_estimates_as_the_cli_flags():
@@ -240,3 +233,63 @@ def test_examples_run(tmp_path):
             env={**os.environ, "MPLBACKEND": "Agg"},
         )
         assert out.returncode == 0, f"{example.name}:\n{out.stdout}\n{out.stderr}"
+
+
+@contextlib.contextmanager
+def sim_bus(tmp_path):
+    """`deligrasp sim-bus --pty`: a simulated MAGPIE on a pseudo-terminal, the real serial
+    path, bytes and all; yields the port to open."""
+    binary = os.environ["DELIGRASP_BIN"]
+    bus = subprocess.Popen(
+        [binary, "sim-bus", "--pty", "--object", "raspberry", "--link", str(tmp_path / "magpie")],
+        stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True,
+    )
+    try:
+        port = bus.stdout.readline().strip()
+        assert port, "sim-bus printed no port"
+        yield port
+    finally:
+        bus.kill()
+        bus.wait()
+
+
+def read_servo(port, motor_id):
+    """Torque Enable (24) and Torque Limit (34) of one servo, read over the pty with a
+    Dynamixel Protocol 1.0 READ written by hand (as a script checking a real gripper
+    would, with any client)."""
+    import select
+    import termios
+    import tty
+
+    fd = os.open(port, os.O_RDWR | os.O_NOCTTY)
+    try:
+        tty.setraw(fd)
+        termios.tcflush(fd, termios.TCIOFLUSH)
+        body = [motor_id, 4, 0x02, 24, 12]
+        os.write(fd, bytes([0xFF, 0xFF, *body, ~sum(body) & 0xFF]))
+        reply = b""
+        while len(reply) < 6 + 12:
+            ready, _, _ = select.select([fd], [], [], 5.0)
+            assert ready, f"motor {motor_id} did not answer: {reply!r}"
+            reply += os.read(fd, 64)
+        data = reply[5:5 + 12]
+        return data[0], data[10] | data[11] << 8
+    finally:
+        os.close(fd)
+
+
+@pytest.mark.skipif(
+    not os.path.isfile(os.environ.get("DELIGRASP_BIN", "")) or sys.platform == "win32",
+    reason="needs the deligrasp CLI (DELIGRASP_BIN, set by scripts/test.sh) and a pty",
+)
+def test_a_magpie_let_go_of_leaves_the_gripper_released(tmp_path):
+    with sim_bus(tmp_path) as port:
+        magpie = deligrasp.Magpie(port)
+        r = deligrasp.grasp("raspberry", gripper=magpie, log=False, hold_s=0.2)
+        assert r.held, r.outcome
+        del magpie  # a script that ends without close(): the port closes
+        gc.collect()
+        for motor in (1, 2):
+            torque_enable, torque_limit = read_servo(port, motor)
+            # Released at the smallest force (0.075 N per finger: load 30), torque on.
+            assert (torque_enable, torque_limit) == (1, 30), (motor, torque_limit)

@@ -1,23 +1,26 @@
-//! `deligrasp grasp`: plan and execute one grasp.
+//! `deligrasp grasp`: plan and execute one grasp. [`run`] prepares the job (config,
+//! gripper model, plan: everything refused here is refused before anything moves),
+//! starts its log ([`log`]), runs it on the simulator or the MAGPIE, and reports how it
+//! ended ([`end`]).
 
-use std::path::Path;
+mod end;
+mod log;
+pub mod perception_py;
+
+use std::path::{Path, PathBuf};
 
 use clap::{Args, ValueEnum};
 
 use super::output::{self, StepPrinter};
 use crate::config::Config;
 use crate::gripper_model::GripperModel;
-use crate::pipeline::{self, GraspRequest};
-use crate::runlog::{LogFailure, LogTarget, RunContext, RunLog};
+use crate::pipeline::{self, GraspRequest, Planned};
+use crate::runlog::{RunContext, RunLog};
 use crate::strategy::Strategy;
 use crate::Error;
-use deligrasp_core::controller::{GraspReport, NoObserver, Observer, Phase, StepRecord};
+use deligrasp_core::controller::{GraspReport, NoObserver, Observer};
 use deligrasp_core::magpie::{Magpie, SafeAction};
 use deligrasp_core::stop::{StopRequest, Stoppable};
-use deligrasp_core::{Gripper, GripperCommand, GripperError, GripperState};
-
-#[path = "perception_py.rs"]
-pub mod perception_py;
 
 /// Which gripper executes the grasp.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -126,7 +129,7 @@ pub struct GraspArgs {
     #[arg(long)]
     pub json: bool,
 
-    /// Directory of run logs: each run writes <DIR>/<UTC time>_<object>.mcap (with _2,
+    /// Directory of run logs: each run writes <DIR>/<UTC time>_<description>.mcap (with _2,
     /// _3, ... when runs start in the same millisecond; never over an existing file).
     #[arg(long, value_name = "DIR", default_value = crate::runlog::DEFAULT_LOG_DIR)]
     pub log_dir: std::path::PathBuf,
@@ -215,205 +218,80 @@ fn hardware_port(args: &GraspArgs) -> Result<Option<&str>, Error> {
     }
 }
 
-/// Where the run log goes.
-fn log_target(args: &GraspArgs) -> LogTarget {
-    match (&args.log, args.no_log) {
-        (_, true) => LogTarget::Off,
-        (Some(file), false) => LogTarget::File(file.clone()),
-        (None, false) => LogTarget::Dir(args.log_dir.clone()),
-    }
+/// A grasp ready to run: everything checked, nothing moved, nothing recorded yet.
+struct Job {
+    model: GripperModel,
+    config: Config,
+    config_file: Option<PathBuf>,
+    request: GraspRequest,
+    planned: Planned,
+    /// The real gripper's serial port; `None` for the simulator.
+    port: Option<String>,
 }
 
-/// What to do when the log cannot be written.
-fn log_failure(args: &GraspArgs) -> LogFailure {
-    LogFailure::from_name(&args.log_failure).unwrap_or_default()
-}
-
-/// How the run's log ended: its path, or why there is none.
-#[derive(Debug, Default)]
-struct LogEnd {
-    path: Option<std::path::PathBuf>,
-    error: Option<String>,
-}
-
-impl LogEnd {
-    fn json_fields(&self) -> serde_json::Map<String, serde_json::Value> {
-        let mut extra = serde_json::Map::new();
-        let path = self.path.as_ref().map(|p| p.display().to_string());
-        extra.insert("log_path".into(), path.into());
-        extra.insert("log_error".into(), self.error.clone().into());
-        extra
-    }
-
-    /// The log's line: its path on stdout, or, when it failed, why on stderr.
-    fn print(&self, to_stdout: bool) {
-        match (&self.path, &self.error) {
-            (Some(path), _) if to_stdout => outln!("log     {}", path.display()),
-            (Some(path), _) => errln!("log     {}", path.display()),
-            (None, Some(error)) => errln!("log     not written: {error}"),
-            (None, None) => {}
+impl Job {
+    /// Reads the gripper model and config, perceives and plans; refuses before anything
+    /// moves, also when a stop signal came while planning.
+    fn prepare(
+        args: &GraspArgs,
+        config_path: Option<&Path>,
+        stop: &StopRequest,
+    ) -> Result<Self, Error> {
+        let model = gripper_model(args)?;
+        let (mut config, config_file) = Config::discover_for(config_path, &model)?;
+        if let Some(hold_s) = args.hold_s {
+            config.controller.hold_s = hold_s;
         }
-    }
-}
-
-/// Starts the run log; with `--log-failure continue`, a log that cannot be created is a
-/// warning and the run goes on without one.
-fn start_log(
-    args: &GraspArgs,
-    stop: &StopRequest,
-    planned: &pipeline::Planned,
-    config: &Config,
-    ctx: &RunContext<'_>,
-) -> Result<(Option<RunLog>, LogEnd), Error> {
-    let on_failure = log_failure(args);
-    let watch = (on_failure == LogFailure::Stop).then_some(stop);
-    match RunLog::start(&log_target(args), watch, planned, config, ctx) {
-        Ok(log) => Ok((log, LogEnd::default())),
-        Err(e) if on_failure == LogFailure::Continue => {
-            errln!("warning: {e}; going on without a run log (--log-failure continue)");
-            let end = LogEnd {
-                path: None,
-                error: Some(e.to_string()),
-            };
-            Ok((None, end))
+        // The flag turns real time on; without it the config file's `[sim] realtime` holds.
+        config.sim.realtime |= args.realtime;
+        let perceived_width_mm = perceive_width(args, &config)?;
+        let request = GraspRequest {
+            description: args.description.clone(),
+            verb: args.verb.clone(),
+            width_mm: args.width_mm.or(perceived_width_mm),
+            object: args.object.clone(),
+            mass_g: args.mass_g,
+            friction_coefficient: args.mu,
+            k_n_per_m: args.k,
+            dx_mm: args.dx_mm,
+            strategy: args.strategy,
+        };
+        let planned = pipeline::plan(&request, &config)?;
+        let port = hardware_port(args)?.map(str::to_string);
+        if stop.is_requested() {
+            return Err(Error::Log(format!(
+                "{}: stopped before the grasp started; nothing moved",
+                crate::interrupt::received().unwrap_or("a stop signal")
+            )));
         }
-        Err(e) => Err(e),
+        Ok(Self {
+            model,
+            config,
+            config_file,
+            request,
+            planned,
+            port,
+        })
+    }
+
+    /// `sim` or `magpie:PORT`, as the log and the JSON document name the backend.
+    fn backend(&self) -> String {
+        self.port
+            .as_ref()
+            .map_or("sim".to_string(), |p| format!("magpie:{p}"))
+    }
+
+    fn simulated(&self) -> bool {
+        self.port.is_none()
     }
 }
 
-/// Finishes the run log, if there is one, and says how it ended.
-fn finish_log(
-    run_log: Option<RunLog>,
-    result: &Result<GraspReport, Error>,
-    started: LogEnd,
-) -> LogEnd {
-    let Some(log) = run_log else {
-        return started;
-    };
-    match log.finish(result) {
-        Ok(finished) => {
-            if finished.dropped_messages > 0 {
-                errln!(
-                    "warning: {}: {} log messages were dropped (the writer fell behind)",
-                    finished.path.display(),
-                    finished.dropped_messages
-                );
-            }
-            LogEnd {
-                path: Some(finished.path),
-                error: None,
-            }
-        }
-        Err(e) => LogEnd {
-            path: None,
-            error: Some(e.to_string()),
-        },
-    }
-}
-
-/// The recording observer, which with `--log-failure continue` warns once, as soon as
-/// the log fails, that the grasp goes on unrecorded.
-struct WatchedRecording<'a> {
-    log: &'a RunLog,
-    recording: deligrasp_log::RecordingObserver<'a>,
-    warned: bool,
-}
-
-impl WatchedRecording<'_> {
-    fn watch(&mut self) {
-        if self.warned {
-            return;
-        }
-        if let Some(why) = self.log.failure() {
-            self.warned = true;
-            errln!(
-                "warning: the run log failed: {why}; the grasp goes on unrecorded \
-                 (--log-failure continue)"
-            );
-        }
-    }
-}
-
-impl Observer for WatchedRecording<'_> {
-    fn command(&mut self, phase: Phase, command: &GripperCommand, t_s: f64) {
-        self.watch();
-        self.recording.command(phase, command, t_s);
-    }
-    fn sample(&mut self, phase: Phase, state: &GripperState) {
-        self.watch();
-        self.recording.sample(phase, state);
-    }
-    fn step(&mut self, step: &StepRecord) {
-        self.watch();
-        self.recording.step(step);
-    }
-}
-
-/// Runs the plan on the MAGPIE at `port` (described by `model`), recording its bus
-/// counters and faults, and
-/// leaves the gripper as the calibration's `on_fault` says however the grasp ends: the
-/// process is about to exit and cannot watch over a clamped object.
-fn run_on_magpie(
-    args: &GraspArgs,
-    (port, model): (&str, &GripperModel),
-    planned: &pipeline::Planned,
-    config: &Config,
-    stop: &StopRequest,
-    run_log: Option<&RunLog>,
-    observer: &mut dyn Observer,
-) -> Result<(GraspReport, Option<SafeAction>), Error> {
-    if let Some(refused) = pipeline::refused_on_hardware(planned) {
-        // Nothing may move: do not even open the port.
-        return Ok((refused, None));
-    }
-    let magpie = Magpie::open(port, model.calibration.clone(), config.gripper)?;
-    for warning in magpie.warnings() {
-        errln!("warning: {warning}");
-    }
-    let mut gripper = Stoppable::new(magpie, stop.clone());
-    // On an error the pipeline has already made the gripper safe.
-    let report = pipeline::run(planned, &mut gripper, config, observer).and_then(|report| {
-        gripper.make_safe().map_err(|e| Error::Unsafe {
-            cause: Box::new(Error::Log(format!(
-                "the grasp ended ({}), then leaving the gripper safe failed",
-                report.outcome.name()
-            ))),
-            safe_state: e,
-        })?;
-        Ok(report)
-    });
-    let magpie = gripper.into_inner();
-    if let Some(log) = run_log {
-        // One run per open port: everything since it opened, as printed below.
-        let since = crate::runlog::BusMark::default();
-        crate::runlog::record_bus(log.recorder(), &magpie, port, &since);
-    }
-    if !args.json {
-        output::print_bus(&magpie.counters(), magpie.servo_faults());
-    }
-    report.map(|r| (r, Some(magpie.calibration().on_fault)))
-}
-
-/// What the gripper was left doing, in words.
-fn safe_state_words(action: SafeAction) -> &'static str {
-    match action {
-        SafeAction::Release => "released at the minimum force (on_fault = \"release\")",
-        SafeAction::Hold => "left holding at the grasp's force (on_fault = \"hold\")",
-        SafeAction::TorqueOff => "torque off on both servos (on_fault = \"torque_off\")",
-    }
-}
-
-/// The run's error in words: an interruption names the signal.
-fn error_words(e: &Error) -> String {
-    match (e, crate::interrupt::received()) {
-        (Error::Gripper(GripperError::Interrupted), Some(signal)) => {
-            format!("interrupted by {signal}; the gripper was left safe")
-        }
-        (Error::Gripper(GripperError::Stopped(why)), _) => {
-            format!("{why}; the grasp was stopped and the gripper left safe")
-        }
-        _ => e.to_string(),
-    }
+/// How the grasp itself ended, before the log is finished.
+struct GraspEnd {
+    result: Result<GraspReport, Error>,
+    /// The safe state a real gripper was left in (`None` in simulation, before the port
+    /// opened, or when leaving it safe failed).
+    left: Option<SafeAction>,
 }
 
 /// Plans, runs and prints one grasp; returns the exit code.
@@ -421,66 +299,54 @@ pub fn run(args: &GraspArgs, config_path: Option<&Path>) -> Result<u8, Error> {
     // Handle SIGINT, SIGTERM and SIGHUP from here on: a stop during planning is seen
     // before anything moves.
     let stop = crate::interrupt::stop_request();
-    let model = gripper_model(args)?;
-    let (mut config, config_file) = Config::discover_for(config_path, &model)?;
-    if let Some(hold_s) = args.hold_s {
-        config.controller.hold_s = hold_s;
+    match Job::prepare(args, config_path, &stop) {
+        Ok(job) => execute(args, &job, &stop),
+        Err(e) => Ok(end::refused(args, &e)),
     }
-    // The flag turns real time on; without it the config file's `[sim] realtime` holds.
-    config.sim.realtime |= args.realtime;
-    let perceived_width_mm = perceive_width(args, &config)?;
-    let request = GraspRequest {
-        description: args.description.clone(),
-        verb: args.verb.clone(),
-        width_mm: args.width_mm.or(perceived_width_mm),
-        object: args.object.clone(),
-        mass_g: args.mass_g,
-        friction_coefficient: args.mu,
-        k_n_per_m: args.k,
-        dx_mm: args.dx_mm,
-        strategy: args.strategy,
-    };
-    let planned = pipeline::plan(&request, &config)?;
-    let gripper = hardware_port(args)?;
-    if stop.is_requested() {
-        return Err(Error::Log(format!(
-            "{}: stopped before the grasp started; nothing moved",
-            crate::interrupt::received().unwrap_or("a stop signal")
-        )));
-    }
-    let backend = gripper.map_or("sim".to_string(), |p| format!("magpie:{p}"));
+}
+
+/// Starts the log, runs the job and reports how it ended.
+fn execute(args: &GraspArgs, job: &Job, stop: &StopRequest) -> Result<u8, Error> {
+    let backend = job.backend();
     let ctx = RunContext {
-        request: &request,
-        config_file: config_file.as_deref(),
+        request: &job.request,
+        config_file: job.config_file.as_deref(),
         gripper: &backend,
-        seed: gripper.is_none().then_some(args.seed),
+        seed: job.simulated().then_some(args.seed),
         gripper_start_s: 0.0,
-        arm_lifts: gripper.is_none(),
+        arm_lifts: job.simulated(),
     };
-    let (run_log, log_started) = match start_log(args, &stop, &planned, &config, &ctx) {
+    let (run_log, log_started) = match log::start(args, stop, &job.planned, &job.config, &ctx) {
         Ok(started) => started,
-        Err(e) => {
-            // A run that cannot be recorded does not start (--log-failure stop).
-            let end = LogEnd {
-                path: None,
-                error: Some(e.to_string()),
-            };
-            let message = format!("{e}; the grasp was not started, nothing moved");
-            return Ok(super::fail(args.json, &message, end.json_fields()));
-        }
+        Err(e) => return Ok(end::log_refused(args, &e)),
     };
-    if let (Some(log), Some(llm)) = (&run_log, &planned.llm) {
+    if let (Some(log), Some(llm)) = (&run_log, &job.planned.llm) {
         log.recorder().attach_prompt(&llm.prompt);
         for reply in &llm.replies {
             log.recorder().attach_llm_response(reply);
         }
     }
+    if !args.json {
+        let shown = match &job.port {
+            Some(_) => backend.clone(),
+            None => format!("sim: {} [seed {}]", job.planned.sim_object.name, args.seed),
+        };
+        output::print_plan(
+            &job.planned,
+            &job.config,
+            job.config_file.as_deref(),
+            &shown,
+        );
+    }
+    let grasped = grasp(args, job, stop, run_log.as_ref());
+    let log_end = log::finish(run_log, &grasped.result, log_started);
+    end::report(args, job, grasped, &log_end)
+}
+
+/// Runs the job's grasp with the step printer and the recorder watching.
+fn grasp(args: &GraspArgs, job: &Job, stop: &StopRequest, run_log: Option<&RunLog>) -> GraspEnd {
     let mut printer = StepPrinter::default();
-    let mut recording = run_log.as_ref().map(|log| WatchedRecording {
-        log,
-        recording: log.observer(),
-        warned: false,
-    });
+    let mut recording = run_log.map(|log| log::Recording::new(log, log::failure_policy(args)));
     let (mut no_print, mut no_log) = (NoObserver, NoObserver);
     let mut tee = deligrasp_log::Tee::new(
         if args.json {
@@ -493,99 +359,66 @@ pub fn run(args: &GraspArgs, config_path: Option<&Path>) -> Result<u8, Error> {
             None => &mut no_log,
         },
     );
-    if !args.json {
-        let shown = match gripper {
-            Some(_) => backend.clone(),
-            None => format!("sim: {} [seed {}]", planned.sim_object.name, args.seed),
-        };
-        output::print_plan(&planned, &config, config_file.as_deref(), &shown);
-    }
-    let result = match gripper {
+    let (planned, config) = (&job.planned, &job.config);
+    match &job.port {
         None => {
-            let sim = pipeline::sim_gripper(&planned, &config, args.seed);
+            let sim = pipeline::sim_gripper(planned, config, args.seed);
             let mut sim = Stoppable::new(sim, stop.clone());
-            pipeline::run(&planned, &mut sim, &config, &mut tee).map(|r| (r, None))
+            GraspEnd {
+                result: pipeline::run(planned, &mut sim, config, &mut tee),
+                left: None,
+            }
         }
-        Some(port) => run_on_magpie(
-            args,
-            (port, &model),
-            &planned,
-            &config,
-            &stop,
-            run_log.as_ref(),
-            &mut tee,
-        ),
-    };
-    let (result, left) = match result {
-        Ok((report, left)) => (Ok(report), left),
-        Err(e) => (Err(e), None),
-    };
-    let log_end = finish_log(run_log, &result, log_started);
-    let end = RunEnd {
-        simulated: gripper.is_none(),
-        left,
-        log: log_end,
-    };
-    report(args, &planned, &backend, result, &end)
-}
-
-/// How a run ended, beside its report: where the log is and what the gripper was left
-/// doing.
-struct RunEnd {
-    simulated: bool,
-    /// The safe state a real gripper was left in after a grasp that ended normally.
-    left: Option<SafeAction>,
-    log: LogEnd,
-}
-
-/// Prints how the run ended and returns the exit code: 0 held, 2 failed or refused, 1
-/// an error, or a log that failed under `--log-failure stop`.
-fn report(
-    args: &GraspArgs,
-    planned: &pipeline::Planned,
-    backend: &str,
-    result: Result<GraspReport, Error>,
-    end: &RunEnd,
-) -> Result<u8, Error> {
-    let log_end = &end.log;
-    let report = match result {
-        Ok(report) => report,
-        Err(e) => {
-            // After a fault the log is what a script needs: its path is in the document.
-            let code = super::fail(args.json, &error_words(&e), log_end.json_fields());
-            log_end.print(false);
-            return Ok(code);
-        }
-    };
-    if args.json {
-        let doc = json_doc! {
-            "description": planned.description,
-            "verb": planned.verb,
-            "gripper": backend,
-            // As the log: a seed only where there is a simulator to seed.
-            "seed": end.simulated.then_some(args.seed),
-            "plan": planned,
-            "report": report,
-            "held": report.outcome.is_success(),
-            "log_path": log_end.path.as_ref().map(|p| p.display().to_string()),
-            "log_error": log_end.error,
-            // A real gripper's state as the process leaves it (null in simulation).
-            "safe_state": end.left,
-        };
-        super::print_json(&doc)?;
-    } else {
-        output::print_report(&report);
-        if let Some(action) = end.left {
-            outln!("gripper {}", safe_state_words(action));
-        }
-        log_end.print(true);
+        Some(port) => run_on_magpie(args, (port, &job.model), job, stop, run_log, &mut tee),
     }
-    let log_failed = log_end.error.is_some() && log_failure(args) == LogFailure::Stop;
-    Ok(if log_failed {
-        super::EXIT_ERROR
-    } else if report.outcome.is_success() {
-        super::EXIT_OK
-    } else {
-        super::EXIT_GRASP_FAILED
-    })
+}
+
+/// Runs the plan on the MAGPIE at `port` (described by `model`), recording its bus
+/// counters and faults, and leaves the gripper as the calibration's `on_fault` says
+/// however the grasp ends: the process is about to exit and cannot watch over a
+/// clamped object.
+fn run_on_magpie(
+    args: &GraspArgs,
+    (port, model): (&str, &GripperModel),
+    job: &Job,
+    stop: &StopRequest,
+    run_log: Option<&RunLog>,
+    observer: &mut dyn Observer,
+) -> GraspEnd {
+    let (planned, config) = (&job.planned, &job.config);
+    if let Some(refused) = pipeline::refused_on_hardware(planned) {
+        // Nothing may move: do not even open the port.
+        return GraspEnd {
+            result: Ok(refused),
+            left: None,
+        };
+    }
+    let magpie = match Magpie::open(port, model.calibration.clone(), config.gripper) {
+        Ok(magpie) => magpie,
+        Err(e) => {
+            return GraspEnd {
+                result: Err(e.into()),
+                left: None,
+            }
+        }
+    };
+    for warning in magpie.warnings() {
+        errln!("warning: {warning}");
+    }
+    let mut gripper = Stoppable::new(magpie, stop.clone());
+    let result = pipeline::run_and_leave_safe(planned, &mut gripper, config, observer);
+    let magpie = gripper.into_inner();
+    if let Some(log) = run_log {
+        // One run per open port: everything since it opened, as printed below.
+        let since = crate::runlog::BusMark::default();
+        crate::runlog::record_bus(log.recorder(), &magpie, port, &since);
+    }
+    if !args.json {
+        output::print_bus(&magpie.counters(), magpie.servo_faults());
+    }
+    let left_safe = !matches!(&result, Err(e) if e.left_unsafe());
+    GraspEnd {
+        result,
+        left: left_safe.then_some(magpie.calibration().on_fault),
+    }
 }
