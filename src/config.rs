@@ -134,6 +134,7 @@ impl Config {
                 hardware.max_aperture_mm,
             ),
             default_force_n: file.default_force_n,
+            min_dx_mm: pick("min_dx_mm", file.min_dx_mm, hardware.min_dx_mm),
         };
         if !given("default_force_n") {
             // max/min, not clamp: a reversed range is refused below, not a panic here.
@@ -230,6 +231,12 @@ mod tests {
                 "gripper.max_aperture_mm: 1000",
                 "[1, 105] mm",
             ),
+            // Finer than one servo tick moves the fingers.
+            (
+                "min_dx_mm = 0.1",
+                "gripper.min_dx_mm: 0.1",
+                "[0.47, 105] mm",
+            ),
         ] {
             let err = Config::from_toml(&format!("[gripper]\n{text}\n"), "deligrasp.toml")
                 .unwrap_err()
@@ -244,6 +251,13 @@ mod tests {
                 assert!(err.contains(part), "{text}: {part:?} not in {err}");
             }
         }
+    }
+
+    #[test]
+    fn a_coarser_closing_step_is_a_narrower_limit() {
+        let c = Config::from_toml("[gripper]\nmin_dx_mm = 1.0\n", "t").unwrap();
+        assert_eq!(c.gripper.min_dx_mm, 1.0);
+        assert_eq!(Config::default().gripper.min_dx_mm, 0.47);
     }
 
     #[test]

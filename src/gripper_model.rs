@@ -5,10 +5,23 @@
 
 use std::path::{Path, PathBuf};
 
+use deligrasp_core::bounds;
 use deligrasp_core::magpie::Calibration;
 use deligrasp_core::GripperLimits;
 
 use crate::Error;
+
+/// Raises the calibration's smallest closing step to what one servo tick moves its
+/// linkage's fingers ([`bounds::min_dx_mm`]): a `[limits] min_dx_mm` may be coarser, never
+/// finer than the servos resolve. (A linkage that cannot reach its limits was refused by
+/// the calibration's own check.)
+fn resolve_steps(calibration: &mut Calibration) {
+    let limits = &mut calibration.limits;
+    let range_mm = [limits.min_aperture_mm, limits.max_aperture_mm];
+    if let Some(tick_mm) = bounds::min_dx_mm(&calibration.linkage, range_mm) {
+        limits.min_dx_mm = limits.min_dx_mm.max(tick_mm);
+    }
+}
 
 /// A gripper's calibration and where it came from.
 ///
@@ -46,7 +59,8 @@ impl GripperModel {
             read,
         };
         let text = std::fs::read_to_string(path).map_err(|e| refused(e.to_string(), Some(e)))?;
-        let calibration = Calibration::from_toml(&text).map_err(|m| refused(m, None))?;
+        let mut calibration = Calibration::from_toml(&text).map_err(|m| refused(m, None))?;
+        resolve_steps(&mut calibration);
         Ok(Self {
             calibration,
             file: Some(path.to_path_buf()),
@@ -76,5 +90,36 @@ impl GripperModel {
             None => "the MAGPIE's range".to_string(),
             Some(path) => format!("the range calibration {} declares", path.display()),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_finest_step_follows_the_calibration_linkage() {
+        assert_eq!(GripperModel::magpie().limits().min_dx_mm, 0.47);
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("cal.toml");
+        // A longer crank moves the fingers further per servo tick.
+        std::fs::write(&path, "[linkage]\ncrank_mm = 50.0\n").unwrap();
+        let model = GripperModel::load(Some(&path)).unwrap();
+        assert_eq!(model.limits().min_dx_mm, 0.52);
+        // [limits] may ask for a coarser step, not a finer one.
+        std::fs::write(
+            &path,
+            "[linkage]\ncrank_mm = 50.0\n[limits]\nmin_dx_mm = 1.0\n",
+        )
+        .unwrap();
+        assert_eq!(
+            GripperModel::load(Some(&path)).unwrap().limits().min_dx_mm,
+            1.0
+        );
+        std::fs::write(&path, "[limits]\nmin_dx_mm = 0.01\n").unwrap();
+        assert_eq!(
+            GripperModel::load(Some(&path)).unwrap().limits().min_dx_mm,
+            0.47
+        );
     }
 }

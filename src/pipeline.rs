@@ -84,7 +84,11 @@ impl GraspRequest {
                 bounds::FRICTION_COEFFICIENT,
             ),
             ("k_n_per_m", self.k_n_per_m, bounds::K_N_PER_M),
-            ("dx_mm", self.dx_mm, bounds::dx_mm(limits.max_aperture_mm)),
+            (
+                "dx_mm",
+                self.dx_mm,
+                bounds::dx_mm(limits.min_dx_mm, limits.max_aperture_mm),
+            ),
         ];
         for (field, value, range) in given {
             if let Some(v) = value {

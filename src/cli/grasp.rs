@@ -82,7 +82,7 @@ pub struct GraspArgs {
     #[arg(long, value_name = "M", allow_hyphen_values = true)]
     pub mass_g: Option<f64>,
 
-    /// Estimated friction coefficient between fingers and object, in (0, 2].
+    /// Estimated friction coefficient between fingers and object, in [0.01, 2].
     #[arg(
         long = "friction-coefficient",
         visible_alias = "mu",

@@ -52,20 +52,9 @@ impl fmt::Display for InputError {
             f,
             "invalid {}: {} (expected {})",
             self.field,
-            compact(self.value),
+            crate::printable::number(self.value),
             self.expected
         )
-    }
-}
-
-/// `value` as written, unless that takes more than a few digits: `1e308`, not its 309
-/// digits.
-fn compact(value: f64) -> String {
-    let plain = value.to_string();
-    if plain.len() > 17 {
-        format!("{value:e}")
-    } else {
-        plain
     }
 }
 
@@ -88,7 +77,11 @@ pub(crate) fn check_range(
         Err(InputError::new(
             field,
             value,
-            format!("a number in {open}{lo}, {hi}]{unit}"),
+            format!(
+                "a number in {open}{}, {}]{unit}",
+                crate::printable::number(lo),
+                crate::printable::number(hi)
+            ),
         ))
     }
 }

@@ -26,10 +26,16 @@ pub struct GripperLimits {
     pub max_aperture_mm: f64,
     /// Force limit used when nothing else is asked for (the MAGPIE's default), N.
     pub default_force_n: f64,
+    /// Smallest closing step that moves the fingers, mm: the most aperture one servo
+    /// tick moves anywhere in the aperture range (the MAGPIE's linkage: 0.4606 mm where
+    /// the crank is square, so 0.47; [`crate::bounds::min_dx_mm`] works it out from a
+    /// linkage). A plan's `dx_mm` below it is refused.
+    pub min_dx_mm: f64,
 }
 
 impl GripperLimits {
-    /// The MAGPIE gripper's published range: 0.15..16 N, 1..105 mm, 4 N default.
+    /// The MAGPIE gripper's published range: 0.15..16 N, 1..105 mm, 4 N default, and
+    /// its linkage's resolution: closing steps of at least 0.47 mm.
     pub const fn magpie() -> Self {
         Self {
             min_force_n: 0.15,
@@ -37,6 +43,9 @@ impl GripperLimits {
             min_aperture_mm: 1.0,
             max_aperture_mm: 105.0,
             default_force_n: 4.0,
+            // bounds::min_dx_mm of the default linkage over 1-105 mm (a test holds them
+            // equal).
+            min_dx_mm: 0.47,
         }
     }
 
@@ -87,6 +96,18 @@ impl GripperLimits {
             );
             check_range(field, value, lo, false, hi, &why)?;
         }
+        // A coarser step is narrower; a finer one than the servos resolve is not.
+        check_range(
+            "min_dx_mm",
+            self.min_dx_mm,
+            hardware.min_dx_mm,
+            false,
+            hardware.max_aperture_mm,
+            &format!(
+                " mm, {range}; configuration may narrow the closing steps to coarser ones, \
+                 not allow a step finer than one servo tick moves the fingers"
+            ),
+        )?;
         self.validate()?;
         Ok(*self)
     }
@@ -126,6 +147,14 @@ impl GripperLimits {
             false,
             self.max_force_n,
             " N",
+        )?;
+        check_range(
+            "min_dx_mm",
+            self.min_dx_mm,
+            0.0,
+            true,
+            self.max_aperture_mm,
+            " mm",
         )?;
         Ok(())
     }

@@ -61,7 +61,7 @@ impl Estimates {
         bounds::K_N_PER_M.check("k_n_per_m", self.k_n_per_m)?;
         validate_geometry(self.width_mm, self.dx_mm, limits)?;
         if let Some(force_n) = self.target_force_override_n {
-            check_range("target_force_n", force_n, 0.0, true, 1e4, " N")?;
+            bounds::FORCE_N.check("target_force_n", force_n)?;
         }
         Ok(())
     }
@@ -228,7 +228,7 @@ impl GraspParams {
         ] {
             check_range(field, value, low, open, high, unit)?;
         }
-        bounds::dx_mm(hi).check("dx_mm", self.dx_mm)?;
+        bounds::dx_mm(self.limits.min_dx_mm, hi).check("dx_mm", self.dx_mm)?;
         // Forces are only required finite: the controller caps what it sends, an
         // infeasible plan may ask for any force, and a stiff object makes any step.
         for (field, value) in [
@@ -281,8 +281,8 @@ impl GraspParams {
     ) -> Result<Self, InputError> {
         limits.validate()?;
         constants.validate()?;
-        check_range("f_min_n", direct.f_min_n, 0.0, true, 1e4, " N")?;
-        check_range("df_n", direct.df_n, 0.0, false, 1e3, " N")?;
+        bounds::FORCE_N.check("f_min_n", direct.f_min_n)?;
+        bounds::FORCE_STEP_N.check("df_n", direct.df_n)?;
         validate_geometry(direct.width_mm, direct.dx_mm, limits)?;
         Ok(Self::finish(
             direct.f_min_n,
@@ -371,7 +371,7 @@ impl GraspParams {
 
 fn validate_geometry(width_mm: f64, dx_mm: f64, limits: &GripperLimits) -> Result<(), InputError> {
     bounds::width_mm(limits.min_aperture_mm, limits.max_aperture_mm).check("width_mm", width_mm)?;
-    bounds::dx_mm(limits.max_aperture_mm).check("dx_mm", dx_mm)?;
+    bounds::dx_mm(limits.min_dx_mm, limits.max_aperture_mm).check("dx_mm", dx_mm)?;
     Ok(())
 }
 
@@ -483,6 +483,20 @@ mod tests {
             assert_eq!(err.field, field, "{e:?}");
             assert!(err.to_string().contains(field));
         }
+    }
+
+    #[test]
+    fn a_step_too_small_to_move_a_servo_makes_no_plan() {
+        // 1e-30 mm and 4.9e-38 mm were "feasible" plans whose grasp the step guard ended.
+        let limits = GripperLimits::magpie();
+        for dx_mm in [1e-30, 4.9e-38, 0.3, 0.469] {
+            let e = Estimates::new(150.0, 0.8, 500.0, 45.0, dx_mm);
+            let err = GraspParams::from_estimates(&e, &limits, &Default::default()).unwrap_err();
+            assert_eq!(err.field, "dx_mm");
+            assert!(err.to_string().contains("[0.47, 105) mm"), "{err}");
+        }
+        let e = Estimates::new(150.0, 0.8, 500.0, 45.0, 0.47);
+        assert!(GraspParams::from_estimates(&e, &limits, &Default::default()).is_ok());
     }
 
     #[test]

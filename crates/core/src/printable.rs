@@ -74,9 +74,97 @@ pub fn for_display(text: &str) -> Cow<'_, str> {
     }
 }
 
+/// Significant digits [`number`] shows of a value that needs more than
+/// [`EXACT_DIGITS`] to be written exactly.
+const ROUNDED_DIGITS: usize = 6;
+/// A value written exactly in at most this many significant digits is shown exactly.
+const EXACT_DIGITS: usize = 10;
+
+/// A number as messages and the command line show it: exactly when it takes at most 10
+/// significant digits (as people and models write numbers), else rounded to 6 (the
+/// leftovers of arithmetic); trailing zeros dropped; an exponent for the tiny (below
+/// 1e-4) and the huge (1e6 and up), so that `5e-324` is `5e-324`, not its 330
+/// characters. Non-finite values are `NaN`, `inf` and `-inf`.
+///
+/// ```
+/// use deligrasp_core::printable::number;
+/// assert_eq!(number(5e-324), "5e-324");
+/// assert_eq!(number(0.1 + 0.2), "0.3");
+/// assert_eq!(number(100_000.5), "100000.5");
+/// assert_eq!(number(1e6), "1e6");
+/// ```
+pub fn number(value: f64) -> String {
+    if value == 0.0 {
+        return "0".to_string(); // -0.0 too
+    }
+    if !value.is_finite() {
+        return value.to_string(); // NaN, inf, -inf
+    }
+    // The shortest text that reads back as `value`, in scientific form: "1.5e-3".
+    let shortest = format!("{value:e}");
+    let (mantissa, exponent) = shortest.split_once('e').unwrap_or((&shortest, "0"));
+    let exponent: i32 = exponent.parse().unwrap_or(0);
+    let exact = mantissa.chars().filter(char::is_ascii_digit).count();
+    let digits = if exact <= EXACT_DIGITS {
+        exact
+    } else {
+        ROUNDED_DIGITS
+    };
+    if (-4..6).contains(&exponent) {
+        let decimals = (digits as i32 - 1 - exponent).max(0) as usize;
+        return trim_zeros(&format!("{value:.decimals$}")).to_string();
+    }
+    let decimals = digits.saturating_sub(1);
+    let rounded = format!("{value:.decimals$e}");
+    match rounded.split_once('e') {
+        Some((mantissa, exponent)) => format!("{}e{exponent}", trim_zeros(mantissa)),
+        None => rounded,
+    }
+}
+
+/// `1.500` -> `1.5`, `2.000` -> `2`; text without a decimal point is kept.
+fn trim_zeros(text: &str) -> &str {
+    if text.contains('.') {
+        text.trim_end_matches('0').trim_end_matches('.')
+    } else {
+        text
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn numbers_keep_six_significant_digits_and_take_an_exponent_when_tiny_or_huge() {
+        for (value, shown) in [
+            (5e-324, "5e-324"),
+            (4.9e-38, "4.9e-38"),
+            (1e-30, "1e-30"),
+            (-1e30, "-1e30"),
+            (f64::MAX, "1.79769e308"),
+            (1e6, "1e6"),
+            (123_456.7, "123456.7"),
+            (100_000.000_000_01, "100000"),
+            (100_000.0, "100000"),
+            (0.46063, "0.46063"),
+            (1.0 / 3.0, "0.333333"),
+            (0.0001, "0.0001"),
+            (0.00009, "9e-5"),
+            (-1.0, "-1"),
+            (2.5, "2.5"),
+            (-0.0, "0"),
+            (f64::NAN, "NaN"),
+            (f64::NEG_INFINITY, "-inf"),
+        ] {
+            assert_eq!(number(value), shown, "{value:e}");
+        }
+        // Never long: the 330 characters of 5e-324 written out cannot come back.
+        for exponent in -324..=308 {
+            let value = 1.234_567_89 * 10f64.powi(exponent);
+            assert!(number(value).len() <= 16, "{value:e}: {}", number(value));
+        }
+    }
 
     #[test]
     fn plain_text_is_borrowed() {

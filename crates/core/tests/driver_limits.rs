@@ -128,6 +128,7 @@ fn narrowed() -> impl Strategy<Value = GripperLimits> {
                 // Wider than the smallest: an aperture range, not a point.
                 max_aperture_mm: min_aperture_mm + a * (105.0 - min_aperture_mm),
                 default_force_n: min_force_n + d * (max_force_n - min_force_n),
+                min_dx_mm: GripperLimits::magpie().min_dx_mm,
             }
         })
 }

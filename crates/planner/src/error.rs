@@ -2,6 +2,8 @@
 
 use std::fmt;
 
+use deligrasp_core::printable::number;
+
 /// A field of a plan, named as in the JSON format.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 #[non_exhaustive]
@@ -124,7 +126,7 @@ pub enum ParseError {
         expected: &'static str,
     },
     /// The model left a template placeholder in a field.
-    #[error("field `{field}` still contains a template placeholder: \"{line}\"")]
+    #[error("field `{field}` still contains a template placeholder: {}", shown(.line))]
     PlaceholderLeft {
         /// The field.
         field: Field,
@@ -132,7 +134,7 @@ pub enum ParseError {
         line: String,
     },
     /// No number could be read where one is required.
-    #[error("field `{field}`: no number found in \"{line}\"")]
+    #[error("field `{field}`: no number found in {}", shown(.line))]
     InvalidNumber {
         /// The field.
         field: Field,
@@ -140,7 +142,7 @@ pub enum ParseError {
         line: String,
     },
     /// A value is NaN or infinite.
-    #[error("field `{field}`: value is not finite (NaN or infinity) in \"{line}\"")]
+    #[error("field `{field}`: value is not finite (NaN or infinity) in {}", shown(.line))]
     NonFinite {
         /// The field.
         field: Field,
@@ -148,7 +150,7 @@ pub enum ParseError {
         line: String,
     },
     /// None, or more than one, of the allowed choices was given.
-    #[error("field `{field}`: expected exactly one of {expected} in \"{line}\"")]
+    #[error("field `{field}`: expected exactly one of {expected} in {}", shown(.line))]
     InvalidChoice {
         /// The field.
         field: Field,
@@ -158,7 +160,7 @@ pub enum ParseError {
         line: String,
     },
     /// A JSON value has the wrong type.
-    #[error("field `{field}`: expected {expected} in \"{line}\"")]
+    #[error("field `{field}`: expected {expected} in {}", shown(.line))]
     WrongType {
         /// The field.
         field: Field,
@@ -168,7 +170,10 @@ pub enum ParseError {
         line: String,
     },
     /// A value lies outside its physical or gripper range.
-    #[error("field `{field}`: {value}{} is outside the allowed range {range} in \"{line}\"", unit_suffix(.unit))]
+    #[error(
+        "field `{field}`: {}{} is outside the allowed range {range}{} in {}",
+        number(*.value), unit_suffix(.unit), unit_suffix(.unit), shown(.line)
+    )]
     OutOfRange {
         /// The field.
         field: Field,
@@ -182,7 +187,10 @@ pub enum ParseError {
         line: String,
     },
     /// The same field appears twice with different values.
-    #[error("field `{field}` is given twice with different values: \"{first}\" and \"{second}\"")]
+    #[error(
+        "field `{field}` is given twice with different values: {} and {}",
+        shown(.first), shown(.second)
+    )]
     Conflict {
         /// The field.
         field: Field,
@@ -193,14 +201,29 @@ pub enum ParseError {
     },
     /// The aperture range handed to the parser is itself invalid.
     #[error(
-        "invalid aperture range: min {min_mm} mm, max {max_mm} mm (need 0 <= min < max, finite)"
+        "invalid aperture range: min {} mm, max {} mm, finest step {} mm (need 0 <= min < max, \
+         finite, and 0 < step < max)",
+        number(*.min_mm), number(*.max_mm), number(*.min_dx_mm)
     )]
     InvalidApertureRange {
         /// The given minimum, mm.
         min_mm: f64,
         /// The given maximum, mm.
         max_mm: f64,
+        /// The given finest closing step, mm.
+        min_dx_mm: f64,
     },
+}
+
+/// A quoted line as a message shows it: a JSON `"key": value` pair (or a line the model
+/// put in quotes) as it stands, any other line in double quotes, so that no quote is
+/// doubled.
+fn shown(line: &str) -> String {
+    if line.starts_with('"') {
+        line.to_string()
+    } else {
+        format!("\"{line}\"")
+    }
 }
 
 /// " unit", or nothing for unitless values.

@@ -8,7 +8,9 @@ use crate::{
 };
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
+use serde_json::value::RawValue;
 use serde_json::{Map, Value};
+use std::collections::HashMap;
 
 /// The plan as the LLM writes it in JSON; its schema is sent as
 /// `response_format`. Units are in the key names.
@@ -195,16 +197,37 @@ fn has_plan_keys(m: &Map<String, Value>) -> bool {
         .any(|k| JSON_KEYS.contains(&k.as_str()) || is_former_key(k))
 }
 
+/// The plan object of a response, with each key's value as the model wrote it.
+struct Found {
+    map: Map<String, Value>,
+    /// Key -> the value's text in the response (`1e-30`, `"200 g"`).
+    raw: HashMap<String, String>,
+}
+
+/// Each key's value as written in `object`, the text of one JSON object.
+fn raw_values(object: &str) -> HashMap<String, String> {
+    serde_json::from_str::<HashMap<String, Box<RawValue>>>(object)
+        .map(|m| {
+            m.into_iter()
+                .map(|(k, v)| (k, v.get().to_string()))
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
 /// Finds the plan object in a response: bare, fenced, or with prose around.
-fn find_object(text: &str, warnings: &mut Vec<String>) -> Result<Map<String, Value>, ParseError> {
+fn find_object(text: &str, warnings: &mut Vec<String>) -> Result<Found, ParseError> {
     let mut first_error: Option<String> = None;
     for (i, _) in text.match_indices('{').take(MAX_JSON_CANDIDATES) {
         let Some(tail) = text.get(i..) else { continue };
         let mut stream = serde_json::Deserializer::from_str(tail).into_iter::<Value>();
-        match stream.next() {
+        let next = stream.next();
+        let written = tail.get(..stream.byte_offset()).unwrap_or("");
+        match next {
             Some(Ok(Value::Object(m))) => {
                 if has_plan_keys(&m) {
-                    return Ok(m);
+                    let raw = raw_values(written);
+                    return Ok(Found { map: m, raw });
                 }
                 // A wrapper such as {"plan": {...}}.
                 let inner = m.iter().find_map(|(k, v)| match v {
@@ -213,7 +236,9 @@ fn find_object(text: &str, warnings: &mut Vec<String>) -> Result<Map<String, Val
                 });
                 if let Some((k, o)) = inner {
                     warnings.push(format!("read the plan from inside the {k:?} key"));
-                    return Ok(o);
+                    let inner_written = raw_values(written).remove(&k).unwrap_or_default();
+                    let raw = raw_values(&inner_written);
+                    return Ok(Found { map: o, raw });
                 }
             }
             Some(Err(e)) if first_error.is_none() => first_error = Some(e.to_string()),
@@ -228,11 +253,17 @@ fn find_object(text: &str, warnings: &mut Vec<String>) -> Result<Map<String, Val
 
 struct JsonReader<'a> {
     map: &'a Map<String, Value>,
+    /// Each key's value as the model wrote it.
+    raw: &'a HashMap<String, String>,
     warnings: Vec<String>,
 }
 
-fn pair(key: &str, v: &Value) -> String {
-    quote(&format!("\"{key}\": {v}"))
+/// `"key": value` for an error, the value as the model wrote it (else re-serialised).
+fn pair_written(key: &str, v: &Value, raw: Option<&String>) -> String {
+    match raw {
+        Some(written) => quote(&format!("\"{key}\": {written}")),
+        None => quote(&format!("\"{key}\": {v}")),
+    }
 }
 
 fn missing(field: Field) -> ParseError {
@@ -245,6 +276,10 @@ fn missing(field: Field) -> ParseError {
 }
 
 impl JsonReader<'_> {
+    /// `"key": value` as the model wrote it.
+    fn pair(&self, key: &str, v: &Value) -> String {
+        pair_written(key, v, self.raw.get(key))
+    }
     /// The key `field` is given under: its name, or failing that its former name
     /// (a key that is null counts as not given).
     fn key(&self, field: Field) -> &'static str {
@@ -267,7 +302,7 @@ impl JsonReader<'_> {
         match v {
             Value::Number(n) => n.as_f64().ok_or(ParseError::NonFinite {
                 field,
-                line: pair(key, v),
+                line: self.pair(key, v),
             }),
             Value::String(s) => match read_number(s) {
                 Ok(r) => {
@@ -279,17 +314,17 @@ impl JsonReader<'_> {
                 }
                 Err(NumberError::NotFound) => Err(ParseError::InvalidNumber {
                     field,
-                    line: pair(key, v),
+                    line: self.pair(key, v),
                 }),
                 Err(NumberError::NonFinite) => Err(ParseError::NonFinite {
                     field,
-                    line: pair(key, v),
+                    line: self.pair(key, v),
                 }),
             },
             _ => Err(ParseError::WrongType {
                 field,
                 expected: "a number",
-                line: pair(key, v),
+                line: self.pair(key, v),
             }),
         }
     }
@@ -305,7 +340,7 @@ impl JsonReader<'_> {
                 .push(format!("ignored \"{former}\": \"{field}\" is given too"));
         }
         let n = self.number_value(field, key, &v)?;
-        Ok((n, pair(key, &v)))
+        Ok((n, self.pair(key, &v)))
     }
 
     fn level(&mut self, field: Field) -> Result<Option<Level>, ParseError> {
@@ -315,7 +350,7 @@ impl JsonReader<'_> {
         let bad = || ParseError::InvalidChoice {
             field,
             expected: "high, medium, low, null",
-            line: pair(field.name(), v),
+            line: self.pair(field.name(), v),
         };
         match v.as_str().map(|s| s.trim().to_lowercase()).as_deref() {
             Some("high") => Ok(Some(Level::High)),
@@ -338,7 +373,7 @@ impl JsonReader<'_> {
                         return Err(ParseError::InvalidChoice {
                             field,
                             expected: "true, false",
-                            line: pair(field.name(), v),
+                            line: self.pair(field.name(), v),
                         })
                     }
                 };
@@ -349,7 +384,7 @@ impl JsonReader<'_> {
             _ => Err(ParseError::WrongType {
                 field,
                 expected: "a boolean",
-                line: pair(field.name(), v),
+                line: self.pair(field.name(), v),
             }),
         }
     }
@@ -359,7 +394,7 @@ impl JsonReader<'_> {
         let Some(v) = self.get(field).cloned() else {
             return Ok(None);
         };
-        let line = pair(field.name(), &v);
+        let line = self.pair(field.name(), &v);
         let Value::Object(o) = &v else {
             return Err(ParseError::WrongType {
                 field,
@@ -436,7 +471,7 @@ pub fn parse_json_response(
     apertures.check()?;
     let visible = strip_think(text);
     let mut warnings = Vec::new();
-    let map = find_object(&visible, &mut warnings)?;
+    let Found { map, raw } = find_object(&visible, &mut warnings)?;
     let unknown: Vec<&String> = map
         .keys()
         .filter(|k| !JSON_KEYS.contains(&k.as_str()) && !is_former_key(k))
@@ -446,6 +481,7 @@ pub fn parse_json_response(
     }
     let mut r = JsonReader {
         map: &map,
+        raw: &raw,
         warnings,
     };
     let grasp_description = match r.get(Field::GraspDescription) {
@@ -454,7 +490,7 @@ pub fn parse_json_response(
             return Err(ParseError::WrongType {
                 field: Field::GraspDescription,
                 expected: "a string",
-                line: pair("grasp_description", v),
+                line: r.pair("grasp_description", v),
             })
         }
         None => return Err(missing(Field::GraspDescription)),

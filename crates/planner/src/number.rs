@@ -1,5 +1,7 @@
 //! Lenient reading of the numbers that LLMs write.
 
+use deligrasp_core::printable::number;
+
 use crate::re;
 
 /// A number read from free text.
@@ -106,7 +108,10 @@ pub(crate) fn read_number(text: &str) -> Result<Reading, NumberError> {
                     value = (first + second) / 2.0;
                     warnings.extend(w2);
                     warnings.push(format!(
-                        "read range {first}-{second} as its midpoint {value}"
+                        "read range {}-{} as its midpoint {}",
+                        number(first),
+                        number(second),
+                        number(value)
                     ));
                     end += sep.end() + e2;
                 }

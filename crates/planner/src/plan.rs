@@ -154,30 +154,38 @@ pub struct RipenessRanking {
     pub warnings: Vec<String>,
 }
 
-/// The gripper's aperture range, used to check apertures in a plan.
+/// The gripper's aperture range and the finest closing step it makes, used to check
+/// apertures and steps in a plan.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct ApertureRange {
     /// Smallest commandable aperture, mm.
     pub min_mm: f64,
     /// Largest commandable aperture, mm.
     pub max_mm: f64,
+    /// Smallest closing step that moves the fingers, mm
+    /// ([`GripperLimits::min_dx_mm`](deligrasp_core::GripperLimits)).
+    pub min_dx_mm: f64,
 }
 
 impl Default for ApertureRange {
-    /// The MAGPIE gripper's range as the paper's prompt states it: 1 to 105 mm.
+    /// The MAGPIE gripper's range as the paper's prompt states it, 1 to 105 mm, and its
+    /// finest step, 0.47 mm.
     fn default() -> Self {
+        let magpie = deligrasp_core::GripperLimits::magpie();
         ApertureRange {
-            min_mm: 1.0,
-            max_mm: 105.0,
+            min_mm: magpie.min_aperture_mm,
+            max_mm: magpie.max_aperture_mm,
+            min_dx_mm: magpie.min_dx_mm,
         }
     }
 }
 
 impl ApertureRange {
-    /// A checked range.
+    /// A checked range with the MAGPIE's finest step.
     ///
     /// # Errors
-    /// [`ParseError::InvalidApertureRange`] unless `0 <= min_mm < max_mm`, both finite.
+    /// [`ParseError::InvalidApertureRange`] unless `0 <= min_mm < max_mm`, both finite,
+    /// and the step lies in `(0, max_mm)`.
     ///
     /// ```
     /// use deligrasp_planner::ApertureRange;
@@ -185,7 +193,11 @@ impl ApertureRange {
     /// assert!(ApertureRange::new(50.0, 10.0).is_err());
     /// ```
     pub fn new(min_mm: f64, max_mm: f64) -> Result<Self, ParseError> {
-        let r = ApertureRange { min_mm, max_mm };
+        let r = ApertureRange {
+            min_mm,
+            max_mm,
+            ..ApertureRange::default()
+        };
         r.check()?;
         Ok(r)
     }
@@ -195,13 +207,16 @@ impl ApertureRange {
         let ok = self.min_mm.is_finite()
             && self.max_mm.is_finite()
             && self.min_mm >= 0.0
-            && self.min_mm < self.max_mm;
+            && self.min_mm < self.max_mm
+            && self.min_dx_mm > 0.0
+            && self.min_dx_mm < self.max_mm;
         if ok {
             Ok(())
         } else {
             Err(ParseError::InvalidApertureRange {
                 min_mm: self.min_mm,
                 max_mm: self.max_mm,
+                min_dx_mm: self.min_dx_mm,
             })
         }
     }

@@ -237,11 +237,12 @@ pub fn parse_reply(
     }
 }
 
-/// The gripper's aperture range for the parsers.
+/// The gripper's aperture range and finest step for the parsers.
 pub fn apertures(limits: &GripperLimits) -> ApertureRange {
     ApertureRange {
         min_mm: limits.min_aperture_mm,
         max_mm: limits.max_aperture_mm,
+        min_dx_mm: limits.min_dx_mm,
     }
 }
 

@@ -8,6 +8,7 @@ use crate::{
     ApertureRange, DeviationDirection, DirectPlan, Field, ForceDeviation, Level, ParseError,
     ParsedPlan,
 };
+use deligrasp_core::printable::number;
 use regex::Regex;
 use std::collections::HashMap;
 use std::sync::LazyLock;
@@ -217,8 +218,11 @@ impl Reader<'_> {
         for (prefix, factor, name) in table {
             if unit.starts_with(prefix) {
                 let v = r.value * factor;
-                self.warnings
-                    .push(format!("{field}: converted {} {name} to {v}", r.value));
+                self.warnings.push(format!(
+                    "{field}: converted {} {name} to {}",
+                    number(r.value),
+                    number(v)
+                ));
                 return v;
             }
         }

@@ -72,32 +72,22 @@ pub(crate) fn goal_aperture(v: f64, r: &ApertureRange, line: &str) -> Result<f64
     )
 }
 
-/// Closure step in mm: [`bounds::dx_mm`].
+/// Closure step in mm: [`bounds::dx_mm`], from one servo tick to the whole opening.
 pub(crate) fn closure(
     field: Field,
     v: f64,
     r: &ApertureRange,
     line: &str,
 ) -> Result<f64, ParseError> {
-    within(field, v, &bounds::dx_mm(r.max_mm), line)
+    within(field, v, &bounds::dx_mm(r.min_dx_mm, r.max_mm), line)
 }
 
-/// Force step in N: [0, inf).
+/// A stated force step in N: [`bounds::FORCE_STEP_N`].
 pub(crate) fn force_step(field: Field, v: f64, line: &str) -> Result<f64, ParseError> {
-    let v = finite(field, v, line)?;
-    if v >= 0.0 {
-        Ok(v)
-    } else {
-        Err(out_of_range(field, v, "N", "[0, inf)".to_string(), line))
-    }
+    within(field, v, &bounds::FORCE_STEP_N, line)
 }
 
-/// A force in N that must be positive: (0, inf).
+/// A stated force in N: [`bounds::FORCE_N`].
 pub(crate) fn positive_force(field: Field, v: f64, line: &str) -> Result<f64, ParseError> {
-    let v = finite(field, v, line)?;
-    if v > 0.0 {
-        Ok(v)
-    } else {
-        Err(out_of_range(field, v, "N", "(0, inf)".to_string(), line))
-    }
+    within(field, v, &bounds::FORCE_N, line)
 }

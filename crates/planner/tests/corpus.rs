@@ -357,12 +357,14 @@ fn aperture_range_is_a_parser_input() {
     let narrow = ApertureRange {
         min_mm: 1.0,
         max_mm: 40.0,
+        ..ApertureRange::default()
     };
     let err = parse_descriptor(&text, &narrow).unwrap_err();
     assert_eq!(err.field(), Some(Field::GoalApertureMm));
     let bogus = ApertureRange {
         min_mm: 50.0,
         max_mm: 10.0,
+        ..ApertureRange::default()
     };
     assert!(matches!(
         parse_descriptor(&text, &bogus),
