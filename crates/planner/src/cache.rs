@@ -177,7 +177,7 @@ pub fn default_cache_path() -> Option<PathBuf> {
     dirs::cache_dir().map(|d| d.join("deligrasp").join("properties.json"))
 }
 
-fn now_unix_s() -> u64 {
+pub(crate) fn now_unix_s() -> u64 {
     std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .map(|d| d.as_secs())
@@ -297,45 +297,54 @@ impl PropertyCache {
         if self.path.as_os_str().is_empty() {
             return Ok(());
         }
-        let io = |what: &str, e: std::io::Error| CacheError::Io {
-            path: self.path.clone(),
-            message: format!("{what}: {e}"),
-        };
-        let dir = self
-            .path
-            .parent()
-            .filter(|p| !p.as_os_str().is_empty())
-            .unwrap_or(Path::new("."));
-        std::fs::create_dir_all(dir).map_err(|e| io("cannot create its directory", e))?;
-        let name = self
-            .path
-            .file_name()
-            .map(|n| n.to_string_lossy().into_owned())
-            .unwrap_or_else(|| "properties.json".to_string());
-        let tmp = dir.join(format!(
-            ".{name}.{}.{}.tmp",
-            std::process::id(),
-            std::time::SystemTime::now()
-                .duration_since(std::time::UNIX_EPOCH)
-                .map(|d| d.subsec_nanos())
-                .unwrap_or(0)
-        ));
         let file = CacheFile {
             version: CACHE_VERSION,
             entries: self.file.entries.clone(),
         };
-        let text = serde_json::to_string_pretty(&file)
-            .map_err(|e| io("cannot serialise", std::io::Error::other(e)))?;
-        let write = || -> std::io::Result<()> {
-            use std::io::Write as _;
-            let mut f = std::fs::File::create(&tmp)?;
-            f.write_all(text.as_bytes())?;
-            f.sync_all()?;
-            std::fs::rename(&tmp, &self.path)
-        };
-        write().map_err(|e| {
-            let _ = std::fs::remove_file(&tmp);
-            io("cannot write", e)
-        })
+        let text = serde_json::to_string_pretty(&file).map_err(|e| CacheError::Io {
+            path: self.path.clone(),
+            message: format!("cannot serialise: {e}"),
+        })?;
+        write_atomically(&self.path, &text)
     }
+}
+
+/// Writes `text` to `path` atomically: a temporary file in the same directory (made if
+/// missing), then a rename, so a reader never sees half a file.
+///
+/// # Errors
+/// [`CacheError::Io`] naming the path when the directory or file cannot be written.
+pub(crate) fn write_atomically(path: &Path, text: &str) -> Result<(), CacheError> {
+    let io = |what: &str, e: std::io::Error| CacheError::Io {
+        path: path.to_path_buf(),
+        message: format!("{what}: {e}"),
+    };
+    let dir = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    std::fs::create_dir_all(dir).map_err(|e| io("cannot create its directory", e))?;
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "cache.json".to_string());
+    let tmp = dir.join(format!(
+        ".{name}.{}.{}.tmp",
+        std::process::id(),
+        std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map(|d| d.subsec_nanos())
+            .unwrap_or(0)
+    ));
+    let write = || -> std::io::Result<()> {
+        use std::io::Write as _;
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(text.as_bytes())?;
+        f.sync_all()?;
+        std::fs::rename(&tmp, path)
+    };
+    write().map_err(|e| {
+        let _ = std::fs::remove_file(&tmp);
+        io("cannot write", e)
+    })
 }

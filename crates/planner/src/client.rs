@@ -15,7 +15,9 @@ use rand::Rng;
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
+use crate::llm_error::{body_snippet, redacted, refuses_format, server_error, with_causes};
 use crate::sleep::{Sleeper, TokioSleeper};
+use crate::LlmError;
 
 /// An API key. Its `Debug` prints `ApiKey(<redacted>)`; it has no `Display`. Making one
 /// registers it with [`deligrasp_core::secret::register`], so that everything the process
@@ -143,69 +145,6 @@ impl ChatMessage {
     }
 }
 
-/// Why a request gave no answer. Messages never contain the API key.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[non_exhaustive]
-pub enum LlmError {
-    /// The HTTP client could not be built or the URL is unusable.
-    #[error("LLM client: {0}")]
-    Setup(String),
-    /// The account has no quota left; retrying would not help.
-    #[error(
-        "LLM server {url}: insufficient quota ({message}); check the account's plan and billing"
-    )]
-    InsufficientQuota {
-        /// The endpoint.
-        url: String,
-        /// The server's message.
-        message: String,
-    },
-    /// The server refused the request (4xx other than 408/429).
-    #[error("LLM server {url} answered HTTP {status}: {message}{hint}")]
-    Rejected {
-        /// The endpoint.
-        url: String,
-        /// HTTP status.
-        status: u16,
-        /// The server's message.
-        message: String,
-        /// What to do about it.
-        hint: &'static str,
-    },
-    /// Every attempt failed with a retryable error.
-    #[error("LLM server {url}: gave up after {attempts} attempts in {elapsed_ms} ms; last error: {last}")]
-    GaveUp {
-        /// The endpoint.
-        url: String,
-        /// Attempts made.
-        attempts: u32,
-        /// Time spent, ms.
-        elapsed_ms: u128,
-        /// The last error.
-        last: String,
-    },
-    /// The server asked to wait longer than `max_retry_after`.
-    #[error("LLM server {url} asks to retry in {wait_ms} ms, longer than the configured limit of {limit_ms} ms")]
-    RetryTooLate {
-        /// The endpoint.
-        url: String,
-        /// The requested wait, ms.
-        wait_ms: u128,
-        /// The limit, ms.
-        limit_ms: u128,
-    },
-    /// HTTP 200 but the body is not a chat completion.
-    #[error("LLM server {url} sent a body that is not a chat completion ({message}): {snippet:?}")]
-    InvalidBody {
-        /// The endpoint.
-        url: String,
-        /// What is wrong.
-        message: String,
-        /// The first characters of the body.
-        snippet: String,
-    },
-}
-
 /// The answer to one chat request.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Completion {
@@ -213,6 +152,11 @@ pub struct Completion {
     pub choices: Vec<String>,
     /// HTTP attempts made.
     pub attempts: u32,
+    /// A choice stopped at `max_tokens` (`finish_reason: "length"`).
+    pub cut_short: bool,
+    /// What the retries did (a timed-out attempt abandoned, and the wait before the
+    /// next), for the caller's warnings.
+    pub notes: Vec<String>,
 }
 
 #[derive(Deserialize)]
@@ -223,6 +167,9 @@ struct WireResponse {
 #[derive(Deserialize)]
 struct WireChoice {
     message: WireMessage,
+    /// `length` when generation stopped at `max_tokens`.
+    #[serde(default)]
+    finish_reason: Option<String>,
 }
 
 #[derive(Deserialize)]
@@ -231,14 +178,20 @@ struct WireMessage {
 }
 
 /// What one attempt produced.
-enum Attempt {
+pub(crate) enum Attempt {
     Done(Completion),
     Retry {
         reason: String,
         after: Option<Duration>,
+        /// The attempt ran out of time (and its request was dropped).
+        timed_out: bool,
     },
     Fail(LlmError),
 }
+
+/// Retries after a timed-out attempt. A single-slot server (llama.cpp, Ollama by default)
+/// may still be generating the abandoned answer; each blind retry would queue behind it.
+const TIMEOUT_RETRIES: u32 = 1;
 
 /// The client. Cloning is cheap (the connection pool is shared).
 ///
@@ -264,26 +217,6 @@ pub struct LlmClient {
 /// Largest response body read, bytes (16 MiB: a chat completion is a few KiB; this
 /// bounds memory against a server that never stops sending).
 const MAX_BODY_BYTES: usize = 16 << 20;
-
-/// Longest body excerpt quoted in an error.
-const SNIPPET_CHARS: usize = 200;
-
-fn snippet(s: &str) -> String {
-    s.chars().take(SNIPPET_CHARS).collect()
-}
-
-/// Server-provided text, decoded, with any secret redacted (a proxy may echo the key).
-fn redacted(s: &str) -> String {
-    deligrasp_core::secret::redact(s).into_owned()
-}
-
-/// The first characters of a body that could not be decoded, redacted: redacted before it
-/// is cut, so that a key across the cut is not left half shown (escapes take up to 12
-/// bytes a character, hence the margin).
-fn body_snippet(body: &str) -> String {
-    let head: String = body.chars().take(SNIPPET_CHARS * 16).collect();
-    snippet(&redacted(&head))
-}
 
 /// Longest wait a server's retry header is read as, s (a day): anything longer is
 /// already far past `max_retry_after`, and `Duration` cannot hold every `f64`.
@@ -354,6 +287,20 @@ impl LlmClient {
         &self.url
     }
 
+    /// The model listing: `{base_url}/models`.
+    pub fn models_url(&self) -> String {
+        let base = self
+            .url
+            .strip_suffix("/chat/completions")
+            .unwrap_or(&self.url);
+        format!("{base}/models")
+    }
+
+    /// The HTTP client (for the model listing).
+    pub(crate) fn http(&self) -> &reqwest::Client {
+        &self.http
+    }
+
     fn backoff(&self, retry: u32) -> Duration {
         let base = self
             .config
@@ -363,18 +310,108 @@ impl LlmClient {
         base.mul_f64(rand::thread_rng().gen_range(0.5..=1.0))
     }
 
+    /// The same client sending `max_tokens` with every request (the connection pool is
+    /// shared).
+    pub fn with_max_tokens(&self, max_tokens: u32) -> LlmClient {
+        let mut limited = self.clone();
+        limited.config = Arc::new(ClientConfig {
+            max_tokens: Some(max_tokens),
+            ..(*self.config).clone()
+        });
+        limited
+    }
+
     /// One chat request with `n` choices (`n` is omitted when 1), and an optional
     /// `response_format` object, with retries.
     ///
+    /// A timed-out attempt is dropped, which closes its connection (llama-server then
+    /// stops generating; llama-cpp-python finishes the abandoned answer first, up to
+    /// `max_tokens`). It is retried once at most, and only after waiting as long as the
+    /// attempt took, so that the retry does not queue behind the abandoned answer on a
+    /// single-slot server; [`Completion::notes`] (or the error) says so.
+    ///
     /// # Errors
-    /// [`LlmError`]: quota, a refused request, retries exhausted, or a body that is not
-    /// a chat completion.
+    /// [`LlmError`]: quota, a refused request or `response_format`, retries exhausted,
+    /// or a body that is not a chat completion.
     pub async fn chat(
         &self,
         messages: &[ChatMessage],
         n: u32,
         response_format: Option<&Value>,
     ) -> Result<Completion, LlmError> {
+        let body = self.request_body(messages, n, response_format);
+        let start = Instant::now();
+        let mut attempts = 0;
+        let mut timeouts = 0;
+        let mut notes = Vec::new();
+        loop {
+            attempts += 1;
+            let (reason, after, timed_out) = match self.attempt(&body).await {
+                Attempt::Done(mut c) => {
+                    c.attempts = attempts;
+                    c.notes = notes;
+                    return Ok(c);
+                }
+                Attempt::Fail(e) => return Err(e),
+                Attempt::Retry {
+                    reason,
+                    after,
+                    timed_out,
+                } => (reason, after, timed_out),
+            };
+            let gave_up = |last: String| LlmError::GaveUp {
+                url: self.url.to_string(),
+                attempts,
+                elapsed_ms: start.elapsed().as_millis(),
+                last,
+            };
+            if timed_out {
+                timeouts += 1;
+            }
+            if timed_out && timeouts > TIMEOUT_RETRIES {
+                return Err(gave_up(format!(
+                    "{reason}; timed out {timeouts} times, so not retried again (the server \
+                     may be too slow for the answer's max_tokens {}: raise --llm-timeout-s \
+                     or lower --max-tokens)",
+                    self.max_tokens_text()
+                )));
+            }
+            if attempts > self.config.max_retries {
+                return Err(gave_up(reason));
+            }
+            let wait = match after {
+                Some(w) if w > self.config.max_retry_after => {
+                    return Err(LlmError::RetryTooLate {
+                        url: self.url.to_string(),
+                        wait_ms: w.as_millis(),
+                        limit_ms: self.config.max_retry_after.as_millis(),
+                    })
+                }
+                Some(w) => w,
+                // Give a single-slot server the time the abandoned request had.
+                None if timed_out => self.backoff(attempts - 1).max(self.config.timeout),
+                None => self.backoff(attempts - 1),
+            };
+            if timed_out {
+                notes.push(format!(
+                    "attempt {attempts} {reason}: its request was dropped (closing the \
+                     connection) and retried after waiting {} ms, so as not to queue behind \
+                     the abandoned answer on a single-slot server",
+                    wait.as_millis()
+                ));
+            }
+            self.sleeper.sleep(wait).await;
+        }
+    }
+
+    /// `max_tokens` as sent, for messages.
+    fn max_tokens_text(&self) -> String {
+        self.config
+            .max_tokens
+            .map_or("(none sent)".to_string(), |t| t.to_string())
+    }
+
+    fn request_body(&self, messages: &[ChatMessage], n: u32, rf: Option<&Value>) -> Value {
         let mut body = serde_json::Map::new();
         body.insert("model".into(), self.config.model.clone().into());
         body.insert(
@@ -385,70 +422,41 @@ impl LlmClient {
         if n > 1 {
             body.insert("n".into(), n.into());
         }
-        if let Some(rf) = response_format {
+        if let Some(rf) = rf {
             body.insert("response_format".into(), rf.clone());
         }
         if let Some(t) = self.config.max_tokens {
             body.insert("max_tokens".into(), t.into());
         }
-        let body = Value::Object(body);
-        let start = Instant::now();
-        let mut attempts = 0;
-        loop {
-            attempts += 1;
-            match self.attempt(&body).await {
-                Attempt::Done(mut c) => {
-                    c.attempts = attempts;
-                    return Ok(c);
-                }
-                Attempt::Fail(e) => return Err(e),
-                Attempt::Retry { reason, after } => {
-                    if attempts > self.config.max_retries {
-                        return Err(LlmError::GaveUp {
-                            url: self.url.to_string(),
-                            attempts,
-                            elapsed_ms: start.elapsed().as_millis(),
-                            last: reason,
-                        });
-                    }
-                    let wait = match after {
-                        Some(w) if w > self.config.max_retry_after => {
-                            return Err(LlmError::RetryTooLate {
-                                url: self.url.to_string(),
-                                wait_ms: w.as_millis(),
-                                limit_ms: self.config.max_retry_after.as_millis(),
-                            })
-                        }
-                        Some(w) => w,
-                        None => self.backoff(attempts - 1),
-                    };
-                    self.sleeper.sleep(wait).await;
-                }
-            }
-        }
+        Value::Object(body)
     }
 
-    async fn attempt(&self, body: &Value) -> Attempt {
-        let mut req = self.http.post(self.url.as_str()).json(body);
-        if let Some(k) = &self.key {
-            req = req.bearer_auth(k.expose());
-        }
-        let mut resp = match req.send().await {
-            Ok(r) => r,
-            Err(e) => {
-                let kind = if e.is_timeout() {
-                    "timed out"
-                } else if e.is_connect() {
-                    "could not connect"
-                } else {
-                    "request failed"
-                };
-                return Attempt::Retry {
-                    reason: format!("{kind}: {}", redacted(&e.without_url().to_string())),
-                    after: None,
-                };
-            }
+    /// Sends `request` (with the key, when there is one) and reads the whole body,
+    /// at most [`MAX_BODY_BYTES`]: `(status, retry-after, body text)`.
+    pub(crate) async fn exchange(
+        &self,
+        request: reqwest::RequestBuilder,
+    ) -> Result<(u16, Option<Duration>, String), Attempt> {
+        let request = match &self.key {
+            Some(k) => request.bearer_auth(k.expose()),
+            None => request,
         };
+        let mut resp = request.send().await.map_err(|e| {
+            let kind = if e.is_timeout() {
+                "timed out"
+            } else if e.is_connect() {
+                "could not connect"
+            } else {
+                "request failed"
+            };
+            let timed_out = e.is_timeout();
+            Attempt::Retry {
+                // The causes: "connection refused", a DNS or TLS failure.
+                reason: format!("{kind}: {}", with_causes(&e.without_url())),
+                after: None,
+                timed_out,
+            }
+        })?;
         let status = resp.status().as_u16();
         let after = retry_after(resp.headers());
         let mut body = Vec::new();
@@ -456,45 +464,42 @@ impl LlmClient {
             match resp.chunk().await {
                 Ok(Some(chunk)) => {
                     if body.len() + chunk.len() > MAX_BODY_BYTES {
-                        return Attempt::Fail(LlmError::InvalidBody {
+                        return Err(Attempt::Fail(LlmError::InvalidBody {
                             url: self.url.to_string(),
                             message: format!("the body is longer than {MAX_BODY_BYTES} bytes"),
                             snippet: body_snippet(&String::from_utf8_lossy(&body)),
-                        });
+                        }));
                     }
                     body.extend_from_slice(&chunk);
                 }
                 Ok(None) => break,
                 Err(e) => {
-                    return Attempt::Retry {
+                    let timed_out = e.is_timeout();
+                    return Err(Attempt::Retry {
                         reason: format!(
                             "reading the body failed ({}): {}",
-                            if e.is_timeout() { "timed out" } else { "error" },
-                            redacted(&e.without_url().to_string())
+                            if timed_out { "timed out" } else { "error" },
+                            with_causes(&e.without_url())
                         ),
                         after: None,
-                    }
+                        timed_out,
+                    });
                 }
             }
         }
-        // Decoded first, then redacted: the raw body may hold the key escaped.
-        let text = String::from_utf8_lossy(&body);
+        // Decoded first, then redacted (by the callers): the raw body may hold the key
+        // escaped.
+        Ok((status, after, String::from_utf8_lossy(&body).into_owned()))
+    }
+
+    async fn attempt(&self, body: &Value) -> Attempt {
+        let request = self.http.post(self.url.as_str()).json(body);
+        let (status, after, text) = match self.exchange(request).await {
+            Ok(answer) => answer,
+            Err(attempt) => return attempt,
+        };
         if status == 200 {
-            return match serde_json::from_str::<WireResponse>(&text) {
-                Ok(w) => Attempt::Done(Completion {
-                    choices: w
-                        .choices
-                        .into_iter()
-                        .map(|c| redacted(&c.message.content.unwrap_or_default()))
-                        .collect(),
-                    attempts: 0,
-                }),
-                Err(e) => Attempt::Fail(LlmError::InvalidBody {
-                    url: self.url.to_string(),
-                    message: redacted(&e.to_string()),
-                    snippet: body_snippet(&text),
-                }),
-            };
+            return self.completion(&text);
         }
         let (code, message) = server_error(&text);
         if code.as_deref() == Some("insufficient_quota") {
@@ -503,16 +508,30 @@ impl LlmClient {
                 message,
             });
         }
+        if let Some(form) = body
+            .get("response_format")
+            .and_then(|rf| rf.get("type"))
+            .and_then(Value::as_str)
+            .filter(|_| refuses_format(status, &text))
+        {
+            // Not transient: the same form would be refused again.
+            return Attempt::Fail(LlmError::FormatRefused {
+                url: self.url.to_string(),
+                status,
+                form: form.to_string(),
+                message,
+            });
+        }
         if status == 408 || status == 429 || (500..600).contains(&status) {
             return Attempt::Retry {
                 reason: format!("HTTP {status}: {message}"),
                 after,
+                timed_out: false,
             };
         }
         let hint = match status {
-            401 | 403 => " (check the API key in the environment variable named by planner.api_key_env, default OPENAI_API_KEY)",
-            404 => " (check planner.base_url, e.g. http://127.0.0.1:8080/v1, and planner.model)",
-            400 => " (the server may not support response_format; try --format text or planner.json_mode = \"json_object\")",
+            401 | 403 => " (check the API key in the environment variable named by --api-key-env or planner.api_key_env, default OPENAI_API_KEY)",
+            404 => " (check --llm-base-url, e.g. http://127.0.0.1:8080/v1, and --model)",
             _ => "",
         };
         Attempt::Fail(LlmError::Rejected {
@@ -523,6 +542,30 @@ impl LlmClient {
         })
     }
 
+    /// A 200 body read as a chat completion.
+    fn completion(&self, text: &str) -> Attempt {
+        match serde_json::from_str::<WireResponse>(text) {
+            Ok(w) => Attempt::Done(Completion {
+                cut_short: w
+                    .choices
+                    .iter()
+                    .any(|c| c.finish_reason.as_deref() == Some("length")),
+                choices: w
+                    .choices
+                    .into_iter()
+                    .map(|c| redacted(&c.message.content.unwrap_or_default()))
+                    .collect(),
+                attempts: 0,
+                notes: Vec::new(),
+            }),
+            Err(e) => Attempt::Fail(LlmError::InvalidBody {
+                url: self.url.to_string(),
+                message: redacted(&e.to_string()),
+                snippet: body_snippet(text),
+            }),
+        }
+    }
+
     /// `n` replies to the same messages, each a text or the error that replaced it,
     /// requested as [`ClientConfig::sampling`] says. The requests run concurrently.
     pub async fn sample(
@@ -530,7 +573,7 @@ impl LlmClient {
         messages: &[ChatMessage],
         n: u32,
         response_format: Option<&Value>,
-    ) -> Vec<Result<String, LlmError>> {
+    ) -> Samples {
         let n = n.max(1);
         let use_choices = n > 1
             && match self.config.sampling {
@@ -538,52 +581,57 @@ impl LlmClient {
                 SamplingMode::Parallel => false,
                 SamplingMode::Auto => !self.n_unsupported.load(Ordering::Relaxed),
             };
-        let mut out: Vec<Result<String, LlmError>> = Vec::new();
+        let mut out = Samples::default();
         if use_choices || n == 1 {
             match self.chat(messages, n, response_format).await {
-                Ok(c) => out.extend(c.choices.into_iter().take(n as usize).map(Ok)),
-                Err(e) => return vec![Err(e)],
+                Ok(c) => out.add(c, n as usize),
+                Err(e) => {
+                    out.replies.push(Err(e));
+                    return out;
+                }
             }
-            if out.len() >= n as usize || self.config.sampling == SamplingMode::Choices {
+            if out.replies.len() >= n as usize || self.config.sampling == SamplingMode::Choices {
                 return out;
             }
             self.n_unsupported.store(true, Ordering::Relaxed);
         }
-        let missing = n as usize - out.len().min(n as usize);
+        let missing = n as usize - out.replies.len().min(n as usize);
         let mut set = tokio::task::JoinSet::new();
         for _ in 0..missing {
             let client = self.clone();
             let messages = messages.to_vec();
             let rf = response_format.cloned();
-            set.spawn(async move {
-                client
-                    .chat(&messages, 1, rf.as_ref())
-                    .await
-                    .map(|c| c.choices.into_iter().next().unwrap_or_default())
-            });
+            set.spawn(async move { client.chat(&messages, 1, rf.as_ref()).await });
         }
         while let Some(joined) = set.join_next().await {
-            out.push(joined.unwrap_or_else(|e| Err(LlmError::Setup(format!("task failed: {e}")))));
+            match joined {
+                Ok(Ok(c)) => out.add(c, 1),
+                Ok(Err(e)) => out.replies.push(Err(e)),
+                Err(e) => out
+                    .replies
+                    .push(Err(LlmError::Setup(format!("task failed: {e}")))),
+            }
         }
         out
     }
 }
 
-/// `(error.code or error.type, error.message)` from an OpenAI-style error body, decoded
-/// and redacted.
-fn server_error(text: &str) -> (Option<String>, String) {
-    let v: Option<Value> = serde_json::from_str(text).ok();
-    let err = v.as_ref().and_then(|v| v.get("error"));
-    let field = |k: &str| {
-        err.and_then(|e| e.get(k))
-            .and_then(Value::as_str)
-            .map(str::to_string)
-    };
-    let code = field("code")
-        .or_else(|| field("type"))
-        .map(|c| redacted(&c));
-    match field("message").or_else(|| err.and_then(Value::as_str).map(str::to_string)) {
-        Some(message) => (code, snippet(&redacted(&message))),
-        None => (code, body_snippet(text.trim())),
+/// The replies [`LlmClient::sample`] got, and what happened on the way.
+#[derive(Debug, Default)]
+pub struct Samples {
+    /// Each reply's text, or the error that replaced it.
+    pub replies: Vec<Result<String, LlmError>>,
+    /// A reply stopped at `max_tokens`.
+    pub cut_short: bool,
+    /// The retries' notes ([`Completion::notes`]).
+    pub notes: Vec<String>,
+}
+
+impl Samples {
+    /// Takes up to `n` choices of `c`.
+    fn add(&mut self, c: Completion, n: usize) {
+        self.cut_short |= c.cut_short;
+        self.notes.extend(c.notes);
+        self.replies.extend(c.choices.into_iter().take(n).map(Ok));
     }
 }

@@ -29,48 +29,57 @@
     )
 )]
 
+mod ask;
+mod budget;
 mod cache;
 mod client;
 mod derive;
+mod discovery;
 mod ensemble;
 mod error;
 mod json;
+mod llm_error;
 mod number;
 mod plan;
 mod planner;
 mod prompts;
 mod re;
 mod sleep;
+mod structured;
 mod template;
 mod text;
 mod validate;
 
+pub use budget::{
+    default_max_tokens, ripeness_max_tokens, tokens_at_most, CHARS_PER_TOKEN_BOUND, MARGIN,
+};
 pub use cache::{
     default_cache_path, normalize_description, CacheEntry, CacheError, CacheHit, CacheKey,
     PropertyCache, Seed, CACHE_VERSION,
 };
-pub use client::{
-    ApiKey, ChatMessage, ClientConfig, Completion, LlmClient, LlmError, SamplingMode,
-};
+pub use client::{ApiKey, ChatMessage, ClientConfig, Completion, LlmClient, Samples, SamplingMode};
 pub use derive::{derive, derive_as, derive_direct, derive_llm_plan, GraspPlan, LlmPlan, Variant};
+pub use discovery::{ModelCard, ServerRecord, ServerStore};
 pub use ensemble::{combine, mode, quorum, EnsembleError, FieldAgreement};
 pub use error::{Field, ParseError};
 pub use json::{
     parse_json_response, plan_json_schema, response_format_json_schema, JsonPlan, JSON_KEYS,
 };
+pub use llm_error::LlmError;
 pub use plan::{
     ApertureRange, DeviationDirection, DirectPlan, ExampleMass, ForceDeviation, Level,
     MassComparisons, MassRelation, ParsedPlan, RipenessItem, RipenessRanking,
 };
 pub use planner::{
-    apertures, block_on, block_on_until, build_prompt, parse_reply, Answer, CachePolicy, JsonMode,
-    PlanError, PlanQuery, PlanSource, Planner, ResponseFormat, RipenessAnswer, JSON_FORMAT_PROMPT,
-    REPAIR_PROMPT,
+    apertures, block_on, block_on_until, build_prompt, parse_reply, Answer, CachePolicy, PlanError,
+    PlanQuery, PlanSource, Planner, ResponseFormat, RipenessAnswer, StructuredOutput,
+    JSON_FORMAT_PROMPT, REPAIR_PROMPT,
 };
 pub use prompts::{
     render, render_str, PromptInputs, PromptVariant, RenderError, StiffnessMeasurement,
 };
 pub use sleep::{SleepFuture, Sleeper, TokioSleeper};
+pub use structured::JsonMode;
 pub use template::{parse_descriptor, parse_direct, parse_ripeness};
 
 /// `true` for verbs that ask to feel the object rather than pick it up (an incomplete

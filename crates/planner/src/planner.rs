@@ -1,17 +1,16 @@
 //! The planning path: property cache, then the LLM (prompt, sample, parse, one repair
 //! re-ask, ensemble). Nothing the model writes is executed: replies become numbers.
 
-use std::time::Instant;
+use std::sync::Arc;
 
 use deligrasp_core::GripperLimits;
 use serde::{Deserialize, Serialize};
-use serde_json::Value;
 
+use crate::ask::Profile;
 use crate::{
-    combine, parse_descriptor, parse_direct, parse_json_response, render,
-    response_format_json_schema, ApertureRange, CacheHit, CacheKey, ChatMessage, EnsembleError,
-    FieldAgreement, LlmClient, LlmError, LlmPlan, ParseError, PromptInputs, PropertyCache,
-    RenderError, Variant,
+    parse_descriptor, parse_direct, parse_json_response, render, ApertureRange, CacheHit, CacheKey,
+    EnsembleError, FieldAgreement, JsonMode, LlmClient, LlmError, LlmPlan, ParseError,
+    PromptInputs, PropertyCache, RenderError, ServerStore, Variant,
 };
 
 /// The instructions appended to a descriptor prompt for the JSON answer format.
@@ -37,30 +36,6 @@ impl std::str::FromStr for ResponseFormat {
             "text" | "template" => Ok(ResponseFormat::Text),
             "json" => Ok(ResponseFormat::Json),
             other => Err(format!("unknown format {other:?}: expected text or json")),
-        }
-    }
-}
-
-/// How the JSON schema is sent.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum JsonMode {
-    /// OpenAI strict mode: `{"type": "json_schema", "json_schema": {...}}`.
-    #[default]
-    JsonSchema,
-    /// `{"type": "json_object", "schema": {...}}`, for llama.cpp servers.
-    JsonObject,
-}
-
-impl JsonMode {
-    /// The `response_format` object.
-    pub fn response_format(self) -> Value {
-        match self {
-            JsonMode::JsonSchema => response_format_json_schema(),
-            JsonMode::JsonObject => serde_json::json!({
-                "type": "json_object",
-                "schema": crate::plan_json_schema(),
-            }),
         }
     }
 }
@@ -147,6 +122,17 @@ pub struct Answer {
     pub replies: Vec<String>,
     /// Cache and planning notes.
     pub warnings: Vec<String>,
+    /// How a JSON answer was asked for (`None`: a text answer, or none asked).
+    pub structured_output: Option<StructuredOutput>,
+}
+
+/// The structured-output form a JSON answer was asked in, and why that one.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+pub struct StructuredOutput {
+    /// The form (never [`JsonMode::Auto`]).
+    pub json_mode: JsonMode,
+    /// Why: configured, what the server's listing said, remembered, or a fallback.
+    pub why: String,
 }
 
 impl Answer {
@@ -165,6 +151,7 @@ impl Answer {
             prompt: String::new(),
             replies: vec![reply],
             warnings: Vec::new(),
+            structured_output: None,
         }
     }
 }
@@ -209,6 +196,62 @@ pub enum PlanError {
     /// connection).
     #[error("stopped while waiting for the LLM")]
     Cancelled,
+    /// The server does not list the model asked for (llama.cpp servers would answer with
+    /// whatever model they have loaded, and the answer be cached under the wrong name).
+    #[error(
+        "the LLM server at {url} has no model {model:?}; it lists {}: pass one with --model \
+         (or [planner] model)",
+        list_names(.available)
+    )]
+    UnknownModel {
+        /// The listing asked.
+        url: String,
+        /// The model asked for.
+        model: String,
+        /// The models the server lists.
+        available: Vec<String>,
+    },
+    /// The server refused the structured-output form asked for, and no other was tried.
+    #[error("{error}{}", match .next {
+        Some(next) => format!("; --json-mode {} (or auto, which falls back by itself) may work", next.name()),
+        None => "; it refuses every form: use --format text".to_string(),
+    })]
+    FormRefused {
+        /// The refusal.
+        error: LlmError,
+        /// The form to try next, if any.
+        next: Option<JsonMode>,
+    },
+    /// The answer stopped at `max_tokens` before it was complete.
+    #[error(
+        "the LLM's answer stopped at max_tokens = {max_tokens} before it was complete ({error}); \
+         raise --max-tokens"
+    )]
+    Truncated {
+        /// The limit sent.
+        max_tokens: u32,
+        /// Why what came could not be used.
+        error: ParseError,
+    },
+}
+
+/// Most model names an error lists.
+const LISTED_NAMES: usize = 20;
+
+/// `"a", "b" and 3 more`.
+fn list_names(names: &[String]) -> String {
+    if names.is_empty() {
+        return "no models".to_string();
+    }
+    let shown: Vec<String> = names
+        .iter()
+        .take(LISTED_NAMES)
+        .map(|n| format!("{n:?}"))
+        .collect();
+    match names.len().saturating_sub(LISTED_NAMES) {
+        0 => shown.join(", "),
+        more => format!("{} and {more} more", shown.join(", ")),
+    }
 }
 
 /// Parses one reply to `variant` in `format`.
@@ -293,9 +336,14 @@ pub fn build_prompt(query: &PlanQuery, limits: &GripperLimits) -> Result<String,
 /// ```
 #[derive(Debug, Clone)]
 pub struct Planner {
-    client: Option<LlmClient>,
-    limits: GripperLimits,
-    json_mode: JsonMode,
+    pub(crate) client: Option<LlmClient>,
+    pub(crate) limits: GripperLimits,
+    /// The configured form; [`JsonMode::Auto`]: discovered.
+    pub(crate) json_mode: JsonMode,
+    /// Where what each server takes is remembered (`None`: asked every run).
+    pub(crate) servers: Option<ServerStore>,
+    /// What this planner learnt of its server (asked once).
+    pub(crate) profile: Arc<tokio::sync::Mutex<Option<Profile>>>,
 }
 
 /// Whether to read and write the cache.
@@ -317,7 +365,16 @@ impl Planner {
             client,
             limits,
             json_mode,
+            servers: None,
+            profile: Arc::default(),
         }
+    }
+
+    /// Remembers what each server takes (its structured-output form, whether it lists the
+    /// model) in `store`, so that a later run asks it nothing but the question.
+    pub fn with_server_store(mut self, store: ServerStore) -> Self {
+        self.servers = Some(store);
+        self
     }
 
     /// The client, when an LLM is configured.
@@ -373,6 +430,7 @@ impl Planner {
                     prompt: String::new(),
                     replies: Vec::new(),
                     warnings: cache_warnings,
+                    structured_output: None,
                 });
             }
         }
@@ -390,128 +448,6 @@ impl Planner {
         }
         answer.warnings.extend(cache_warnings);
         Ok(answer)
-    }
-
-    /// Asks the LLM `query.samples` times in parallel, parses every reply, re-asks once
-    /// (showing the parse error) for unusable replies when too few are valid, and
-    /// combines the valid ones.
-    ///
-    /// # Errors
-    /// [`PlanError`]: not configured, the request failed, or no valid plan.
-    pub async fn ask(&self, query: &PlanQuery) -> Result<Answer, PlanError> {
-        let client = self
-            .client
-            .as_ref()
-            .ok_or_else(|| PlanError::NotConfigured {
-                description: query.description.clone(),
-            })?;
-        let prompt = build_prompt(query, &self.limits)?;
-        let response_format = match (query.format, query.variant) {
-            (ResponseFormat::Json, v) if v != Variant::Direct => {
-                Some(self.json_mode.response_format())
-            }
-            _ => None,
-        };
-        let apertures = apertures(&self.limits);
-        let n = query.samples.max(1);
-        let start = Instant::now();
-        let messages = vec![ChatMessage::user(prompt.clone())];
-        let replies = client.sample(&messages, n, response_format.as_ref()).await;
-        let mut texts = Vec::new();
-        let mut results: Vec<Result<LlmPlan, String>> = Vec::new();
-        let mut to_repair: Vec<(usize, String, ParseError)> = Vec::new();
-        let mut first_llm_error: Option<LlmError> = None;
-        for r in replies {
-            match r {
-                Ok(text) => {
-                    match parse_reply(&text, query.variant, query.format, &apertures) {
-                        Ok(p) => results.push(Ok(p)),
-                        Err(e) => {
-                            results.push(Err(e.to_string()));
-                            to_repair.push((results.len() - 1, text.clone(), e));
-                        }
-                    }
-                    texts.push(text);
-                }
-                Err(e) => {
-                    results.push(Err(e.to_string()));
-                    first_llm_error.get_or_insert(e);
-                }
-            }
-        }
-        let valid = results.iter().filter(|r| r.is_ok()).count();
-        let mut repairs = 0;
-        let mut last_parse_error: Option<ParseError> = to_repair.last().map(|r| r.2.clone());
-        if valid < crate::quorum(n as usize) && !to_repair.is_empty() {
-            let mut set = tokio::task::JoinSet::new();
-            for (index, text, err) in to_repair {
-                let client = client.clone();
-                let rf = response_format.clone();
-                let msgs = vec![
-                    ChatMessage::user(prompt.clone()),
-                    ChatMessage::assistant(text),
-                    ChatMessage::user(REPAIR_PROMPT.replace("{{error}}", &err.to_string())),
-                ];
-                set.spawn(async move { (index, client.chat(&msgs, 1, rf.as_ref()).await) });
-            }
-            while let Some(joined) = set.join_next().await {
-                repairs += 1;
-                let Ok((index, reply)) = joined else { continue };
-                let outcome = match reply {
-                    Ok(c) => {
-                        let text = c.choices.into_iter().next().unwrap_or_default();
-                        let parsed = parse_reply(&text, query.variant, query.format, &apertures);
-                        texts.push(text);
-                        match parsed {
-                            Ok(mut p) => {
-                                p.warnings_mut().push(
-                                    "repaired: re-asked once, showing the model its parse error"
-                                        .to_string(),
-                                );
-                                Ok(p)
-                            }
-                            Err(e) => {
-                                let msg = e.to_string();
-                                last_parse_error = Some(e);
-                                Err(msg)
-                            }
-                        }
-                    }
-                    Err(e) => {
-                        let msg = e.to_string();
-                        first_llm_error.get_or_insert(e);
-                        Err(msg)
-                    }
-                };
-                if let Some(slot) = results.get_mut(index) {
-                    *slot = outcome;
-                }
-            }
-        }
-        let llm_ms = start.elapsed().as_secs_f64() * 1000.0;
-        let valid = results.iter().filter(|r| r.is_ok()).count();
-        if valid == 0 {
-            if let (1, Some(e)) = (n, last_parse_error) {
-                return Err(PlanError::Parse(e));
-            }
-            if let Some(e) = first_llm_error {
-                return Err(PlanError::Llm(e));
-            }
-        }
-        let (plan, agreement) = combine(&results, n as usize)?;
-        Ok(Answer {
-            plan,
-            source: PlanSource::Llm,
-            model: client.config().model.clone(),
-            samples_requested: n,
-            samples_valid: valid as u32,
-            repairs,
-            agreement: if n > 1 { agreement } else { Vec::new() },
-            llm_ms,
-            prompt,
-            replies: texts,
-            warnings: Vec::new(),
-        })
     }
 }
 
@@ -568,52 +504,6 @@ pub struct RipenessAnswer {
     pub reply: String,
     /// Time spent asking, ms.
     pub llm_ms: f64,
-}
-
-impl Planner {
-    /// Asks the ripeness prompt for items of `item_kind` with measured stiffnesses, with
-    /// one repair re-ask on an unusable reply.
-    ///
-    /// # Errors
-    /// [`PlanError`]: not configured, the request failed, or the reply did not parse.
-    pub async fn ask_ripeness(
-        &self,
-        item_kind: &str,
-        measurements: Vec<crate::StiffnessMeasurement>,
-    ) -> Result<RipenessAnswer, PlanError> {
-        let client = self
-            .client
-            .as_ref()
-            .ok_or_else(|| PlanError::NotConfigured {
-                description: item_kind.to_string(),
-            })?;
-        let prompt = render(
-            crate::PromptVariant::Ripeness,
-            &PromptInputs::ripeness(item_kind, measurements),
-        )?;
-        let start = Instant::now();
-        let first = client
-            .chat(&[ChatMessage::user(prompt.clone())], 1, None)
-            .await?;
-        let reply = first.choices.into_iter().next().unwrap_or_default();
-        let (ranking, reply) = match crate::parse_ripeness(&reply) {
-            Ok(r) => (r, reply),
-            Err(e) => {
-                let msgs = [
-                    ChatMessage::user(prompt.clone()),
-                    ChatMessage::assistant(reply),
-                    ChatMessage::user(REPAIR_PROMPT.replace("{{error}}", &e.to_string())),
-                ];
-                let again = client.chat(&msgs, 1, None).await?;
-                let reply = again.choices.into_iter().next().unwrap_or_default();
-                (crate::parse_ripeness(&reply)?, reply)
-            }
-        };
-        Ok(RipenessAnswer {
-            ranking,
-            prompt,
-            reply,
-            llm_ms: start.elapsed().as_secs_f64() * 1000.0,
-        })
-    }
+    /// What finding out about the server and the retries did.
+    pub warnings: Vec<String>,
 }

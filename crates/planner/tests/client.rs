@@ -95,6 +95,14 @@ fn query(samples: u32) -> PlanQuery {
     q
 }
 
+/// The chat requests a mock received (not the model listing).
+async fn chat_requests(server: &MockServer) -> Vec<wiremock::Request> {
+    let all = server.received_requests().await.unwrap();
+    all.into_iter()
+        .filter(|r| r.url.path().ends_with("/chat/completions"))
+        .collect()
+}
+
 fn msgs() -> Vec<ChatMessage> {
     vec![ChatMessage::user("hello")]
 }
@@ -270,7 +278,7 @@ async fn n_choices_in_one_request() {
     let client = LlmClient::new(config(&server), None).unwrap();
     let planner = Planner::new(Some(client), Default::default(), Default::default());
     let answer = planner.ask(&query(3)).await.unwrap();
-    let requests = server.received_requests().await.unwrap();
+    let requests = chat_requests(&server).await;
     let body: Value = serde_json::from_slice(&requests[0].body).unwrap();
     assert_eq!(body["n"], 3);
     assert_eq!(answer.samples_valid, 3);
@@ -317,6 +325,8 @@ impl GatheringServer {
     fn answer(mut stream: TcpStream, gate: &(Mutex<usize>, Condvar), n: usize, give_up: Duration) {
         let mut reader = BufReader::new(stream.try_clone().unwrap());
         let mut content_length = 0;
+        let mut request_line = String::new();
+        let _ = reader.read_line(&mut request_line);
         loop {
             let mut line = String::new();
             if reader.read_line(&mut line).unwrap_or(0) == 0 || line.trim().is_empty() {
@@ -330,6 +340,14 @@ impl GatheringServer {
         }
         let mut body = vec![0; content_length];
         let _ = reader.read_exact(&mut body);
+        if request_line.starts_with("GET") {
+            // The model listing: this server has none.
+            let _ = write!(
+                stream,
+                "HTTP/1.1 404 Not Found\r\nContent-Length: 0\r\nConnection: close\r\n\r\n"
+            );
+            return;
+        }
         let (count, all_in) = gate;
         let mut count = count.lock().unwrap();
         *count += 1;
@@ -424,7 +442,7 @@ async fn the_repair_re_ask_shows_the_parse_error() {
     );
     let answer = planner.ask(&query(1)).await.unwrap();
     assert_eq!(answer.repairs, 1);
-    let requests = server.received_requests().await.unwrap();
+    let requests = chat_requests(&server).await;
     assert_eq!(requests.len(), 2);
     let body: Value = serde_json::from_slice(&requests[1].body).unwrap();
     let messages = body["messages"].as_array().unwrap();
@@ -568,4 +586,86 @@ async fn a_width_the_gripper_cannot_open_to_never_reaches_the_server() {
         assert!(err.to_string().contains("width_mm"), "{err}");
     }
     assert!(server.received_requests().await.unwrap().is_empty());
+}
+
+#[tokio::test]
+async fn could_not_connect_keeps_its_cause() {
+    // A port nothing listens on: bound, then closed.
+    let port = TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
+    let cfg = ClientConfig {
+        base_url: format!("http://127.0.0.1:{port}/v1"),
+        max_retries: 0,
+        ..ClientConfig::default()
+    };
+    let err = LlmClient::new(cfg, None)
+        .unwrap()
+        .chat(&msgs(), 1, None)
+        .await
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("could not connect"), "{err}");
+    assert!(err.to_lowercase().contains("connection refused"), "{err}");
+}
+
+#[tokio::test]
+async fn a_timed_out_request_is_dropped_and_retried_once_after_waiting_as_long() {
+    let server = MockServer::start().await;
+    Mock::given(method("POST"))
+        .respond_with(
+            ResponseTemplate::new(200)
+                .set_body_json(reply(&["late"]))
+                .set_delay(Duration::from_secs(5)),
+        )
+        .mount(&server)
+        .await;
+    let cfg = ClientConfig {
+        timeout: Duration::from_millis(200),
+        max_retries: 3,
+        max_tokens: Some(512),
+        ..config(&server)
+    };
+    let (client, waits) = recorded_client(cfg);
+    let err = client.chat(&msgs(), 1, None).await.unwrap_err();
+    // Not four blind attempts into a server still busy: two, the second after a wait
+    // as long as the abandoned one had (not the 5 ms backoff).
+    assert!(matches!(err, LlmError::GaveUp { attempts: 2, .. }), "{err}");
+    assert_eq!(waits.waits(), [Duration::from_millis(200)]);
+    let shown = err.to_string();
+    for part in [
+        "timed out 2 times",
+        "not retried again",
+        "max_tokens 512",
+        "--llm-timeout-s",
+    ] {
+        assert!(shown.contains(part), "{part} not in {shown}");
+    }
+    assert_eq!(server.received_requests().await.unwrap().len(), 2);
+}
+
+#[tokio::test]
+async fn a_500_that_refuses_the_response_format_is_not_retried() {
+    let server = MockServer::start().await;
+    let body = json!({"error": {"message": "[{'type': 'literal_error', 'loc': ('body', 'response_format', 'type'), 'msg': \"Input should be 'text' or 'json_object'\", 'input': 'json_schema'}]", "type": "internal_server_error", "param": null, "code": null}});
+    Mock::given(method("POST"))
+        .respond_with(ResponseTemplate::new(500).set_body_json(body))
+        .expect(1)
+        .mount(&server)
+        .await;
+    let (client, waits) = recorded_client(config(&server));
+    let rf = deligrasp_planner::response_format_json_schema();
+    let err = client.chat(&msgs(), 1, Some(&rf)).await.unwrap_err();
+    assert!(
+        matches!(&err, LlmError::FormatRefused { status: 500, form, .. } if form == "json_schema"),
+        "{err}"
+    );
+    assert!(
+        err.to_string()
+            .contains("Input should be 'text' or 'json_object'"),
+        "{err}"
+    );
+    assert!(waits.waits().is_empty());
 }

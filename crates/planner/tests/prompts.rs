@@ -138,3 +138,52 @@ fn direct_prompt_asks_for_the_dg_d_parameters() {
         assert!(t.contains(needle), "direct lacks {needle}");
     }
 }
+
+/// Every valid answer in the corpus fits its prompt's default `max_tokens`, with the
+/// margin: the defaults were sized on these (see `budget.rs`), and an answer format that
+/// grows must grow them too.
+#[test]
+fn default_max_tokens_hold_the_longest_valid_answers_with_margin() {
+    use deligrasp_planner::{
+        default_max_tokens, parse_descriptor, parse_direct, parse_json_response, parse_ripeness,
+        ripeness_max_tokens, tokens_at_most, ApertureRange, ResponseFormat, Variant, MARGIN,
+    };
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures");
+    let r = ApertureRange::default();
+    let mut measured = 0;
+    for entry in std::fs::read_dir(&dir).unwrap() {
+        let path = entry.unwrap().path();
+        let text = std::fs::read_to_string(&path).unwrap();
+        let name = path.file_name().unwrap().to_string_lossy().into_owned();
+        // Which prompt an answer is to, by its file's name; only valid answers count.
+        let (valid, limit) = if name.starts_with("ripeness") {
+            let items = text.matches("* Item ").count();
+            (parse_ripeness(&text).is_ok(), ripeness_max_tokens(items))
+        } else if name.starts_with("direct") {
+            let limit = default_max_tokens(Variant::Direct, ResponseFormat::Text);
+            (parse_direct(&text, &r).is_ok(), limit)
+        } else if name.ends_with(".json") {
+            let limit = default_max_tokens(Variant::Dg, ResponseFormat::Json);
+            (parse_json_response(&text, &r).is_ok(), limit)
+        } else {
+            let variant = if name.starts_with("cot") {
+                Variant::Cot
+            } else {
+                Variant::Dg
+            };
+            let limit = default_max_tokens(variant, ResponseFormat::Text);
+            (parse_descriptor(&text, &r).is_ok(), limit)
+        };
+        if !valid {
+            continue;
+        }
+        measured += 1;
+        let needed = tokens_at_most(&text) as f64 * MARGIN;
+        assert!(
+            needed <= f64::from(limit),
+            "{name}: up to {} tokens, times {MARGIN}, is more than max_tokens {limit}",
+            tokens_at_most(&text)
+        );
+    }
+    assert!(measured >= 25, "only {measured} valid answers measured");
+}
