@@ -8,6 +8,7 @@
 //! base_url = "http://127.0.0.1:8080/v1"   # unset: no LLM (cache and seeds only)
 //! model = "gpt-4o"
 //! samples = 10                             # the paper's ensemble
+//! json_mode = "auto"                       # asked of the server once, remembered
 //! ```
 
 use std::path::PathBuf;
@@ -17,7 +18,7 @@ use deligrasp_core::catalog;
 use deligrasp_core::InputError;
 use deligrasp_planner::{
     Answer, ApiKey, CachePolicy, ClientConfig, JsonMode, LlmClient, PlanError, PlanQuery, Planner,
-    PropertyCache, ResponseFormat, SamplingMode, Seed, Variant,
+    PropertyCache, ResponseFormat, SamplingMode, Seed, ServerStore, Variant,
 };
 use serde::{Deserialize, Serialize};
 
@@ -50,13 +51,15 @@ pub struct PlannerConfig {
     pub backoff_max_ms: f64,
     /// A `Retry-After` longer than this ends the retries, s.
     pub max_retry_after_s: f64,
-    /// `max_tokens` sent with each request.
+    /// `max_tokens` sent with each request [default: per prompt, sized to its longest
+    /// answer: 1024 for text, 512 for JSON and DG-D, 192 + 48 per ripeness item].
     pub max_tokens: Option<u32>,
     /// Prompt variant: `dg`, `cot` or `direct`.
     pub variant: Variant,
     /// Answer format: `text` or `json`.
     pub format: ResponseFormat,
-    /// How the JSON schema is sent: `json_schema` (OpenAI) or `json_object` (llama.cpp).
+    /// How the JSON schema is sent: `auto` (asked of the server once and remembered
+    /// beside the cache), `json_schema`, `json_object` or `prompt`.
     pub json_mode: JsonMode,
     /// Ensembles: `auto`, `choices` (one request with `n`) or `parallel`.
     pub sampling: SamplingMode,
@@ -85,7 +88,7 @@ impl Default for PlannerConfig {
             max_tokens: None,
             variant: Variant::Dg,
             format: ResponseFormat::Text,
-            json_mode: JsonMode::JsonSchema,
+            json_mode: JsonMode::Auto,
             sampling: SamplingMode::Auto,
             samples: 1,
             cache_path: None,
@@ -147,6 +150,9 @@ impl PlannerConfig {
             "",
         )?;
         check("planner.samples", f64::from(self.samples), 1.0, 100.0, "")?;
+        if let Some(t) = self.max_tokens {
+            check("planner.max_tokens", f64::from(t), 1.0, 1e6, " tokens")?;
+        }
         Ok(())
     }
 
@@ -174,6 +180,13 @@ impl PlannerConfig {
         self.cache_path
             .clone()
             .or_else(deligrasp_planner::default_cache_path)
+    }
+
+    /// Where what each LLM server takes is remembered: `llm_servers.json` beside the
+    /// cache file (`None` with `cache = false`).
+    pub fn servers_file(&self) -> Option<PathBuf> {
+        let cache = self.cache_file().filter(|_| self.cache)?;
+        Some(cache.with_file_name(SERVERS_FILE))
     }
 }
 
@@ -210,12 +223,15 @@ pub fn planner(config: &Config) -> Result<Planner, PlanError> {
         )?),
         None => None,
     };
-    Ok(Planner::new(
-        client,
-        config.gripper,
-        config.planner.json_mode,
-    ))
+    let planner = Planner::new(client, config.gripper, config.planner.json_mode);
+    Ok(match config.planner.servers_file() {
+        Some(path) => planner.with_server_store(ServerStore::new(path)),
+        None => planner,
+    })
 }
+
+/// The file name of the servers' store ([`PlannerConfig::servers_file`]).
+pub const SERVERS_FILE: &str = "llm_servers.json";
 
 /// Opens the cache: the file (unless disabled), with the seeds. A corrupt file is
 /// ignored with a warning in [`PropertyCache::warnings`].
@@ -314,6 +330,8 @@ pub struct LlmExchange {
     pub prompt: String,
     /// The raw replies.
     pub replies: Vec<String>,
+    /// How a JSON answer was asked for.
+    pub structured_output: Option<deligrasp_planner::StructuredOutput>,
 }
 
 /// Estimates for `request` through the cache, then the LLM (as `deligrasp grasp` plans)
@@ -382,6 +400,7 @@ pub fn estimate_for_request(
                 model: answer.model.clone(),
                 prompt: answer.prompt.clone(),
                 replies: answer.replies.clone(),
+                structured_output: answer.structured_output.clone(),
             }),
         }),
         deligrasp_planner::LlmPlan::Direct(_) => Err(crate::Error::Missing {
@@ -452,6 +471,7 @@ pub fn plan_json(
         "repairs": answer.repairs,
         "agreement": answer.agreement,
         "llm_ms": answer.llm_ms,
+        "structured_output": answer.structured_output,
         "warnings": plan.warnings,
     }
 }

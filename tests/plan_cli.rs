@@ -402,3 +402,43 @@ fn the_cap_is_in_the_help() {
         assert!(help.contains("at most 1 MiB"), "{help}");
     }
 }
+
+#[test]
+fn a_saved_answer_with_a_step_no_servo_can_make_is_refused_with_the_bound() {
+    let dir = tempfile::tempdir().unwrap();
+    for (written, shown) in [
+        ("1e-30", "1e-30"),
+        (
+            "0.0000000000000000000000000000000000000049",
+            "0.0000000000000000000000000000000000000049",
+        ),
+    ] {
+        let saved = dir.path().join("tiny.txt");
+        let text = std::fs::read_to_string(fixture("code_fence.txt"))
+            .unwrap()
+            .replace(
+                "close an additional 2 mm",
+                &format!("close an additional {written} mm"),
+            );
+        std::fs::write(&saved, text).unwrap();
+        let o = run_in(
+            dir.path(),
+            &[
+                "plan",
+                "x",
+                "--width-mm",
+                "50",
+                "--response-file",
+                saved.to_str().unwrap(),
+            ],
+        );
+        let e = err(&o);
+        assert_eq!(o.status.code(), Some(1), "{}{e}", out(&o));
+        assert!(
+            e.contains("dx_mm") && e.contains("[0.47, 105) mm") && e.contains(shown),
+            "{e}"
+        );
+        // The value read is printed short, whatever was written.
+        assert!(e.lines().all(|l| l.len() < 400), "{e}");
+    }
+}

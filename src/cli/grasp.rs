@@ -4,6 +4,7 @@ use std::path::Path;
 
 use clap::{Args, ValueEnum};
 
+use super::llm_args::{AnswerArgs, LlmArgs};
 use super::output::{self, StepPrinter};
 use crate::config::Config;
 use crate::gripper_model::GripperModel;
@@ -35,13 +36,18 @@ pub enum GripperKind {
 Estimates come from the built-in catalog (the DeliGrasp paper's GPT-4 estimates for its
 twelve objects; see `deligrasp objects`), overridden field by field by --mass-g, --mu,
 --k and --dx-mm. For an object the catalog does not know, give all of --mass-g, --mu,
---k and --width-mm.
+--k and --width-mm, or let an LLM estimate them: --llm-base-url URL --model M (or
+[planner] base_url and model in deligrasp.toml) asks any OpenAI-compatible server
+(llama.cpp, Ollama, vLLM, OpenAI; the API key, if it needs one, in OPENAI_API_KEY or the
+variable --api-key-env names). Its answer is range-checked and cached; nothing it writes
+is executed.
 
 Examples:
   deligrasp grasp raspberry
   deligrasp grasp \"paper cup filled with water\" --json
   deligrasp grasp \"ceramic mug\" --mass-g 350 --mu 0.5 --k 5000 --width-mm 80
   deligrasp grasp avocado --verb \"check ripeness\"
+  deligrasp grasp mug --width-mm 80 --llm-base-url http://127.0.0.1:8080/v1 --model smollm2
   deligrasp grasp raspberry --strategy in_place_2n")]
 pub struct GraspArgs {
     /// The object, in words: "raspberry", "paper cup filled with water".
@@ -157,6 +163,13 @@ pub struct GraspArgs {
     /// a mask. Needs a build with `--features embed-python`.
     #[arg(long, value_name = "python:MODULE:FUNCTION")]
     pub perception: Option<String>,
+
+    // Last: the heading they open holds every flag after them.
+    #[command(flatten)]
+    pub llm: LlmArgs,
+
+    #[command(flatten)]
+    pub answer: AnswerArgs,
 }
 
 /// The gripper whose limits the run keeps to: the calibration's (read and checked
@@ -423,6 +436,8 @@ pub fn run(args: &GraspArgs, config_path: Option<&Path>) -> Result<u8, Error> {
     let stop = crate::interrupt::stop_request();
     let model = gripper_model(args)?;
     let (mut config, config_file) = Config::discover_for(config_path, &model)?;
+    args.llm.apply(&mut config.planner)?;
+    args.answer.apply(&mut config.planner)?;
     if let Some(hold_s) = args.hold_s {
         config.controller.hold_s = hold_s;
     }

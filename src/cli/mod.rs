@@ -27,6 +27,7 @@ macro_rules! errln {
 
 mod bench;
 mod grasp;
+mod llm_args;
 mod objects;
 mod output;
 mod plan;

@@ -7,6 +7,7 @@ use deligrasp_core::controller::{GraspReport, Observer, Outcome, Phase, StepReco
 use deligrasp_core::dynamixel::bus::BusCounters;
 use deligrasp_core::magpie::driver::ServoFault;
 use deligrasp_core::physics::GRAVITY_M_PER_S2;
+use deligrasp_core::printable::number;
 
 use crate::config::Config;
 use crate::pipeline::{EstimateSource, Planned};
@@ -33,12 +34,18 @@ pub fn print_plan(p: &Planned, config: &Config, config_file: Option<&Path>, back
     );
     outln!(
         "plan    mass {} g, mu {}, k {} N/m, width {} mm, dx {} mm  ({source})",
-        e.mass_g,
-        e.friction_coefficient,
-        e.k_n_per_m,
-        e.width_mm,
-        q.dx_mm
+        number(e.mass_g),
+        number(e.friction_coefficient),
+        number(e.k_n_per_m),
+        number(e.width_mm),
+        number(q.dx_mm)
     );
+    if let Some(llm) = &p.llm {
+        let form = llm.structured_output.as_ref().map_or(String::new(), |f| {
+            format!(", JSON asked as {}: {}", f.json_mode.describe(), f.why)
+        });
+        outln!("llm     model {}{form}", llm.model);
+    }
     if p.strategy == "dg" {
         outln!(
             "        F_min = m (g + a_lift) / mu = {:.4} kg x {:.2} m/s2 / {} = {:.3} N",

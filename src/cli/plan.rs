@@ -3,9 +3,10 @@
 use std::path::{Path, PathBuf};
 
 use clap::Args;
-use deligrasp_planner::{
-    parse_reply, Answer, CachePolicy, GraspPlan, PlanQuery, ResponseFormat, Variant,
-};
+use deligrasp_core::printable::number;
+use deligrasp_planner::{parse_reply, Answer, CachePolicy, GraspPlan, PlanQuery, Variant};
+
+use super::llm_args::{AnswerArgs, LlmArgs};
 
 use crate::config::Config;
 use crate::planning;
@@ -15,15 +16,21 @@ use crate::Error;
 #[derive(Debug, Args)]
 #[command(after_help = "\
 Plans through the property cache (seeded with the paper's estimates for its twelve
-objects), then the LLM configured in [planner] (or --llm-base-url). --response-file parses
-a saved answer instead of asking. Nothing the model writes is executed.
+objects), then the LLM given by --llm-base-url and --model (or [planner] in the config;
+flags win). The first request to a server asks it for its models (GET /models): a model
+it does not list is refused, and the form a JSON answer is asked in is chosen and
+remembered beside the cache (--json-mode to choose it). Every request sends max_tokens.
+--response-file parses a saved answer instead of asking. Nothing the model writes is
+executed.
 
 Exit codes: 0 a plan was made (feasible or not; see \"feasible\"), 1 no valid plan.
 
 Examples:
   deligrasp plan raspberry --json
   deligrasp plan \"paper cup filled with water\" --width-mm 75 --response-file answer.txt
-  deligrasp plan \"wet sponge\" --width-mm 60 --llm-base-url http://127.0.0.1:8080/v1 --samples 10")]
+  deligrasp plan sponge --width-mm 60 --llm-base-url http://127.0.0.1:8080/v1 --model smollm2
+  deligrasp plan mug --width-mm 80 --llm-base-url http://127.0.0.1:11434/v1 --model qwen3 \\
+      --format json --samples 10")]
 pub struct PlanArgs {
     /// The object, in words.
     pub description: String,
@@ -40,29 +47,9 @@ pub struct PlanArgs {
     #[arg(long, value_name = "V", value_parser = parse_variant)]
     pub variant: Option<Variant>,
 
-    /// Answer format: text or json [default: config planner.format].
-    #[arg(long, value_name = "F", value_parser = parse_format)]
-    pub format: Option<ResponseFormat>,
-
     /// Parse this saved LLM answer (a text file of at most 1 MiB) instead of asking.
     #[arg(long, value_name = "FILE")]
     pub response_file: Option<PathBuf>,
-
-    /// Base URL of an OpenAI-compatible API (e.g. http://127.0.0.1:8080/v1).
-    #[arg(long, value_name = "URL")]
-    pub llm_base_url: Option<String>,
-
-    /// Model name [default: config planner.model].
-    #[arg(long, value_name = "M")]
-    pub model: Option<String>,
-
-    /// Timeout of one LLM request, s.
-    #[arg(long, value_name = "S", allow_hyphen_values = true)]
-    pub llm_timeout_s: Option<f64>,
-
-    /// Answers to combine (mode of each estimate; at least half must be valid).
-    #[arg(long, value_name = "N", allow_hyphen_values = true)]
-    pub samples: Option<u32>,
 
     /// Neither read nor write the property cache (and skip the built-in seeds).
     #[arg(long)]
@@ -75,39 +62,26 @@ pub struct PlanArgs {
     /// Print one flat JSON object instead of text.
     #[arg(long)]
     pub json: bool,
+
+    // Last: the heading they open holds every flag after them.
+    #[command(flatten)]
+    pub llm: LlmArgs,
+
+    #[command(flatten)]
+    pub answer: AnswerArgs,
 }
 
 fn parse_variant(s: &str) -> Result<Variant, String> {
     s.parse()
 }
 
-fn parse_format(s: &str) -> Result<ResponseFormat, String> {
-    s.parse()
-}
-
 /// Applies the command-line overrides of the `[planner]` section.
 fn apply_overrides(config: &mut Config, args: &PlanArgs) -> Result<(), Error> {
-    let p = &mut config.planner;
-    if let Some(url) = &args.llm_base_url {
-        p.base_url = Some(url.clone());
-    }
-    if let Some(m) = &args.model {
-        p.model = m.clone();
-    }
-    if let Some(t) = args.llm_timeout_s {
-        p.timeout_s = t;
-    }
-    if let Some(n) = args.samples {
-        p.samples = n;
-    }
     if let Some(v) = args.variant {
-        p.variant = v;
+        config.planner.variant = v;
     }
-    if let Some(f) = args.format {
-        p.format = f;
-    }
-    p.validate()?;
-    Ok(())
+    args.llm.apply(&mut config.planner)?;
+    args.answer.apply(&mut config.planner)
 }
 
 /// Plans and prints; returns the exit code.
@@ -168,7 +142,7 @@ fn fail(json: bool, message: &str) -> u8 {
 }
 
 fn num(v: Option<f64>) -> String {
-    v.map_or("-".to_string(), |v| format!("{v}"))
+    v.map_or("-".to_string(), number)
 }
 
 fn print_text(plan: &GraspPlan, answer: &Answer, description: &str, verb: &str) {
@@ -182,6 +156,13 @@ fn print_text(plan: &GraspPlan, answer: &Answer, description: &str, verb: &str) 
             format!(" (model {}, {:.0} ms)", answer.model, answer.llm_ms)
         }
     );
+    if let Some(form) = &answer.structured_output {
+        outln!(
+            "        JSON asked as {}: {}",
+            form.json_mode.describe(),
+            form.why
+        );
+    }
     if !plan.grasp_description.is_empty() {
         outln!("        {}", plan.grasp_description);
     }
@@ -190,8 +171,8 @@ fn print_text(plan: &GraspPlan, answer: &Answer, description: &str, verb: &str) 
         num(plan.mass_g),
         num(plan.friction_coefficient),
         num(plan.k_n_per_m),
-        plan.goal_aperture_mm,
-        plan.dx_mm
+        number(plan.goal_aperture_mm),
+        number(plan.dx_mm)
     );
     outln!(
         "        f_min_n {}, target_force_n {:.3}, df_n {:.3} (the model said {})",
@@ -227,7 +208,7 @@ fn print_text(plan: &GraspPlan, answer: &Answer, description: &str, verb: &str) 
             outln!(
                 "          {} = {} ({} of {} agree)",
                 a.field,
-                a.value,
+                number(a.value),
                 a.agreeing,
                 a.valid
             );

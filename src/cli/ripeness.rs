@@ -3,7 +3,10 @@
 use std::path::{Path, PathBuf};
 
 use clap::Args;
+use deligrasp_core::printable::number;
 use deligrasp_planner::{parse_ripeness, RipenessRanking, StiffnessMeasurement};
+
+use super::llm_args::LlmArgs;
 
 use crate::config::Config;
 use crate::planning;
@@ -12,12 +15,12 @@ use crate::Error;
 /// Arguments of `deligrasp ripeness`.
 #[derive(Debug, Args)]
 #[command(after_help = "\
-Asks the LLM configured in [planner] (or --llm-base-url) to rank the items from ripest to
+Asks the LLM given by --llm-base-url and --model (or [planner] in the config) to rank the items from ripest to
 least ripe by their measured spring constants (softer is riper) and to estimate the days
 until each is best to eat. The items are labelled k1, k2, ... in the order given.
 
 Examples:
-  deligrasp ripeness --item avocado --k 65 --k 143 --k 335 --llm-base-url http://127.0.0.1:8080/v1
+  deligrasp ripeness --item avocado --k 65 --k 143 --k 335 --llm-base-url http://127.0.0.1:8080/v1 --model smollm2
   deligrasp ripeness --item avocado --k 65 --k 143 --k 335 --response-file ranking.txt")]
 pub struct RipenessArgs {
     /// What the items are, e.g. "avocado".
@@ -38,28 +41,19 @@ pub struct RipenessArgs {
     #[arg(long, value_name = "FILE")]
     pub response_file: Option<PathBuf>,
 
-    /// Base URL of an OpenAI-compatible API.
-    #[arg(long, value_name = "URL")]
-    pub llm_base_url: Option<String>,
-
-    /// Model name [default: config planner.model].
-    #[arg(long, value_name = "M")]
-    pub model: Option<String>,
-
     /// Print one JSON object instead of text.
     #[arg(long)]
     pub json: bool,
+
+    // Last: the heading it opens holds every flag after it.
+    #[command(flatten)]
+    pub llm: LlmArgs,
 }
 
 /// Asks (or parses) and prints; returns the exit code.
 pub fn run(args: &RipenessArgs, config_path: Option<&Path>) -> Result<u8, Error> {
     let (mut config, _) = Config::discover(config_path)?;
-    if let Some(url) = &args.llm_base_url {
-        config.planner.base_url = Some(url.clone());
-    }
-    if let Some(m) = &args.model {
-        config.planner.model = m.clone();
-    }
+    args.llm.apply(&mut config.planner)?;
     let measurements: Vec<StiffnessMeasurement> = args
         .k_n_per_m
         .iter()
@@ -94,9 +88,17 @@ pub fn run(args: &RipenessArgs, config_path: Option<&Path>) -> Result<u8, Error>
                             .to_string(),
                     ));
                 }
-                deligrasp_planner::block_on(p.ask_ripeness(&kind, measurements.clone()))?
+                deligrasp_planner::block_on_until(
+                    p.ask_ripeness(&kind, measurements.clone()),
+                    crate::interrupt::pending,
+                )?
             })
-            .map(|a| a.ranking)
+            .map(|a| {
+                for w in &a.warnings {
+                    errln!("warning: {w}");
+                }
+                a.ranking
+            })
             .map_err(|e| e.to_string()),
     };
     let ranking = match ranking {
@@ -132,9 +134,9 @@ pub fn run(args: &RipenessArgs, config_path: Option<&Path>) -> Result<u8, Error>
                 "  {}. {:<6} k {:>8} N/m   eat in {}",
                 i + 1,
                 it.label,
-                k_of(&it.label).map_or("?".to_string(), |k| format!("{k}")),
+                k_of(&it.label).map_or("?".to_string(), number),
                 it.days_until_eating
-                    .map_or("? days".to_string(), |d| format!("{d} days"))
+                    .map_or("? days".to_string(), |d| format!("{} days", number(d)))
             );
         }
         for w in &ranking.warnings {
