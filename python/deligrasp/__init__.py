@@ -235,7 +235,8 @@ class GraspPlan:
     ``goal_aperture_mm``, ``start_aperture_mm``, ``dx_mm``,
     ``df_n``, ``f_min_n`` (``F_min = m g / mu``),
     ``required_force_n``, ``target_force_n``; ``feasible``; every ``clamps`` entry;
-    provenance (``source``, ``variant``, ``model``, ensemble counts) and ``warnings``.
+    provenance (``source``, ``variant``, ``model``, ensemble counts, and for a JSON
+    answer ``structured_output``: the form it was asked in and why) and ``warnings``.
     ``raw`` is the whole JSON object.
     """
 
@@ -267,6 +268,7 @@ class GraspPlan:
     repairs: int
     agreement: List[Dict[str, Any]]
     llm_ms: float
+    structured_output: Optional[Dict[str, Any]]
     warnings: List[str]
     raw: Dict[str, Any] = field(repr=False, default_factory=dict)
 

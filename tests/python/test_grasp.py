@@ -188,7 +188,7 @@ def test_plan_matches_the_cli_fields():
         "k_n_per_m", "goal_aperture_mm", "start_aperture_mm", "dx_mm",
         "df_n", "llm_df_n", "f_min_n", "required_force_n",
         "target_force_n", "force_deviation", "feasible", "clamps", "samples_requested",
-        "samples_valid", "repairs", "agreement", "llm_ms", "warnings",
+        "samples_valid", "repairs", "agreement", "llm_ms", "structured_output", "warnings",
     }
     assert set(p.raw) == expected
     with pytest.raises(ValueError, match="response_text"):
