@@ -174,9 +174,10 @@ impl Planner {
         let mut mode = profile.mode;
         let mut why = profile.why.clone();
         let (prompt, samples) = loop {
-            let prompt = match json {
-                true => format!("{base_prompt}{}", mode.prompt_suffix()),
-                false => base_prompt.clone(),
+            let prompt = if json {
+                format!("{base_prompt}{}", mode.prompt_suffix())
+            } else {
+                base_prompt.clone()
             };
             let rf = json.then(|| mode.response_format()).flatten();
             let samples = client
@@ -294,9 +295,10 @@ impl Planner {
         let valid = results.iter().filter(|r| r.is_ok()).count();
         if valid == 0 {
             if let (1, Some(error)) = (n, last_parse_error) {
-                return Err(match cut_short {
-                    true => PlanError::Truncated { max_tokens, error },
-                    false => PlanError::Parse(error),
+                return Err(if cut_short {
+                    PlanError::Truncated { max_tokens, error }
+                } else {
+                    PlanError::Parse(error)
                 });
             }
             if let Some(e) = first_llm_error {
