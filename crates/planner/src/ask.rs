@@ -62,7 +62,8 @@ impl Planner {
         }
         let url = client.models_url();
         let mut notes = Vec::new();
-        let (record, why) = match list_models(client).await {
+        // (what the server takes, why, whether to remember it)
+        let (record, why, lasting) = match list_models(client).await {
             Ok(cards) if !cards.is_empty() => {
                 let Some(card) = cards.iter().find(|c| c.answers_to(model)) else {
                     return Err(PlanError::UnknownModel {
@@ -76,23 +77,27 @@ impl Planner {
                     card.server(),
                     card.owned_by.as_deref().unwrap_or("")
                 );
-                (
-                    record(card.first_json_mode(), card.owned_by.clone(), true),
-                    why,
-                )
+                let found = record(card.first_json_mode(), card.owned_by.clone(), true);
+                (found, why, true)
             }
             listed => {
-                let problem = listed.err().unwrap_or_else(|| "it lists none".to_string());
+                let (problem, transient) = match listed {
+                    Err(no) => (no.reason, no.transient),
+                    Ok(_) => ("it lists none".to_string(), false),
+                };
                 notes.push(format!(
                     "could not list the models at {url} ({problem}): the model name {model:?} \
                      is not checked; JSON is asked as json_schema first, then plainer forms \
                      if the server refuses it"
                 ));
                 let why = "the first form to try: the server lists no models".to_string();
-                (record(JsonMode::JsonSchema, None, false), why)
+                // A listing that may work next time is asked for again next time.
+                (record(JsonMode::JsonSchema, None, false), why, !transient)
             }
         };
-        notes.extend(self.remember(client, &record));
+        if lasting {
+            notes.extend(self.remember(client, &record));
+        }
         Ok(Profile {
             mode: configured.unwrap_or(record.json_mode),
             why: if configured.is_some() {

@@ -79,22 +79,40 @@ struct ModelList {
 /// answers it only between generations).
 const LISTING_TIMEOUT: Duration = Duration::from_secs(10);
 
+/// Why a listing could not be had.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub(crate) struct NoListing {
+    /// What went wrong.
+    pub reason: String,
+    /// It may work next time (a timeout: llama-cpp-python answers the listing only
+    /// between generations; a refused connection): nothing is remembered of it.
+    pub transient: bool,
+}
+
 /// The models the server at `client`'s base URL lists, or why they could not be had.
-pub(crate) async fn list_models(client: &LlmClient) -> Result<Vec<ModelCard>, String> {
+pub(crate) async fn list_models(client: &LlmClient) -> Result<Vec<ModelCard>, NoListing> {
     let url = client.models_url();
     let request = client.http().get(url).timeout(LISTING_TIMEOUT);
+    let no = |reason: String, transient: bool| NoListing { reason, transient };
     let (status, _, text) = match client.exchange(request).await {
         Ok(answer) => answer,
-        Err(Attempt::Retry { reason, .. }) => return Err(reason),
-        Err(Attempt::Fail(e)) => return Err(e.to_string()),
-        Err(Attempt::Done(_)) => return Err("no listing".to_string()),
+        Err(Attempt::Retry { reason, .. }) => return Err(no(reason, true)),
+        Err(Attempt::Fail(e)) => return Err(no(e.to_string(), false)),
+        Err(Attempt::Done(_)) => return Err(no("no listing".to_string(), false)),
     };
     if status != 200 {
-        return Err(format!("HTTP {status}: {}", server_error(&text).1));
+        let transient = status == 408 || status == 429 || status >= 500;
+        let reason = format!("HTTP {status}: {}", server_error(&text).1);
+        return Err(no(reason, transient));
     }
     serde_json::from_str::<ModelList>(&text)
         .map(|l| l.data)
-        .map_err(|e| format!("not a model list: {}", redacted(&e.to_string())))
+        .map_err(|e| {
+            no(
+                format!("not a model list: {}", redacted(&e.to_string())),
+                false,
+            )
+        })
 }
 
 /// What is remembered about one server and model.

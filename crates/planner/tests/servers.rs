@@ -317,3 +317,29 @@ async fn every_request_is_bounded_by_the_prompt_s_token_budget() {
     let (_, _, body) = seen(&server).await;
     assert_eq!(body["max_tokens"], 512, "DG-D answers");
 }
+
+#[tokio::test]
+async fn a_listing_that_may_work_next_time_is_asked_for_again_and_a_missing_one_is_not() {
+    for (status, listings_after_two_runs) in [(503, 2), (404, 1)] {
+        let server = MockServer::start().await;
+        Mock::given(method("GET"))
+            .respond_with(ResponseTemplate::new(status))
+            .mount(&server)
+            .await;
+        mount_answer(&server).await;
+        let dir = tempfile::tempdir().unwrap();
+        let store = store_in(&dir);
+        for _ in 0..2 {
+            planner(&server, "m", &store, JsonMode::Auto)
+                .ask(&json_query())
+                .await
+                .unwrap();
+        }
+        let (listings, chats, _) = seen(&server).await;
+        assert_eq!(
+            (listings, chats),
+            (listings_after_two_runs, 2),
+            "HTTP {status}"
+        );
+    }
+}
