@@ -188,12 +188,8 @@ pub fn dx_mm(min_dx_mm: f64, max_aperture_mm: f64) -> Bounds {
 /// use deligrasp_core::{bounds, magpie::Linkage};
 /// assert_eq!(bounds::min_dx_mm(&Linkage::default(), [1.0, 105.0]), Some(0.47));
 /// ```
-pub fn min_dx_mm(linkage: &Linkage, [lo_mm, hi_mm]: [f64; 2]) -> Option<f64> {
-    let square_mm = 2.0 * (linkage.servo_x_offset_mm + linkage.finger_x_offset_mm);
-    let mut worst_mm: f64 = 0.0;
-    for aperture_mm in [lo_mm, hi_mm, square_mm.clamp(lo_mm, hi_mm)] {
-        worst_mm = worst_mm.max(linkage.aperture_mm_per_tick(aperture_mm)?);
-    }
+pub fn min_dx_mm(linkage: &Linkage, range_mm: [f64; 2]) -> Option<f64> {
+    let worst_mm = linkage.worst_aperture_mm_per_tick(range_mm)?;
     Some((worst_mm * 100.0).ceil() / 100.0)
 }
 

@@ -183,6 +183,25 @@ impl Linkage {
         [-1.0, 1.0].map(|side| 2.0 * (centre_mm + side * self.crank_mm))
     }
 
+    /// The most one tick moves the aperture anywhere in `lo_mm..=hi_mm`, mm per tick:
+    /// the servo's resolution through the linkage. A tick moves it most where the crank
+    /// is square to the fingers (angle 0), else at an end of the range; `None` when the
+    /// linkage cannot reach the range.
+    ///
+    /// ```
+    /// use deligrasp_core::magpie::Linkage;
+    /// let worst = Linkage::default().worst_aperture_mm_per_tick([1.0, 105.0]).unwrap();
+    /// assert!((worst - 0.4606).abs() < 1e-4);
+    /// ```
+    pub fn worst_aperture_mm_per_tick(&self, [lo_mm, hi_mm]: [f64; 2]) -> Option<f64> {
+        let square_mm = 2.0 * (self.servo_x_offset_mm + self.finger_x_offset_mm);
+        let mut worst_mm: f64 = 0.0;
+        for aperture_mm in [lo_mm, hi_mm, square_mm.clamp(lo_mm, hi_mm)] {
+            worst_mm = worst_mm.max(self.aperture_mm_per_tick(aperture_mm)?);
+        }
+        Some(worst_mm)
+    }
+
     /// Total aperture for measured servo positions (left, right), mm.
     pub fn aperture_mm_for_ticks(&self, ticks: [f64; 2]) -> f64 {
         self.fingers

@@ -63,13 +63,9 @@ fn check_reach(l: &Linkage, [lo, hi]: [f64; 2]) -> Result<(), InputError> {
     Ok(())
 }
 
-/// A tick moves the aperture most where the crank is square to the fingers (angle 0).
+/// The servo's resolution through the linkage, at its coarsest over the range.
 fn check_resolution(l: &Linkage, [lo, hi]: [f64; 2]) -> Result<(), InputError> {
-    let square_mm = 2.0 * (l.servo_x_offset_mm + l.finger_x_offset_mm);
-    let worst_mm_per_tick = [lo, hi, square_mm.clamp(lo, hi)]
-        .into_iter()
-        .filter_map(|a| l.aperture_mm_per_tick(a))
-        .fold(0.0, f64::max);
+    let worst_mm_per_tick = l.worst_aperture_mm_per_tick([lo, hi]).unwrap_or(0.0);
     if worst_mm_per_tick > MAX_APERTURE_MM_PER_TICK {
         return Err(InputError::new(
             "linkage.crank_mm",
