@@ -309,6 +309,11 @@ def plan(
     samples: Optional[int] = None,
     no_cache: bool = False,
     refresh: bool = False,
+    api_key_env: Optional[str] = None,
+    temperature: Optional[float] = None,
+    json_mode: Optional[str] = None,
+    max_tokens: Optional[int] = None,
+    llm_timeout_s: Optional[float] = None,
 ) -> GraspPlan:
     """Plans a grasp without moving anything, like ``deligrasp plan --json``.
 
@@ -329,6 +334,15 @@ def plan(
         samples: Answers to combine (the mode of each estimate).
         no_cache: Neither read nor write the property cache.
         refresh: Ask the LLM even when the cache has an answer.
+        api_key_env: Environment variable holding the API key (never printed).
+        temperature: Sampling temperature, 0 to 2.
+        json_mode: How a JSON answer's schema is sent: ``auto`` (ask the server once,
+            remember its answer), ``json_schema``, ``json_object`` or ``prompt``.
+        max_tokens: Most tokens an answer may take (default: sized to the prompt).
+        llm_timeout_s: Timeout of one LLM request, s.
+
+        The LLM arguments are ``deligrasp plan``'s flags of the same names; each wins
+        over the config's ``[planner]``.
 
     Raises:
         ValueError: No valid plan, with the CLI's message.
@@ -352,6 +366,11 @@ def plan(
             samples=samples,
             no_cache=no_cache,
             refresh=refresh,
+            api_key_env=api_key_env,
+            temperature=temperature,
+            json_mode=json_mode,
+            max_tokens=max_tokens,
+            llm_timeout_s=llm_timeout_s,
         )
     )
     values = {

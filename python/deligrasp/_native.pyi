@@ -77,6 +77,11 @@ def plan(
     samples: Optional[int] = None,
     no_cache: bool = False,
     refresh: bool = False,
+    api_key_env: Optional[str] = None,
+    temperature: Optional[float] = None,
+    json_mode: Optional[str] = None,
+    max_tokens: Optional[int] = None,
+    llm_timeout_s: Optional[float] = None,
 ) -> str: ...
 def grasp(
     description: str,

@@ -36,6 +36,9 @@ mod ripeness;
 mod scan;
 mod sim_bus;
 
+// The Python bindings take the same LLM settings as these flags.
+pub use llm_args::{AnswerArgs, LlmArgs};
+
 use std::path::PathBuf;
 use std::process::ExitCode;
 

@@ -103,3 +103,83 @@ def test_a_key_the_server_echoes_is_not_in_the_exception(echo, monkeypatch, tmp_
     assert "401" in message and "<redacted>" in message, message
     fragments = [KEY[i : i + 8] for i in range(len(KEY) - 7)]
     assert not [f for f in fragments if f in message], message
+
+
+MUG_ANSWER = json.dumps({
+    "grasp_description": "pick a ceramic mug", "complete_grasp": True, "weight": "medium",
+    "mass_g": 350, "compliance": "low", "k_n_per_m": 5000, "friction_coefficient": 0.5,
+    "goal_aperture_mm": 78, "dx_mm": 1, "df_n": 0.5, "force_deviation": None,
+})
+
+
+def _recording_server(models):
+    """A local server on 127.0.0.1 listing ``models`` and answering every chat request
+    with a valid JSON plan; ``server.bodies`` holds the chat requests it was sent."""
+    bodies = []
+
+    class Local(BaseHTTPRequestHandler):
+        def _send(self, doc):
+            data = json.dumps(doc).encode()
+            self.send_response(200)
+            self.send_header("Content-Type", "application/json")
+            self.send_header("Content-Length", str(len(data)))
+            self.end_headers()
+            self.wfile.write(data)
+
+        def do_GET(self):
+            self._send({"object": "list", "data": [
+                {"id": m, "object": "model", "owned_by": "me", "created": 0} for m in models
+            ]})
+
+        def do_POST(self):
+            bodies.append(json.loads(self.rfile.read(int(self.headers["Content-Length"]))))
+            self._send({"id": "x", "object": "chat.completion", "choices": [{
+                "index": 0, "finish_reason": "stop",
+                "message": {"role": "assistant", "content": MUG_ANSWER},
+            }]})
+
+        def log_message(self, *args):
+            pass
+
+    server = ThreadingHTTPServer(("127.0.0.1", 0), Local)
+    server.bodies = bodies
+    threading.Thread(target=server.serve_forever, daemon=True).start()
+    return server
+
+
+def test_plan_takes_the_cli_llm_flags_as_keywords(monkeypatch, tmp_path):
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    monkeypatch.setenv("MY_LAB_KEY", "sk-lab-key-0123456789")
+    server = _recording_server(["smollm2"])
+    url = f"http://127.0.0.1:{server.server_address[1]}/v1"
+    try:
+        p = deligrasp.plan(
+            "ceramic mug", width_mm=80, llm_base_url=url, model="smollm2", format="json",
+            no_cache=True, api_key_env="MY_LAB_KEY", temperature=0.1,
+            json_mode="json_object", max_tokens=300, llm_timeout_s=5,
+        )
+        with pytest.raises(ValueError, match="no-such-model") as unknown:
+            deligrasp.plan("ceramic mug", width_mm=80, llm_base_url=url,
+                           model="no-such-model", no_cache=True)
+    finally:
+        server.shutdown()
+    assert p.mass_g == 350.0 and p.structured_output["json_mode"] == "json_object"
+    (body,) = server.bodies
+    assert body["model"] == "smollm2"
+    assert body["max_tokens"] == 300 and body["temperature"] == 0.1
+    assert body["response_format"]["type"] == "json_object"
+    assert "smollm2" in str(unknown.value), "names the models the server has"
+
+
+@pytest.mark.parametrize(
+    "keywords, field",
+    [
+        ({"json_mode": "yaml"}, "json_mode"),
+        ({"max_tokens": -1}, "max_tokens"),
+        ({"temperature": 3.0}, "temperature"),
+        ({"llm_timeout_s": 0.0}, "timeout_s"),
+    ],
+)
+def test_bad_llm_keywords_are_value_errors_naming_them(keywords, field):
+    with pytest.raises(ValueError, match=field):
+        deligrasp.plan("raspberry", **keywords)

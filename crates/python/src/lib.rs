@@ -99,6 +99,12 @@ fn whole<T: TryFrom<i128>>(value: i128, name: &str) -> PyResult<T> {
     })
 }
 
+/// `text` parsed as a setting, the error naming the keyword it came from.
+fn parsed<T: std::str::FromStr<Err = String>>(text: &str, name: &str) -> PyResult<T> {
+    text.parse()
+        .map_err(|e: String| PyValueError::new_err(format!("{name}: {e}")))
+}
+
 /// The CLI's flags in the runtime's messages and the `grasp()` arguments they are,
 /// longest first (so `--mass-g` is not read as a prefix of something else).
 const FLAG_ARGUMENTS: [(&str, &str); 10] = [
@@ -302,11 +308,13 @@ fn synthetic_view<'py>(
 
 /// plan(description, verb="pick", width_mm=None, response_text=None, variant=None,
 /// format=None, config=None, llm_base_url=None, model=None, samples=None,
-/// no_cache=False, refresh=False) -> str
+/// no_cache=False, refresh=False, api_key_env=None, temperature=None, json_mode=None,
+/// max_tokens=None, llm_timeout_s=None) -> str
 ///
-/// Plans like `deligrasp plan --json` and returns the same flat JSON object.
+/// Plans like `deligrasp plan --json` and returns the same flat JSON object. The LLM
+/// keywords are `plan`'s flags of the same names and win over the config's `[planner]`.
 #[pyfunction]
-#[pyo3(signature = (description, verb="pick", width_mm=None, response_text=None, variant=None, format=None, config=None, llm_base_url=None, model=None, samples=None, no_cache=false, refresh=false))]
+#[pyo3(signature = (description, verb="pick", width_mm=None, response_text=None, variant=None, format=None, config=None, llm_base_url=None, model=None, samples=None, no_cache=false, refresh=false, api_key_env=None, temperature=None, json_mode=None, max_tokens=None, llm_timeout_s=None))]
 #[allow(clippy::too_many_arguments)]
 fn plan(
     py: Python<'_>,
@@ -322,31 +330,35 @@ fn plan(
     samples: Option<i128>,
     no_cache: bool,
     refresh: bool,
+    api_key_env: Option<String>,
+    temperature: Option<f64>,
+    json_mode: Option<&str>,
+    max_tokens: Option<i128>,
+    llm_timeout_s: Option<f64>,
 ) -> PyResult<String> {
+    use deligrasp::cli::{AnswerArgs, LlmArgs};
     use deligrasp_planner::CachePolicy;
     let (mut cfg, _) = Config::discover(config.as_deref()).map_err(to_py)?;
+    let llm = LlmArgs {
+        llm_base_url,
+        model,
+        api_key_env,
+        temperature,
+        json_mode: json_mode.map(|m| parsed(m, "json_mode")).transpose()?,
+        max_tokens: max_tokens.map(|n| whole(n, "max_tokens")).transpose()?,
+        llm_timeout_s,
+    };
+    let answer = AnswerArgs {
+        format: format.map(|f| parsed(f, "format")).transpose()?,
+        samples: samples.map(|n| whole(n, "samples")).transpose()?,
+    };
     let p = &mut cfg.planner;
-    if let Some(url) = llm_base_url {
-        p.base_url = Some(url);
-    }
-    if let Some(m) = model {
-        p.model = m;
-    }
-    if let Some(n) = samples {
-        p.samples = whole(n, "samples")?;
-    }
     if let Some(v) = variant {
-        p.variant = v
-            .parse()
-            .map_err(|e: String| PyValueError::new_err(format!("variant: {e}")))?;
+        p.variant = parsed(v, "variant")?;
     }
-    if let Some(f) = format {
-        p.format = f
-            .parse()
-            .map_err(|e: String| PyValueError::new_err(format!("format: {e}")))?;
-    }
-    p.validate()
-        .map_err(|e| PyValueError::new_err(shown(e.to_string())))?;
+    let invalid = |e: Error| PyValueError::new_err(shown(e.to_string()));
+    llm.apply(p).map_err(invalid)?;
+    answer.apply(p).map_err(invalid)?;
     // The same checks as `deligrasp plan` and `grasp`, before anything is asked.
     let request = GraspRequest {
         verb: verb.to_string(),
@@ -606,9 +618,7 @@ fn grasp(
     k_n_per_m: Option<f64>,
     dx_mm: Option<f64>,
 ) -> PyResult<String> {
-    let strategy: deligrasp::strategy::Strategy = strategy
-        .parse()
-        .map_err(|e: String| PyValueError::new_err(format!("strategy: {e}")))?;
+    let strategy: deligrasp::strategy::Strategy = parsed(strategy, "strategy")?;
     let sim = match gripper {
         None => None,
         Some(g) => match g.cast::<SimGripper>() {
