@@ -34,7 +34,7 @@ async fn a_real_server_gives_a_plan_or_a_clear_error_from_flags_alone() {
     let client = LlmClient::new(config, None).expect("valid URL");
     let planner = Planner::new(Some(client), Default::default(), JsonMode::Auto)
         .with_server_store(store.clone());
-    let mut plans = 0u32;
+    let (mut asks, mut plans) = (0u32, 0u32);
     let mut planning = Duration::ZERO;
     for (variant, format) in [
         (Variant::Dg, ResponseFormat::Json),
@@ -49,10 +49,12 @@ async fn a_real_server_gives_a_plan_or_a_clear_error_from_flags_alone() {
         let start = Instant::now();
         let asked = planner.ask(&q).await;
         let took = start.elapsed();
+        // A plan's time is the same whether the tiny model's answer was usable or not.
+        asks += 1;
+        planning += took;
         match asked {
             Ok(answer) => {
                 plans += 1;
-                planning += took;
                 let plan = derive_llm_plan(
                     variant,
                     &answer.plan,
@@ -83,12 +85,11 @@ async fn a_real_server_gives_a_plan_or_a_clear_error_from_flags_alone() {
             }
         }
     }
-    if plans > 0 {
-        eprintln!(
-            "time per plan: {:.2} s over {plans} plans (the paper: 9.98 s with GPT-4)",
-            planning.as_secs_f64() / f64::from(plans)
-        );
-    }
+    eprintln!(
+        "time per plan: {:.2} s over {asks} plans, {plans} of them valid (the paper: 9.98 s \
+         with GPT-4)",
+        planning.as_secs_f64() / f64::from(asks)
+    );
     // What the server takes was remembered for the next run.
     let c = planner.client().expect("configured").config();
     assert!(store.get(&c.base_url, &c.model).is_some());
