@@ -87,7 +87,8 @@ fn estimates() -> impl Strategy<Value = (f64, f64, f64, f64, f64, bool)> {
         0.05f64..2.0,
         1.0f64..20_000.0,
         0.0f64..1.0,
-        0.1f64..10.0,
+        // A step finer than the servo can make is refused before planning (bounds).
+        GripperLimits::magpie().min_dx_mm..10.0,
         any::<bool>(),
     )
 }
