@@ -34,6 +34,10 @@ for example in examples/*.rs; do
     cargo run --quiet --locked --example "$name" >/dev/null
     echo "example $name ok"
 done
+# The Dynamixel crate on its own: its tests with only its own dependencies, its example.
+cargo test --quiet --locked -p deligrasp-dynamixel --no-default-features >/dev/null
+cargo run --quiet --locked -p deligrasp-dynamixel --example virtual_servos >/dev/null
+echo "deligrasp-dynamixel on its own ok"
 
 if [[ -f pyproject.toml ]]; then
     step "python: fresh venv, pip install ., pytest"

@@ -29,7 +29,9 @@ pub mod bounds;
 pub mod capped;
 pub mod catalog;
 pub mod controller;
-pub mod dynamixel;
+/// The Dynamixel protocol layer, the standalone [`deligrasp_dynamixel`] crate: the MAGPIE
+/// driver speaks it, the virtual bus emulates it.
+pub use deligrasp_dynamixel as dynamixel;
 pub mod error;
 pub mod gripper;
 pub mod limits;

@@ -254,28 +254,7 @@ impl VirtualMagpie {
     /// Processes every complete packet in `input` (a byte stream from a client), leaving
     /// an incomplete tail, and returns the replies.
     pub fn serve_stream(&mut self, input: &mut Vec<u8>) -> Vec<u8> {
-        let mut out = Vec::new();
-        loop {
-            let decoded = protocol1::decode_instruction(input);
-            let consumed = decoded.consumed.min(input.len());
-            match decoded.result {
-                Ok(_) => {
-                    let packet: Vec<u8> = input.drain(..consumed).collect();
-                    out.extend(self.handle_packet(&packet));
-                }
-                Err(crate::dynamixel::DecodeError::Incomplete { .. }) => {
-                    input.drain(..consumed);
-                    return out;
-                }
-                Err(_) => {
-                    // Garbage or a corrupt packet: skip what the decoder consumed.
-                    input.drain(..consumed.max(1));
-                }
-            }
-            if input.is_empty() {
-                return out;
-            }
-        }
+        crate::dynamixel::virtual_chain::serve_stream(input, |packet| self.handle_packet(packet))
     }
 
     fn unplugged(&self) -> bool {
@@ -377,11 +356,10 @@ impl Transport for VirtualBus {
             lock(&self.shared).sim.advance(timeout.as_secs_f64());
             return Ok(0);
         }
-        let n = buf.len().min(self.pending.len());
-        for (slot, byte) in buf.iter_mut().zip(self.pending.drain(..n)) {
-            *slot = byte;
-        }
-        Ok(n)
+        Ok(crate::dynamixel::transport::take_queued(
+            &mut self.pending,
+            buf,
+        ))
     }
 
     fn clear_input(&mut self) -> io::Result<()> {

@@ -51,7 +51,7 @@ pub struct BufferTooSmall {
 /// Stuffs `raw` into `out`, returning the number of bytes written.
 ///
 /// ```
-/// use deligrasp_core::dynamixel::stuffing::stuff;
+/// use deligrasp_dynamixel::stuffing::stuff;
 /// let mut out = [0u8; 8];
 /// let n = stuff(&[0xFF, 0xFF, 0xFD, 0x01], &mut out).unwrap();
 /// assert_eq!(&out[..n], &[0xFF, 0xFF, 0xFD, 0xFD, 0x01]);

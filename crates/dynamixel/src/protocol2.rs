@@ -9,7 +9,7 @@
 //! inside the given buffer, so they take `&mut [u8]`.
 //!
 //! ```
-//! use deligrasp_core::dynamixel::protocol2;
+//! use deligrasp_dynamixel::protocol2;
 //! let mut buf = [0u8; 32];
 //! let n = protocol2::ping(&mut buf, 1).unwrap();
 //! assert_eq!(&buf[..n], &[0xFF, 0xFF, 0xFD, 0x00, 0x01, 0x03, 0x00, 0x01, 0x19, 0x4E]);
@@ -883,7 +883,7 @@ fn parse_instruction(code: u8, params: &[u8]) -> Result<Instruction<'_>, DecodeE
 /// On success the packet's bytes in `buf` are unstuffed in place.
 ///
 /// ```
-/// use deligrasp_core::dynamixel::protocol2::{decode_instruction, Instruction};
+/// use deligrasp_dynamixel::protocol2::{decode_instruction, Instruction};
 /// let mut packet = [0xFF, 0xFF, 0xFD, 0x00, 0x01, 0x03, 0x00, 0x01, 0x19, 0x4E];
 /// let decoded = decode_instruction(&mut packet).result.unwrap();
 /// assert_eq!((decoded.id, decoded.instruction), (1, Instruction::Ping));

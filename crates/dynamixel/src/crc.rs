@@ -48,7 +48,7 @@ pub fn update(crc: u16, bytes: &[u8]) -> u16 {
 /// Computes the Protocol 2.0 CRC-16 of `bytes`.
 ///
 /// ```
-/// use deligrasp_core::dynamixel::crc::crc16;
+/// use deligrasp_dynamixel::crc::crc16;
 /// assert_eq!(crc16(b"123456789"), 0xFEE8);
 /// // Ping ID 1: FF FF FD 00 01 03 00 01 | CRC 19 4E (low byte first)
 /// assert_eq!(crc16(&[0xFF, 0xFF, 0xFD, 0x00, 0x01, 0x03, 0x00, 0x01]), 0x4E19);

@@ -7,7 +7,8 @@
 //!
 //! It knows nothing of motion: a caller couples it to physics by writing the present
 //! position, speed and load ([`VirtualAx12::set_present`]) before reads and by reading
-//! the goal and torque registers after writes (see `magpie::virtual_bus`).
+//! the goal and torque registers after writes ([`crate::virtual_chain`] puts servos on an
+//! in-memory bus; deligrasp-core's virtual MAGPIE couples two to a gripper simulation).
 
 use super::ax12::{self, Access, Register, ALL_REGISTERS};
 use super::protocol1::{self, ErrorFlags, Instruction, InstructionPacket};
@@ -42,7 +43,7 @@ pub struct Handled {
 /// One emulated AX-12A.
 ///
 /// ```
-/// use deligrasp_core::dynamixel::{protocol1, virtual_ax12::VirtualAx12};
+/// use deligrasp_dynamixel::{protocol1, virtual_ax12::VirtualAx12};
 /// let mut servo = VirtualAx12::new(1);
 /// let ping = [0xFF, 0xFF, 0x01, 0x02, 0x01, 0xFB];
 /// let packet = protocol1::decode_instruction(&ping).result.unwrap();
@@ -371,7 +372,7 @@ impl VirtualAx12 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::dynamixel::protocol1::decode_status;
+    use crate::protocol1::decode_status;
 
     fn run(servo: &mut VirtualAx12, encode: impl Fn(&mut [u8]) -> usize) -> Handled {
         let mut buf = [0u8; 64];

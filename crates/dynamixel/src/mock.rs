@@ -29,7 +29,7 @@ pub type Responder = Box<dyn FnMut(&[u8]) -> Option<Vec<u8>> + Send>;
 /// deadlines exactly and without sleeping.
 ///
 /// ```
-/// use deligrasp_core::dynamixel::{Bus, mock::MockTransport};
+/// use deligrasp_dynamixel::{Bus, mock::MockTransport};
 /// let mut mock = MockTransport::new("mock0");
 /// mock.push_reply([0xFF, 0xFF, 0x01, 0x02, 0x00, 0xFC]);
 /// let mut bus = Bus::new(mock);

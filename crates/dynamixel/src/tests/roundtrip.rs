@@ -3,9 +3,9 @@
 use proptest::collection::vec;
 use proptest::prelude::*;
 
-use crate::dynamixel::protocol1::{self, ErrorFlags, Instruction as I1};
-use crate::dynamixel::protocol2::{self, FactoryResetMode, Instruction as I2, StatusError};
-use crate::dynamixel::BROADCAST_ID;
+use crate::protocol1::{self, ErrorFlags, Instruction as I1};
+use crate::protocol2::{self, FactoryResetMode, Instruction as I2, StatusError};
+use crate::BROADCAST_ID;
 
 /// Bytes biased towards header/stuffing patterns.
 fn byte() -> impl Strategy<Value = u8> {

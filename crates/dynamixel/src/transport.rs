@@ -47,9 +47,28 @@ impl<T: Transport + ?Sized> Transport for &mut T {
     }
 }
 
+/// Moves as many of the `queued` bytes as fit into `buf`, oldest first, and returns how
+/// many: the read of an in-memory transport.
+///
+/// ```
+/// let mut queued = vec![1, 2, 3];
+/// let mut buf = [0u8; 2];
+/// assert_eq!(deligrasp_dynamixel::transport::take_queued(&mut queued, &mut buf), 2);
+/// assert_eq!((buf, queued), ([1, 2], vec![3]));
+/// ```
+pub fn take_queued(queued: &mut Vec<u8>, buf: &mut [u8]) -> usize {
+    let n = buf.len().min(queued.len());
+    for (slot, byte) in buf.iter_mut().zip(queued.drain(..n)) {
+        *slot = byte;
+    }
+    n
+}
+
 /// Upper bound for one write; at 1 Mbps a full packet takes ~3 ms.
+#[cfg(feature = "serial")]
 const WRITE_TIMEOUT: Duration = Duration::from_millis(100);
 
+#[cfg(feature = "serial")]
 impl Transport for Box<dyn serialport::SerialPort> {
     fn write_all(&mut self, data: &[u8]) -> io::Result<()> {
         // serialport uses one timeout for reads and writes; reads shrink it to the
@@ -92,6 +111,7 @@ impl Transport for Box<dyn serialport::SerialPort> {
 }
 
 /// Opens `path` at `baud_rate`, 8N1, no flow control (what Dynamixel adapters expect).
+#[cfg(feature = "serial")]
 pub fn open_serial(
     path: &str,
     baud_rate: u32,

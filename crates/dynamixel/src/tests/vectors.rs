@@ -1,16 +1,16 @@
-//! Exact byte vectors from the ROBOTIS e-manual (see shared docs/dynamixel.md).
+//! Exact byte vectors from the ROBOTIS e-manual's Protocol 1.0 and 2.0 pages.
 
-use crate::dynamixel::protocol1::{self, ErrorFlags};
-use crate::dynamixel::protocol2::{self, StatusError};
-use crate::dynamixel::BROADCAST_ID;
+use crate::protocol1::{self, ErrorFlags};
+use crate::protocol2::{self, StatusError};
+use crate::BROADCAST_ID;
 
-fn enc1(f: impl FnOnce(&mut [u8]) -> Result<usize, crate::dynamixel::EncodeError>) -> Vec<u8> {
+fn enc1(f: impl FnOnce(&mut [u8]) -> Result<usize, crate::EncodeError>) -> Vec<u8> {
     let mut buf = [0u8; protocol1::MAX_PACKET_LEN];
     let n = f(&mut buf).unwrap();
     buf[..n].to_vec()
 }
 
-fn enc2(f: impl FnOnce(&mut [u8]) -> Result<usize, crate::dynamixel::EncodeError>) -> Vec<u8> {
+fn enc2(f: impl FnOnce(&mut [u8]) -> Result<usize, crate::EncodeError>) -> Vec<u8> {
     let mut buf = [0u8; 512];
     let n = f(&mut buf).unwrap();
     buf[..n].to_vec()
@@ -183,7 +183,7 @@ fn p2_stuffed_status_is_unstuffed() {
 
 #[test]
 fn decoders_report_errors() {
-    use crate::dynamixel::DecodeError;
+    use crate::DecodeError;
     // Bad checksum.
     let d = protocol1::decode_status(&[0xFF, 0xFF, 0x01, 0x02, 0x00, 0xFD]);
     assert_eq!(
@@ -244,7 +244,7 @@ fn decoders_report_errors() {
 
 #[test]
 fn encoders_reject_bad_input() {
-    use crate::dynamixel::EncodeError;
+    use crate::EncodeError;
     let mut small = [0u8; 5];
     assert!(matches!(
         protocol1::ping(&mut small, 1),

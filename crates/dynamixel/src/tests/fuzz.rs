@@ -27,9 +27,9 @@
 use proptest::collection::vec;
 use proptest::prelude::*;
 
-use crate::dynamixel::codec::{DecodeError, Decoded};
-use crate::dynamixel::protocol1::{self, ErrorFlags};
-use crate::dynamixel::protocol2::{self, StatusError};
+use crate::codec::{DecodeError, Decoded};
+use crate::protocol1::{self, ErrorFlags};
+use crate::protocol2::{self, StatusError};
 
 use super::fuzz_config;
 

@@ -7,7 +7,7 @@
 //! allocated. Decoders skip garbage up to the next header and never panic.
 //!
 //! ```
-//! use deligrasp_core::dynamixel::protocol1;
+//! use deligrasp_dynamixel::protocol1;
 //! let mut buf = [0u8; protocol1::MAX_PACKET_LEN];
 //! let n = protocol1::read(&mut buf, 1, 0x2B, 1).unwrap();
 //! assert_eq!(&buf[..n], &[0xFF, 0xFF, 0x01, 0x04, 0x02, 0x2B, 0x01, 0xCC]);
@@ -140,7 +140,7 @@ impl ErrorFlags {
     /// the space), if any.
     ///
     /// ```
-    /// use deligrasp_core::dynamixel::protocol1::ErrorFlags;
+    /// use deligrasp_dynamixel::protocol1::ErrorFlags;
     /// assert_eq!(ErrorFlags::from_name("angle_limit"), Some(ErrorFlags::ANGLE_LIMIT));
     /// assert_eq!(ErrorFlags::from_name("tired"), None);
     /// ```
@@ -627,7 +627,7 @@ fn parse_instruction(code: u8, params: &[u8]) -> Result<Instruction<'_>, DecodeE
 /// Decodes the first instruction packet in `input`, skipping garbage before it.
 ///
 /// ```
-/// use deligrasp_core::dynamixel::protocol1::{decode_instruction, Instruction};
+/// use deligrasp_dynamixel::protocol1::{decode_instruction, Instruction};
 /// let packet = [0xFF, 0xFF, 0xFE, 0x04, 0x03, 0x03, 0x01, 0xF6];
 /// let decoded = decode_instruction(&packet).result.unwrap();
 /// assert_eq!(decoded.id, 0xFE);

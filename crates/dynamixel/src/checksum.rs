@@ -6,7 +6,7 @@
 /// Computes the Protocol 1.0 checksum of `bytes` (ID through last parameter).
 ///
 /// ```
-/// use deligrasp_core::dynamixel::checksum::checksum;
+/// use deligrasp_dynamixel::checksum::checksum;
 /// // Ping ID 1: FF FF 01 02 01 FB
 /// assert_eq!(checksum(&[0x01, 0x02, 0x01]), 0xFB);
 /// ```

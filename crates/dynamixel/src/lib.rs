@@ -1,18 +1,16 @@
 #![warn(missing_docs)]
+#![doc = include_str!("../README.md")]
 
-//! Dynamixel servo protocol layer: Protocol 1.0 (AX-12A, MAGPIE gripper) and
-//! Protocol 2.0 (X series) codecs, the AX-12A register model, and a bus that
-//! runs robust request/status transactions over a serial [`transport`].
-//!
-//! Layout, bottom up:
+//! ## Layout, bottom up
 //! - [`checksum`], [`crc`], [`stuffing`]: tiny pure integrity/framing helpers.
 //! - [`protocol1`], [`protocol2`]: allocation-free encoders into caller buffers,
 //!   panic-free decoders of status and instruction packets.
 //! - [`ax12`]: control table and unit conversions.
 //! - [`transport`], [`bus`], [`mock`]: I/O.
+//! - [`virtual_ax12`], [`virtual_chain`]: emulated servos.
 //!
 //! ```
-//! use deligrasp_core::dynamixel::{ax12, Bus, BusConfig, mock::MockTransport};
+//! use deligrasp_dynamixel::{ax12, Bus, BusConfig, mock::MockTransport};
 //! use std::time::Duration;
 //!
 //! let mut mock = MockTransport::new("mock0");
@@ -21,7 +19,7 @@
 //! let mut bus = Bus::with_config(mock, config);
 //! bus.ping(1).unwrap();
 //! // A broadcast write never waits for a reply.
-//! bus.write(deligrasp_core::dynamixel::BROADCAST_ID, ax12::TORQUE_ENABLE.address, &[1]).unwrap();
+//! bus.write(deligrasp_dynamixel::BROADCAST_ID, ax12::TORQUE_ENABLE.address, &[1]).unwrap();
 //! ```
 
 pub mod ax12;
@@ -35,6 +33,7 @@ pub mod protocol2;
 pub mod stuffing;
 pub mod transport;
 pub mod virtual_ax12;
+pub mod virtual_chain;
 
 #[cfg(test)]
 mod tests;

@@ -5,7 +5,7 @@
 //! entries are the live control interface.
 //!
 //! ```
-//! use deligrasp_core::dynamixel::ax12::{self, PresentState};
+//! use deligrasp_dynamixel::ax12::{self, PresentState};
 //! assert_eq!(ax12::GOAL_POSITION.address, 30);
 //! assert_eq!(ax12::degrees_to_position_ticks(150.0), 512);
 //! // Present position 512, speed 100 CW, load 300 CCW.
@@ -135,7 +135,7 @@ pub const CCW_COMPLIANCE_SLOPE: Register = Register::new(29, 1, "CCW Compliance 
 /// ..., 128-254 as 128).
 ///
 /// ```
-/// use deligrasp_core::dynamixel::ax12::compliance_slope_in_use;
+/// use deligrasp_dynamixel::ax12::compliance_slope_in_use;
 /// assert_eq!(compliance_slope_in_use(32), 32);
 /// assert_eq!(compliance_slope_in_use(25), 16);
 /// assert_eq!(compliance_slope_in_use(0), 2);

@@ -218,8 +218,12 @@ impl Default for BusConfig {
 }
 
 /// Transaction statistics, cumulative since creation or [`Bus::reset_counters`].
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
-#[serde(default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(default)
+)]
 pub struct BusCounters {
     /// Requests written (retries included).
     pub sent: u64,
@@ -254,7 +258,7 @@ impl BusCounters {
     /// reset in between counts from zero).
     ///
     /// ```
-    /// use deligrasp_core::dynamixel::BusCounters;
+    /// use deligrasp_dynamixel::BusCounters;
     /// let before = BusCounters { sent: 10, retried: 1, ..Default::default() };
     /// let after = BusCounters { sent: 25, retried: 1, ..Default::default() };
     /// assert_eq!(after.since(&before), BusCounters { sent: 15, ..Default::default() });
@@ -298,7 +302,7 @@ pub type Bus2<T> = Bus<T, Protocol2>;
 /// Broadcast requests never wait for a reply. Nothing is allocated per packet.
 ///
 /// ```
-/// use deligrasp_core::dynamixel::{ax12, Bus, mock::MockTransport, protocol1};
+/// use deligrasp_dynamixel::{ax12, Bus, mock::MockTransport, protocol1};
 /// let mut mock = MockTransport::new("mock0");
 /// // Temperature read of motor 1: the motor answers 32 C.
 /// mock.push_reply([0xFF, 0xFF, 0x01, 0x03, 0x00, 0x20, 0xDB]);
@@ -333,7 +337,7 @@ impl<T: Transport, P: Protocol> Bus<T, P> {
     /// the given settings. For Protocol 1.0, [`Bus::new`] is shorter.
     ///
     /// ```
-    /// use deligrasp_core::dynamixel::{bus::Bus2, mock::MockTransport, BusConfig};
+    /// use deligrasp_dynamixel::{bus::Bus2, mock::MockTransport, BusConfig};
     /// let bus = Bus2::with_protocol(MockTransport::new("mock0"), BusConfig::default());
     /// # let _ = bus;
     /// ```
@@ -774,7 +778,7 @@ impl<T: Transport> Bus<T, Protocol1> {
     /// SYNC_WRITE (broadcast, no reply): `data_len` bytes at `address` per `(id, data)`.
     ///
     /// ```
-    /// use deligrasp_core::dynamixel::{ax12, Bus, mock::MockTransport};
+    /// use deligrasp_dynamixel::{ax12, Bus, mock::MockTransport};
     /// let mut bus = Bus::new(MockTransport::new("mock0"));
     /// // Goal positions of both fingers in one packet.
     /// let left = 462u16.to_le_bytes();

@@ -6,11 +6,11 @@
 
 use std::time::Duration;
 
-use crate::dynamixel::bus::{Bus, BusConfig, BusError, Protocol2, ServoError};
-use crate::dynamixel::mock::MockTransport;
-use crate::dynamixel::protocol1::{self, ErrorFlags};
-use crate::dynamixel::protocol2::{self, StatusError};
-use crate::dynamixel::{ax12, DecodeError, StatusReturnLevel, BROADCAST_ID};
+use crate::bus::{Bus, BusConfig, BusError, Protocol2, ServoError};
+use crate::mock::MockTransport;
+use crate::protocol1::{self, ErrorFlags};
+use crate::protocol2::{self, StatusError};
+use crate::{ax12, DecodeError, StatusReturnLevel, BROADCAST_ID};
 
 const TIMEOUT: Duration = Duration::from_millis(20);
 
