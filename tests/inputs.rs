@@ -3,22 +3,13 @@
 //! prompt is built or anything moves; numeric flags take `-inf`, `nan` and `-1e3` as values;
 //! control characters in any text reach the terminal escaped.
 
-use std::path::Path;
-use std::process::{Command, Output};
+use std::process::Output;
 
 use wiremock::matchers::method;
 use wiremock::{Mock, MockServer, ResponseTemplate};
 
-fn run_in(dir: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_deligrasp"))
-        .args(args)
-        .current_dir(dir)
-        .env("XDG_CACHE_HOME", dir.join("cache"))
-        .env("HOME", dir)
-        .env_remove("OPENAI_API_KEY")
-        .output()
-        .expect("the binary runs")
-}
+mod isolated;
+use isolated::run_in;
 
 fn run(args: &[&str]) -> Output {
     let dir = tempfile::tempdir().unwrap();

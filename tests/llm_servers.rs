@@ -13,13 +13,16 @@
 use std::io::{BufRead, BufReader, Read, Write};
 use std::net::{TcpListener, TcpStream};
 use std::path::Path;
-use std::process::{Command, Output};
+use std::process::Output;
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use serde_json::{json, Value};
 use wiremock::matchers::{body_partial_json, method, path};
 use wiremock::{Mock, MockServer, ResponseTemplate};
+
+mod isolated;
+use isolated::{err, out, run_in};
 
 /// The model alias the llama-cpp-python mock serves (`--model_alias`).
 const ALIAS: &str = "smollm2";
@@ -195,18 +198,6 @@ fn read_request(stream: &TcpStream) -> Option<(String, String, Value)> {
     ))
 }
 
-/// Runs the binary in `dir`, its cache directory inside it, with no API key.
-fn run_in(dir: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_deligrasp"))
-        .args(args)
-        .current_dir(dir)
-        .env("XDG_CACHE_HOME", dir.join("cache"))
-        .env("HOME", dir)
-        .env_remove("OPENAI_API_KEY")
-        .output()
-        .expect("the binary runs")
-}
-
 /// Runs the binary off the async runtime (the mocks run on it).
 async fn run(dir: &Path, args: &[&str]) -> Output {
     let dir = dir.to_path_buf();
@@ -217,14 +208,6 @@ async fn run(dir: &Path, args: &[&str]) -> Output {
     })
     .await
     .unwrap()
-}
-
-fn out(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
-
-fn err(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
 fn doc(o: &Output) -> Value {

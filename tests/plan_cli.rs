@@ -2,11 +2,14 @@
 //! (`--response-file`) and against a live mock LLM on 127.0.0.1.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
 use serde_json::{json, Value};
 use wiremock::matchers::{header, method, path};
 use wiremock::{Mock, MockServer, ResponseTemplate};
+
+mod isolated;
+use isolated::{err, out, run_in};
 
 const KEY: &str = "sk-cli-SECRET-424242";
 
@@ -14,26 +17,6 @@ fn fixture(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("crates/planner/tests/fixtures")
         .join(name)
-}
-
-/// Runs in `dir` with the user cache directory inside it and no API key.
-fn run_in(dir: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_deligrasp"))
-        .args(args)
-        .current_dir(dir)
-        .env("XDG_CACHE_HOME", dir.join("cache"))
-        .env("HOME", dir)
-        .env_remove("OPENAI_API_KEY")
-        .output()
-        .expect("the binary runs")
-}
-
-fn out(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
-
-fn err(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
 fn doc(o: &Output) -> Value {
@@ -240,12 +223,8 @@ async fn plans_against_a_live_mock_server() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path().to_path_buf();
     let run = move |args: Vec<String>, key: bool| {
-        let mut c = Command::new(env!("CARGO_BIN_EXE_deligrasp"));
-        c.args(&args)
-            .current_dir(&d)
-            .env("XDG_CACHE_HOME", d.join("cache"))
-            .env("HOME", &d)
-            .env_remove("OPENAI_API_KEY");
+        let mut c = isolated::command(&d);
+        c.args(&args);
         if key {
             c.env("OPENAI_API_KEY", KEY);
         }

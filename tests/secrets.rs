@@ -5,10 +5,12 @@
 //! Mock servers on 127.0.0.1 only.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
 use wiremock::matchers::{header, method, path};
 use wiremock::{Mock, MockServer, ResponseTemplate};
+
+mod isolated;
 
 /// The key: with a `/` and a `"`, so that JSON escapes (`\/`, `\"`) change its bytes.
 const KEY: &str = "sk-Tq7/Wz\"Kp9Lm3xR8vB2nY5hJ4cD6";
@@ -77,12 +79,8 @@ fn workdir(url: &str) -> tempfile::TempDir {
 }
 
 fn run_in(dir: &Path, args: &[String]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_deligrasp"))
+    isolated::command(dir)
         .args(args)
-        .current_dir(dir)
-        .env("XDG_CACHE_HOME", dir.join("cache"))
-        .env("HOME", dir)
-        .env_remove("OPENAI_API_KEY")
         .env(KEY_ENV, KEY)
         .output()
         .expect("the binary runs")
