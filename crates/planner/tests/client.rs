@@ -210,17 +210,23 @@ async fn server_errors_give_up_within_the_bound() {
     );
 }
 
-#[tokio::test]
-async fn a_slow_server_hits_the_timeout() {
+/// A server whose every answer comes `delay` after the request.
+async fn answering_late(delay: Duration) -> MockServer {
     let server = MockServer::start().await;
     Mock::given(method("POST"))
         .respond_with(
             ResponseTemplate::new(200)
                 .set_body_json(reply(&["late"]))
-                .set_delay(Duration::from_millis(2000)),
+                .set_delay(delay),
         )
         .mount(&server)
         .await;
+    server
+}
+
+#[tokio::test]
+async fn a_slow_server_hits_the_timeout() {
+    let server = answering_late(Duration::from_millis(2000)).await;
     let cfg = ClientConfig {
         timeout: Duration::from_millis(100),
         max_retries: 1,
@@ -613,15 +619,7 @@ async fn could_not_connect_keeps_its_cause() {
 
 #[tokio::test]
 async fn a_timed_out_request_is_dropped_and_retried_once_after_waiting_as_long() {
-    let server = MockServer::start().await;
-    Mock::given(method("POST"))
-        .respond_with(
-            ResponseTemplate::new(200)
-                .set_body_json(reply(&["late"]))
-                .set_delay(Duration::from_secs(5)),
-        )
-        .mount(&server)
-        .await;
+    let server = answering_late(Duration::from_secs(5)).await;
     let cfg = ClientConfig {
         timeout: Duration::from_millis(200),
         max_retries: 3,
