@@ -17,74 +17,13 @@
 
 use std::time::Duration;
 
+use crate::bus::{Bus, BusError, Protocol1};
+use crate::transport::Transport;
+
 /// Model number the AX-12A reports at address 0.
 pub const MODEL_NUMBER: u16 = 12;
 
-/// Which memory a register lives in.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum Area {
-    /// Non-volatile; keep writes rare.
-    Eeprom,
-    /// Volatile; reset at power-up.
-    Ram,
-}
-
-/// Whether a register can be written.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum Access {
-    /// Read only.
-    Read,
-    /// Read and write.
-    ReadWrite,
-}
-
-/// A control-table entry.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub struct Register {
-    /// First byte's address.
-    pub address: u8,
-    /// Size in bytes (1 or 2).
-    pub len: u8,
-    /// Name as in the e-manual, for logs and errors.
-    pub name: &'static str,
-    /// EEPROM or RAM.
-    pub area: Area,
-    /// Read-only or read-write.
-    pub access: Access,
-}
-
-impl Register {
-    const fn new(address: u8, len: u8, name: &'static str, area: Area, access: Access) -> Self {
-        Self {
-            address,
-            len,
-            name,
-            area,
-            access,
-        }
-    }
-
-    /// Encodes `value` little endian into the register's width.
-    ///
-    /// Returns the bytes buffer and how many of them to send. A 1-byte register
-    /// sends only the low byte; values that do not fit return `None`.
-    pub fn encode(&self, value: u16) -> Option<([u8; 2], usize)> {
-        match self.len {
-            1 => u8::try_from(value).ok().map(|v| ([v, 0], 1)),
-            2 => Some((value.to_le_bytes(), 2)),
-            _ => None,
-        }
-    }
-
-    /// Decodes the register's value from its bytes (little endian).
-    pub fn decode(&self, bytes: &[u8]) -> Option<u16> {
-        match (self.len, bytes) {
-            (1, [v]) => Some(u16::from(*v)),
-            (2, [lo, hi]) => Some(u16::from_le_bytes([*lo, *hi])),
-            _ => None,
-        }
-    }
-}
+pub use crate::control_table::{Access, Area, Register};
 
 use Access::{Read as R, ReadWrite as RW};
 use Area::{Eeprom as E, Ram as M};
@@ -305,6 +244,21 @@ impl Directional {
     /// Load as a signed fraction of maximum torque, -1.0..=1.0.
     pub fn load_fraction(self) -> f64 {
         f64::from(self.signed()) / f64::from(MAGNITUDE_MASK)
+    }
+}
+
+/// The AX-12A's own reads, on any Protocol 1.0 bus.
+impl<T: Transport> Bus<T, Protocol1> {
+    /// Reads the model number (address 0; [`MODEL_NUMBER`] for an AX-12A).
+    pub fn read_model_number(&mut self, id: u8) -> Result<u16, BusError> {
+        self.read_register(id, MODEL_NUMBER_REG)
+    }
+
+    /// Reads position, speed and load (addresses 36..41) in one READ.
+    pub fn read_present_state(&mut self, id: u8) -> Result<PresentState, BusError> {
+        let mut block = [0u8; PRESENT_STATE_LEN as usize];
+        self.read(id, PRESENT_STATE_ADDRESS, &mut block)?;
+        Ok(PresentState::from_block(block))
     }
 }
 

@@ -5,8 +5,10 @@
 //! - [`checksum`], [`crc`], [`stuffing`]: tiny pure integrity/framing helpers.
 //! - [`protocol1`], [`protocol2`]: allocation-free encoders into caller buffers,
 //!   panic-free decoders of status and instruction packets.
-//! - [`ax12`]: control table and unit conversions.
-//! - [`transport`], [`bus`], [`mock`]: I/O.
+//! - [`control_table`], [`ax12`]: register descriptions; the AX-12A's table,
+//!   unit conversions and reads.
+//! - [`transport`], [`bus`], [`mock`]: I/O. The bus's methods live in one
+//!   private module per instruction (`src/instructions/`), for both protocols.
 //! - [`virtual_ax12`], [`virtual_chain`]: emulated servos.
 //!
 //! ```
@@ -26,7 +28,9 @@ pub mod ax12;
 pub mod bus;
 pub mod checksum;
 pub mod codec;
+pub mod control_table;
 pub mod crc;
+mod instructions;
 pub mod mock;
 pub mod protocol1;
 pub mod protocol2;
@@ -38,10 +42,9 @@ pub mod virtual_chain;
 #[cfg(test)]
 mod tests;
 
-pub use bus::{
-    Bus, Bus2, BusConfig, BusCounters, BusError, PingInfo, Protocol1, Protocol2, ServoError,
-};
+pub use bus::{Bus, Bus2, BusConfig, BusCounters, BusError, Protocol1, Protocol2, ServoError};
 pub use codec::{DecodeError, Decoded, EncodeError};
+pub use instructions::ping::PingInfo;
 pub use transport::Transport;
 
 /// ID that addresses every motor; never answered (except 2.0 broadcast PING).

@@ -12,14 +12,7 @@ use crate::protocol1::{self, ErrorFlags};
 use crate::protocol2::{self, StatusError};
 use crate::{ax12, DecodeError, StatusReturnLevel, BROADCAST_ID};
 
-const TIMEOUT: Duration = Duration::from_millis(20);
-
-fn config() -> BusConfig {
-    BusConfig {
-        reply_timeout: TIMEOUT,
-        ..BusConfig::default()
-    }
-}
+use super::{config, TIMEOUT};
 
 fn status1(id: u8, error: ErrorFlags, params: &[u8]) -> Vec<u8> {
     let mut buf = [0u8; protocol1::MAX_PACKET_LEN];

@@ -5,10 +5,26 @@
 
 mod bus;
 mod fuzz;
+mod multi;
 mod roundtrip;
 mod vectors;
 
+use std::time::Duration;
+
 use proptest::test_runner::Config;
+
+use crate::bus::BusConfig;
+
+/// The reply deadline the bus tests use, on the mock's clock.
+pub(crate) const TIMEOUT: Duration = Duration::from_millis(20);
+
+/// The default bus settings with [`TIMEOUT`].
+pub(crate) fn config() -> BusConfig {
+    BusConfig {
+        reply_timeout: TIMEOUT,
+        ..BusConfig::default()
+    }
+}
 
 /// Proptest config for the fuzz tests: `PROPTEST_CASES` or 10,000 cases.
 pub(crate) fn fuzz_config() -> Config {
