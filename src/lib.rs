@@ -25,7 +25,7 @@ pub mod planning;
 pub mod reference;
 pub mod runlog;
 pub mod sim_bus;
-pub mod strategy;
+pub use deligrasp_core::strategy;
 pub mod verify;
 
 pub use deligrasp_core as core;

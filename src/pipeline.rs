@@ -53,7 +53,7 @@ impl GraspRequest {
             friction_coefficient: None,
             k_n_per_m: None,
             dx_mm: None,
-            strategy: Strategy::Dg,
+            strategy: Strategy::DG,
         }
     }
 
@@ -284,7 +284,14 @@ fn plan_with(
                 &config.plan,
             )?
         }
-        _ => GraspParams::from_estimates(&estimates, &config.gripper, &config.plan)?,
+        Strategy::Dg(improvements) => {
+            let lift_accel = config.controller.lift.accel_m_per_s2;
+            let constants = improvements.constants(&config.plan, lift_accel);
+            GraspParams::from_estimates(&estimates, &config.gripper, &constants)?
+        }
+        Strategy::Baseline(_) => {
+            GraspParams::from_estimates(&estimates, &config.gripper, &config.plan)?
+        }
     };
     let sim_object = match simulated {
         Some(o) => o.sim_object(),
@@ -295,7 +302,7 @@ fn plan_with(
     Ok(Planned {
         description: request.description.clone(),
         verb: request.verb.clone(),
-        strategy: request.strategy.name(),
+        strategy: request.strategy.name().to_string(),
         estimates,
         source,
         params,
@@ -318,7 +325,7 @@ impl Planned {
 /// whatever `controller.refuse_infeasible` says (that switch is the benchmark's
 /// ablation, for the simulator); `None`: the plan may run.
 pub fn refused_on_hardware(planned: &Planned) -> Option<GraspReport> {
-    let adaptive = matches!(planned.strategy_kind, Strategy::Dg | Strategy::DgDirect);
+    let adaptive = planned.strategy_kind.is_adaptive();
     (adaptive && !planned.params.feasible).then(|| {
         GraspReport::infeasible(
             &planned.strategy,
@@ -336,15 +343,15 @@ pub fn run<G: Gripper>(
     observer: &mut dyn Observer,
 ) -> Result<GraspReport, Error> {
     let result = match planned.strategy_kind {
-        Strategy::Dg | Strategy::DgDirect => run_adaptive_observed(
+        Strategy::Baseline(b) => run_baseline(b, planned, gripper, config, observer),
+        adaptive => run_adaptive_observed(
             gripper,
             &planned.params,
-            &config.controller,
+            &adaptive.controller(&config.controller),
             observer,
             &planned.strategy,
         )
         .map_err(Error::from),
-        Strategy::Baseline(b) => run_baseline(b, planned, gripper, config, observer),
     };
     match result {
         // A fault or an interruption: leave the gripper safe. The original error is what

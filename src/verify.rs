@@ -48,7 +48,7 @@ fn rerun<G: deligrasp_core::Gripper>(
     observer: &mut dyn deligrasp_core::controller::Observer,
 ) -> Result<GraspReport, deligrasp_core::GripperError> {
     let (strategy, params) = match &run.plan {
-        Some(p) => (p.strategy.parse().unwrap_or(Strategy::Dg), &p.params),
+        Some(p) => (p.strategy.parse().unwrap_or(Strategy::DG), &p.params),
         None => {
             return Err(deligrasp_core::GripperError::InvalidCommand(
                 "the recording has no plan".into(),
@@ -57,10 +57,6 @@ fn rerun<G: deligrasp_core::Gripper>(
     };
     let controller: &ControllerConfig = &config.controller;
     match strategy {
-        Strategy::Dg | Strategy::DgDirect => {
-            let name = strategy.name();
-            run_adaptive_observed(gripper, params, controller, observer, &name)
-        }
         Strategy::Baseline(b) => b.run_observed(
             gripper,
             params.goal_aperture_mm,
@@ -68,6 +64,10 @@ fn rerun<G: deligrasp_core::Gripper>(
             controller,
             observer,
         ),
+        adaptive => {
+            let controller = adaptive.controller(controller);
+            run_adaptive_observed(gripper, params, &controller, observer, adaptive.name())
+        }
     }
 }
 

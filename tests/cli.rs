@@ -136,7 +136,7 @@ fn bad_input_exits_1_naming_the_field() {
         (&["grasp", "raspberry", "--mass-g", "heavy"], "--mass-g"),
         (
             &["grasp", "raspberry", "--strategy", "yolo"],
-            "unknown strategy",
+            "[possible values: dg, dg_direct,",
         ),
         (
             &["grasp", "raspberry", "--object", "grand piano"],

@@ -156,8 +156,9 @@ def grasp(
         config: A ``deligrasp.toml`` (default: ``./deligrasp.toml`` if present).
         hold_s: How long to hold after lifting, s.
         approach: The approach direction in the points' frame.
-        strategy: ``"dg"`` (DeliGrasp), ``"dg_direct"`` or one of the paper's baselines
-            (``"in_place_2n"``, ...), as ``deligrasp grasp --strategy``.
+        strategy: ``"dg"`` (DeliGrasp), ``"dg_direct"``, one of the paper's baselines
+            (``"in_place_2n"``, ...) or ``"dg_plus"`` and its single improvements
+            (``"dg_plus_measured_k"``, ...): any name ``deligrasp grasp --help`` lists.
         mass_g: Estimated mass, g (overrides the catalog's, as ``--mass-g``).
         friction_coefficient: Estimated friction coefficient (``--mu``).
         k_n_per_m: Estimated spring constant, N/m (``--k-n-per-m``).

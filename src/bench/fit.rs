@@ -19,7 +19,7 @@ use serde::Serialize;
 
 use super::calibration::{CalibratedObject, Particle};
 use super::paper::FailureMode;
-use super::{paper, per_object, run_trial, BenchOptions, BenchStrategy, Randomisation, Trial};
+use super::{paper, per_object, run_trial, BenchOptions, Randomisation, Strategy, Trial};
 use crate::config::Config;
 use crate::Error;
 
@@ -255,12 +255,11 @@ fn baseline_counts(
     let drawn: Vec<Trial> = (0..trials)
         .map(|t| Trial::draw(seed, object, t, randomisation, limits))
         .collect();
-    BenchStrategy::baselines()
-        .iter()
+    Strategy::baselines()
         .map(|s| {
             let mut counts = Counts::default();
             for t in &drawn {
-                let trial = run_trial(*s, object, t, config)?;
+                let trial = run_trial(s, object, t, config)?;
                 match trial.outcome {
                     Outcome::Held | Outcome::Checked => counts.held += 1,
                     Outcome::Slipped => counts.slip += 1,

@@ -13,11 +13,11 @@ pub mod trial;
 
 use std::collections::BTreeMap;
 
-use deligrasp_core::baselines::Baseline;
 use deligrasp_core::catalog::CatalogObject;
 use deligrasp_core::controller::{run_adaptive, ControllerConfig, GraspReport, Outcome};
 use deligrasp_core::params::{DirectEstimates, Estimates, GraspParams, PlanConstants};
 use deligrasp_core::sim::SimGripper;
+pub use deligrasp_core::strategy::{Improvements, Strategy};
 use serde::Serialize;
 
 use crate::config::Config;
@@ -27,141 +27,6 @@ pub use calibration::{calibrated, calibrated_objects, CalibratedObject};
 pub use report::{print_markdown, print_text};
 pub use trial::{Randomisation, Trial};
 
-/// The improvements of `dg_plus` over the paper's DeliGrasp, each switchable.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
-pub struct Improvements {
-    /// The stiffness measured while closing replaces the LLM's k in the force step.
-    pub measured_k: bool,
-    /// The lift acceleration enters `F_min = m (g + a_lift) / mu`.
-    pub lift_accel: bool,
-    /// Slip during the lift triggers the bounded close-and-add-force response.
-    pub slip_response: bool,
-    /// Plans that need more than the gripper's maximum force are refused before moving.
-    pub refuse_infeasible: bool,
-}
-
-impl Improvements {
-    /// The paper's DeliGrasp: none of them.
-    pub const NONE: Self = Self {
-        measured_k: false,
-        lift_accel: false,
-        slip_response: false,
-        refuse_infeasible: false,
-    };
-    /// `dg_plus`: all of them.
-    pub const ALL: Self = Self {
-        measured_k: true,
-        lift_accel: true,
-        slip_response: true,
-        refuse_infeasible: true,
-    };
-    /// Each improvement alone, with its name.
-    pub const EACH: [(&'static str, Self); 4] = [
-        (
-            "measured_k",
-            Self {
-                measured_k: true,
-                ..Self::NONE
-            },
-        ),
-        (
-            "lift_accel",
-            Self {
-                lift_accel: true,
-                ..Self::NONE
-            },
-        ),
-        (
-            "slip_response",
-            Self {
-                slip_response: true,
-                ..Self::NONE
-            },
-        ),
-        (
-            "refuse_infeasible",
-            Self {
-                refuse_infeasible: true,
-                ..Self::NONE
-            },
-        ),
-    ];
-}
-
-/// A strategy of the benchmark.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum BenchStrategy {
-    /// DeliGrasp from the paper's estimates, with the given improvements.
-    Dg(Improvements),
-    /// DeliGrasp-Direct from the paper's stated forces.
-    DgDirect,
-    /// A baseline.
-    Baseline(Baseline),
-}
-
-impl BenchStrategy {
-    /// Every strategy: the paper's eight, then `dg_plus` and each improvement alone.
-    pub fn all() -> Vec<Self> {
-        let mut all = vec![
-            Self::Dg(Improvements::NONE),
-            Self::DgDirect,
-            Self::Baseline(Baseline::IN_PLACE_10N),
-            Self::Baseline(Baseline::IN_PLACE_2N),
-            Self::Baseline(Baseline::IN_MOTION_1_5N),
-            Self::Baseline(Baseline::IN_MOTION_0_5N),
-            Self::Baseline(Baseline::Visual),
-            Self::Baseline(Baseline::ForceLimited),
-            Self::Dg(Improvements::ALL),
-        ];
-        all.extend(Improvements::EACH.iter().map(|(_, i)| Self::Dg(*i)));
-        all
-    }
-
-    /// The six baselines the simulator is calibrated against.
-    pub fn baselines() -> Vec<Self> {
-        Self::all()
-            .into_iter()
-            .filter(|s| matches!(s, Self::Baseline(_)))
-            .collect()
-    }
-
-    /// Its name in tables and JSON: `dg`, `dg_direct`, `in_place_2n`, ..., `dg_plus`,
-    /// `dg_plus_measured_k`, ...
-    pub fn name(&self) -> String {
-        match self {
-            Self::Dg(i) if *i == Improvements::NONE => "dg".into(),
-            Self::Dg(i) if *i == Improvements::ALL => "dg_plus".into(),
-            Self::Dg(i) => {
-                let parts: Vec<&str> = Improvements::EACH
-                    .iter()
-                    .filter(|(_, one)| {
-                        (one.measured_k && i.measured_k)
-                            || (one.lift_accel && i.lift_accel)
-                            || (one.slip_response && i.slip_response)
-                            || (one.refuse_infeasible && i.refuse_infeasible)
-                    })
-                    .map(|(name, _)| *name)
-                    .collect();
-                format!("dg_plus_{}", parts.join("_"))
-            }
-            Self::DgDirect => "dg_direct".into(),
-            Self::Baseline(b) => b.name(),
-        }
-    }
-
-    /// Finds a strategy by name.
-    pub fn parse(name: &str) -> Result<Self, String> {
-        let wanted = name.trim().to_lowercase().replace('-', "_");
-        Self::all()
-            .into_iter()
-            .find(|s| s.name() == wanted)
-            .ok_or_else(|| {
-                let names: Vec<String> = Self::all().iter().map(Self::name).collect();
-                format!("unknown strategy {name:?} (one of: {})", names.join(", "))
-            })
-    }
-}
-
 /// What to run.
 #[derive(Debug, Clone)]
 pub struct BenchOptions {
@@ -170,7 +35,7 @@ pub struct BenchOptions {
     /// Seed of the trials (same seed, same tables).
     pub seed: u64,
     /// Strategies, in report order.
-    pub strategies: Vec<BenchStrategy>,
+    pub strategies: Vec<Strategy>,
     /// Objects with their calibrated posteriors, in report order.
     pub objects: Vec<&'static CalibratedObject>,
     /// Trial distributions.
@@ -182,7 +47,7 @@ impl Default for BenchOptions {
         Self {
             trials: 10,
             seed: 0,
-            strategies: BenchStrategy::all(),
+            strategies: Strategy::all().collect(),
             objects: calibrated_objects().iter().collect(),
             randomisation: Randomisation::default(),
         }
@@ -268,21 +133,22 @@ pub struct TrialOutcome {
 
 /// Runs one strategy on one drawn trial.
 pub fn run_trial(
-    strategy: BenchStrategy,
+    strategy: Strategy,
     object: &CatalogObject,
     trial: &Trial,
     config: &Config,
 ) -> Result<TrialOutcome, Error> {
     let mut sim = SimGripper::new(trial.object.clone(), config.sim, trial.sim_seed);
     let width_mm = trial.perceived_width_mm;
-    let adaptive = |improvements: Improvements| ControllerConfig {
-        respond_to_slip: improvements.slip_response,
-        refuse_infeasible: improvements.refuse_infeasible,
-        measured_k_force_step: improvements.measured_k,
+    // The paper's controller; each strategy turns its own improvements on.
+    let paper = ControllerConfig {
+        respond_to_slip: false,
+        refuse_infeasible: false,
+        measured_k_force_step: false,
         ..config.controller
     };
     let report: GraspReport = match strategy {
-        BenchStrategy::Dg(improvements) => {
+        Strategy::Dg(improvements) => {
             let r = reference::estimates()
                 .iter()
                 .find(|r| r.id == object.id)
@@ -290,14 +156,12 @@ pub fn run_trial(
                     field: "reference estimates",
                     hint: format!("none for object {}", object.id),
                 })?;
-            let constants = PlanConstants {
-                lift_accel_m_per_s2: if improvements.lift_accel {
-                    config.controller.lift.accel_m_per_s2
-                } else {
-                    0.0
-                },
+            let paper_constants = PlanConstants {
+                lift_accel_m_per_s2: 0.0,
                 ..config.plan
             };
+            let constants =
+                improvements.constants(&paper_constants, config.controller.lift.accel_m_per_s2);
             let e = Estimates::new(
                 r.mass_g,
                 r.friction_coefficient,
@@ -306,9 +170,9 @@ pub fn run_trial(
                 r.dx_mm,
             );
             let params = GraspParams::from_estimates(&e, &config.gripper, &constants)?;
-            run_adaptive(&mut sim, &params, &adaptive(improvements))?
+            run_adaptive(&mut sim, &params, &strategy.controller(&paper))?
         }
-        BenchStrategy::DgDirect => {
+        Strategy::DgDirect => {
             let d = reference::lookup_direct(object.id).ok_or_else(|| Error::Missing {
                 field: "reference DG-Direct inputs",
                 hint: format!("none for object {}", object.id),
@@ -321,11 +185,9 @@ pub fn run_trial(
                 complete_grasp: true,
             };
             let params = GraspParams::from_direct(&direct, &config.gripper, &config.plan)?;
-            run_adaptive(&mut sim, &params, &adaptive(Improvements::NONE))?
+            run_adaptive(&mut sim, &params, &strategy.controller(&paper))?
         }
-        BenchStrategy::Baseline(b) => {
-            b.run(&mut sim, width_mm, &config.gripper, &config.controller)?
-        }
+        Strategy::Baseline(b) => b.run(&mut sim, width_mm, &config.gripper, &config.controller)?,
     };
     Ok(TrialOutcome {
         outcome: report.outcome,
@@ -441,7 +303,7 @@ fn summarise(options: &BenchOptions, outcomes: &Outcomes) -> Result<BenchReport,
             per_object.insert(object.id().to_string(), ok);
         }
         strategies.insert(
-            strategy.name(),
+            strategy.name().to_string(),
             StrategyResult {
                 success_rate: f64::from(successes_total) / total,
                 per_object,
@@ -489,7 +351,11 @@ fn summarise(options: &BenchOptions, outcomes: &Outcomes) -> Result<BenchReport,
             .iter()
             .map(|o| (o.id(), o.object.name.clone()))
             .collect(),
-        order: options.strategies.iter().map(BenchStrategy::name).collect(),
+        order: options
+            .strategies
+            .iter()
+            .map(|s| s.name().to_string())
+            .collect(),
         strategies,
         paper: paper_results,
         comparison: Comparison {

@@ -192,6 +192,14 @@ fn parse_failure_modes(text: &str) -> Result<FailureModes, DataError> {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn the_calibrated_baselines_are_the_strategy_tables_in_the_same_order() {
+        let ours: Vec<&str> = deligrasp_core::strategy::Strategy::baselines()
+            .map(|s| s.name())
+            .collect();
+        assert_eq!(ours, BASELINES);
+    }
+
     use super::*;
 
     #[test]

@@ -3,7 +3,7 @@
 use clap::Args;
 use deligrasp_core::catalog;
 
-use crate::bench::{self, BenchOptions, BenchStrategy};
+use crate::bench::{self, BenchOptions, Strategy};
 use crate::config::Config;
 use crate::Error;
 
@@ -71,14 +71,14 @@ pub fn run(args: &BenchArgs, config_path: Option<&std::path::Path>) -> Result<u8
         )));
     }
     let strategies = if args.strategies.is_empty() {
-        BenchStrategy::all()
+        Strategy::all().collect()
     } else {
         args.strategies
             .iter()
             .map(|s| {
-                BenchStrategy::parse(s).map_err(|hint| Error::Invalid {
+                s.parse::<Strategy>().map_err(|e| Error::Invalid {
                     field: "--strategies",
-                    hint,
+                    hint: e.to_string(),
                 })
             })
             .collect::<Result<_, _>>()?

@@ -42,6 +42,7 @@ pub mod printable;
 pub mod secret;
 pub mod sim;
 pub mod stop;
+pub mod strategy;
 
 pub use controller::{GraspReport, Outcome};
 pub use error::InputError;

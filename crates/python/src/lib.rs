@@ -100,9 +100,13 @@ fn whole<T: TryFrom<i128>>(value: i128, name: &str) -> PyResult<T> {
 }
 
 /// `text` parsed as a setting, the error naming the keyword it came from.
-fn parsed<T: std::str::FromStr<Err = String>>(text: &str, name: &str) -> PyResult<T> {
+fn parsed<T>(text: &str, name: &str) -> PyResult<T>
+where
+    T: std::str::FromStr,
+    T::Err: std::fmt::Display,
+{
     text.parse()
-        .map_err(|e: String| PyValueError::new_err(format!("{name}: {e}")))
+        .map_err(|e: T::Err| PyValueError::new_err(format!("{name}: {e}")))
 }
 
 /// The CLI's flags in the runtime's messages and the `grasp()` arguments they are,

@@ -17,7 +17,7 @@ use crate::config::Config;
 use crate::gripper_model::GripperModel;
 use crate::pipeline::{self, GraspRequest, Planned};
 use crate::runlog::{RunContext, RunLog};
-use crate::strategy::Strategy;
+use crate::strategy::{Strategy, STRATEGIES};
 use crate::Error;
 use deligrasp_core::controller::{GraspReport, NoObserver, Observer};
 use deligrasp_core::magpie::{Magpie, SafeAction};
@@ -113,9 +113,9 @@ pub struct GraspArgs {
     #[arg(long, value_name = "DX", allow_hyphen_values = true)]
     pub dx_mm: Option<f64>,
 
-    /// Strategy: dg, dg_direct, in_place_10n, in_place_2n, in_motion_1_5n,
-    /// in_motion_0_5n, visual, force_limited.
-    #[arg(long, default_value = "dg", value_parser = parse_strategy)]
+    /// How to grasp: DeliGrasp, its Direct ablation, one of the paper's baselines, or
+    /// DeliGrasp with our improvements turned on (over the config's `[controller]`).
+    #[arg(long, default_value = "dg", value_parser = strategy_parser())]
     pub strategy: Strategy,
 
     /// Seed of the simulator's sensor noise (same seed, same run).
@@ -186,8 +186,13 @@ fn gripper_model(args: &GraspArgs) -> Result<GripperModel, Error> {
     })
 }
 
-fn parse_strategy(s: &str) -> Result<Strategy, String> {
-    s.parse()
+/// `--strategy`'s values and their help, from the strategy table.
+pub(crate) fn strategy_parser() -> impl clap::builder::TypedValueParser<Value = Strategy> {
+    use clap::builder::TypedValueParser;
+    let values = STRATEGIES
+        .iter()
+        .map(|e| clap::builder::PossibleValue::new(e.name).help(e.help));
+    clap::builder::PossibleValuesParser::new(values).try_map(|name| name.parse::<Strategy>())
 }
 
 /// The width the `--perception` function measures, if one is given.
