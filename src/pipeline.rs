@@ -139,6 +139,10 @@ pub struct Planned {
     /// The LLM exchange behind the estimates, when an LLM was asked.
     #[serde(skip)]
     pub llm: Option<crate::planning::LlmExchange>,
+    /// What planning noticed (a corrupt cache file, an ignored field of the answer), for
+    /// the caller to show.
+    #[serde(skip)]
+    pub warnings: Vec<String>,
     #[serde(skip)]
     strategy_kind: Strategy,
 }
@@ -309,6 +313,7 @@ fn plan_with(
         sim_object,
         catalog_id: described.map(|o| o.id),
         llm: estimated.as_ref().and_then(|e| e.llm.clone()),
+        warnings: estimated.map(|e| e.warnings).unwrap_or_default(),
         strategy_kind: request.strategy,
     })
 }

@@ -319,6 +319,9 @@ pub struct PlannedEstimate {
     pub source: deligrasp_planner::PlanSource,
     /// The LLM exchange, when one was asked (for the run log's attachments).
     pub llm: Option<LlmExchange>,
+    /// What planning noticed (a corrupt cache file, an ignored field of the answer), for
+    /// the caller to show.
+    pub warnings: Vec<String>,
 }
 
 /// What was sent to the LLM and what came back (never the API key).
@@ -335,7 +338,8 @@ pub struct LlmExchange {
 }
 
 /// Estimates for `request` through the cache, then the LLM (as `deligrasp grasp` plans)
-/// unless `policy` is offline. Warnings (a corrupt cache file, ...) go to stderr.
+/// unless `policy` is offline. Warnings (a corrupt cache file, ...) come back in
+/// [`PlannedEstimate::warnings`].
 ///
 /// # Errors
 /// [`crate::Error::Missing`] saying how to give estimates or configure an LLM when the
@@ -382,10 +386,6 @@ pub fn estimate_for_request(
             })
         }
     };
-    for w in &answer.warnings {
-        // Shown as the CLI shows text (a warning may quote a file or the model).
-        eprintln!("warning: {}", deligrasp_core::printable::for_display(w));
-    }
     match answer.plan {
         deligrasp_planner::LlmPlan::Descriptor(p) => Ok(PlannedEstimate {
             mass_g: p.mass_g,
@@ -402,6 +402,7 @@ pub fn estimate_for_request(
                 replies: answer.replies.clone(),
                 structured_output: answer.structured_output.clone(),
             }),
+            warnings: answer.warnings.clone(),
         }),
         deligrasp_planner::LlmPlan::Direct(_) => Err(crate::Error::Missing {
             field: "estimates",

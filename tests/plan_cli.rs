@@ -421,3 +421,27 @@ fn a_saved_answer_with_a_step_no_servo_can_make_is_refused_with_the_bound() {
         assert!(e.lines().all(|l| l.len() < 400), "{e}");
     }
 }
+
+/// Planning's warnings reach the user of `grasp` as well as of `plan`: the library
+/// returns them, the CLI prints them (the grasp still runs, from the seed).
+#[test]
+fn a_corrupt_property_cache_is_warned_about_by_grasp_and_plan() {
+    let dir = tempfile::tempdir().unwrap();
+    let cache = dir.path().join("cache").join("deligrasp");
+    std::fs::create_dir_all(&cache).unwrap();
+    for args in [
+        &["grasp", "raspberry", "--no-log"][..],
+        &["plan", "raspberry"][..],
+    ] {
+        // Each run replaces the bad file when it stores its answer.
+        std::fs::write(cache.join("properties.json"), "{not json").unwrap();
+        let o = run_in(dir.path(), args);
+        assert_eq!(o.status.code(), Some(0), "{args:?}: {}", err(&o));
+        // `grasp` warns on stderr; `plan` lists it with the plan on stdout.
+        let shown = format!("{}{}", out(&o), err(&o));
+        assert!(
+            shown.contains("property cache") && shown.contains("not a valid cache file"),
+            "{args:?}: {shown}"
+        );
+    }
+}

@@ -141,32 +141,26 @@ pub fn run(options: &BenchOptions, config: &Config) -> Result<Vec<AtypicalResult
     Ok(results)
 }
 
-/// `deligrasp bench --atypical`.
-pub fn run_cli(options: &BenchOptions, config: &Config, json: bool) -> Result<u8, Error> {
-    let results = run(options, config)?;
-    if json {
-        crate::cli::print_json(&results)?;
-        return Ok(crate::cli::EXIT_OK);
-    }
-    println!(
-        "{:<24} {:>11}  {:<10} {:>10} {:>8} {:>8}",
+/// The results as a text table, with a closing line on what was run (`trials` each).
+pub fn render_text(results: &[AtypicalResult], trials: u32) -> String {
+    let mut out = format!(
+        "{:<24} {:>11}  {:<10} {:>10} {:>8} {:>8}\n",
         "object", "true_mass_g", "estimate", "mass_g", "sim", "paper"
     );
-    for r in &results {
-        println!(
-            "{:<24} {:>11}  {:<10} {:>10} {:>7.0}% {:>7.0}%",
+    for r in results {
+        out.push_str(&format!(
+            "{:<24} {:>11}  {:<10} {:>10} {:>7.0}% {:>7.0}%\n",
             r.object,
             r.true_mass_g,
             r.estimate,
             r.mass_g,
             100.0 * r.success_rate,
             100.0 * r.paper_success_rate
-        );
+        ));
     }
-    println!(
-        "\nDeliGrasp (paper-faithful) from each model's mass estimate; friction and stiffness are the \
-         objects' own, {} trials each.",
-        options.trials
-    );
-    Ok(crate::cli::EXIT_OK)
+    out.push_str(&format!(
+        "\nDeliGrasp (paper-faithful) from each model's mass estimate; friction and stiffness \
+         are the objects' own, {trials} trials each.\n"
+    ));
+    out
 }

@@ -439,10 +439,77 @@ pub fn fit_seed(seed: u64) -> u64 {
     super::trial::mix(seed, 0, u32::MAX)
 }
 
+/// What [`fit`] reports as it goes: it runs for about 25 minutes at the default trials.
+#[derive(Debug, Clone, PartialEq)]
+pub enum FitProgress {
+    /// Perception model `index` (from 1) of `of` was scored.
+    Model {
+        /// Which model, from 1.
+        index: usize,
+        /// How many the search scores.
+        of: usize,
+        /// Its mean width error, mm.
+        width_bias_mm: f64,
+        /// Its width error's spread, mm.
+        width_sd_mm: f64,
+        /// `(failure-mode reliability, log evidence)` at each reliability tried.
+        evidence: Vec<(f64, f64)>,
+    },
+    /// The search is over: each object's posterior is computed under the chosen model.
+    Posterior {
+        /// The chosen model's mean width error, mm.
+        width_bias_mm: f64,
+        /// The chosen model's spread, mm.
+        width_sd_mm: f64,
+        /// The chosen failure-mode reliability.
+        mode_reliability: f64,
+        /// Simulated trials per candidate.
+        trials: u32,
+    },
+}
+
+impl std::fmt::Display for FitProgress {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::Model {
+                index,
+                of,
+                width_bias_mm,
+                width_sd_mm,
+                evidence,
+            } => {
+                write!(
+                    f,
+                    "fit: perception model {index}/{of}: width error N({width_bias_mm}, \
+                     {width_sd_mm}) mm, log evidence by failure-mode reliability"
+                )?;
+                evidence
+                    .iter()
+                    .try_for_each(|(r, e)| write!(f, " {r}: {e:.1}"))
+            }
+            Self::Posterior {
+                width_bias_mm,
+                width_sd_mm,
+                mode_reliability,
+                trials,
+            } => write!(
+                f,
+                "fit: posterior under N({width_bias_mm}, {width_sd_mm}) mm, failure-mode \
+                 reliability {mode_reliability}, at {trials} trials per candidate ..."
+            ),
+        }
+    }
+}
+
 /// Fits the perception model (bias and spread of the width error, shared by all objects)
 /// by the baselines' total evidence at `options.trials` per candidate, then each
-/// object's posterior under it at [`POSTERIOR_TRIALS_FACTOR`] times as many.
-pub fn fit(options: &BenchOptions, config: &Config) -> Result<Fit, Error> {
+/// object's posterior under it at [`POSTERIOR_TRIALS_FACTOR`] times as many, telling
+/// `progress` after each perception model and before the posterior.
+pub fn fit(
+    options: &BenchOptions,
+    config: &Config,
+    progress: &mut dyn FnMut(&FitProgress),
+) -> Result<Fit, Error> {
     let objects: Vec<&'static CatalogObject> = options
         .objects
         .iter()
@@ -466,22 +533,24 @@ pub fn fit(options: &BenchOptions, config: &Config) -> Result<Fit, Error> {
         let simulated = per_object(&objects, |o| {
             simulate_candidates(o, trials, seed, &randomisation, config)
         })?;
-        let mut line = String::new();
+        let mut scores = Vec::with_capacity(MODE_RELIABILITY.len());
         for reliability in MODE_RELIABILITY {
             let mut evidence = 0.0;
             for (o, candidates) in objects.iter().zip(&simulated) {
                 evidence += score_object(o, candidates, trials, reliability)?.log_evidence;
             }
-            let _ = write!(line, " {reliability}: {evidence:.1}");
+            scores.push((reliability, evidence));
             if best.is_none_or(|(e, _, _)| evidence > e) {
                 best = Some((evidence, randomisation, reliability));
             }
         }
-        eprintln!(
-            "fit: perception model {}/{models}: width error N({width_bias_mm}, {width_sd_mm}) mm, \
-             log evidence by failure-mode reliability{line}",
-            i + 1
-        );
+        progress(&FitProgress::Model {
+            index: i + 1,
+            of: models,
+            width_bias_mm,
+            width_sd_mm,
+            evidence: scores,
+        });
     }
     let Some((_, randomisation, reliability)) = best else {
         return Err(Error::Invalid {
@@ -490,11 +559,12 @@ pub fn fit(options: &BenchOptions, config: &Config) -> Result<Fit, Error> {
         });
     };
     let posterior_trials = trials.saturating_mul(POSTERIOR_TRIALS_FACTOR);
-    eprintln!(
-        "fit: posterior under N({}, {}) mm, failure-mode reliability {reliability}, at \
-         {posterior_trials} trials per candidate ...",
-        randomisation.width_bias_mm, randomisation.width_sd_mm
-    );
+    progress(&FitProgress::Posterior {
+        width_bias_mm: randomisation.width_bias_mm,
+        width_sd_mm: randomisation.width_sd_mm,
+        mode_reliability: reliability,
+        trials: posterior_trials,
+    });
     let fits = per_object(&objects, |o| {
         fit_object(
             o,
@@ -607,25 +677,10 @@ pub fn to_csv(fit: &Fit, seed: u64) -> String {
     out
 }
 
-/// `deligrasp bench --fit`: prints the calibration file (or JSON).
-pub fn run_cli(options: &BenchOptions, config: &Config, json: bool) -> Result<u8, Error> {
-    let all = deligrasp_core::catalog::all().len();
-    let fitted: std::collections::BTreeSet<u32> = options.objects.iter().map(|o| o.id()).collect();
-    if fitted.len() < all {
-        eprintln!(
-            "note: fitting {} of the {all} objects, with a perception model chosen by them \
-             alone; this is not a whole calibration file, so do not write it over \
-             data/bench_calibration.csv",
-            fitted.len()
-        );
-    }
-    let fit = fit(options, config)?;
-    if json {
-        crate::cli::print_json(&fit)?;
-    } else {
-        print!("{}", to_csv(&fit, options.seed));
-    }
-    Ok(crate::cli::EXIT_OK)
+/// How many steps [`fit`] takes: one per perception model searched, then the posterior
+/// (announced by [`FitProgress::Posterior`], done when `fit` returns).
+pub fn progress_steps() -> u64 {
+    (WIDTH_BIAS_MM.len() * WIDTH_SD_MM.len() + 1) as u64
 }
 
 #[cfg(test)]

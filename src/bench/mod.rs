@@ -24,7 +24,7 @@ use crate::config::Config;
 use crate::reference;
 use crate::Error;
 pub use calibration::{calibrated, calibrated_objects, CalibratedObject};
-pub use report::{print_markdown, print_text};
+pub use report::{render_markdown, render_text};
 pub use trial::{Randomisation, Trial};
 
 /// What to run.

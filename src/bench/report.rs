@@ -136,8 +136,8 @@ fn footer(report: &BenchReport) -> Vec<String> {
     lines
 }
 
-/// Prints the report as an aligned text table.
-pub fn print_text(report: &BenchReport) {
+/// The report as an aligned text table, then its footer.
+pub fn render_text(report: &BenchReport) -> String {
     let rows = rows(report);
     let widths: Vec<usize> = (0..rows.first().map_or(0, Vec::len))
         .map(|c| {
@@ -148,6 +148,7 @@ pub fn print_text(report: &BenchReport) {
                 .unwrap_or(0)
         })
         .collect();
+    let mut out = String::new();
     for row in &rows {
         let line: Vec<String> = row
             .iter()
@@ -161,25 +162,30 @@ pub fn print_text(report: &BenchReport) {
                 }
             })
             .collect();
-        println!("{}", line.join("  ").trim_end());
+        out.push_str(line.join("  ").trim_end());
+        out.push('\n');
     }
-    println!();
+    out.push('\n');
     for line in footer(report) {
-        println!("{line}");
+        out.push_str(&line);
+        out.push('\n');
     }
+    out
 }
 
-/// Prints the report as a Markdown table.
-pub fn print_markdown(report: &BenchReport) {
+/// The report as a Markdown table, then its footer as a list.
+pub fn render_markdown(report: &BenchReport) -> String {
     let rows = rows(report);
+    let mut out = String::new();
     for (i, row) in rows.iter().enumerate() {
-        println!("| {} |", row.join(" | "));
+        out.push_str(&format!("| {} |\n", row.join(" | ")));
         if i == 0 {
-            println!("|{}", " --- |".repeat(row.len()));
+            out.push_str(&format!("|{}\n", " --- |".repeat(row.len())));
         }
     }
-    println!();
+    out.push('\n');
     for line in footer(report) {
-        println!("- {line}");
+        out.push_str(&format!("- {line}\n"));
     }
+    out
 }

@@ -3,6 +3,8 @@
 use clap::Args;
 use deligrasp_core::catalog;
 
+use super::progress::Progress;
+use crate::bench::fit::FitProgress;
 use crate::bench::{self, BenchOptions, Strategy};
 use crate::config::Config;
 use crate::Error;
@@ -110,10 +112,17 @@ pub fn run(args: &BenchArgs, config_path: Option<&std::path::Path>) -> Result<u8
         ..BenchOptions::default()
     };
     if args.fit {
-        return bench::fit::run_cli(&options, &config, args.json);
+        return run_fit(&options, &config, args.json);
     }
     if args.atypical {
-        return bench::atypical::run_cli(&options, &config, args.json);
+        let results = bench::atypical::run(&options, &config)?;
+        if args.json {
+            super::print_json(&results)?;
+        } else {
+            let text = bench::atypical::render_text(&results, options.trials);
+            outln!("{}", text.trim_end());
+        }
+        return Ok(super::EXIT_OK);
     }
     bench::calibration::check()?;
     let started = std::time::Instant::now();
@@ -130,12 +139,43 @@ pub fn run(args: &BenchArgs, config_path: Option<&std::path::Path>) -> Result<u8
         };
         super::print_json(&doc)?;
     } else if args.markdown {
-        bench::print_markdown(&report);
+        outln!("{}", bench::render_markdown(&report).trim_end());
     } else {
-        bench::print_text(&report);
+        outln!("{}", bench::render_text(&report).trim_end());
     }
     if !args.json {
         errln!("bench: {:.1} s", started.elapsed().as_secs_f64());
+    }
+    Ok(super::EXIT_OK)
+}
+
+/// `deligrasp bench --fit`: the calibration file (or JSON) on stdout, progress on a
+/// terminal.
+fn run_fit(options: &BenchOptions, config: &Config, json: bool) -> Result<u8, Error> {
+    let all = catalog::all().len();
+    let fitted: std::collections::BTreeSet<u32> = options.objects.iter().map(|o| o.id()).collect();
+    if fitted.len() < all {
+        errln!(
+            "note: fitting {} of the {all} objects, with a perception model chosen by them \
+             alone; this is not a whole calibration file, so do not write it over \
+             data/bench_calibration.csv",
+            fitted.len()
+        );
+    }
+    let progress = Progress::new("fit", bench::fit::progress_steps(), json);
+    let fit = bench::fit::fit(options, config, &mut |report| {
+        progress.note(&report.to_string());
+        match report {
+            // The last step, the posterior, runs until the fit returns.
+            FitProgress::Posterior { .. } => progress.message("posterior".into()),
+            FitProgress::Model { .. } => progress.step(),
+        }
+    })?;
+    progress.finish();
+    if json {
+        super::print_json(&fit)?;
+    } else {
+        outln!("{}", bench::fit::to_csv(&fit, options.seed).trim_end());
     }
     Ok(super::EXIT_OK)
 }

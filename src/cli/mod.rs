@@ -31,6 +31,7 @@ mod llm_args;
 mod objects;
 mod output;
 mod plan;
+mod progress;
 mod replay;
 mod ripeness;
 mod scan;

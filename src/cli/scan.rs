@@ -7,6 +7,7 @@ use deligrasp_core::dynamixel::bus::{Bus2, BusConfig, BusError};
 use deligrasp_core::dynamixel::transport::open_serial;
 use deligrasp_core::dynamixel::{ax12, Bus};
 
+use super::progress::Progress;
 use crate::Error;
 
 /// Arguments of `deligrasp scan`.
@@ -79,9 +80,20 @@ pub fn run(args: &ScanArgs) -> Result<u8, Error> {
         args.protocol
     );
     let mut found = Vec::new();
+    let top = if args.protocol == 1 {
+        last
+    } else {
+        last.min(252)
+    };
+    let progress = Progress::new("scan", u64::from(top.saturating_sub(first)) + 1, false);
+    let ping_next = |id: u8| {
+        progress.message(format!("ID {id}"));
+        progress.step();
+    };
     if args.protocol == 1 {
         let mut bus = Bus::with_config(port, config);
         for id in first..=last {
+            ping_next(id);
             match bus.ping(id) {
                 Ok(()) | Err(BusError::Servo { .. }) => {}
                 Err(BusError::NoReply { .. }) => continue,
@@ -97,7 +109,8 @@ pub fn run(args: &ScanArgs) -> Result<u8, Error> {
         }
     } else {
         let mut bus = Bus2::with_protocol(port, config);
-        for id in first..=last.min(252) {
+        for id in first..=top {
+            ping_next(id);
             match bus.ping(id) {
                 Ok(info) => found.push(Found {
                     id,
@@ -114,6 +127,7 @@ pub fn run(args: &ScanArgs) -> Result<u8, Error> {
             }
         }
     }
+    progress.finish();
     if found.is_empty() {
         errln!(
             "no motor answered on {} at {} baud (protocol {}): check power, wiring, the baud rate and the protocol",

@@ -667,7 +667,7 @@ fn grasp(
     let description = description.to_string();
     let verb = verb.to_string();
     let result = py.detach(
-        move || -> Result<(serde_json::Value, Option<PyErr>), Error> {
+        move || -> Result<(serde_json::Value, Option<PyErr>, Vec<String>), Error> {
             // Perceive: the given points, else (simulation without a width) the synthetic
             // view of the simulated object.
             let perceived = match flat {
@@ -706,6 +706,7 @@ fn grasp(
                 strategy,
             };
             let planned = pipeline::plan(&request, &cfg)?;
+            let warnings = planned.warnings.clone();
             let target = match (&log_dir, log) {
                 (_, false) => deligrasp::runlog::LogTarget::Off,
                 (Some(d), true) => deligrasp::runlog::LogTarget::Dir(d.clone()),
@@ -778,7 +779,7 @@ fn grasp(
                 None => None,
             };
             if let Some(e) = interrupted {
-                return Ok((serde_json::Value::Null, Some(e)));
+                return Ok((serde_json::Value::Null, Some(e), warnings));
             }
             let report = result?;
             // Non-finite numbers (a never-damaged object) as "Infinity", as in the logs.
@@ -796,12 +797,18 @@ fn grasp(
                 "target": perceived.as_ref().map(|(t, _)| t),
             }
             .map_err(std::io::Error::other)?;
-            Ok((doc, None))
+            Ok((doc, None, warnings))
         },
     );
-    match result.map_err(to_py)? {
-        (_, Some(e)) => Err(e),
-        (doc, None) => outgoing_json(&doc),
+    let (doc, interrupted, warnings) = result.map_err(to_py)?;
+    // What planning noticed, as Python warnings (shown as every message is).
+    let warn = py.import("warnings")?;
+    for w in &warnings {
+        warn.call_method1("warn", (shown(w),))?;
+    }
+    match interrupted {
+        Some(e) => Err(e),
+        None => outgoing_json(&doc),
     }
 }
 

@@ -277,6 +277,9 @@ impl Job {
             strategy: args.strategy,
         };
         let planned = pipeline::plan(&request, &config)?;
+        for w in &planned.warnings {
+            errln!("warning: {w}");
+        }
         let port = hardware_port(args)?.map(str::to_string);
         if stop.is_requested() {
             return Err(Error::Log(format!(
