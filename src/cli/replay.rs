@@ -305,33 +305,46 @@ fn draw<DB: DrawingBackend>(
     root: &DrawingArea<DB, plotters::coord::Shift>,
     text: bool,
 ) -> Result<(), String> {
-    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
-    root.fill(&WHITE).map_err(e)?;
+    root.fill(&WHITE).map_err(|e| e.to_string())?;
     let (top, bottom) = root.split_vertically(480);
-    // Finite values only, like the force and aperture axes: a damaged log's "Infinity"
-    // must not become an axis range.
-    let t_max = run
-        .samples
-        .iter()
-        .map(|s| s.t_s)
-        .filter(|t| t.is_finite())
-        .fold(1e-3f64, f64::max);
-    let f_max = run
-        .samples
-        .iter()
-        .map(|s| s.contact_force_n.max(s.force_limit_n))
-        .filter(|f| f.is_finite())
-        .fold(0.1f64, f64::max)
-        * 1.1;
-    let a_max = run
-        .samples
-        .iter()
-        .map(|s| s.aperture_mm)
-        .filter(|a| a.is_finite())
-        .fold(1.0f64, f64::max)
-        * 1.05;
+    draw_over_time(run, &top, text)?;
+    draw_force_over_compression(run, &bottom, text)
+}
+
+/// The largest finite value of `values`, at least `floor`: a damaged log's "Infinity"
+/// must not become an axis range.
+fn finite_max(values: impl Iterator<Item = f64>, floor: f64) -> f64 {
+    values.filter(|v| v.is_finite()).fold(floor, f64::max)
+}
+
+/// The `(x, y)` pairs of `points` where both are finite.
+fn finite_points(points: impl Iterator<Item = (f64, f64)>) -> impl Iterator<Item = (f64, f64)> {
+    points.filter(|(x, y)| x.is_finite() && y.is_finite())
+}
+
+/// A legend entry: a short line in `color`.
+fn legend_line(color: RGBColor) -> impl Fn((i32, i32)) -> PathElement<(i32, i32)> {
+    move |(x, y)| PathElement::new([(x, y), (x + 20, y)], color)
+}
+
+/// Contact force and force limit (N, left axis) and aperture (mm, right axis) over time.
+fn draw_over_time<DB: DrawingBackend>(
+    run: &Run,
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    text: bool,
+) -> Result<(), String> {
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    let samples = &run.samples;
+    let t_max = finite_max(samples.iter().map(|s| s.t_s), 1e-3);
+    let f_max = finite_max(
+        samples
+            .iter()
+            .map(|s| s.contact_force_n.max(s.force_limit_n)),
+        0.1,
+    ) * 1.1;
+    let a_max = finite_max(samples.iter().map(|s| s.aperture_mm), 1.0) * 1.05;
     let label = |n: u32| if text { n } else { 0 };
-    let mut builder = ChartBuilder::on(&top);
+    let mut builder = ChartBuilder::on(area);
     builder
         .margin(15)
         .x_label_area_size(label(40))
@@ -364,50 +377,33 @@ fn draw<DB: DrawingBackend>(
             .draw()
             .map_err(e)?;
     }
-    let finite = |x: f64, y: f64| x.is_finite() && y.is_finite();
+    let orange = RGBColor(255, 165, 0);
     let contact = chart
         .draw_series(LineSeries::new(
-            run.samples
-                .iter()
-                .map(|s| (s.t_s, s.contact_force_n))
-                .filter(|&(x, y)| finite(x, y)),
+            finite_points(samples.iter().map(|s| (s.t_s, s.contact_force_n))),
             RED.stroke_width(2),
         ))
         .map_err(e)?;
     if text {
-        contact
-            .label("contact_force_n")
-            .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], RED));
+        contact.label("contact_force_n").legend(legend_line(RED));
     }
     let limit = chart
         .draw_series(LineSeries::new(
-            run.samples
-                .iter()
-                .map(|s| (s.t_s, s.force_limit_n))
-                .filter(|&(x, y)| finite(x, y)),
-            RGBColor(255, 165, 0).stroke_width(1),
+            finite_points(samples.iter().map(|s| (s.t_s, s.force_limit_n))),
+            orange.stroke_width(1),
         ))
         .map_err(e)?;
     if text {
-        limit
-            .label("force_limit_n")
-            .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], RGBColor(255, 165, 0)));
+        limit.label("force_limit_n").legend(legend_line(orange));
     }
     let aperture = chart
         .draw_secondary_series(LineSeries::new(
-            run.samples
-                .iter()
-                .map(|s| (s.t_s, s.aperture_mm))
-                .filter(|&(x, y)| finite(x, y)),
+            finite_points(samples.iter().map(|s| (s.t_s, s.aperture_mm))),
             BLUE.stroke_width(2),
         ))
         .map_err(e)?;
     if text {
-        aperture
-            .label("aperture_mm")
-            .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], BLUE));
-    }
-    if text {
+        aperture.label("aperture_mm").legend(legend_line(BLUE));
         chart
             .configure_series_labels()
             .background_style(WHITE.mix(0.8))
@@ -415,8 +411,12 @@ fn draw<DB: DrawingBackend>(
             .draw()
             .map_err(e)?;
     }
+    Ok(())
+}
 
-    // Force against compression while closing (the paper's Figure 5 kind).
+/// Contact force against compression (mm past first contact) while closing: the
+/// paper's Figure 5 kind of plot.
+fn compression_points(run: &Run) -> Vec<(f64, f64)> {
     let threshold = run
         .metadata
         .as_ref()
@@ -428,22 +428,30 @@ fn draw<DB: DrawingBackend>(
         .iter()
         .filter(|s| matches!(s.phase, Phase::Close | Phase::Approach))
         .collect();
-    let contact_at = closing
+    let Some(at) = closing
         .iter()
         .find(|s| s.contact_force_n > threshold)
-        .map(|s| s.aperture_mm);
-    let points: Vec<(f64, f64)> = match contact_at {
-        Some(at) => closing
-            .iter()
-            .filter(|s| s.aperture_mm <= at)
-            .map(|s| (at - s.aperture_mm, s.contact_force_n))
-            .filter(|&(x, y)| finite(x, y))
-            .collect(),
-        None => Vec::new(),
+        .map(|s| s.aperture_mm)
+    else {
+        return Vec::new();
     };
+    let compressed = closing.iter().filter(|s| s.aperture_mm <= at);
+    finite_points(compressed.map(|s| (at - s.aperture_mm, s.contact_force_n))).collect()
+}
+
+/// The points of [`compression_points`], and the measured stiffness as a line through
+/// their mean.
+fn draw_force_over_compression<DB: DrawingBackend>(
+    run: &Run,
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    text: bool,
+) -> Result<(), String> {
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    let points = compression_points(run);
     let x_max = points.iter().map(|p| p.0).fold(0.5f64, f64::max) * 1.1;
     let y_max = points.iter().map(|p| p.1).fold(0.1f64, f64::max) * 1.1;
-    let mut builder = ChartBuilder::on(&bottom);
+    let label = |n: u32| if text { n } else { 0 };
+    let mut builder = ChartBuilder::on(area);
     builder
         .margin(15)
         .x_label_area_size(label(40))
@@ -472,30 +480,31 @@ fn draw<DB: DrawingBackend>(
         .as_ref()
         .and_then(|o| o.report.as_ref())
         .and_then(|r| r.stiffness);
-    if let Some(k) = k {
-        // The fitted slope through the mean point, N/mm = k / 1000.
-        let n = points.len().max(1) as f64;
-        let (mx, my) = points
-            .iter()
-            .fold((0.0, 0.0), |(a, b), p| (a + p.0 / n, b + p.1 / n));
-        let slope = k.k_n_per_m / 1000.0;
-        let line = chart
-            .draw_series(LineSeries::new(
-                [0.0, x_max].map(|x| (x, my + slope * (x - mx))),
-                BLACK.stroke_width(1),
-            ))
+    let Some(k) = k else {
+        return Ok(());
+    };
+    // The fitted slope through the mean point, N/mm = k / 1000.
+    let n = points.len().max(1) as f64;
+    let (mx, my) = points
+        .iter()
+        .fold((0.0, 0.0), |(a, b), p| (a + p.0 / n, b + p.1 / n));
+    let slope = k.k_n_per_m / 1000.0;
+    let line = chart
+        .draw_series(LineSeries::new(
+            [0.0, x_max].map(|x| (x, my + slope * (x - mx))),
+            BLACK.stroke_width(1),
+        ))
+        .map_err(e)?;
+    if text {
+        line.label(format!("measured k {:.1} N/m", k.k_n_per_m))
+            .legend(legend_line(BLACK));
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperLeft)
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .draw()
             .map_err(e)?;
-        if text {
-            line.label(format!("measured k {:.1} N/m", k.k_n_per_m))
-                .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], BLACK));
-            chart
-                .configure_series_labels()
-                .position(SeriesLabelPosition::UpperLeft)
-                .background_style(WHITE.mix(0.8))
-                .border_style(BLACK)
-                .draw()
-                .map_err(e)?;
-        }
     }
     Ok(())
 }
