@@ -11,7 +11,7 @@ use serde::Serialize;
 
 use crate::config::Config;
 use crate::reference;
-use crate::strategy::Strategy;
+use crate::strategy::{Improvements, Strategy};
 use crate::Error;
 
 /// Closing step used when the user gives estimates without one, mm.
@@ -191,116 +191,48 @@ fn plan_with(
     config.validate()?;
     request.validate(&config.gripper)?;
     let found = reference::lookup(&request.description);
-    let user = [
-        request.mass_g,
-        request.friction_coefficient,
-        request.k_n_per_m,
-    ];
+    let user_gave_all = request.mass_g.is_some()
+        && request.friction_coefficient.is_some()
+        && request.k_n_per_m.is_some();
     // Estimates come through the planning path (the property cache, seeded with the
     // paper's estimates for the catalog's objects; then the LLM when one is configured),
     // unless the user gave all three for an object the catalog does not know.
-    let estimated = match (found, user) {
-        (None, [Some(_), Some(_), Some(_)]) => None,
+    let estimated = match found {
+        None if user_gave_all => None,
         _ => Some(crate::planning::estimate_for_request(
             request, config, policy,
         )?),
     };
-    let planned_source = |e: &crate::planning::PlannedEstimate, with_user: bool| {
-        use deligrasp_planner::PlanSource;
-        match (e.source, with_user) {
-            (PlanSource::Seed, false) => EstimateSource::Reference,
-            (PlanSource::Seed, true) => EstimateSource::ReferenceAndUser,
-            (PlanSource::Cache, false) => EstimateSource::Cache,
-            (PlanSource::Llm | PlanSource::ResponseFile, false) => EstimateSource::Llm,
-            (_, true) => EstimateSource::PlannerAndUser,
-        }
-    };
-    let (mass_g, mu, k, dx_default, source) = match (&estimated, user) {
-        (Some(r), [None, None, None]) if request.dx_mm.is_none() => (
-            r.mass_g,
-            r.friction_coefficient,
-            r.k_n_per_m,
-            r.dx_mm,
-            planned_source(r, false),
-        ),
-        (Some(r), [m, mu, k]) => (
-            m.unwrap_or(r.mass_g),
-            mu.unwrap_or(r.friction_coefficient),
-            k.unwrap_or(r.k_n_per_m),
-            r.dx_mm,
-            planned_source(r, true),
-        ),
-        (None, [Some(m), Some(mu), Some(k)]) => (m, mu, k, DEFAULT_DX_MM, EstimateSource::User),
-        (None, _) => {
-            return Err(Error::UnknownObject {
-                description: request.description.clone(),
-                known: catalog::known_descriptions(),
-            })
-        }
-    };
+    let merged = merge_estimates(request, estimated.as_ref())?;
     let described = found.map(|(o, _)| o);
     let simulated = match &request.object {
         Some(name) => Some(catalog_object(name)?),
         None => described,
     };
-    let width_mm = match (request.width_mm, described.or(simulated)) {
-        (Some(w), _) => w,
-        (None, Some(o)) => o.width_mm,
-        (None, None) if estimated.is_some() => {
-            estimated.as_ref().map_or(0.0, |e| e.goal_aperture_mm)
-        }
-        (None, None) => {
-            return Err(Error::Missing {
-                field: "--width-mm",
-                hint: "the object's width is unknown; measure it or give --width-mm".into(),
-            })
-        }
-    };
+    let width_mm = grasp_width_mm(request, described.or(simulated), estimated.as_ref())?;
     let estimates = Estimates {
-        mass_g,
-        friction_coefficient: mu,
-        k_n_per_m: k,
+        mass_g: merged.mass_g,
+        friction_coefficient: merged.friction_coefficient,
+        k_n_per_m: merged.k_n_per_m,
         width_mm,
-        dx_mm: request.dx_mm.unwrap_or(dx_default),
+        dx_mm: request.dx_mm.unwrap_or(merged.dx_mm),
         complete_grasp: estimated
             .as_ref()
             .map_or(!is_check_verb(&request.verb), |e| e.complete_grasp),
         target_force_override_n: estimated.as_ref().and_then(|e| e.target_force_override_n),
     };
-    let params = match request.strategy {
-        Strategy::DgDirect => {
-            let id = described.or(simulated).map(|o| o.id);
-            let direct = id
-                .and_then(reference::lookup_direct)
-                .ok_or_else(|| Error::Missing {
-                    field: "dg_direct inputs",
-                    hint: "DG-Direct forces are known only for the catalog's objects".into(),
-                })?;
-            GraspParams::from_direct(
-                &DirectEstimates {
-                    f_min_n: direct.f_min_n,
-                    df_n: direct.df_n,
-                    dx_mm: request.dx_mm.unwrap_or(direct.dx_mm),
-                    width_mm,
-                    complete_grasp: estimates.complete_grasp,
-                },
-                &config.gripper,
-                &config.plan,
-            )?
-        }
-        Strategy::Dg(improvements) => {
-            let lift_accel = config.controller.lift.accel_m_per_s2;
-            let constants = improvements.constants(&config.plan, lift_accel);
-            GraspParams::from_estimates(&estimates, &config.gripper, &constants)?
-        }
-        Strategy::Baseline(_) => {
-            GraspParams::from_estimates(&estimates, &config.gripper, &config.plan)?
-        }
-    };
+    let catalog_id = described.or(simulated).map(|o| o.id);
+    let params = params_for(request, &estimates, catalog_id, config)?;
     let sim_object = match simulated {
         Some(o) => o.sim_object(),
         // Nothing known beyond the user's estimates: simulate an object that matches them.
-        None => SimObject::new(&request.description, width_mm, mass_g, k, mu),
+        None => SimObject::new(
+            &request.description,
+            width_mm,
+            estimates.mass_g,
+            estimates.k_n_per_m,
+            estimates.friction_coefficient,
+        ),
     };
     sim_object.validate()?;
     Ok(Planned {
@@ -308,7 +240,7 @@ fn plan_with(
         verb: request.verb.clone(),
         strategy: request.strategy.name().to_string(),
         estimates,
-        source,
+        source: merged.source,
         params,
         sim_object,
         catalog_id: described.map(|o| o.id),
@@ -316,6 +248,126 @@ fn plan_with(
         warnings: estimated.map(|e| e.warnings).unwrap_or_default(),
         strategy_kind: request.strategy,
     })
+}
+
+/// The physical estimates of a plan, before the geometry is known.
+struct Merged {
+    mass_g: f64,
+    friction_coefficient: f64,
+    k_n_per_m: f64,
+    /// The closing step when the user gives none, mm.
+    dx_mm: f64,
+    source: EstimateSource,
+}
+
+/// The user's numbers over the planned ones (the user's win, field by field), or the
+/// user's alone when nothing was planned; an unknown object with neither is refused.
+fn merge_estimates(
+    request: &GraspRequest,
+    estimated: Option<&crate::planning::PlannedEstimate>,
+) -> Result<Merged, Error> {
+    let user = [
+        request.mass_g,
+        request.friction_coefficient,
+        request.k_n_per_m,
+    ];
+    let Some(e) = estimated else {
+        return match user {
+            [Some(mass_g), Some(friction_coefficient), Some(k_n_per_m)] => Ok(Merged {
+                mass_g,
+                friction_coefficient,
+                k_n_per_m,
+                dx_mm: DEFAULT_DX_MM,
+                source: EstimateSource::User,
+            }),
+            _ => Err(Error::UnknownObject {
+                description: request.description.clone(),
+                known: catalog::known_descriptions(),
+            }),
+        };
+    };
+    let with_user = user.iter().any(Option::is_some) || request.dx_mm.is_some();
+    Ok(Merged {
+        mass_g: request.mass_g.unwrap_or(e.mass_g),
+        friction_coefficient: request
+            .friction_coefficient
+            .unwrap_or(e.friction_coefficient),
+        k_n_per_m: request.k_n_per_m.unwrap_or(e.k_n_per_m),
+        dx_mm: e.dx_mm,
+        source: planned_source(e.source, with_user),
+    })
+}
+
+/// Where a plan's estimates came from, given the planner's source and whether the user
+/// overrode any of them.
+fn planned_source(source: deligrasp_planner::PlanSource, with_user: bool) -> EstimateSource {
+    use deligrasp_planner::PlanSource;
+    match (source, with_user) {
+        (PlanSource::Seed, false) => EstimateSource::Reference,
+        (PlanSource::Seed, true) => EstimateSource::ReferenceAndUser,
+        (PlanSource::Cache, false) => EstimateSource::Cache,
+        (PlanSource::Llm | PlanSource::ResponseFile, false) => EstimateSource::Llm,
+        (_, true) => EstimateSource::PlannerAndUser,
+    }
+}
+
+/// The width to grasp across: the user's, else the catalog object's, else the planned
+/// goal aperture.
+fn grasp_width_mm(
+    request: &GraspRequest,
+    object: Option<&CatalogObject>,
+    estimated: Option<&crate::planning::PlannedEstimate>,
+) -> Result<f64, Error> {
+    match (request.width_mm, object, estimated) {
+        (Some(w), _, _) => Ok(w),
+        (None, Some(o), _) => Ok(o.width_mm),
+        (None, None, Some(e)) => Ok(e.goal_aperture_mm),
+        (None, None, None) => Err(Error::Missing {
+            field: "--width-mm",
+            hint: "the object's width is unknown; measure it or give --width-mm".into(),
+        }),
+    }
+}
+
+/// The controller's inputs for the request's strategy: from the estimates, or for
+/// DG-Direct from the paper's stated forces for the catalog object `catalog_id`.
+fn params_for(
+    request: &GraspRequest,
+    estimates: &Estimates,
+    catalog_id: Option<u32>,
+    config: &Config,
+) -> Result<GraspParams, Error> {
+    let improvements = match request.strategy {
+        Strategy::DgDirect => {
+            let direct = catalog_id
+                .and_then(reference::lookup_direct)
+                .ok_or_else(|| Error::Missing {
+                    field: "dg_direct inputs",
+                    hint: "DG-Direct forces are known only for the catalog's objects".into(),
+                })?;
+            let direct = DirectEstimates {
+                f_min_n: direct.f_min_n,
+                df_n: direct.df_n,
+                dx_mm: request.dx_mm.unwrap_or(direct.dx_mm),
+                width_mm: estimates.width_mm,
+                complete_grasp: estimates.complete_grasp,
+            };
+            return Ok(GraspParams::from_direct(
+                &direct,
+                &config.gripper,
+                &config.plan,
+            )?);
+        }
+        Strategy::Dg(improvements) => improvements,
+        Strategy::Baseline(_) => Improvements::NONE,
+    };
+    let lift_accel = config.controller.lift.accel_m_per_s2;
+    let constants = improvements.constants(&config.plan, lift_accel);
+    Ok(GraspParams::from_estimates(
+        estimates,
+        &config.gripper,
+        &constants,
+    )?)
 }
 
 impl Planned {
