@@ -20,6 +20,7 @@ pub mod config;
 pub mod error;
 pub mod gripper_model;
 pub mod interrupt;
+pub mod job;
 pub mod pipeline;
 pub mod planning;
 pub mod reference;

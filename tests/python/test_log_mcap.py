@@ -71,3 +71,46 @@ def test_messages_are_json_with_units_in_the_names(recorded):
     assert {"t_s", "aperture_mm", "contact_force_n", "force_limit_n", "finger_force_n"} <= set(first)
     times = [s["t_s"] for s in samples]
     assert times == sorted(times)
+
+
+def topics(path):
+    """The topics a log holds, with their schema names."""
+    with open(path, "rb") as f:
+        summary = mcap_reader.make_reader(f).get_summary()
+    return {
+        (c.topic, summary.schemas[c.schema_id].name) for c in summary.channels.values()
+    }
+
+
+@pytest.mark.parametrize(
+    "description, extra",
+    [
+        # The simulated camera's view: points and a grasp pose in both.
+        ("raspberry", []),
+        # A width given, a baseline: no view, another controller.
+        ("mandarin", ["--width-mm", "48", "--strategy", "in_place_2n"]),
+    ],
+)
+def test_the_cli_and_python_give_the_same_document_and_log(tmp_path, description, extra):
+    from deligrasp import _native
+
+    cli_log = tmp_path / "cli.mcap"
+    out = subprocess.run(
+        deligrasp_command() + ["grasp", description, "--json", "--log", str(cli_log)] + extra,
+        capture_output=True, text=True, timeout=900, check=False, cwd=tmp_path,
+    )
+    assert out.returncode == 0, out.stderr
+    cli = json.loads(out.stdout)
+    kwargs = {"log_dir": str(tmp_path / "py")}
+    if extra:
+        kwargs.update(width_mm=48.0, strategy="in_place_2n")
+    py = json.loads(_native.grasp(description, **kwargs))
+    # Field by field: the same keys, the same values, but for where each log went.
+    assert sorted(cli) == sorted(py)
+    for key in cli:
+        if key == "log_path":
+            assert cli[key] and py[key] and cli[key] != py[key]
+            continue
+        assert cli[key] == py[key], key
+    assert topics(cli["log_path"]) == topics(py["log_path"])
+    assert ("/perception/points" in {t for t, _ in topics(py["log_path"])}) == (not extra)

@@ -114,6 +114,21 @@ pub trait StopSource {
     fn made_safe(&self) {}
 }
 
+/// A source the caller keeps (to read what it saw after the run) watches as it would.
+impl<S: StopSource + ?Sized> StopSource for &mut S {
+    fn check(&mut self) -> Result<(), GripperError> {
+        (**self).check()
+    }
+
+    fn arm(&self) {
+        (**self).arm();
+    }
+
+    fn made_safe(&self) {
+        (**self).made_safe();
+    }
+}
+
 impl StopSource for StopRequest {
     fn check(&mut self) -> Result<(), GripperError> {
         StopRequest::check(self)

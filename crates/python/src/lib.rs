@@ -22,12 +22,14 @@ use pyo3::types::PyDict;
 
 use deligrasp::config::Config;
 use deligrasp::gripper_model::GripperModel;
+use deligrasp::job::{self, Backend, GraspDocument, GraspJob, Perceived};
 use deligrasp::pipeline::{self, GraspRequest};
+use deligrasp::runlog::{LogFailure, LogTarget};
 use deligrasp::Error;
-use deligrasp_core::controller::{GraspReport, NoObserver, Observer};
-use deligrasp_core::stop::{StopRequest, StopSource, Stoppable};
+use deligrasp_core::controller::NoObserver;
+use deligrasp_core::stop::{StopRequest, StopSource};
 use deligrasp_core::{Gripper, GripperError as CoreGripperError};
-use deligrasp_perception::{GraspOptions, GraspTarget, PerceptionError};
+use deligrasp_perception::{GraspOptions, PerceptionError};
 
 pyo3::create_exception!(
     deligrasp,
@@ -567,32 +569,6 @@ impl StopSource for PythonStops {
     }
 }
 
-/// Records the perceived points (at most 20,000, evenly thinned) and the grasp pose.
-fn record_perception(recorder: &deligrasp_log::Recorder, points: &[f64], target: &GraspTarget) {
-    use deligrasp_log::messages::{FrameTransform, PointCloud, Quaternion, Time, Vector3};
-    let n = points.len() / 3;
-    let stride = n.div_ceil(20_000).max(1);
-    let pts: Vec<[f32; 3]> = points
-        .chunks_exact(3)
-        .step_by(stride)
-        .map(|p| [p[0] as f32, p[1] as f32, p[2] as f32])
-        .collect();
-    let now = Time::from_unix_ns(deligrasp_log::recorder::unix_now_ns());
-    recorder.point_cloud(&PointCloud::from_xyz(now, "camera", &pts));
-    let [x, y, z, w] = target.orientation;
-    recorder.grasp_pose(&FrameTransform {
-        timestamp: now,
-        parent_frame_id: "camera".into(),
-        child_frame_id: "grasp".into(),
-        translation: Vector3 {
-            x: target.position[0],
-            y: target.position[1],
-            z: target.position[2],
-        },
-        rotation: Quaternion { x, y, z, w },
-    });
-}
-
 /// grasp(description, verb="pick", gripper=None, points=None, width_mm=None,
 /// log_dir=None, log=True, seed=None, config=None, hold_s=None, approach=(0, 0, 1),
 /// strategy="dg", mass_g=None, friction_coefficient=None, k_n_per_m=None,
@@ -662,29 +638,20 @@ fn grasp(
         None => None,
     };
     let is_sim = magpie_guard.is_none();
-    let magpie_port = magpie.map(|m| m.get().port.clone());
     let mut magpie_slot: Option<&mut Option<SerialMagpie>> = magpie_guard.as_deref_mut();
     let description = description.to_string();
     let verb = verb.to_string();
     let result = py.detach(
         move || -> Result<(serde_json::Value, Option<PyErr>, Vec<String>), Error> {
             // Perceive: the given points, else (simulation without a width) the synthetic
-            // view of the simulated object.
+            // view of the simulated object, as the CLI does.
             let perceived = match flat {
-                Some(xyz) => Some((deligrasp_perception::grasp_from_xyz(xyz, &o)?, xyz.to_vec())),
+                Some(xyz) => Some(Perceived {
+                    target: deligrasp_perception::grasp_from_xyz(xyz, &o)?,
+                    points: xyz.to_vec(),
+                }),
                 None if is_sim && width_mm.is_none() => {
-                    match deligrasp_core::catalog::find(object.as_deref().unwrap_or(&description)) {
-                        Some(c) => {
-                            let view = deligrasp_perception::SyntheticScene::new(
-                                deligrasp_perception::Shape::for_object(&c.name, c.width_mm),
-                            )
-                            .render()?;
-                            let pts = view.object_points()?;
-                            let t = deligrasp_perception::grasp_from_points(&pts, &o)?;
-                            Some((t, pts.as_flattened().to_vec()))
-                        }
-                        None => None,
-                    }
+                    Perceived::simulated_view(object.as_deref().unwrap_or(&description), &o)?
                 }
                 None => None,
             };
@@ -697,7 +664,7 @@ fn grasp(
                 width_mm: width_mm.or(perceived
                     .as_ref()
                     .filter(|_| flat.is_some())
-                    .map(|(t, _)| t.width_mm)),
+                    .map(|p| p.target.width_mm)),
                 object: object.clone(),
                 mass_g,
                 friction_coefficient,
@@ -706,102 +673,53 @@ fn grasp(
                 strategy,
             };
             let planned = pipeline::plan(&request, &cfg)?;
-            let warnings = planned.warnings.clone();
             let target = match (&log_dir, log) {
-                (_, false) => deligrasp::runlog::LogTarget::Off,
-                (Some(d), true) => deligrasp::runlog::LogTarget::Dir(d.clone()),
-                (None, true) => {
-                    deligrasp::runlog::LogTarget::Dir(deligrasp::runlog::DEFAULT_LOG_DIR.into())
-                }
-            };
-            let backend = match &magpie_port {
-                Some(port) => format!("magpie:{port}"),
-                None => "sim".to_string(),
+                (_, false) => LogTarget::Off,
+                (Some(d), true) => LogTarget::Dir(d.clone()),
+                (None, true) => LogTarget::Dir(deligrasp::runlog::DEFAULT_LOG_DIR.into()),
             };
             // A log that can no longer be written stops the grasp, as in the CLI.
             let stop = StopRequest::new();
-            let run_log = deligrasp::runlog::RunLog::start(
-                &target,
-                Some(&stop),
-                &planned,
-                &cfg,
-                &deligrasp::runlog::RunContext {
-                    request: &request,
-                    config_file: config_file.as_deref(),
-                    gripper: &backend,
-                    seed: is_sim.then_some(seed),
-                    gripper_start_s: 0.0,
-                    arm_lifts: is_sim,
-                },
-            )?;
-            if let (Some(l), Some((t, pts))) = (&run_log, &perceived) {
-                record_perception(l.recorder(), pts, t);
-            }
-            let mut recording = run_log.as_ref().map(|l| l.observer());
-            let mut none = NoObserver;
-            let observer: &mut dyn Observer = match recording.as_mut() {
-                Some(r) => r,
-                None => &mut none,
+            let grasp_job = GraspJob {
+                request: &request,
+                planned: &planned,
+                config: &cfg,
+                config_file: config_file.as_deref(),
+                log: &target,
+                log_failure: LogFailure::Stop,
+                perceived: perceived.as_ref(),
+                stop: &stop,
             };
-            let mut interrupted = None;
-            let result: Result<GraspReport, Error> = match magpie_slot.as_mut() {
-                None => {
-                    let sim = pipeline::sim_gripper(&planned, &cfg, seed);
-                    let mut g = Stoppable::new(sim, PythonStops::new(stop.clone()));
-                    let r = pipeline::run(&planned, &mut g, &cfg, observer);
-                    interrupted = g.source_mut().error.take();
-                    r
-                }
+            let backend = match magpie_slot.as_mut() {
+                None => Backend::Sim { seed },
                 Some(guard) => match guard.as_mut() {
-                    None => Err(Error::Gripper(CoreGripperError::Connection {
-                        device: "Magpie".into(),
-                        detail: "closed; create a new deligrasp.Magpie".into(),
-                    })),
-                    Some(m) => match pipeline::refused_on_hardware(&planned) {
-                        Some(refused) => Ok(refused),
-                        None => {
-                            let since = deligrasp::runlog::BusMark::of(m);
-                            let mut g = Stoppable::new(&mut *m, PythonStops::new(stop.clone()));
-                            let r = pipeline::run(&planned, &mut g, &cfg, observer);
-                            interrupted = g.source_mut().error.take();
-                            drop(g);
-                            // As the CLI: the bus counters and servo faults into the log.
-                            if let (Some(l), Some(port)) = (&run_log, &magpie_port) {
-                                deligrasp::runlog::record_bus(l.recorder(), m, port, &since);
-                            }
-                            r
-                        }
-                    },
+                    Some(m) => Backend::Magpie(m),
+                    None => {
+                        return Err(Error::Gripper(CoreGripperError::Connection {
+                            device: "Magpie".into(),
+                            detail: "closed; create a new deligrasp.Magpie".into(),
+                        }))
+                    }
                 },
             };
-            let log_path = match run_log {
-                Some(l) => Some(l.finish(&result)?.path),
-                None => None,
-            };
-            if let Some(e) = interrupted {
+            let name = (backend.name(), backend.seed());
+            let notes = std::sync::Mutex::new(planned.warnings.clone());
+            let warn = |w: String| notes.lock().unwrap_or_else(|p| p.into_inner()).push(w);
+            let mut stops = PythonStops::new(stop.clone());
+            let ended = job::execute(&grasp_job, backend, &mut stops, &mut NoObserver, &warn)?;
+            let warnings = notes.into_inner().unwrap_or_else(|p| p.into_inner());
+            if let Some(e) = stops.error.take() {
                 return Ok((serde_json::Value::Null, Some(e), warnings));
             }
-            let report = result?;
-            // Non-finite numbers (a never-damaged object) as "Infinity", as in the logs.
-            let doc = deligrasp_log::json_object! {
-                "description": planned.description,
-                "verb": planned.verb,
-                "gripper": backend,
-                // As the log: a seed only where there is a simulator to seed.
-                "seed": is_sim.then_some(seed),
-                "plan": planned,
-                "report": report,
-                "held": report.outcome.is_success(),
-                "outcome": report.outcome.name(),
-                "log_path": log_path.as_ref().map(|p| p.display().to_string()),
-                "target": perceived.as_ref().map(|(t, _)| t),
-            }
-            .map_err(std::io::Error::other)?;
+            let report = ended.result?;
+            let doc = GraspDocument::new(&grasp_job, name, &report, ended.left, &ended.log)
+                .to_json()
+                .map_err(std::io::Error::other)?;
             Ok((doc, None, warnings))
         },
     );
     let (doc, interrupted, warnings) = result.map_err(to_py)?;
-    // What planning noticed, as Python warnings (shown as every message is).
+    // What planning and the run noticed, as Python warnings (shown as every message is).
     let warn = py.import("warnings")?;
     for w in &warnings {
         warn.call_method1("warn", (shown(w),))?;

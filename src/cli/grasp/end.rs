@@ -5,8 +5,9 @@
 use deligrasp_core::magpie::SafeAction;
 use deligrasp_core::GripperError;
 
-use super::log::{failure_policy, LogEnd};
-use super::{output, GraspArgs, GraspEnd, Job};
+use super::log::{self, failure_policy};
+use super::{output, GraspArgs};
+use crate::job::{GraspDocument, GraspEnd, GraspJob, LogEnd};
 use crate::runlog::LogFailure;
 use crate::Error;
 
@@ -41,7 +42,7 @@ fn common_fields(
     log: &LogEnd,
     left: Option<SafeAction>,
 ) -> serde_json::Map<String, serde_json::Value> {
-    let mut fields = log.json_fields();
+    let mut fields = log::json_fields(log);
     let left = serde_json::to_value(left).unwrap_or_default();
     fields.insert("safe_state".into(), left);
     fields
@@ -69,38 +70,25 @@ pub(super) fn log_refused(args: &GraspArgs, e: &Error) -> u8 {
 /// an error, or a log that failed under `--log-failure stop`.
 pub(super) fn report(
     args: &GraspArgs,
-    job: &Job,
-    grasped: GraspEnd,
-    log: &LogEnd,
+    job: &GraspJob<'_>,
+    backend: (String, Option<u64>),
+    ended: GraspEnd,
 ) -> Result<u8, Error> {
-    let report = match grasped.result {
+    let report = match ended.result {
         Ok(report) => report,
-        Err(e) => return Ok(failed(args, &e, grasped.left, log)),
+        Err(e) => return Ok(failed(args, &e, ended.left, &ended.log)),
     };
     if args.json {
-        let planned = &job.planned;
-        let mut doc = json_doc! {
-            "description": planned.description,
-            "verb": planned.verb,
-            "gripper": job.backend(),
-            // As the log: a seed only where there is a simulator to seed.
-            "seed": job.simulated().then_some(args.seed),
-            "plan": planned,
-            "report": report,
-            "held": report.outcome.is_success(),
-        };
-        if let serde_json::Value::Object(doc) = &mut doc {
-            doc.extend(common_fields(log, grasped.left));
-        }
-        super::super::print_json(&doc)?;
+        let doc = GraspDocument::new(job, backend, &report, ended.left, &ended.log);
+        super::super::print_json(&doc.to_json().map_err(std::io::Error::other)?)?;
     } else {
         output::print_report(&report);
-        if let Some(action) = grasped.left {
+        if let Some(action) = ended.left {
             outln!("gripper {}", safe_state_words(action));
         }
-        log.print(true);
+        log::print(&ended.log, true);
     }
-    let log_failed = log.error.is_some() && failure_policy(args) == LogFailure::Stop;
+    let log_failed = ended.log.error.is_some() && failure_policy(args) == LogFailure::Stop;
     Ok(if log_failed {
         super::super::EXIT_ERROR
     } else if report.outcome.is_success() {
@@ -124,6 +112,6 @@ fn failed(args: &GraspArgs, e: &Error, left: Option<SafeAction>, log: &LogEnd) -
     if let Some(action) = left {
         errln!("gripper {}", safe_state_words(action));
     }
-    log.print(false);
+    log::print(log, false);
     code
 }

@@ -15,13 +15,13 @@ use super::llm_args::{AnswerArgs, LlmArgs};
 use super::output::{self, StepPrinter};
 use crate::config::Config;
 use crate::gripper_model::GripperModel;
+use crate::job::{self, Backend, GraspJob, Perceived};
 use crate::pipeline::{self, GraspRequest, Planned};
-use crate::runlog::{RunContext, RunLog};
+use crate::runlog::LogTarget;
 use crate::strategy::{Strategy, STRATEGIES};
 use crate::Error;
-use deligrasp_core::controller::{GraspReport, NoObserver, Observer};
-use deligrasp_core::magpie::{Magpie, SafeAction};
-use deligrasp_core::stop::{StopRequest, Stoppable};
+use deligrasp_core::controller::{NoObserver, Observer};
+use deligrasp_core::stop::StopRequest;
 
 /// Which gripper executes the grasp.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -236,13 +236,15 @@ fn hardware_port(args: &GraspArgs) -> Result<Option<&str>, Error> {
     }
 }
 
-/// A grasp ready to run: everything checked, nothing moved, nothing recorded yet.
+/// A planned grasp, with everything it was planned from.
 struct Job {
     model: GripperModel,
     config: Config,
     config_file: Option<PathBuf>,
     request: GraspRequest,
     planned: Planned,
+    /// What the simulated camera saw (a simulated grasp given no width).
+    perceived: Option<Perceived>,
     /// The real gripper's serial port; `None` for the simulator.
     port: Option<String>,
 }
@@ -276,11 +278,21 @@ impl Job {
             dx_mm: args.dx_mm,
             strategy: args.strategy,
         };
+        let port = hardware_port(args)?.map(str::to_string);
+        // A simulated grasp given no width sees its object as a camera would (recorded
+        // and reported; the catalog's measured width plans it), as Python's does.
+        let perceived = match (&port, request.width_mm) {
+            (None, None) => {
+                let options = job::grasp_options([0.0, 0.0, 1.0], config.gripper.max_aperture_mm);
+                let name = request.object.as_deref().unwrap_or(&request.description);
+                Perceived::simulated_view(name, &options)?
+            }
+            _ => None,
+        };
         let planned = pipeline::plan(&request, &config)?;
         for w in &planned.warnings {
             errln!("warning: {w}");
         }
-        let port = hardware_port(args)?.map(str::to_string);
         if stop.is_requested() {
             return Err(Error::Log(format!(
                 "{}: stopped before the grasp started; nothing moved",
@@ -293,28 +305,40 @@ impl Job {
             config_file,
             request,
             planned,
+            perceived,
             port,
         })
     }
 
-    /// `sim` or `magpie:PORT`, as the log and the JSON document name the backend.
-    fn backend(&self) -> String {
-        self.port
-            .as_ref()
-            .map_or("sim".to_string(), |p| format!("magpie:{p}"))
+    /// The job as the shared pipeline runs it.
+    fn grasp_job<'a>(
+        &'a self,
+        log: &'a LogTarget,
+        args: &GraspArgs,
+        stop: &'a StopRequest,
+    ) -> GraspJob<'a> {
+        GraspJob {
+            request: &self.request,
+            planned: &self.planned,
+            config: &self.config,
+            config_file: self.config_file.as_deref(),
+            log,
+            log_failure: log::failure_policy(args),
+            perceived: self.perceived.as_ref(),
+            stop,
+        }
     }
 
-    fn simulated(&self) -> bool {
-        self.port.is_none()
+    /// The simulator, or the MAGPIE at `--port`.
+    fn backend<'a>(&'a self, args: &GraspArgs) -> Backend<'a> {
+        match &self.port {
+            Some(port) => Backend::OpenMagpie {
+                port,
+                model: &self.model,
+            },
+            None => Backend::Sim { seed: args.seed },
+        }
     }
-}
-
-/// How the grasp itself ended, before the log is finished.
-struct GraspEnd {
-    result: Result<GraspReport, Error>,
-    /// The safe state a real gripper was left in (`None` in simulation, before the port
-    /// opened, or when leaving it safe failed).
-    left: Option<SafeAction>,
 }
 
 /// Plans, runs and prints one grasp; returns the exit code.
@@ -328,30 +352,20 @@ pub fn run(args: &GraspArgs, config_path: Option<&Path>) -> Result<u8, Error> {
     }
 }
 
-/// Starts the log, runs the job and reports how it ended.
+/// Starts the log, prints the plan, runs the job and reports how it ended.
 fn execute(args: &GraspArgs, job: &Job, stop: &StopRequest) -> Result<u8, Error> {
-    let backend = job.backend();
-    let ctx = RunContext {
-        request: &job.request,
-        config_file: job.config_file.as_deref(),
-        gripper: &backend,
-        seed: job.simulated().then_some(args.seed),
-        gripper_start_s: 0.0,
-        arm_lifts: job.simulated(),
-    };
-    let (run_log, log_started) = match log::start(args, stop, &job.planned, &job.config, &ctx) {
+    let target = log::target(args);
+    let grasp_job = job.grasp_job(&target, args, stop);
+    let backend = job.backend(args);
+    let warn = |w: String| errln!("warning: {w}");
+    let started = match job::start_log(&grasp_job, &backend, &warn) {
         Ok(started) => started,
         Err(e) => return Ok(end::log_refused(args, &e)),
     };
-    if let (Some(log), Some(llm)) = (&run_log, &job.planned.llm) {
-        log.recorder().attach_prompt(&llm.prompt);
-        for reply in &llm.replies {
-            log.recorder().attach_llm_response(reply);
-        }
-    }
+    let name = backend.name();
     if !args.json {
         let shown = match &job.port {
-            Some(_) => backend.clone(),
+            Some(_) => name.clone(),
             None => format!("sim: {} [seed {}]", job.planned.sim_object.name, args.seed),
         };
         output::print_plan(
@@ -361,87 +375,12 @@ fn execute(args: &GraspArgs, job: &Job, stop: &StopRequest) -> Result<u8, Error>
             &shown,
         );
     }
-    let grasped = grasp(args, job, stop, run_log.as_ref());
-    let log_end = log::finish(run_log, &grasped.result, log_started);
-    end::report(args, job, grasped, &log_end)
-}
-
-/// Runs the job's grasp with the step printer and the recorder watching.
-fn grasp(args: &GraspArgs, job: &Job, stop: &StopRequest, run_log: Option<&RunLog>) -> GraspEnd {
-    let mut printer = StepPrinter::default();
-    let mut recording = run_log.map(|log| log::Recording::new(log, log::failure_policy(args)));
-    let (mut no_print, mut no_log) = (NoObserver, NoObserver);
-    let mut tee = deligrasp_log::Tee::new(
-        if args.json {
-            &mut no_print
-        } else {
-            &mut printer
-        },
-        match recording.as_mut() {
-            Some(r) => r,
-            None => &mut no_log,
-        },
-    );
-    let (planned, config) = (&job.planned, &job.config);
-    match &job.port {
-        None => {
-            let sim = pipeline::sim_gripper(planned, config, args.seed);
-            let mut sim = Stoppable::new(sim, stop.clone());
-            GraspEnd {
-                result: pipeline::run(planned, &mut sim, config, &mut tee),
-                left: None,
-            }
-        }
-        Some(port) => run_on_magpie(args, (port, &job.model), job, stop, run_log, &mut tee),
-    }
-}
-
-/// Runs the plan on the MAGPIE at `port` (described by `model`), recording its bus
-/// counters and faults, and leaves the gripper as the calibration's `on_fault` says
-/// however the grasp ends: the process is about to exit and cannot watch over a
-/// clamped object.
-fn run_on_magpie(
-    args: &GraspArgs,
-    (port, model): (&str, &GripperModel),
-    job: &Job,
-    stop: &StopRequest,
-    run_log: Option<&RunLog>,
-    observer: &mut dyn Observer,
-) -> GraspEnd {
-    let (planned, config) = (&job.planned, &job.config);
-    if let Some(refused) = pipeline::refused_on_hardware(planned) {
-        // Nothing may move: do not even open the port.
-        return GraspEnd {
-            result: Ok(refused),
-            left: None,
-        };
-    }
-    let magpie = match Magpie::open(port, model.calibration.clone(), config.gripper) {
-        Ok(magpie) => magpie,
-        Err(e) => {
-            return GraspEnd {
-                result: Err(e.into()),
-                left: None,
-            }
-        }
-    };
-    for warning in magpie.warnings() {
-        errln!("warning: {warning}");
-    }
-    let mut gripper = Stoppable::new(magpie, stop.clone());
-    let result = pipeline::run_and_leave_safe(planned, &mut gripper, config, observer);
-    let magpie = gripper.into_inner();
-    if let Some(log) = run_log {
-        // One run per open port: everything since it opened, as printed below.
-        let since = crate::runlog::BusMark::default();
-        crate::runlog::record_bus(log.recorder(), &magpie, port, &since);
-    }
-    if !args.json {
+    let seed = backend.seed();
+    let (mut printer, mut quiet) = (StepPrinter::default(), NoObserver);
+    let observer: &mut dyn Observer = if args.json { &mut quiet } else { &mut printer };
+    let ended = job::run(&grasp_job, started, backend, stop.clone(), observer, &warn);
+    if let (Some(magpie), false) = (&ended.magpie, args.json) {
         output::print_bus(&magpie.counters(), magpie.servo_faults());
     }
-    let left_safe = !matches!(&result, Err(e) if e.left_unsafe());
-    GraspEnd {
-        result,
-        left: left_safe.then_some(magpie.calibration().on_fault),
-    }
+    end::report(args, &grasp_job, (name, seed), ended)
 }

@@ -260,6 +260,11 @@ impl<T: Transport, C: Clock> Magpie<T, C> {
         [g0, g1, s0, s1, t0, t1]
     }
 
+    /// The serial port's name (`/dev/ttyUSB0`), as opened.
+    pub fn port(&self) -> &str {
+        &self.port
+    }
+
     /// Start-up warnings for the user (latency timer, ...).
     pub fn warnings(&self) -> &[String] {
         &self.warnings
