@@ -5,11 +5,11 @@
 //!
 //! Run with `cargo run --example custom_object`.
 
-use deligrasp::config::Config;
 use deligrasp_core::controller::{run_adaptive, ControllerConfig};
 use deligrasp_core::params::{Estimates, GraspParams, PlanConstants};
 use deligrasp_core::sim::{SimConfig, SimGripper, SimObject};
 use deligrasp_core::GripperLimits;
+use deligrasp_runtime::config::Config;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let config = Config::default();

@@ -38,6 +38,15 @@ done
 cargo test --quiet --locked -p deligrasp-dynamixel --no-default-features >/dev/null
 cargo run --quiet --locked -p deligrasp-dynamixel --example virtual_servos >/dev/null
 echo "deligrasp-dynamixel on its own ok"
+# The Python extension builds on the runtime, not on the CLI: none of the CLI's crates.
+cli_only=$(cargo tree --locked -p deligrasp-python -e normal --prefix none |
+    grep -E '^(clap|plotters|ctrlc|signal-hook|indicatif) ' || true)
+if [[ -n "$cli_only" ]]; then
+    echo "error: the Python extension depends on the CLI's crates:" >&2
+    echo "$cli_only" >&2
+    exit 1
+fi
+echo "deligrasp-python without the CLI's crates ok"
 
 if [[ -f pyproject.toml ]]; then
     step "python: fresh venv, pip install ., pytest"

@@ -112,11 +112,6 @@ fn remove_forced_exit_files() {
     }
 }
 
-/// Whether a stop signal arrived.
-pub fn requested() -> bool {
-    flag().load(Ordering::SeqCst)
-}
-
 /// Whether a stop signal arrived, without installing the handler: `false` in a program
 /// that never asked for one (a library user keeps the default signal behaviour).
 pub fn pending() -> bool {

@@ -2,10 +2,10 @@
 
 use std::path::PathBuf;
 
-use deligrasp::config::Config;
-use deligrasp::pipeline::{plan, GraspRequest};
 use deligrasp_core::catalog;
 use deligrasp_core::params::{Estimates, GraspParams};
+use deligrasp_runtime::config::Config;
+use deligrasp_runtime::pipeline::{plan, GraspRequest};
 
 fn paper_csv(name: &str) -> Vec<Vec<String>> {
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -129,7 +129,7 @@ fn reference_estimates_match_the_papers_policies() {
         assert_eq!(p.estimates.k_n_per_m, num(row, 4), "{}", o.name);
         assert_eq!(p.estimates.dx_mm, num(row, 8), "{}", o.name);
         let d = direct.iter().find(|r| r[0] == o.id.to_string()).unwrap();
-        let r = deligrasp::reference::lookup_direct(o.id).unwrap();
+        let r = deligrasp_runtime::reference::lookup_direct(o.id).unwrap();
         assert_eq!(
             (r.f_min_n, r.df_n, r.dx_mm),
             (num(d, 2), num(d, 3), num(d, 4))

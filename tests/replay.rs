@@ -607,7 +607,7 @@ fn an_interrupted_run_is_verified_up_to_where_the_recording_ends() {
 /// Whether `replay --verify` would accept `bytes` (as `file`): what it runs, in process.
 fn verify_accepts(bytes: &[u8], file: &Path) -> bool {
     Run::from_bytes(bytes, file).is_ok_and(|run| {
-        deligrasp::verify::verify_run(&run, file)
+        deligrasp_runtime::verify::verify_run(&run, file)
             .is_ok_and(|checks| checks.iter().all(|(_, v)| v.passed()))
     })
 }

@@ -27,7 +27,6 @@ macro_rules! errln {
 
 mod bench;
 mod grasp;
-mod llm_args;
 mod objects;
 mod output;
 mod plan;
@@ -36,9 +35,6 @@ mod replay;
 mod ripeness;
 mod scan;
 mod sim_bus;
-
-// The Python bindings take the same LLM settings as these flags.
-pub use llm_args::{AnswerArgs, LlmArgs};
 
 use std::path::PathBuf;
 use std::process::ExitCode;

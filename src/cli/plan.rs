@@ -6,7 +6,7 @@ use clap::Args;
 use deligrasp_core::printable::number;
 use deligrasp_planner::{parse_reply, Answer, CachePolicy, GraspPlan, PlanQuery, Variant};
 
-use super::llm_args::{AnswerArgs, LlmArgs};
+use deligrasp_runtime::llm_settings::{AnswerSettings, LlmSettings};
 
 use crate::config::Config;
 use crate::planning;
@@ -65,10 +65,10 @@ pub struct PlanArgs {
 
     // Last: the heading they open holds every flag after them.
     #[command(flatten)]
-    pub llm: LlmArgs,
+    pub llm: LlmSettings,
 
     #[command(flatten)]
-    pub answer: AnswerArgs,
+    pub answer: AnswerSettings,
 }
 
 fn parse_variant(s: &str) -> Result<Variant, String> {

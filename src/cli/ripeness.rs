@@ -6,7 +6,7 @@ use clap::Args;
 use deligrasp_core::printable::number;
 use deligrasp_planner::{parse_ripeness, RipenessRanking, StiffnessMeasurement};
 
-use super::llm_args::LlmArgs;
+use deligrasp_runtime::llm_settings::LlmSettings;
 
 use crate::config::Config;
 use crate::planning;
@@ -47,7 +47,7 @@ pub struct RipenessArgs {
 
     // Last: the heading it opens holds every flag after it.
     #[command(flatten)]
-    pub llm: LlmArgs,
+    pub llm: LlmSettings,
 }
 
 /// Asks (or parses) and prints; returns the exit code.

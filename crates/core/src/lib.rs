@@ -5,8 +5,10 @@
 //! that separates control from hardware, and a time-stepped simulation of the MAGPIE
 //! gripper holding one object.
 //!
-//! This crate knows nothing of LLMs, files or serial ports: estimates come in as numbers,
-//! and a [`GraspReport`] comes out.
+//! It also holds the strategy table, the catalog of the paper's objects, and the MAGPIE
+//! driver over a serial port (through [`dynamixel`]) with its emulation on a virtual bus.
+//! It knows nothing of LLMs, prompts or log files: estimates come in as numbers, and a
+//! [`GraspReport`] comes out.
 //!
 //! ```
 //! use deligrasp_core::{

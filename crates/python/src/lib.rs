@@ -20,16 +20,16 @@ use pyo3::exceptions::{PyException, PyKeyboardInterrupt, PyOSError, PyValueError
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use deligrasp::config::Config;
-use deligrasp::gripper_model::GripperModel;
-use deligrasp::job::{self, Backend, GraspDocument, GraspJob, Perceived};
-use deligrasp::pipeline::{self, GraspRequest};
-use deligrasp::runlog::{LogFailure, LogTarget};
-use deligrasp::Error;
 use deligrasp_core::controller::NoObserver;
 use deligrasp_core::stop::{StopRequest, StopSource};
 use deligrasp_core::{Gripper, GripperError as CoreGripperError};
 use deligrasp_perception::{GraspOptions, PerceptionError};
+use deligrasp_runtime::config::Config;
+use deligrasp_runtime::gripper_model::GripperModel;
+use deligrasp_runtime::job::{self, Backend, GraspDocument, GraspJob, Perceived};
+use deligrasp_runtime::pipeline::{self, GraspRequest};
+use deligrasp_runtime::runlog::{LogFailure, LogTarget};
+use deligrasp_runtime::Error;
 
 pyo3::create_exception!(
     deligrasp,
@@ -342,10 +342,10 @@ fn plan(
     max_tokens: Option<i128>,
     llm_timeout_s: Option<f64>,
 ) -> PyResult<String> {
-    use deligrasp::cli::{AnswerArgs, LlmArgs};
     use deligrasp_planner::CachePolicy;
+    use deligrasp_runtime::llm_settings::{AnswerSettings, LlmSettings};
     let (mut cfg, _) = Config::discover(config.as_deref()).map_err(to_py)?;
-    let llm = LlmArgs {
+    let llm = LlmSettings {
         llm_base_url,
         model,
         api_key_env,
@@ -354,7 +354,7 @@ fn plan(
         max_tokens: max_tokens.map(|n| whole(n, "max_tokens")).transpose()?,
         llm_timeout_s,
     };
-    let answer = AnswerArgs {
+    let answer = AnswerSettings {
         format: format.map(|f| parsed(f, "format")).transpose()?,
         samples: samples.map(|n| whole(n, "samples")).transpose()?,
     };
@@ -371,8 +371,8 @@ fn plan(
         width_mm,
         ..GraspRequest::new(description)
     };
-    let query =
-        deligrasp::planning::query_for(&request, &cfg).map_err(|e| to_py(Error::Input(e)))?;
+    let query = deligrasp_runtime::planning::query_for(&request, &cfg)
+        .map_err(|e| to_py(Error::Input(e)))?;
     let cfg_ref = &cfg;
     let result = py.detach(move || -> Result<serde_json::Value, String> {
         let answer = match response_text {
@@ -389,13 +389,13 @@ fn plan(
                     refresh,
                     offline: false,
                 };
-                deligrasp::planning::plan_query(&query, cfg_ref, policy)
+                deligrasp_runtime::planning::plan_query(&query, cfg_ref, policy)
                     .map_err(|e| e.to_string())?
             }
         };
-        let plan = deligrasp::planning::derive_answer(query.variant, &answer, cfg_ref)
+        let plan = deligrasp_runtime::planning::derive_answer(query.variant, &answer, cfg_ref)
             .map_err(|e| e.to_string())?;
-        deligrasp::planning::plan_json(&plan, &answer, &query.description, &query.verb)
+        deligrasp_runtime::planning::plan_json(&plan, &answer, &query.description, &query.verb)
             .map_err(|e| format!("internal JSON: {e}"))
     });
     let doc = result.map_err(|e| PyValueError::new_err(shown(e)))?;
@@ -598,7 +598,7 @@ fn grasp(
     k_n_per_m: Option<f64>,
     dx_mm: Option<f64>,
 ) -> PyResult<String> {
-    let strategy: deligrasp::strategy::Strategy = parsed(strategy, "strategy")?;
+    let strategy: deligrasp_runtime::strategy::Strategy = parsed(strategy, "strategy")?;
     let sim = match gripper {
         None => None,
         Some(g) => match g.cast::<SimGripper>() {
@@ -676,7 +676,7 @@ fn grasp(
             let target = match (&log_dir, log) {
                 (_, false) => LogTarget::Off,
                 (Some(d), true) => LogTarget::Dir(d.clone()),
-                (None, true) => LogTarget::Dir(deligrasp::runlog::DEFAULT_LOG_DIR.into()),
+                (None, true) => LogTarget::Dir(deligrasp_runtime::runlog::DEFAULT_LOG_DIR.into()),
             };
             // A log that can no longer be written stops the grasp, as in the CLI.
             let stop = StopRequest::new();

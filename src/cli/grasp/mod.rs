@@ -11,7 +11,6 @@ use std::path::{Path, PathBuf};
 
 use clap::{Args, ValueEnum};
 
-use super::llm_args::{AnswerArgs, LlmArgs};
 use super::output::{self, StepPrinter};
 use crate::config::Config;
 use crate::gripper_model::GripperModel;
@@ -22,6 +21,7 @@ use crate::strategy::{Strategy, STRATEGIES};
 use crate::Error;
 use deligrasp_core::controller::{NoObserver, Observer};
 use deligrasp_core::stop::StopRequest;
+use deligrasp_runtime::llm_settings::{AnswerSettings, LlmSettings};
 
 /// Which gripper executes the grasp.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -169,10 +169,10 @@ pub struct GraspArgs {
 
     // Last: the heading they open holds every flag after them.
     #[command(flatten)]
-    pub llm: LlmArgs,
+    pub llm: LlmSettings,
 
     #[command(flatten)]
-    pub answer: AnswerArgs,
+    pub answer: AnswerSettings,
 }
 
 /// The gripper whose limits the run keeps to: the calibration's (read and checked

@@ -124,7 +124,7 @@ pub const COMMANDS: &str = "inject SPEC (or inject KIND ID [@WHEN]), clear [ID],
 /// taken effect, `error: ...` naming what was wrong (nothing changed then).
 ///
 /// ```
-/// use deligrasp::sim_bus::answer;
+/// use deligrasp_runtime::sim_bus::answer;
 /// use deligrasp_core::magpie::{virtual_bus::VirtualMagpie, Calibration};
 /// use deligrasp_core::sim::{SimConfig, SimGripper, SimObject};
 /// let sim = SimGripper::new(SimObject::new("box", 40.0, 50.0, 1000.0, 0.5), SimConfig::default(), 0);

@@ -7,8 +7,8 @@ use deligrasp_core::catalog;
 
 use super::calibration::{catalog_id, cells, numbered_rows, DataError};
 
-const TABLE2_CSV: &str = include_str!("../../data/paper_table2_success.csv");
-const FAILURES_CSV: &str = include_str!("../../data/paper_baseline_failures.csv");
+const TABLE2_CSV: &str = include_str!("../../../../data/paper_table2_success.csv");
+const FAILURES_CSV: &str = include_str!("../../../../data/paper_baseline_failures.csv");
 
 /// Successes out of 10 per object id, for one strategy column of Table 2.
 pub type PaperColumn = BTreeMap<u32, u32>;

@@ -1,11 +1,13 @@
-//! # deligrasp
+//! # deligrasp-runtime
 //!
-//! The runtime of deligrasp: configuration, the grasp pipeline (plan -> grasp) and the
-//! command-line interface, on top of [`deligrasp_core`]. The CLI is a thin layer over
-//! this library, so everything `deligrasp grasp` does is available to Rust programs.
+//! The runtime of deligrasp: configuration, planning, the one grasp pipeline ([`job`]),
+//! strategies, run logs, verification and the benchmark, on top of [`deligrasp_core`],
+//! the planner, perception and the log. The `deligrasp` command line and the Python
+//! package are two front ends over this library: it prints nothing and returns typed
+//! values and errors, which each renders in its own words.
 //!
 //! ```
-//! use deligrasp::{config::Config, pipeline::{GraspRequest, plan, run_sim}};
+//! use deligrasp_runtime::{config::Config, pipeline::{GraspRequest, plan, run_sim}};
 //!
 //! let config = Config::default();
 //! let request = GraspRequest::new("raspberry");
@@ -15,12 +17,11 @@
 //! ```
 
 pub mod bench;
-pub mod cli;
 pub mod config;
 pub mod error;
 pub mod gripper_model;
-pub mod interrupt;
 pub mod job;
+pub mod llm_settings;
 pub mod pipeline;
 pub mod planning;
 pub mod reference;

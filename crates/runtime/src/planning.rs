@@ -248,6 +248,21 @@ pub fn open_cache(
     }
 }
 
+/// How the program says a stop was asked for (the CLI: a signal arrived); set once.
+static STOP_CHECK: std::sync::OnceLock<fn() -> bool> = std::sync::OnceLock::new();
+
+/// Tells planning how to see that the user asked to stop, so that waiting for an LLM
+/// ends at once (the CLI passes its signal flag). Only the first call counts; without
+/// one, nothing ends the wait but the answer or its timeout.
+pub fn set_stop_check(check: fn() -> bool) {
+    let _ = STOP_CHECK.set(check);
+}
+
+/// Whether the program asked to stop ([`set_stop_check`]).
+pub fn stop_requested() -> bool {
+    STOP_CHECK.get().is_some_and(|check| check())
+}
+
 /// Plans `query` through the cache (seeded) and, when configured, the LLM.
 ///
 /// # Errors
@@ -267,7 +282,7 @@ pub fn plan_query(
     // A stop signal while the LLM is asked ends the wait: nothing has moved yet.
     deligrasp_planner::block_on_until(
         planner.plan(query, Some(&mut cache), policy),
-        crate::interrupt::pending,
+        stop_requested,
     )?
 }
 

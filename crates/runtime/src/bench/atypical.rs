@@ -11,8 +11,8 @@ use super::{BenchOptions, Trial};
 use crate::config::Config;
 use crate::Error;
 
-const OBJECTS_CSV: &str = include_str!("../../data/atypical_objects.csv");
-const PAPER_CSV: &str = include_str!("../../data/paper_atypical_objects.csv");
+const OBJECTS_CSV: &str = include_str!("../../../../data/atypical_objects.csv");
+const PAPER_CSV: &str = include_str!("../../../../data/paper_atypical_objects.csv");
 
 /// The paper's estimate columns: (label, mass column, success column).
 const ESTIMATES: [(&str, &str, &str); 4] = [

@@ -1,78 +1,100 @@
-//! The LLM flags `plan`, `grasp` and `ripeness` share, merged onto the config's
-//! `[planner]` (a flag wins over the file), so a local server works from the command
-//! line alone.
+//! The LLM settings `plan`, `grasp` and `ripeness` (and Python's `plan`) take beside the
+//! config, merged onto its `[planner]` (a setting given wins over the file), so a local
+//! server works without a config file. With the `clap` feature they are the CLI's flags
+//! too, of the same names (`--llm-base-url`, ...), as Python's keywords are.
 
-use clap::Args;
 use deligrasp_planner::{JsonMode, ResponseFormat};
 
 use crate::planning::PlannerConfig;
 use crate::Error;
 
 /// Where the LLM is and how to ask it.
-#[derive(Debug, Clone, Default, Args)]
-#[command(next_help_heading = "LLM (flags win over the config's [planner])")]
-pub struct LlmArgs {
+#[derive(Debug, Clone, Default)]
+#[cfg_attr(feature = "clap", derive(clap::Args))]
+#[cfg_attr(
+    feature = "clap",
+    command(next_help_heading = "LLM (flags win over the config's [planner])")
+)]
+pub struct LlmSettings {
     /// Base URL of an OpenAI-compatible API: llama.cpp http://127.0.0.1:8080/v1, Ollama
     /// http://127.0.0.1:11434/v1, vLLM http://127.0.0.1:8000/v1 [default: config
     /// planner.base_url; unset: no LLM]
-    #[arg(long, value_name = "URL")]
+    #[cfg_attr(feature = "clap", arg(long, value_name = "URL"))]
     pub llm_base_url: Option<String>,
 
     /// Model name, as the server lists it (GET /models; one it does not list is
     /// refused) [default: config planner.model]
-    #[arg(long, value_name = "M")]
+    #[cfg_attr(feature = "clap", arg(long, value_name = "M"))]
     pub model: Option<String>,
 
     /// Environment variable holding the API key, if the server wants one (the key is
     /// never printed) [default: config planner.api_key_env, OPENAI_API_KEY]
-    #[arg(long, value_name = "VAR")]
+    #[cfg_attr(feature = "clap", arg(long, value_name = "VAR"))]
     pub api_key_env: Option<String>,
 
     /// Sampling temperature, 0 to 2 [default: config planner.temperature, 0.7]
-    #[arg(long, value_name = "T", allow_hyphen_values = true)]
+    #[cfg_attr(
+        feature = "clap",
+        arg(long, value_name = "T", allow_hyphen_values = true)
+    )]
     pub temperature: Option<f64>,
 
     /// How a JSON answer's schema is sent: auto (ask the server once, remember its
     /// answer), json_schema, json_object, or prompt (no response_format) [default:
     /// config planner.json_mode, auto]
-    #[arg(long, value_name = "MODE", value_parser = parse_json_mode)]
+    #[cfg_attr(feature = "clap", arg(long, value_name = "MODE", value_parser = parse_json_mode))]
     pub json_mode: Option<JsonMode>,
 
     /// Most tokens an answer may take [default: config planner.max_tokens, else per
     /// prompt: 1024 for text, 512 for JSON and dg-direct, 192 + 48 per ripeness item]
-    #[arg(long, value_name = "N", allow_hyphen_values = true)]
+    #[cfg_attr(
+        feature = "clap",
+        arg(long, value_name = "N", allow_hyphen_values = true)
+    )]
     pub max_tokens: Option<u32>,
 
     /// Timeout of one LLM request, s [default: config planner.timeout_s, 60]
-    #[arg(long, value_name = "S", allow_hyphen_values = true)]
+    #[cfg_attr(
+        feature = "clap",
+        arg(long, value_name = "S", allow_hyphen_values = true)
+    )]
     pub llm_timeout_s: Option<f64>,
 }
 
 /// What answer to ask for, and how many (`plan` and `grasp`).
-#[derive(Debug, Clone, Default, Args)]
-#[command(next_help_heading = "LLM (flags win over the config's [planner])")]
-pub struct AnswerArgs {
+#[derive(Debug, Clone, Default)]
+#[cfg_attr(feature = "clap", derive(clap::Args))]
+#[cfg_attr(
+    feature = "clap",
+    command(next_help_heading = "LLM (flags win over the config's [planner])")
+)]
+pub struct AnswerSettings {
     /// Answer format: text (the bracketed template) or json [default: config
     /// planner.format, text]
-    #[arg(long, value_name = "F", value_parser = parse_format)]
+    #[cfg_attr(feature = "clap", arg(long, value_name = "F", value_parser = parse_format))]
     pub format: Option<ResponseFormat>,
 
     /// Answers to combine (mode of each estimate; at least half must be valid) [default:
     /// config planner.samples, 1]
-    #[arg(long, value_name = "N", allow_hyphen_values = true)]
+    #[cfg_attr(
+        feature = "clap",
+        arg(long, value_name = "N", allow_hyphen_values = true)
+    )]
     pub samples: Option<u32>,
 }
 
+#[cfg(feature = "clap")]
 fn parse_json_mode(s: &str) -> Result<JsonMode, String> {
     s.parse()
 }
 
+#[cfg(feature = "clap")]
 fn parse_format(s: &str) -> Result<ResponseFormat, String> {
     s.parse()
 }
 
-impl LlmArgs {
-    /// Sets the `[planner]` fields the flags give, then checks the section.
+impl LlmSettings {
+    /// Sets the `[planner]` fields given here, then checks the section.
     ///
     /// # Errors
     /// A value out of range, naming its `planner.` field.
@@ -103,8 +125,8 @@ impl LlmArgs {
     }
 }
 
-impl AnswerArgs {
-    /// Sets the `[planner]` fields the flags give, then checks the section.
+impl AnswerSettings {
+    /// Sets the `[planner]` fields given here, then checks the section.
     ///
     /// # Errors
     /// A value out of range, naming its `planner.` field.
@@ -131,12 +153,12 @@ mod tests {
             temperature: 0.2,
             ..PlannerConfig::default()
         };
-        let flags = LlmArgs {
+        let flags = LlmSettings {
             llm_base_url: Some("http://127.0.0.1:8080/v1".into()),
             model: Some("smollm2".into()),
             json_mode: Some(JsonMode::JsonObject),
             max_tokens: Some(300),
-            ..LlmArgs::default()
+            ..LlmSettings::default()
         };
         flags.apply(&mut p).unwrap();
         assert_eq!(p.model, "smollm2");
@@ -146,15 +168,15 @@ mod tests {
         );
         assert_eq!(p.json_mode, JsonMode::JsonObject);
         assert_eq!(p.max_tokens, Some(300));
-        let hot = LlmArgs {
+        let hot = LlmSettings {
             temperature: Some(3.0),
-            ..LlmArgs::default()
+            ..LlmSettings::default()
         };
         let err = hot.apply(&mut p).unwrap_err().to_string();
         assert!(err.contains("planner.temperature"), "{err}");
-        let none = LlmArgs {
+        let none = LlmSettings {
             max_tokens: Some(0),
-            ..LlmArgs::default()
+            ..LlmSettings::default()
         };
         let err = none
             .apply(&mut PlannerConfig::default())

@@ -12,7 +12,7 @@ use serde::Serialize;
 
 use super::trial::mix;
 
-const CALIBRATION_CSV: &str = include_str!("../../data/bench_calibration.csv");
+const CALIBRATION_CSV: &str = include_str!("../../../../data/bench_calibration.csv");
 
 /// One set of the fitted parameters and its posterior weight.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -78,7 +78,7 @@ impl CalibratedObject {
     /// trials meet the posterior in proportion rather than by luck.
     ///
     /// ```
-    /// use deligrasp::bench::calibration::{CalibratedObject, Particle};
+    /// use deligrasp_runtime::bench::calibration::{CalibratedObject, Particle};
     /// use deligrasp_core::catalog;
     /// let raspberry = catalog::find("raspberry").unwrap();
     /// let half = |mu| Particle { weight: 0.5, friction_coefficient: mu, ..Particle::of(raspberry) };

@@ -6,8 +6,8 @@ use std::sync::OnceLock;
 
 use deligrasp_core::catalog::{self, CatalogObject};
 
-const ESTIMATES_CSV: &str = include_str!("../data/reference_estimates.csv");
-const DIRECT_CSV: &str = include_str!("../data/reference_direct.csv");
+const ESTIMATES_CSV: &str = include_str!("../../../data/reference_estimates.csv");
+const DIRECT_CSV: &str = include_str!("../../../data/reference_direct.csv");
 
 /// The DG policy's estimates for one object.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -94,7 +94,7 @@ pub fn direct() -> &'static [ReferenceDirect] {
 /// The catalog object a description names, with its DG reference estimate.
 ///
 /// ```
-/// let (object, est) = deligrasp::reference::lookup("raspberry").unwrap();
+/// let (object, est) = deligrasp_runtime::reference::lookup("raspberry").unwrap();
 /// assert_eq!((object.id, est.mass_g, est.friction_coefficient), (4, 5.0, 0.8));
 /// ```
 pub fn lookup(description: &str) -> Option<(&'static CatalogObject, ReferenceEstimate)> {

@@ -65,7 +65,7 @@ impl GraspRequest {
     /// The first value out of range: its field (`width_mm`), the value and the range.
     ///
     /// ```
-    /// let mut request = deligrasp::pipeline::GraspRequest::new("raspberry");
+    /// let mut request = deligrasp_runtime::pipeline::GraspRequest::new("raspberry");
     /// request.width_mm = Some(f64::NAN);
     /// let e = request.validate(&Default::default()).unwrap_err();
     /// assert_eq!(e.to_string(), "invalid width_mm: NaN (expected a number in [1, 105] mm)");
@@ -150,8 +150,8 @@ pub struct Planned {
 /// `true` for verbs that ask to feel the object rather than pick it up.
 ///
 /// ```
-/// assert!(deligrasp::pipeline::is_check_verb("check ripeness"));
-/// assert!(!deligrasp::pipeline::is_check_verb("pick"));
+/// assert!(deligrasp_runtime::pipeline::is_check_verb("check ripeness"));
+/// assert!(!deligrasp_runtime::pipeline::is_check_verb("pick"));
 /// ```
 pub fn is_check_verb(verb: &str) -> bool {
     deligrasp_planner::is_check_verb(verb)

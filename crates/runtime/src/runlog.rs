@@ -2,7 +2,7 @@
 //! what the metadata says, and what happens when the file can no longer be written.
 //!
 //! ```
-//! let name = deligrasp::runlog::file_name("Paper cup, filled with water!",
+//! let name = deligrasp_runtime::runlog::file_name("Paper cup, filled with water!",
 //!     std::time::UNIX_EPOCH + std::time::Duration::from_millis(1_700_000_000_123));
 //! assert_eq!(name, "20231114T221320.123Z_paper-cup-filled-with-water.mcap");
 //! ```

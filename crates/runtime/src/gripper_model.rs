@@ -26,7 +26,7 @@ fn resolve_steps(calibration: &mut Calibration) {
 /// A gripper's calibration and where it came from.
 ///
 /// ```
-/// use deligrasp::gripper_model::GripperModel;
+/// use deligrasp_runtime::gripper_model::GripperModel;
 /// let magpie = GripperModel::magpie();
 /// assert_eq!(magpie.limits().max_force_n, 16.0);
 /// assert_eq!(magpie.range(), "the MAGPIE's range");

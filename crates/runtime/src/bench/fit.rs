@@ -163,8 +163,8 @@ impl Counts {
 /// the same whether or not a mode is stated, so prose trusted at 0.5 changes no ranking.
 ///
 /// ```
-/// use deligrasp::bench::fit::{log_likelihood, Counts};
-/// use deligrasp::bench::paper::FailureMode;
+/// use deligrasp_runtime::bench::fit::{log_likelihood, Counts};
+/// use deligrasp_runtime::bench::paper::FailureMode;
 /// let crushed = Counts { damage: 10, ..Counts::default() };
 /// let dropped = Counts { slip: 10, ..Counts::default() };
 /// // The paper: 0 of 10, and they slipped (a statement we trust at 0.9).
