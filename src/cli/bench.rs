@@ -175,7 +175,11 @@ fn run_fit(options: &BenchOptions, config: &Config, json: bool) -> Result<u8, Er
     if json {
         super::print_json(&fit)?;
     } else {
-        outln!("{}", bench::fit::to_csv(&fit, options.seed).trim_end());
+        let written_by = format!(
+            "deligrasp bench --fit --trials {} --seed {}",
+            fit.search_trials, options.seed
+        );
+        outln!("{}", bench::fit::to_csv(&fit, &written_by).trim_end());
     }
     Ok(super::EXIT_OK)
 }

@@ -18,14 +18,19 @@ macro_rules! outln {
     };
 }
 
-/// `eprintln!` as [`outln!`] is `println!`: redacted, escaped, never panicking.
+/// `eprintln!` as [`outln!`] is `println!`: redacted, escaped, never panicking; the
+/// settings an error or warning names are spelled as flags ([`flags`]).
 macro_rules! errln {
     ($($arg:tt)*) => {
-        $crate::cli::write_line(&mut std::io::stderr(), &format!($($arg)*))
+        $crate::cli::write_line(
+            &mut std::io::stderr(),
+            &$crate::cli::flags::spelled(&format!($($arg)*)),
+        )
     };
 }
 
 mod bench;
+pub(crate) mod flags;
 mod grasp;
 mod objects;
 mod output;
@@ -218,7 +223,7 @@ pub fn fail(json: bool, message: &str, extra: serde_json::Map<String, serde_json
 fn print_error_doc(message: &str, extra: serde_json::Map<String, serde_json::Value>) {
     let mut doc = serde_json::Map::new();
     doc.insert("ok".into(), false.into());
-    doc.insert("error".into(), message.into());
+    doc.insert("error".into(), flags::spelled(message).into());
     doc.extend(extra);
     // A document of strings and booleans always serialises.
     let _ = write_json(

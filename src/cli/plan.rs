@@ -116,8 +116,9 @@ pub fn run(args: &PlanArgs, config_path: Option<&Path>) -> Result<u8, Error> {
         Err(e) => return Ok(fail(args.json, &e.to_string())),
     };
     if args.json {
-        let doc = crate::planning::plan_json(&plan, &answer, &args.description, &args.verb)
+        let mut doc = crate::planning::plan_json(&plan, &answer, &args.description, &args.verb)
             .map_err(std::io::Error::other)?;
+        super::flags::spell_warnings(&mut doc);
         super::print_json(&doc)?;
     } else {
         print_text(&plan, &answer, &args.description, &args.verb);
@@ -215,7 +216,7 @@ fn print_text(plan: &GraspPlan, answer: &Answer, description: &str, verb: &str) 
         }
     }
     for w in &plan.warnings {
-        outln!("warning {w}");
+        outln!("warning {}", super::flags::spelled(w));
     }
     outln!(
         "{}    {}",

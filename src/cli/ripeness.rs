@@ -125,7 +125,12 @@ pub fn run(args: &RipenessArgs, config_path: Option<&Path>) -> Result<u8, Error>
                 })
             })
             .collect::<Result<_, Error>>()?;
-        let doc = json_doc! {"item": args.item, "ranking": items, "warnings": ranking.warnings};
+        let warnings: Vec<String> = ranking
+            .warnings
+            .iter()
+            .map(|w| super::flags::spelled(w))
+            .collect();
+        let doc = json_doc! {"item": args.item, "ranking": items, "warnings": warnings};
         super::print_json(&doc)?;
     } else {
         outln!("ripeness {} items, ripest first", args.item);
@@ -140,7 +145,7 @@ pub fn run(args: &RipenessArgs, config_path: Option<&Path>) -> Result<u8, Error>
             );
         }
         for w in &ranking.warnings {
-            outln!("warning {w}");
+            outln!("warning {}", super::flags::spelled(w));
         }
     }
     Ok(super::EXIT_OK)

@@ -42,6 +42,7 @@ pub mod params;
 pub mod physics;
 pub mod printable;
 pub mod secret;
+pub mod settings;
 pub mod sim;
 pub mod stop;
 pub mod strategy;

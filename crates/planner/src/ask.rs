@@ -48,7 +48,7 @@ impl Planner {
     async fn discover(&self, client: &LlmClient) -> Result<Profile, PlanError> {
         let (base_url, model) = (&client.config().base_url, &client.config().model);
         let configured = (self.json_mode != JsonMode::Auto).then_some(self.json_mode);
-        let as_configured = || format!("--json-mode {} as configured", self.json_mode.name());
+        let as_configured = || format!("<json_mode>={} as configured", self.json_mode.name());
         if let Some(record) = self.servers.as_ref().and_then(|s| s.get(base_url, model)) {
             return Ok(Profile {
                 mode: configured.unwrap_or(record.json_mode),
@@ -313,7 +313,7 @@ impl Planner {
         if cut_short {
             warnings.push(format!(
                 "an answer stopped at max_tokens = {max_tokens}; if answers come cut short, \
-                 raise --max-tokens (a model that thinks aloud needs more)"
+                 raise <max_tokens> (a model that thinks aloud needs more)"
             ));
         }
         let (plan, agreement) = combine(&results, n as usize)?;

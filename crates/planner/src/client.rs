@@ -371,8 +371,8 @@ impl LlmClient {
             if timed_out && timeouts > TIMEOUT_RETRIES {
                 return Err(gave_up(format!(
                     "{reason}; timed out {timeouts} times, so not retried again (the server \
-                     may be too slow for the answer's max_tokens {}: raise --llm-timeout-s \
-                     or lower --max-tokens)",
+                     may be too slow for the answer's max_tokens {}: raise <llm_timeout_s> \
+                     or lower <max_tokens>)",
                     self.max_tokens_text()
                 )));
             }
@@ -530,8 +530,8 @@ impl LlmClient {
             };
         }
         let hint = match status {
-            401 | 403 => " (check the API key in the environment variable named by --api-key-env or planner.api_key_env, default OPENAI_API_KEY)",
-            404 => " (check --llm-base-url, e.g. http://127.0.0.1:8080/v1, and --model)",
+            401 | 403 => " (check the API key in the environment variable named by <api_key_env> (planner.api_key_env in the config), default OPENAI_API_KEY)",
+            404 => " (check <llm_base_url>, e.g. http://127.0.0.1:8080/v1, and <model>)",
             _ => "",
         };
         Attempt::Fail(LlmError::Rejected {

@@ -164,7 +164,7 @@ pub enum PlanError {
     #[error(
         "no estimates for {description:?}: it is not in the property cache and no LLM is configured.\n  \
          Configure one: [planner] base_url = \"http://127.0.0.1:8080/v1\" and model = \"...\" in \
-         deligrasp.toml, or --llm-base-url URL --model M (the API key, if the server needs one, \
+         deligrasp.toml, or <llm_base_url>=URL <model>=M (the API key, if the server needs one, \
          goes in the environment variable OPENAI_API_KEY or the one named by planner.api_key_env)"
     )]
     NotConfigured {
@@ -172,7 +172,7 @@ pub enum PlanError {
         description: String,
     },
     /// A prompt needs the object's width.
-    #[error("missing width_mm: the prompt needs the object's width across the fingers; give --width-mm W (mm)")]
+    #[error("missing width_mm: the prompt needs the object's width across the fingers; give <width_mm>=W (mm)")]
     MissingWidth,
     /// The combination asked for is not supported.
     #[error("{0}")]
@@ -199,7 +199,7 @@ pub enum PlanError {
     /// The server does not list the model asked for (llama.cpp servers would answer with
     /// whatever model they have loaded, and the answer be cached under the wrong name).
     #[error(
-        "the LLM server at {url} has no model {model:?}; it lists {}: pass one with --model \
+        "the LLM server at {url} has no model {model:?}; it lists {}: pass one as <model> \
          (or [planner] model)",
         list_names(.available)
     )]
@@ -213,8 +213,8 @@ pub enum PlanError {
     },
     /// The server refused the structured-output form asked for, and no other was tried.
     #[error("{error}{}", match .next {
-        Some(next) => format!("; --json-mode {} (or auto, which falls back by itself) may work", next.name()),
-        None => "; it refuses every form: use --format text".to_string(),
+        Some(next) => format!("; <json_mode>={} (or auto, which falls back by itself) may work", next.name()),
+        None => "; it refuses every form: use <format>=text".to_string(),
     })]
     FormRefused {
         /// The refusal.
@@ -225,7 +225,7 @@ pub enum PlanError {
     /// The answer stopped at `max_tokens` before it was complete.
     #[error(
         "the LLM's answer stopped at max_tokens = {max_tokens} before it was complete ({error}); \
-         raise --max-tokens"
+         raise <max_tokens>"
     )]
     Truncated {
         /// The limit sent.
@@ -301,7 +301,7 @@ pub fn build_prompt(query: &PlanQuery, limits: &GripperLimits) -> Result<String,
         .check("width_mm", width_mm)?;
     if query.variant == Variant::Direct && query.format == ResponseFormat::Json {
         return Err(PlanError::Unsupported(
-            "the JSON format covers the dg and cot variants; use --format text with --variant direct"
+            "the JSON format covers the dg and cot variants; use <format>=text with <variant>=direct"
                 .to_string(),
         ));
     }

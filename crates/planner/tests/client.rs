@@ -637,7 +637,7 @@ async fn a_timed_out_request_is_dropped_and_retried_once_after_waiting_as_long()
         "timed out 2 times",
         "not retried again",
         "max_tokens 512",
-        "--llm-timeout-s",
+        "<llm_timeout_s>",
     ] {
         assert!(shown.contains(part), "{part} not in {shown}");
     }

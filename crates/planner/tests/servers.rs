@@ -232,7 +232,7 @@ async fn a_configured_form_that_is_refused_says_which_to_try() {
         ),
         "{err}"
     );
-    assert!(err.to_string().contains("--json-mode json_object"), "{err}");
+    assert!(err.to_string().contains("<json_mode>=json_object"), "{err}");
 }
 
 #[tokio::test]
@@ -285,7 +285,7 @@ async fn an_unknown_model_is_refused_naming_the_models_and_nothing_is_asked() {
         "\"no-such-model\"",
         "\"llama3.2:latest\"",
         "\"qwen2.5:0.5b\"",
-        "--model",
+        "<model>",
     ] {
         assert!(shown.contains(part), "{part} not in {shown}");
     }

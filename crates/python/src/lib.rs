@@ -111,29 +111,10 @@ where
         .map_err(|e: T::Err| PyValueError::new_err(format!("{name}: {e}")))
 }
 
-/// The CLI's flags in the runtime's messages and the `grasp()` arguments they are,
-/// longest first (so `--mass-g` is not read as a prefix of something else).
-const FLAG_ARGUMENTS: [(&str, &str); 10] = [
-    ("--mass-g M", "mass_g=M"),
-    ("--mu MU", "friction_coefficient=MU"),
-    ("--k K", "k_n_per_m=K"),
-    ("--dx-mm DX", "dx_mm=DX"),
-    ("--width-mm W", "width_mm=W"),
-    ("--width-mm", "width_mm"),
-    ("--mass-g", "mass_g"),
-    ("--dx-mm", "dx_mm"),
-    ("--mu:", "friction_coefficient:"),
-    ("--k:", "k_n_per_m:"),
-];
-
-/// A runtime message in the words of the Python API: `grasp(mass_g=...)`, not
-/// `--mass-g`.
+/// A runtime message in the words of the Python API: the settings it names
+/// (`<mass_g>`, see [`deligrasp_core::settings`]) as the keywords they are.
 fn python_words(message: &str) -> String {
-    FLAG_ARGUMENTS
-        .iter()
-        .fold(message.to_string(), |m, (flag, argument)| {
-            m.replace(flag, argument)
-        })
+    deligrasp_core::settings::spell(message, deligrasp_core::settings::as_named)
 }
 
 /// The runtime's error as the Python exception with the CLI's message, in the Python
@@ -398,7 +379,8 @@ fn plan(
         deligrasp_runtime::planning::plan_json(&plan, &answer, &query.description, &query.verb)
             .map_err(|e| format!("internal JSON: {e}"))
     });
-    let doc = result.map_err(|e| PyValueError::new_err(shown(e)))?;
+    let mut doc = result.map_err(|e| PyValueError::new_err(shown(python_words(&e))))?;
+    deligrasp_runtime::planning::spell_warnings(&mut doc, python_words);
     outgoing_json(&doc)
 }
 
@@ -722,7 +704,7 @@ fn grasp(
     // What planning and the run noticed, as Python warnings (shown as every message is).
     let warn = py.import("warnings")?;
     for w in &warnings {
-        warn.call_method1("warn", (shown(w),))?;
+        warn.call_method1("warn", (shown(python_words(w)),))?;
     }
     match interrupted {
         Some(e) => Err(e),

@@ -11,8 +11,8 @@ pub enum Error {
     /// No estimates are known for the description and none were given.
     #[error(
         "no estimates for {description:?}: it is not in the object catalog.\n  \
-         Give them explicitly: --mass-g M --mu MU --k K [--dx-mm DX] --width-mm W,\n  \
-         or name a known object ({known})."
+         Give them explicitly: <mass_g>=M <friction_coefficient>=MU <k_n_per_m>=K \
+         [<dx_mm>=DX] <width_mm>=W,\n  or name a known object ({known})."
     )]
     UnknownObject {
         /// The description as given.

@@ -76,7 +76,7 @@ impl GripperModel {
         if let Some(baud) = baud {
             self.calibration.baud = baud;
             self.calibration.validate().map_err(|e| Error::Invalid {
-                field: "--baud",
+                field: "<baud>",
                 hint: e.to_string(),
             })?;
         }

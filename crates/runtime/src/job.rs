@@ -198,7 +198,7 @@ pub fn start_log(
         Ok(log) => log,
         Err(e) if job.log_failure == LogFailure::Continue => {
             warn(format!(
-                "{e}; going on without a run log (--log-failure continue)"
+                "{e}; going on without a run log (<log_failure>=continue)"
             ));
             return Ok(StartedLog {
                 log: None,
@@ -453,7 +453,7 @@ impl<'a, 'w> Recording<'a, 'w> {
         if let Some(warn) = self.warn.take() {
             warn(format!(
                 "the run log failed: {why}; the grasp goes on unrecorded \
-                 (--log-failure continue)"
+                 (<log_failure>=continue)"
             ));
         }
     }

@@ -323,8 +323,8 @@ fn grasp_width_mm(
         (None, Some(o), _) => Ok(o.width_mm),
         (None, None, Some(e)) => Ok(e.goal_aperture_mm),
         (None, None, None) => Err(Error::Missing {
-            field: "--width-mm",
-            hint: "the object's width is unknown; measure it or give --width-mm".into(),
+            field: "<width_mm>",
+            hint: "the object's width is unknown; measure it or give <width_mm>".into(),
         }),
     }
 }
@@ -514,7 +514,7 @@ mod tests {
         let mut r = GraspRequest::new("grand piano");
         let err = plan(&r, &Config::default()).unwrap_err().to_string();
         assert!(
-            err.contains("--mass-g") && err.contains("raspberry"),
+            err.contains("<mass_g>") && err.contains("raspberry"),
             "{err}"
         );
         r.mass_g = Some(100.0);
@@ -522,12 +522,12 @@ mod tests {
         assert!(plan(&r, &Config::default())
             .unwrap_err()
             .to_string()
-            .contains("--k"));
+            .contains("<k_n_per_m>"));
         r.k_n_per_m = Some(500.0);
         assert!(plan(&r, &Config::default())
             .unwrap_err()
             .to_string()
-            .contains("--width-mm"));
+            .contains("<width_mm>"));
         r.width_mm = Some(40.0);
         let p = plan(&r, &Config::default()).unwrap();
         assert_eq!(p.source, EstimateSource::User);

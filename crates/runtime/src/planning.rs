@@ -248,6 +248,18 @@ pub fn open_cache(
     }
 }
 
+/// The `warnings` of a [`plan_json`] document, each in a front end's `words` (the
+/// settings they name as its flags or keywords, see [`deligrasp_core::settings`]).
+pub fn spell_warnings(doc: &mut serde_json::Value, words: impl Fn(&str) -> String) {
+    if let Some(list) = doc.get_mut("warnings").and_then(|w| w.as_array_mut()) {
+        for w in list.iter_mut() {
+            if let Some(text) = w.as_str() {
+                *w = words(text).into();
+            }
+        }
+    }
+}
+
 /// How the program says a stop was asked for (the CLI: a signal arrived); set once.
 static STOP_CHECK: std::sync::OnceLock<fn() -> bool> = std::sync::OnceLock::new();
 
@@ -276,7 +288,7 @@ pub fn plan_query(
     let planner = planner(config)?;
     let mut cache = open_cache(&config.planner, policy.no_cache).map_err(|e| {
         PlanError::Unsupported(format!(
-            "{e}; fix its permissions, set [planner] cache_path, or pass --no-cache"
+            "{e}; fix its permissions, set [planner] cache_path, or pass <no_cache>"
         ))
     })?;
     // A stop signal while the LLM is asked ends the wait: nothing has moved yet.
@@ -373,9 +385,9 @@ pub fn estimate_for_request(
         Ok(a) => a,
         Err(PlanError::NotConfigured { .. }) => {
             let given = [
-                ("--mass-g", request.mass_g),
-                ("--mu", request.friction_coefficient),
-                ("--k", request.k_n_per_m),
+                ("<mass_g>", request.mass_g),
+                ("<friction_coefficient>", request.friction_coefficient),
+                ("<k_n_per_m>", request.k_n_per_m),
             ];
             let field = given
                 .iter()
@@ -386,8 +398,9 @@ pub fn estimate_for_request(
                 field,
                 hint: format!(
                     "{:?} is not in the object catalog or the property cache, and no LLM is \
-                     configured.\n  Give the estimates explicitly: --mass-g M --mu MU --k K \
-                     [--dx-mm DX] --width-mm W,\n  or configure an LLM ([planner] base_url = \
+                     configured.\n  Give the estimates explicitly: <mass_g>=M \
+                     <friction_coefficient>=MU <k_n_per_m>=K [<dx_mm>=DX] <width_mm>=W,\n  \
+                     or configure an LLM ([planner] base_url = \
                      \"http://127.0.0.1:8080/v1\" and model in deligrasp.toml; the API key in \
                      OPENAI_API_KEY),\n  or name a known object ({known}).",
                     request.description
@@ -422,7 +435,7 @@ pub fn estimate_for_request(
         deligrasp_planner::LlmPlan::Direct(_) => Err(crate::Error::Missing {
             field: "estimates",
             hint: "the cached answer is a DG-D plan without mass, friction and stiffness; \
-                   run with --refresh or use --strategy dg_direct"
+                   run with <refresh> or use <strategy>=dg_direct"
                 .to_string(),
         }),
     }

@@ -187,7 +187,7 @@ impl Drop for PtyServer {
 /// left behind): anything else at `link` is refused and left untouched.
 fn make_link(link: &Path, target: &Path) -> Result<(), Error> {
     let invalid = |hint: String| Error::Invalid {
-        field: "--link",
+        field: "<link>",
         hint: format!("{}: {hint}", link.display()),
     };
     match link.symlink_metadata() {

@@ -166,7 +166,7 @@ impl<T: Transport, C: Clock> Magpie<T, C> {
                 device: format!("motor {id} on {port}"),
                 detail: format!(
                     "no answer to PING at {baud} baud; check power, wiring, the baud rate and \
-                     the motor IDs (deligrasp scan --port {port})"
+                     the motor IDs (a scan of {port} lists those that answer)"
                 ),
             },
             other => self.error(other),

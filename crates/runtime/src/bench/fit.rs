@@ -597,17 +597,17 @@ fn column_rates(fit: &Fit, c: usize) -> (f64, f64) {
     (sim / n, paper / n)
 }
 
-/// The calibration file `data/bench_calibration.csv`: comment lines with the perception
-/// model and the fit's error per column, then one row per particle.
-pub fn to_csv(fit: &Fit, seed: u64) -> String {
+/// The calibration file `data/bench_calibration.csv`: comment lines with how it was
+/// written (`written_by`, the command that refits it) and the perception model and the
+/// fit's error per column, then one row per particle.
+pub fn to_csv(fit: &Fit, written_by: &str) -> String {
     let r = &fit.randomisation;
     let mut out = String::new();
     let _ = writeln!(
         out,
-        "# Written by `deligrasp bench --fit --trials {} --seed {seed}`: the posterior over each \
+        "# Written by `{written_by}`: the posterior over each \
          object's simulator parameters given the paper's six baseline columns (DG and DG-D held out), \
-         on simulated trials apart from the benchmark's.",
-        fit.search_trials
+         on simulated trials apart from the benchmark's."
     );
     let _ = writeln!(
         out,
@@ -804,7 +804,7 @@ mod tests {
             objects: vec![object.clone()],
             search_trials: 1,
         };
-        let parsed = super::super::calibration::parse(&to_csv(&fit, 0)).unwrap();
+        let parsed = super::super::calibration::parse(&to_csv(&fit, "a test")).unwrap();
         assert_eq!(parsed.len(), object.particles.len());
         for ((id, p), k) in parsed.iter().zip(&object.particles) {
             assert_eq!(*id, 4);
