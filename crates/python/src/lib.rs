@@ -604,7 +604,6 @@ fn grasp(
     // As the CLI's --realtime: on when asked for, else the config file's `[sim] realtime`.
     cfg.sim.realtime |= sim.is_some_and(|s| s.realtime);
     let seed = seed.or(sim.map(|s| s.seed)).unwrap_or(0);
-    let object = sim.and_then(|s| s.object.clone());
     let flat = match &points {
         Some(p) => Some(xyz(p)?),
         None => None,
@@ -619,87 +618,29 @@ fn grasp(
         }
         None => None,
     };
-    let is_sim = magpie_guard.is_none();
-    let mut magpie_slot: Option<&mut Option<SerialMagpie>> = magpie_guard.as_deref_mut();
-    let description = description.to_string();
-    let verb = verb.to_string();
-    let result = py.detach(
-        move || -> Result<(serde_json::Value, Option<PyErr>, Vec<String>), Error> {
-            // Perceive: the given points, else (simulation without a width) the synthetic
-            // view of the simulated object, as the CLI does.
-            let perceived = match flat {
-                Some(xyz) => Some(Perceived {
-                    target: deligrasp_perception::grasp_from_xyz(xyz, &o)?,
-                    points: xyz.to_vec(),
-                }),
-                None if is_sim && width_mm.is_none() => {
-                    Perceived::simulated_view(object.as_deref().unwrap_or(&description), &o)?
-                }
-                None => None,
-            };
-            let request = GraspRequest {
-                description: description.clone(),
-                verb: verb.clone(),
-                // Points the caller gave set the width; the simulated camera's view is
-                // recorded and reported, but the catalog's measured width plans the grasp
-                // (a single view reads curved objects up to ~1.5 mm narrow).
-                width_mm: width_mm.or(perceived
-                    .as_ref()
-                    .filter(|_| flat.is_some())
-                    .map(|p| p.target.width_mm)),
-                object: object.clone(),
-                mass_g,
-                friction_coefficient,
-                k_n_per_m,
-                dx_mm,
-                strategy,
-            };
-            let planned = pipeline::plan(&request, &cfg)?;
-            let target = match (&log_dir, log) {
-                (_, false) => LogTarget::Off,
-                (Some(d), true) => LogTarget::Dir(d.clone()),
-                (None, true) => LogTarget::Dir(deligrasp_runtime::runlog::DEFAULT_LOG_DIR.into()),
-            };
-            // A log that can no longer be written stops the grasp, as in the CLI.
-            let stop = StopRequest::new();
-            let grasp_job = GraspJob {
-                request: &request,
-                planned: &planned,
-                config: &cfg,
-                config_file: config_file.as_deref(),
-                log: &target,
-                log_failure: LogFailure::Stop,
-                perceived: perceived.as_ref(),
-                stop: &stop,
-            };
-            let backend = match magpie_slot.as_mut() {
-                None => Backend::Sim { seed },
-                Some(guard) => match guard.as_mut() {
-                    Some(m) => Backend::Magpie(m),
-                    None => {
-                        return Err(Error::Gripper(CoreGripperError::Connection {
-                            device: "Magpie".into(),
-                            detail: "closed; create a new deligrasp.Magpie".into(),
-                        }))
-                    }
-                },
-            };
-            let name = (backend.name(), backend.seed());
-            let notes = std::sync::Mutex::new(planned.warnings.clone());
-            let warn = |w: String| notes.lock().unwrap_or_else(|p| p.into_inner()).push(w);
-            let mut stops = PythonStops::new(stop.clone());
-            let ended = job::execute(&grasp_job, backend, &mut stops, &mut NoObserver, &warn)?;
-            let warnings = notes.into_inner().unwrap_or_else(|p| p.into_inner());
-            if let Some(e) = stops.error.take() {
-                return Ok((serde_json::Value::Null, Some(e), warnings));
-            }
-            let report = ended.result?;
-            let doc = GraspDocument::new(&grasp_job, name, &report, ended.left, &ended.log)
-                .to_json()
-                .map_err(std::io::Error::other)?;
-            Ok((doc, None, warnings))
+    let magpie_slot: Option<&mut Option<SerialMagpie>> = magpie_guard.as_deref_mut();
+    let call = GraspCall {
+        request: GraspRequest {
+            description: description.to_string(),
+            verb: verb.to_string(),
+            width_mm,
+            object: sim.and_then(|s| s.object.clone()),
+            mass_g,
+            friction_coefficient,
+            k_n_per_m,
+            dx_mm,
+            strategy,
         },
-    );
+        config: cfg,
+        config_file,
+        log: match (log_dir, log) {
+            (_, false) => LogTarget::Off,
+            (Some(d), true) => LogTarget::Dir(d),
+            (None, true) => LogTarget::Dir(deligrasp_runtime::runlog::DEFAULT_LOG_DIR.into()),
+        },
+        seed,
+    };
+    let result = py.detach(move || run_grasp(call, flat, &o, magpie_slot));
     let (doc, interrupted, warnings) = result.map_err(to_py)?;
     // What planning and the run noticed, as Python warnings (shown as every message is).
     let warn = py.import("warnings")?;
@@ -710,6 +651,88 @@ fn grasp(
         Some(e) => Err(e),
         None => outgoing_json(&doc),
     }
+}
+
+/// A `grasp()` call read from its Python arguments.
+struct GraspCall {
+    /// The request, its width as given (points may set it).
+    request: GraspRequest,
+    config: Config,
+    config_file: Option<PathBuf>,
+    log: LogTarget,
+    seed: u64,
+}
+
+/// What a grasp returns to Python: the document (or the interruption that ended it)
+/// and the warnings to raise.
+type GraspReturn = (serde_json::Value, Option<PyErr>, Vec<String>);
+
+/// Perceives (the given points, else, in simulation without a width, the simulated
+/// camera's view, as the CLI does), plans and runs the grasp through the one pipeline;
+/// runs without the GIL.
+fn run_grasp(
+    mut call: GraspCall,
+    points: Option<&[f64]>,
+    options: &GraspOptions,
+    magpie: Option<&mut Option<SerialMagpie>>,
+) -> Result<GraspReturn, Error> {
+    let perceived = match points {
+        Some(xyz) => Some(Perceived {
+            target: deligrasp_perception::grasp_from_xyz(xyz, options)?,
+            points: xyz.to_vec(),
+        }),
+        None if magpie.is_none() && call.request.width_mm.is_none() => {
+            let r = &call.request;
+            Perceived::simulated_view(r.object.as_deref().unwrap_or(&r.description), options)?
+        }
+        None => None,
+    };
+    // Points the caller gave set the width; the simulated camera's view is recorded and
+    // reported, but the catalog's measured width plans the grasp (a single view reads
+    // curved objects up to ~1.5 mm narrow).
+    if points.is_some() {
+        call.request.width_mm = call
+            .request
+            .width_mm
+            .or(perceived.as_ref().map(|p| p.target.width_mm));
+    }
+    let planned = pipeline::plan(&call.request, &call.config)?;
+    // A log that can no longer be written stops the grasp, as in the CLI.
+    let stop = StopRequest::new();
+    let grasp_job = GraspJob {
+        request: &call.request,
+        planned: &planned,
+        config: &call.config,
+        config_file: call.config_file.as_deref(),
+        log: &call.log,
+        log_failure: LogFailure::Stop,
+        perceived: perceived.as_ref(),
+        stop: &stop,
+    };
+    let backend = match magpie {
+        None => Backend::Sim { seed: call.seed },
+        Some(Some(m)) => Backend::Magpie(m),
+        Some(None) => {
+            return Err(Error::Gripper(CoreGripperError::Connection {
+                device: "Magpie".into(),
+                detail: "closed; create a new deligrasp.Magpie".into(),
+            }))
+        }
+    };
+    let name = (backend.name(), backend.seed());
+    let notes = std::sync::Mutex::new(planned.warnings.clone());
+    let warn = |w: String| notes.lock().unwrap_or_else(|p| p.into_inner()).push(w);
+    let mut stops = PythonStops::new(stop.clone());
+    let ended = job::execute(&grasp_job, backend, &mut stops, &mut NoObserver, &warn)?;
+    let warnings = notes.into_inner().unwrap_or_else(|p| p.into_inner());
+    if let Some(e) = stops.error.take() {
+        return Ok((serde_json::Value::Null, Some(e), warnings));
+    }
+    let report = ended.result?;
+    let doc = GraspDocument::new(&grasp_job, name, &report, ended.left, &ended.log)
+        .to_json()
+        .map_err(std::io::Error::other)?;
+    Ok((doc, None, warnings))
 }
 
 /// read_log(path) -> dict
