@@ -62,7 +62,14 @@ impl Gripper for Instant {
 
 fn controller_step(c: &mut Criterion) {
     // 1 mm steps into a 100 mm object at 10 N/m: the target needs about 100 steps.
-    let estimates = Estimates::new(50.0, 0.5, 100.0, 100.0, 0.5);
+    let estimates = Estimates {
+        mass_g: 50.0,
+        friction_coefficient: 0.5,
+        k_n_per_m: 100.0,
+        width_mm: 100.0,
+        dx_mm: 0.5,
+        ..Estimates::PICK
+    };
     let mut params =
         GraspParams::from_estimates(&estimates, &Default::default(), &Default::default()).unwrap();
     params.complete_grasp = false;
@@ -86,7 +93,14 @@ fn controller_step(c: &mut Criterion) {
 }
 
 fn simulator_millisecond(c: &mut Criterion) {
-    let object = SimObject::new("box", 40.0, 100.0, 1000.0, 0.5);
+    let object = SimObject {
+        name: "box".to_string(),
+        width_mm: 40.0,
+        mass_g: 100.0,
+        k_n_per_m: 1000.0,
+        friction_coefficient: 0.5,
+        ..SimObject::PLAIN
+    };
     let mut sim = SimGripper::new(object, SimConfig::default(), 1);
     sim.command(GripperCommand {
         aperture_mm: 30.0,
@@ -114,7 +128,14 @@ fn simulator_millisecond(c: &mut Criterion) {
 fn simulated_grasp(c: &mut Criterion) {
     let raspberry = catalog::find("raspberry").unwrap();
     let params = GraspParams::from_estimates(
-        &Estimates::new(5.0, 0.8, 50.0, 20.0, 1.0),
+        &Estimates {
+            mass_g: 5.0,
+            friction_coefficient: 0.8,
+            k_n_per_m: 50.0,
+            width_mm: 20.0,
+            dx_mm: 1.0,
+            ..Estimates::PICK
+        },
         &Default::default(),
         &Default::default(),
     )

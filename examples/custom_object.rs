@@ -16,7 +16,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let limits: GripperLimits = config.gripper;
 
     // What we believe: 30 g, mu 0.6, 300 N/m, 45 mm wide, close in 1 mm steps.
-    let estimates = Estimates::new(30.0, 0.6, 300.0, 45.0, 1.0);
+    let estimates = Estimates {
+        mass_g: 30.0,
+        friction_coefficient: 0.6,
+        k_n_per_m: 300.0,
+        width_mm: 45.0,
+        dx_mm: 1.0,
+        ..Estimates::PICK
+    };
     let params = GraspParams::from_estimates(&estimates, &limits, &PlanConstants::default())?;
     println!(
         "plan: F_min {:.3} N, dF {:.3} N, start at {:.1} mm, feasible: {}",
@@ -24,7 +31,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     );
 
     // What is true: 28 g, mu 0.6, 250 N/m, crushed past 3 N.
-    let mut cube = SimObject::new("foam cube", 45.0, 28.0, 250.0, 0.6);
+    let mut cube = SimObject {
+        name: "foam cube".to_string(),
+        width_mm: 45.0,
+        mass_g: 28.0,
+        k_n_per_m: 250.0,
+        friction_coefficient: 0.6,
+        ..SimObject::PLAIN
+    };
     cube.damage_force_n = 3.0;
     let mut gripper = SimGripper::new(cube, SimConfig::default(), 42);
 

@@ -54,7 +54,14 @@ fn f_min_and_df_match_the_papers_dg_rows() {
             num(&row, 7),
             num(&row, 8),
         );
-        let e = Estimates::new(mass_g, mu, k, 50.0, dx);
+        let e = Estimates {
+            mass_g,
+            friction_coefficient: mu,
+            k_n_per_m: k,
+            width_mm: 50.0,
+            dx_mm: dx,
+            ..Estimates::PICK
+        };
         let p = GraspParams::from_estimates(&e, &Default::default(), &Default::default()).unwrap();
         // Ours must agree with what the paper printed, to its last digit. Rows 4 and 6 of
         // the paper itself print m x 10 / mu rather than m x 9.81 / mu (0.063 for 0.0613,
@@ -84,7 +91,14 @@ fn f_min_and_df_match_the_papers_dg_rows() {
 fn the_documented_examples_hold_exactly() {
     let p = |m, mu, k, dx| {
         GraspParams::from_estimates(
-            &Estimates::new(m, mu, k, 50.0, dx),
+            &Estimates {
+                mass_g: m,
+                friction_coefficient: mu,
+                k_n_per_m: k,
+                width_mm: 50.0,
+                dx_mm: dx,
+                ..Estimates::PICK
+            },
             &Default::default(),
             &Default::default(),
         )

@@ -7,7 +7,7 @@ use std::fmt;
 ///
 /// ```
 /// use deligrasp_core::params::Estimates;
-/// let err = Estimates::new(-5.0, 0.5, 100.0, 20.0, 2.0).validate(&Default::default()).unwrap_err();
+/// let err = Estimates { mass_g: -5.0, friction_coefficient: 0.5, k_n_per_m: 100.0, width_mm: 20.0, dx_mm: 2.0, ..Estimates::PICK }.validate(&Default::default()).unwrap_err();
 /// assert_eq!(err.field, "mass_g");
 /// ```
 #[derive(Debug, Clone, PartialEq)]

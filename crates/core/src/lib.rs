@@ -19,7 +19,7 @@
 //! let limits = GripperLimits::magpie();
 //! let raspberry = catalog::find("raspberry").expect("in the catalog");
 //! // What an LLM might say about a raspberry: 5 g, mu 0.8, k 50 N/m, 1 mm steps.
-//! let estimates = Estimates::new(5.0, 0.8, 50.0, 20.0, 1.0);
+//! let estimates = Estimates { mass_g: 5.0, friction_coefficient: 0.8, k_n_per_m: 50.0, width_mm: 20.0, dx_mm: 1.0, ..Estimates::PICK };
 //! let plan = GraspParams::from_estimates(&estimates, &limits, &Default::default()).unwrap();
 //! let mut gripper = SimGripper::new(raspberry.sim_object(), SimConfig::default(), 7);
 //! let report = run_adaptive(&mut gripper, &plan, &ControllerConfig::default()).unwrap();

@@ -15,7 +15,7 @@ pub use crate::bounds::{MAX_FRICTION_COEFFICIENT, MAX_MASS_G, MAX_SPRING_CONSTAN
 ///
 /// ```
 /// use deligrasp_core::params::Estimates;
-/// let cup = Estimates::new(10.0, 0.4, 50.0, 75.0, 5.0);
+/// let cup = Estimates { mass_g: 10.0, friction_coefficient: 0.4, k_n_per_m: 50.0, width_mm: 75.0, dx_mm: 5.0, ..Estimates::PICK };
 /// assert!(cup.validate(&Default::default()).is_ok());
 /// ```
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -40,18 +40,27 @@ pub struct Estimates {
 }
 
 impl Estimates {
-    /// A complete grasp from mass (g), mu, k (N/m), width (mm) and closing step (mm).
-    pub fn new(mass_g: f64, mu: f64, k_n_per_m: f64, width_mm: f64, dx_mm: f64) -> Self {
-        Self {
-            mass_g,
-            friction_coefficient: mu,
-            k_n_per_m,
-            width_mm,
-            dx_mm,
-            complete_grasp: true,
-            target_force_override_n: None,
-        }
-    }
+    /// The base of a pick's estimates, to fill by name: a complete grasp with no stated
+    /// force, every number NaN, which [`Estimates::validate`] refuses, so a field left
+    /// out is caught before anything moves.
+    ///
+    /// ```
+    /// use deligrasp_core::params::Estimates;
+    /// let cup = Estimates { mass_g: 10.0, friction_coefficient: 0.4, k_n_per_m: 50.0,
+    ///     width_mm: 75.0, dx_mm: 5.0, ..Estimates::PICK };
+    /// assert!(cup.validate(&Default::default()).is_ok());
+    /// let forgot_k = Estimates { k_n_per_m: f64::NAN, ..cup };
+    /// assert!(forgot_k.validate(&Default::default()).is_err());
+    /// ```
+    pub const PICK: Self = Self {
+        mass_g: f64::NAN,
+        friction_coefficient: f64::NAN,
+        k_n_per_m: f64::NAN,
+        width_mm: f64::NAN,
+        dx_mm: f64::NAN,
+        complete_grasp: true,
+        target_force_override_n: None,
+    };
 
     /// Rejects values that cannot describe a real object or grasp, naming the field
     /// (the ranges are [`crate::bounds`]').
@@ -154,7 +163,7 @@ fn current_field_name<'de, D: serde::Deserializer<'de>>(d: D) -> Result<String, 
 /// ```
 /// use deligrasp_core::params::{Estimates, GraspParams};
 /// // The paper's bag of rice: 1000 g at mu 0.5 needs 19.6 N; the MAGPIE has 16 N.
-/// let rice = Estimates::new(1000.0, 0.5, 200.0, 80.0, 5.0);
+/// let rice = Estimates { mass_g: 1000.0, friction_coefficient: 0.5, k_n_per_m: 200.0, width_mm: 80.0, dx_mm: 5.0, ..Estimates::PICK };
 /// let p = GraspParams::from_estimates(&rice, &Default::default(), &Default::default()).unwrap();
 /// assert!(!p.feasible);
 /// assert!((p.required_force_n - 19.62).abs() < 1e-9);
@@ -196,7 +205,7 @@ impl GraspParams {
     ///
     /// ```
     /// use deligrasp_core::params::{Estimates, GraspParams};
-    /// let e = Estimates::new(6.0, 0.6, 60.0, 20.0, 1.0);
+    /// let e = Estimates { mass_g: 6.0, friction_coefficient: 0.6, k_n_per_m: 60.0, width_mm: 20.0, dx_mm: 1.0, ..Estimates::PICK };
     /// let mut p = GraspParams::from_estimates(&e, &Default::default(), &Default::default()).unwrap();
     /// assert!(p.validate().is_ok());
     /// p.dx_mm = f64::NAN;
@@ -392,7 +401,14 @@ mod tests {
     }
 
     fn params(mass_g: f64, mu: f64, k: f64, dx_mm: f64) -> GraspParams {
-        let e = Estimates::new(mass_g, mu, k, 50.0, dx_mm);
+        let e = Estimates {
+            mass_g,
+            friction_coefficient: mu,
+            k_n_per_m: k,
+            width_mm: 50.0,
+            dx_mm,
+            ..Estimates::PICK
+        };
         GraspParams::from_estimates(&e, &GripperLimits::magpie(), &PlanConstants::default())
             .unwrap()
     }
@@ -437,7 +453,14 @@ mod tests {
 
     #[test]
     fn lift_acceleration_raises_the_minimum_force() {
-        let e = Estimates::new(100.0, 0.5, 100.0, 50.0, 2.0);
+        let e = Estimates {
+            mass_g: 100.0,
+            friction_coefficient: 0.5,
+            k_n_per_m: 100.0,
+            width_mm: 50.0,
+            dx_mm: 2.0,
+            ..Estimates::PICK
+        };
         let constants = PlanConstants {
             lift_accel_m_per_s2: 1.0,
             ..Default::default()
@@ -448,7 +471,14 @@ mod tests {
 
     #[test]
     fn start_aperture_is_clamped_to_the_gripper() {
-        let e = Estimates::new(10.0, 0.5, 100.0, 104.0, 2.0);
+        let e = Estimates {
+            mass_g: 10.0,
+            friction_coefficient: 0.5,
+            k_n_per_m: 100.0,
+            width_mm: 104.0,
+            dx_mm: 2.0,
+            ..Estimates::PICK
+        };
         let p =
             GraspParams::from_estimates(&e, &GripperLimits::magpie(), &Default::default()).unwrap();
         assert_eq!(p.start_aperture_mm, 105.0);
@@ -458,23 +488,76 @@ mod tests {
     #[test]
     fn bad_values_name_their_field() {
         let limits = GripperLimits::magpie();
+        let ok = Estimates {
+            mass_g: 5.0,
+            friction_coefficient: 0.5,
+            k_n_per_m: 100.0,
+            width_mm: 20.0,
+            dx_mm: 2.0,
+            ..Estimates::PICK
+        };
         let cases = [
-            (Estimates::new(0.0, 0.5, 100.0, 20.0, 2.0), "mass_g"),
-            (Estimates::new(f64::NAN, 0.5, 100.0, 20.0, 2.0), "mass_g"),
             (
-                Estimates::new(5.0, 0.0, 100.0, 20.0, 2.0),
+                Estimates {
+                    mass_g: 0.0,
+                    ..ok.clone()
+                },
+                "mass_g",
+            ),
+            (
+                Estimates {
+                    mass_g: f64::NAN,
+                    ..ok.clone()
+                },
+                "mass_g",
+            ),
+            (
+                Estimates {
+                    friction_coefficient: 0.0,
+                    ..ok.clone()
+                },
                 "friction_coefficient",
             ),
             (
-                Estimates::new(5.0, 2.5, 100.0, 20.0, 2.0),
+                Estimates {
+                    friction_coefficient: 2.5,
+                    ..ok.clone()
+                },
                 "friction_coefficient",
             ),
-            (Estimates::new(5.0, 0.5, -1.0, 20.0, 2.0), "k_n_per_m"),
-            (Estimates::new(5.0, 0.5, 100.0, 120.0, 2.0), "width_mm"),
-            (Estimates::new(5.0, 0.5, 100.0, 0.5, 2.0), "width_mm"),
-            (Estimates::new(5.0, 0.5, 100.0, 20.0, 0.0), "dx_mm"),
             (
-                Estimates::new(5.0, 0.5, 100.0, 20.0, f64::INFINITY),
+                Estimates {
+                    k_n_per_m: -1.0,
+                    ..ok.clone()
+                },
+                "k_n_per_m",
+            ),
+            (
+                Estimates {
+                    width_mm: 120.0,
+                    ..ok.clone()
+                },
+                "width_mm",
+            ),
+            (
+                Estimates {
+                    width_mm: 0.5,
+                    ..ok.clone()
+                },
+                "width_mm",
+            ),
+            (
+                Estimates {
+                    dx_mm: 0.0,
+                    ..ok.clone()
+                },
+                "dx_mm",
+            ),
+            (
+                Estimates {
+                    dx_mm: f64::INFINITY,
+                    ..ok.clone()
+                },
                 "dx_mm",
             ),
         ];
@@ -490,12 +573,26 @@ mod tests {
         // 1e-30 mm and 4.9e-38 mm were "feasible" plans whose grasp the step guard ended.
         let limits = GripperLimits::magpie();
         for dx_mm in [1e-30, 4.9e-38, 0.3, 0.469] {
-            let e = Estimates::new(150.0, 0.8, 500.0, 45.0, dx_mm);
+            let e = Estimates {
+                mass_g: 150.0,
+                friction_coefficient: 0.8,
+                k_n_per_m: 500.0,
+                width_mm: 45.0,
+                dx_mm,
+                ..Estimates::PICK
+            };
             let err = GraspParams::from_estimates(&e, &limits, &Default::default()).unwrap_err();
             assert_eq!(err.field, "dx_mm");
             assert!(err.to_string().contains("[0.47, 105) mm"), "{err}");
         }
-        let e = Estimates::new(150.0, 0.8, 500.0, 45.0, 0.47);
+        let e = Estimates {
+            mass_g: 150.0,
+            friction_coefficient: 0.8,
+            k_n_per_m: 500.0,
+            width_mm: 45.0,
+            dx_mm: 0.47,
+            ..Estimates::PICK
+        };
         assert!(GraspParams::from_estimates(&e, &limits, &Default::default()).is_ok());
     }
 

@@ -13,7 +13,14 @@ use proptest::prelude::*;
 type Driver = Magpie<VirtualBus, VirtualClock>;
 
 fn connect(limits: GripperLimits) -> (Result<Driver, GripperError>, SharedMagpie) {
-    let object = SimObject::new("box", 40.0, 50.0, 1000.0, 0.5);
+    let object = SimObject {
+        name: "box".to_string(),
+        width_mm: 40.0,
+        mass_g: 50.0,
+        k_n_per_m: 1000.0,
+        friction_coefficient: 0.5,
+        ..SimObject::PLAIN
+    };
     let sim = SimGripper::new(object, SimConfig::default(), 3);
     let cal = Calibration::default();
     let (bus, clock, shared) = virtual_bus::in_memory(sim, &cal);

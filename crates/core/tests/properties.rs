@@ -103,7 +103,14 @@ fn objects() -> impl Strategy<Value = SimObject> {
         0.0f64..0.5,
     )
         .prop_map(|(w, m, k, mu, damage, taper)| {
-            let mut o = SimObject::new("random", w, m, k, mu);
+            let mut o = SimObject {
+                name: "random".to_string(),
+                width_mm: w,
+                mass_g: m,
+                k_n_per_m: k,
+                friction_coefficient: mu,
+                ..SimObject::PLAIN
+            };
             o.damage_force_n = damage;
             o.taper = taper;
             o
@@ -249,7 +256,7 @@ proptest! {
         let width_mm = limits.min_aperture_mm
             + width_share * (limits.max_aperture_mm - limits.min_aperture_mm);
         let dx_mm = dx.min(limits.max_aperture_mm);
-        let mut e = Estimates::new(m, mu, k, width_mm, dx_mm);
+        let mut e = Estimates { mass_g: m, friction_coefficient: mu, k_n_per_m: k, width_mm, dx_mm, ..Estimates::PICK };
         e.complete_grasp = complete;
         let direct = DirectEstimates { f_min_n, df_n, dx_mm, width_mm, complete_grasp: complete };
         let config = ControllerConfig { max_steps, hold_s: 0.2, ..Default::default() };

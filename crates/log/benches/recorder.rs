@@ -45,7 +45,14 @@ fn throughput(c: &mut Criterion) {
 
 fn grasp(log: Option<&deligrasp_log::Recorder>) -> usize {
     let params = GraspParams::from_estimates(
-        &Estimates::new(30.0, 0.6, 300.0, 45.0, 1.0),
+        &Estimates {
+            mass_g: 30.0,
+            friction_coefficient: 0.6,
+            k_n_per_m: 300.0,
+            width_mm: 45.0,
+            dx_mm: 1.0,
+            ..Estimates::PICK
+        },
         &Default::default(),
         &Default::default(),
     )
@@ -55,7 +62,14 @@ fn grasp(log: Option<&deligrasp_log::Recorder>) -> usize {
         ..Default::default()
     };
     let mut gripper = SimGripper::new(
-        SimObject::new("foam", 45.0, 28.0, 250.0, 0.6),
+        SimObject {
+            name: "foam".to_string(),
+            width_mm: 45.0,
+            mass_g: 28.0,
+            k_n_per_m: 250.0,
+            friction_coefficient: 0.6,
+            ..SimObject::PLAIN
+        },
         SimConfig::default(),
         1,
     );

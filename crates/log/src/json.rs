@@ -540,7 +540,14 @@ mod tests {
 
     #[test]
     fn non_finite_floats_survive() {
-        let object = SimObject::new("ball", 40.0, 50.0, 500.0, 0.6);
+        let object = SimObject {
+            name: "ball".to_string(),
+            width_mm: 40.0,
+            mass_g: 50.0,
+            k_n_per_m: 500.0,
+            friction_coefficient: 0.6,
+            ..SimObject::PLAIN
+        };
         let bytes = to_vec(&object).unwrap();
         let back: SimObject = from_slice(&bytes).unwrap();
         assert_eq!(back, object);

@@ -654,7 +654,14 @@ mod tests {
             description: "raspberry".into(),
             seed: Some(7),
             config: serde_json::json!({"llm": {"api_key": "sk-x"}, "a": 1}),
-            sim_object: Some(SimObject::new("r", 20.0, 5.0, 50.0, 0.8)),
+            sim_object: Some(SimObject {
+                name: "r".to_string(),
+                width_mm: 20.0,
+                mass_g: 5.0,
+                k_n_per_m: 50.0,
+                friction_coefficient: 0.8,
+                ..SimObject::PLAIN
+            }),
             gripper_start_s: 0.25,
             arm_lifts: true,
             ..Default::default()

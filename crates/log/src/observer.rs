@@ -5,9 +5,9 @@
 //! use deligrasp_core::{params::{Estimates, GraspParams}, sim::{SimConfig, SimGripper, SimObject}};
 //! use deligrasp_log::{RecorderOptions, RecordingObserver, Run, Tee};
 //!
-//! let params = GraspParams::from_estimates(&Estimates::new(30.0, 0.6, 300.0, 45.0, 1.0),
+//! let params = GraspParams::from_estimates(&Estimates { mass_g: 30.0, friction_coefficient: 0.6, k_n_per_m: 300.0, width_mm: 45.0, dx_mm: 1.0, ..Estimates::PICK },
 //!     &Default::default(), &Default::default()).unwrap();
-//! let mut gripper = SimGripper::new(SimObject::new("foam", 45.0, 28.0, 250.0, 0.6),
+//! let mut gripper = SimGripper::new(SimObject { name: "foam".to_string(), width_mm: 45.0, mass_g: 28.0, k_n_per_m: 250.0, friction_coefficient: 0.6, ..SimObject::PLAIN },
 //!     SimConfig::default(), 42);
 //! let dir = tempfile::tempdir().unwrap();
 //! let recorder = RecorderOptions::new().create(&dir.path().join("r.mcap")).unwrap();

@@ -19,10 +19,10 @@
 //! use deligrasp_log::{replay, MemoryObserver, Run};
 //! use deligrasp_log::messages::{OutcomeMessage, RunMetadata};
 //!
-//! let params = GraspParams::from_estimates(&Estimates::new(30.0, 0.6, 300.0, 45.0, 1.0),
+//! let params = GraspParams::from_estimates(&Estimates { mass_g: 30.0, friction_coefficient: 0.6, k_n_per_m: 300.0, width_mm: 45.0, dx_mm: 1.0, ..Estimates::PICK },
 //!     &Default::default(), &Default::default()).unwrap();
 //! let config = ControllerConfig::default();
-//! let mut sim = SimGripper::new(SimObject::new("foam", 45.0, 28.0, 250.0, 0.6),
+//! let mut sim = SimGripper::new(SimObject { name: "foam".to_string(), width_mm: 45.0, mass_g: 28.0, k_n_per_m: 250.0, friction_coefficient: 0.6, ..SimObject::PLAIN },
 //!     SimConfig::default(), 1);
 //! let mut seen = MemoryObserver::default();
 //! let report = run_adaptive_observed(&mut sim, &params, &config, &mut seen, "dg").unwrap();

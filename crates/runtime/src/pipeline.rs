@@ -226,13 +226,14 @@ fn plan_with(
     let sim_object = match simulated {
         Some(o) => o.sim_object(),
         // Nothing known beyond the user's estimates: simulate an object that matches them.
-        None => SimObject::new(
-            &request.description,
+        None => SimObject {
+            name: request.description.to_string(),
             width_mm,
-            estimates.mass_g,
-            estimates.k_n_per_m,
-            estimates.friction_coefficient,
-        ),
+            mass_g: estimates.mass_g,
+            k_n_per_m: estimates.k_n_per_m,
+            friction_coefficient: estimates.friction_coefficient,
+            ..SimObject::PLAIN
+        },
     };
     sim_object.validate()?;
     Ok(Planned {

@@ -127,7 +127,7 @@ pub const COMMANDS: &str = "inject SPEC (or inject KIND ID [@WHEN]), clear [ID],
 /// use deligrasp_runtime::sim_bus::answer;
 /// use deligrasp_core::magpie::{virtual_bus::VirtualMagpie, Calibration};
 /// use deligrasp_core::sim::{SimConfig, SimGripper, SimObject};
-/// let sim = SimGripper::new(SimObject::new("box", 40.0, 50.0, 1000.0, 0.5), SimConfig::default(), 0);
+/// let sim = SimGripper::new(SimObject { name: "box".to_string(), width_mm: 40.0, mass_g: 50.0, k_n_per_m: 1000.0, friction_coefficient: 0.5, ..SimObject::PLAIN }, SimConfig::default(), 0);
 /// let mut magpie = VirtualMagpie::new(sim, &Calibration::default());
 /// assert_eq!(answer(&mut magpie, "inject overload 1 @sync_write=3"), "ok inject overload:1@sync_write=3");
 /// assert_eq!(answer(&mut magpie, "clear"), "ok clear");

@@ -26,7 +26,14 @@ impl Observer for Commands {
 fn holds_the_raspberry_with_the_papers_estimates() {
     let raspberry = catalog::find("raspberry").unwrap();
     // The paper's DG row 4: 5 g, mu 0.8, k 50 N/m, dx 1 mm.
-    let p = plan(&Estimates::new(5.0, 0.8, 50.0, raspberry.width_mm, 1.0));
+    let p = plan(&Estimates {
+        mass_g: 5.0,
+        friction_coefficient: 0.8,
+        k_n_per_m: 50.0,
+        width_mm: raspberry.width_mm,
+        dx_mm: 1.0,
+        ..Estimates::PICK
+    });
     let mut g = sim(raspberry.sim_object());
     let r = run_adaptive(&mut g, &p, &ControllerConfig::default()).unwrap();
     assert_eq!(r.outcome, Outcome::Held, "{r:#?}");
@@ -40,7 +47,14 @@ fn holds_the_raspberry_with_the_papers_estimates() {
 #[test]
 fn infeasible_plans_never_move() {
     let rice = catalog::find("bag of rice").unwrap();
-    let p = plan(&Estimates::new(1000.0, 0.5, 200.0, rice.width_mm, 5.0));
+    let p = plan(&Estimates {
+        mass_g: 1000.0,
+        friction_coefficient: 0.5,
+        k_n_per_m: 200.0,
+        width_mm: rice.width_mm,
+        dx_mm: 5.0,
+        ..Estimates::PICK
+    });
     let mut g = sim(rice.sim_object());
     let mut seen = Commands::default();
     let r =
@@ -55,9 +69,23 @@ fn infeasible_plans_never_move() {
 
 #[test]
 fn min_aperture_guard_fires_without_an_object() {
-    let p = plan(&Estimates::new(10.0, 0.5, 100.0, 10.0, 2.0));
+    let p = plan(&Estimates {
+        mass_g: 10.0,
+        friction_coefficient: 0.5,
+        k_n_per_m: 100.0,
+        width_mm: 10.0,
+        dx_mm: 2.0,
+        ..Estimates::PICK
+    });
     // A 0.5 mm object: the fingers never touch it above the 1 mm minimum.
-    let mut g = sim(SimObject::new("speck", 0.5, 10.0, 100.0, 0.5));
+    let mut g = sim(SimObject {
+        name: "speck".to_string(),
+        width_mm: 0.5,
+        mass_g: 10.0,
+        k_n_per_m: 100.0,
+        friction_coefficient: 0.5,
+        ..SimObject::PLAIN
+    });
     let mut seen = Commands::default();
     let r =
         run_adaptive_observed(&mut g, &p, &ControllerConfig::default(), &mut seen, "dg").unwrap();
@@ -74,8 +102,22 @@ fn min_aperture_guard_fires_without_an_object() {
 
 #[test]
 fn max_steps_and_time_limit_guards_fire() {
-    let p = plan(&Estimates::new(50.0, 0.5, 100.0, 60.0, 1.0));
-    let object = SimObject::new("soft", 40.0, 50.0, 100.0, 0.5);
+    let p = plan(&Estimates {
+        mass_g: 50.0,
+        friction_coefficient: 0.5,
+        k_n_per_m: 100.0,
+        width_mm: 60.0,
+        dx_mm: 1.0,
+        ..Estimates::PICK
+    });
+    let object = SimObject {
+        name: "soft".to_string(),
+        width_mm: 40.0,
+        mass_g: 50.0,
+        k_n_per_m: 100.0,
+        friction_coefficient: 0.5,
+        ..SimObject::PLAIN
+    };
     let config = ControllerConfig {
         max_steps: 3,
         ..Default::default()
@@ -129,9 +171,23 @@ impl Gripper for ReadsLow {
 
 #[test]
 fn max_force_guard_fires_when_the_sensor_never_reaches_the_target() {
-    let p = plan(&Estimates::new(700.0, 0.5, 100_000.0, 40.0, 1.0));
+    let p = plan(&Estimates {
+        mass_g: 700.0,
+        friction_coefficient: 0.5,
+        k_n_per_m: 100_000.0,
+        width_mm: 40.0,
+        dx_mm: 1.0,
+        ..Estimates::PICK
+    });
     assert!(p.feasible && p.target_force_n > 13.0);
-    let object = SimObject::new("brick", 40.0, 700.0, 100_000.0, 0.5);
+    let object = SimObject {
+        name: "brick".to_string(),
+        width_mm: 40.0,
+        mass_g: 700.0,
+        k_n_per_m: 100_000.0,
+        friction_coefficient: 0.5,
+        ..SimObject::PLAIN
+    };
     let mut g = ReadsLow(sim(object), 0.8);
     let r = run_adaptive(&mut g, &p, &ControllerConfig::default()).unwrap();
     assert_eq!(
@@ -147,9 +203,23 @@ fn max_force_guard_fires_when_the_sensor_never_reaches_the_target() {
 fn a_compliant_servo_at_the_max_force_is_not_stalled_while_its_fingers_still_close() {
     // An AX-12A presses short of its goal: reaching the force limit command is not yet
     // pressing with it. The guard waits for the fingers to stop.
-    let p = plan(&Estimates::new(700.0, 0.5, 2000.0, 40.0, 2.0));
+    let p = plan(&Estimates {
+        mass_g: 700.0,
+        friction_coefficient: 0.5,
+        k_n_per_m: 2000.0,
+        width_mm: 40.0,
+        dx_mm: 2.0,
+        ..Estimates::PICK
+    });
     assert!(p.feasible && p.target_force_n > 13.0);
-    let object = SimObject::new("block", 40.0, 700.0, 2000.0, 0.5);
+    let object = SimObject {
+        name: "block".to_string(),
+        width_mm: 40.0,
+        mass_g: 700.0,
+        k_n_per_m: 2000.0,
+        friction_coefficient: 0.5,
+        ..SimObject::PLAIN
+    };
     let config = SimConfig {
         compliance_margin: 1.0,
         compliance_slope: 32.0,
@@ -177,7 +247,14 @@ fn a_compliant_servo_at_the_max_force_is_not_stalled_while_its_fingers_still_clo
 #[test]
 fn a_check_opens_again() {
     let avocado = catalog::find("avocado").unwrap();
-    let mut e = Estimates::new(200.0, 0.5, 500.0, avocado.width_mm, 0.5);
+    let mut e = Estimates {
+        mass_g: 200.0,
+        friction_coefficient: 0.5,
+        k_n_per_m: 500.0,
+        width_mm: avocado.width_mm,
+        dx_mm: 0.5,
+        ..Estimates::PICK
+    };
     e.complete_grasp = false;
     e.target_force_override_n = Some(0.5);
     let p = plan(&e);
@@ -191,11 +268,25 @@ fn a_check_opens_again() {
 #[test]
 fn slip_during_the_lift_is_answered_and_the_object_held() {
     // The estimate overrates friction: F_min falls short once the lift accelerates.
-    let mut object = SimObject::new("ball", 50.0, 95.0, 500.0, 0.5);
+    let mut object = SimObject {
+        name: "ball".to_string(),
+        width_mm: 50.0,
+        mass_g: 95.0,
+        k_n_per_m: 500.0,
+        friction_coefficient: 0.5,
+        ..SimObject::PLAIN
+    };
     object.taper = 0.2;
     object.grip_length_mm = 15.0;
     // k estimated at 2000 N/m: each response adds 0.4 N.
-    let p = plan(&Estimates::new(95.0, 0.55, 2000.0, 50.0, 2.0));
+    let p = plan(&Estimates {
+        mass_g: 95.0,
+        friction_coefficient: 0.55,
+        k_n_per_m: 2000.0,
+        width_mm: 50.0,
+        dx_mm: 2.0,
+        ..Estimates::PICK
+    });
     // Detection takes a few samples; what matters here is that the ball stays in hand.
     let catch = ControllerConfig {
         slip_tolerance_mm: 10.0,
@@ -217,7 +308,14 @@ fn slip_during_the_lift_is_answered_and_the_object_held() {
 #[test]
 fn same_seed_same_report() {
     let o = catalog::find("hard taco").unwrap();
-    let p = plan(&Estimates::new(50.0, 0.5, 1000.0, o.width_mm, 2.0));
+    let p = plan(&Estimates {
+        mass_g: 50.0,
+        friction_coefficient: 0.5,
+        k_n_per_m: 1000.0,
+        width_mm: o.width_mm,
+        dx_mm: 2.0,
+        ..Estimates::PICK
+    });
     let run = |seed| {
         let mut g = SimGripper::new(o.sim_object(), SimConfig::default(), seed);
         run_adaptive(&mut g, &p, &ControllerConfig::default()).unwrap()

@@ -295,7 +295,7 @@ fn lock(shared: &SharedMagpie) -> MutexGuard<'_, VirtualMagpie> {
 /// use deligrasp_core::magpie::{virtual_bus, Calibration, Magpie};
 /// use deligrasp_core::sim::{SimConfig, SimGripper, SimObject};
 /// use deligrasp_core::{Gripper, GripperLimits};
-/// let sim = SimGripper::new(SimObject::new("box", 40.0, 50.0, 1000.0, 0.5), SimConfig::default(), 1);
+/// let sim = SimGripper::new(SimObject { name: "box".to_string(), width_mm: 40.0, mass_g: 50.0, k_n_per_m: 1000.0, friction_coefficient: 0.5, ..SimObject::PLAIN }, SimConfig::default(), 1);
 /// let (bus, clock, _shared) = virtual_bus::in_memory(sim, &Calibration::default());
 /// let mut magpie = Magpie::connect(bus, Calibration::default(), GripperLimits::magpie(), clock).unwrap();
 /// assert!(magpie.read_state().unwrap().aperture_mm > 100.0);

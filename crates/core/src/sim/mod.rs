@@ -177,7 +177,7 @@ struct ObjectState {
 ///
 /// ```
 /// use deligrasp_core::{Gripper, GripperCommand, sim::{SimConfig, SimGripper, SimObject}};
-/// let object = SimObject::new("box", 40.0, 50.0, 1000.0, 0.5);
+/// let object = SimObject { name: "box".to_string(), width_mm: 40.0, mass_g: 50.0, k_n_per_m: 1000.0, friction_coefficient: 0.5, ..SimObject::PLAIN };
 /// let mut sim = SimGripper::new(object, SimConfig::default(), 1);
 /// sim.command(GripperCommand { aperture_mm: 30.0, force_limit_n: 2.0 }).unwrap();
 /// sim.wait(1.0);
@@ -570,6 +570,54 @@ impl Gripper for SimGripper {
 mod tests {
     use super::*;
 
+    /// A 40 mm, 10 g object, k 2000 N/m, mu 0.5.
+    fn spring_2000_n_per_m() -> SimObject {
+        SimObject {
+            name: "o".to_string(),
+            width_mm: 40.0,
+            mass_g: 10.0,
+            k_n_per_m: 2000.0,
+            friction_coefficient: 0.5,
+            ..SimObject::PLAIN
+        }
+    }
+
+    /// A 40 mm, 10 g object, k 1000 N/m, mu 0.5.
+    fn spring_1000_n_per_m() -> SimObject {
+        SimObject {
+            name: "o".to_string(),
+            width_mm: 40.0,
+            mass_g: 10.0,
+            k_n_per_m: 1000.0,
+            friction_coefficient: 0.5,
+            ..SimObject::PLAIN
+        }
+    }
+
+    /// A 50 mm, 200 g object, k 1000 N/m, mu 0.5.
+    fn heavy_50_mm() -> SimObject {
+        SimObject {
+            name: "o".to_string(),
+            width_mm: 50.0,
+            mass_g: 200.0,
+            k_n_per_m: 1000.0,
+            friction_coefficient: 0.5,
+            ..SimObject::PLAIN
+        }
+    }
+
+    /// A 40 mm, 10 g object, k 500 N/m, mu 0.5.
+    fn spring_500_n_per_m() -> SimObject {
+        SimObject {
+            name: "o".to_string(),
+            width_mm: 40.0,
+            mass_g: 10.0,
+            k_n_per_m: 500.0,
+            friction_coefficient: 0.5,
+            ..SimObject::PLAIN
+        }
+    }
+
     fn quiet() -> SimConfig {
         SimConfig {
             load_noise: 0.0,
@@ -607,7 +655,18 @@ mod tests {
 
     #[test]
     fn fingers_move_at_the_closing_speed() {
-        let mut sim = SimGripper::new(SimObject::new("o", 20.0, 10.0, 100.0, 0.5), quiet(), 0);
+        let mut sim = SimGripper::new(
+            SimObject {
+                name: "o".to_string(),
+                width_mm: 20.0,
+                mass_g: 10.0,
+                k_n_per_m: 100.0,
+                friction_coefficient: 0.5,
+                ..SimObject::PLAIN
+            },
+            quiet(),
+            0,
+        );
         sim.command(GripperCommand {
             aperture_mm: 50.0,
             force_limit_n: 4.0,
@@ -623,7 +682,7 @@ mod tests {
 
     #[test]
     fn stalls_at_the_force_limit() {
-        let mut sim = SimGripper::new(SimObject::new("o", 40.0, 10.0, 2000.0, 0.5), quiet(), 0);
+        let mut sim = SimGripper::new(spring_2000_n_per_m(), quiet(), 0);
         let s = settle(&mut sim, 10.0, 3.0);
         assert!(!s.moving);
         assert!((sim.true_contact_force_n() - 3.0).abs() < 1e-9);
@@ -647,7 +706,7 @@ mod tests {
             max_aperture_mm: 80.0,
             ..GripperLimits::magpie()
         };
-        let object = SimObject::new("o", 40.0, 10.0, 2000.0, 0.5);
+        let object = spring_2000_n_per_m();
         let mut sim = SimGripper::new(object, quiet(), 0).with_limits(limits);
         let s = settle(&mut sim, 10.0, 16.0);
         assert_eq!(s.force_limit_n, 2.0);
@@ -658,7 +717,7 @@ mod tests {
 
     #[test]
     fn reaches_the_goal_below_the_limit() {
-        let mut sim = SimGripper::new(SimObject::new("o", 40.0, 10.0, 1000.0, 0.5), quiet(), 0);
+        let mut sim = SimGripper::new(spring_1000_n_per_m(), quiet(), 0);
         settle(&mut sim, 39.0, 4.0);
         assert!((sim.true_aperture_mm() - 39.0).abs() < 1e-9);
         assert!((sim.true_contact_force_n() - 1.0).abs() < 1e-9);
@@ -670,12 +729,23 @@ mod tests {
         let per_tick = config.linkage.aperture_mm_per_tick(38.0).unwrap();
         let (margin_mm, slope_mm) = (per_tick, 32.0 * per_tick);
         // Free fingers stop where the margin begins, not at the goal.
-        let mut sim = SimGripper::new(SimObject::new("o", 20.0, 10.0, 1000.0, 0.5), config, 0);
+        let mut sim = SimGripper::new(
+            SimObject {
+                name: "o".to_string(),
+                width_mm: 20.0,
+                mass_g: 10.0,
+                k_n_per_m: 1000.0,
+                friction_coefficient: 0.5,
+                ..SimObject::PLAIN
+            },
+            config,
+            0,
+        );
         settle(&mut sim, 38.0, 4.0);
         assert!((sim.true_aperture_mm() - 38.0 - margin_mm).abs() < 0.01);
         // Goal 4 mm inside a 1 N/mm box at 4 N: the servos' torque ramps over the slope
         // (about 14 mm), so they act as a 4 N / 14 mm spring in series with the box.
-        let mut sim = SimGripper::new(SimObject::new("o", 40.0, 10.0, 1000.0, 0.5), config, 0);
+        let mut sim = SimGripper::new(spring_1000_n_per_m(), config, 0);
         let s = settle(&mut sim, 36.0, 4.0);
         let spring_n_per_mm = 4.0 / slope_mm;
         let depth_mm = 4.0 - margin_mm;
@@ -710,7 +780,18 @@ mod tests {
         let mu = 0.5;
         let lift = LiftProfile::default();
         let needed = mass_g / 1000.0 * (GRAVITY_M_PER_S2 + lift.accel_m_per_s2) / mu;
-        let mut sim = SimGripper::new(SimObject::new("o", 50.0, mass_g, 1000.0, mu), quiet(), 0);
+        let mut sim = SimGripper::new(
+            SimObject {
+                name: "o".to_string(),
+                width_mm: 50.0,
+                mass_g,
+                k_n_per_m: 1000.0,
+                friction_coefficient: mu,
+                ..SimObject::PLAIN
+            },
+            quiet(),
+            0,
+        );
         settle(&mut sim, 0.0, needed + margin_n);
         sim.begin_lift(&lift).unwrap();
         sim.wait(1.0);
@@ -729,7 +810,7 @@ mod tests {
 
     #[test]
     fn far_too_little_force_drops_the_object() {
-        let mut sim = SimGripper::new(SimObject::new("o", 50.0, 200.0, 1000.0, 0.5), quiet(), 0);
+        let mut sim = SimGripper::new(heavy_50_mm(), quiet(), 0);
         settle(&mut sim, 0.0, 0.5);
         sim.begin_lift(&LiftProfile::default()).unwrap();
         sim.wait(2.0);
@@ -739,7 +820,7 @@ mod tests {
     #[test]
     fn a_grip_too_weak_for_the_weight_leaves_the_object_on_the_table() {
         // 200 g at 0.5 N and mu 0.5: friction carries an eighth of the weight.
-        let mut sim = SimGripper::new(SimObject::new("o", 50.0, 200.0, 1000.0, 0.5), quiet(), 0);
+        let mut sim = SimGripper::new(heavy_50_mm(), quiet(), 0);
         settle(&mut sim, 0.0, 0.5);
         sim.begin_lift(&slow_lift()).unwrap();
         sim.wait(0.3);
@@ -762,7 +843,14 @@ mod tests {
         // 0.6 N of its 0.98 N). It widens 0.25 mm per mm toward the rim, so sliding down
         // through the fingers adds compression until friction carries the weight.
         let run = |taper: f64| {
-            let mut cup = SimObject::new("cup", 75.0, 100.0, 400.0, 0.5);
+            let mut cup = SimObject {
+                name: "cup".to_string(),
+                width_mm: 75.0,
+                mass_g: 100.0,
+                k_n_per_m: 400.0,
+                friction_coefficient: 0.5,
+                ..SimObject::PLAIN
+            };
             cup.taper = taper;
             let mut sim = SimGripper::new(cup, quiet(), 0);
             settle(&mut sim, 72.0, 16.0);
@@ -782,7 +870,18 @@ mod tests {
 
     #[test]
     fn no_contact_at_lift_leaves_the_object_behind() {
-        let mut sim = SimGripper::new(SimObject::new("o", 50.0, 20.0, 1000.0, 0.5), quiet(), 0);
+        let mut sim = SimGripper::new(
+            SimObject {
+                name: "o".to_string(),
+                width_mm: 50.0,
+                mass_g: 20.0,
+                k_n_per_m: 1000.0,
+                friction_coefficient: 0.5,
+                ..SimObject::PLAIN
+            },
+            quiet(),
+            0,
+        );
         settle(&mut sim, 60.0, 4.0);
         sim.begin_lift(&LiftProfile::default()).unwrap();
         sim.wait(0.1);
@@ -791,7 +890,14 @@ mod tests {
 
     #[test]
     fn damage_past_the_threshold_only() {
-        let mut object = SimObject::new("berry", 20.0, 6.0, 60.0, 0.6);
+        let mut object = SimObject {
+            name: "berry".to_string(),
+            width_mm: 20.0,
+            mass_g: 6.0,
+            k_n_per_m: 60.0,
+            friction_coefficient: 0.6,
+            ..SimObject::PLAIN
+        };
         object.damage_force_n = 0.6;
         let mut sim = SimGripper::new(object.clone(), quiet(), 0);
         settle(&mut sim, 0.0, 0.55);
@@ -817,7 +923,7 @@ mod tests {
 
     #[test]
     fn same_seed_same_readings() {
-        let object = SimObject::new("o", 40.0, 10.0, 500.0, 0.5);
+        let object = spring_500_n_per_m();
         let run = |seed| {
             let mut sim = SimGripper::new(object.clone(), SimConfig::default(), seed);
             (0..50)
@@ -837,7 +943,7 @@ mod tests {
 
     #[test]
     fn bus_time_is_charged_per_transaction() {
-        let mut sim = SimGripper::new(SimObject::new("o", 40.0, 10.0, 500.0, 0.5), quiet(), 0);
+        let mut sim = SimGripper::new(spring_500_n_per_m(), quiet(), 0);
         let bus = sim.config().bus;
         sim.read_state().unwrap();
         sim.command(GripperCommand {
@@ -852,7 +958,7 @@ mod tests {
 
     #[test]
     fn bad_commands_are_refused() {
-        let mut sim = SimGripper::new(SimObject::new("o", 40.0, 10.0, 500.0, 0.5), quiet(), 0);
+        let mut sim = SimGripper::new(spring_500_n_per_m(), quiet(), 0);
         let err = sim
             .command(GripperCommand {
                 aperture_mm: f64::NAN,

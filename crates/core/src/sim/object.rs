@@ -8,7 +8,7 @@ use crate::error::{check_range, InputError};
 ///
 /// ```
 /// use deligrasp_core::sim::SimObject;
-/// let ball = SimObject::new("ball", 40.0, 50.0, 500.0, 0.6);
+/// let ball = SimObject { name: "ball".to_string(), width_mm: 40.0, mass_g: 50.0, k_n_per_m: 500.0, friction_coefficient: 0.6, ..SimObject::PLAIN };
 /// assert!(ball.validate().is_ok());
 /// ```
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -50,28 +50,35 @@ fn linear() -> f64 {
 }
 
 impl SimObject {
-    /// An object with the given width (mm), mass (g), k (N/m) and mu, never damaged,
-    /// straight-sided, with a 10 mm grip.
-    pub fn new(name: &str, width_mm: f64, mass_g: f64, k_n_per_m: f64, mu: f64) -> Self {
-        Self {
-            name: name.to_string(),
-            width_mm,
-            mass_g,
-            k_n_per_m,
-            friction_coefficient: mu,
-            damage_force_n: f64::INFINITY,
-            taper: 0.0,
-            grip_length_mm: 10.0,
-            load_coupling: 0.0,
-            stiffening_mm: f64::INFINITY,
-        }
-    }
+    /// The base of an object to fill by name: never damaged, straight-sided, a linear
+    /// spring, held over a 10 mm grip; no name, and every number the caller must give
+    /// (width, mass, k, mu) NaN, which [`SimObject::validate`] refuses.
+    ///
+    /// ```
+    /// use deligrasp_core::sim::SimObject;
+    /// let cube = SimObject { name: "foam cube".into(), width_mm: 45.0, mass_g: 28.0,
+    ///     k_n_per_m: 250.0, friction_coefficient: 0.6, ..SimObject::PLAIN };
+    /// assert!(cube.validate().is_ok());
+    /// assert!(SimObject { mass_g: f64::NAN, ..cube }.validate().is_err());
+    /// ```
+    pub const PLAIN: Self = Self {
+        name: String::new(),
+        width_mm: f64::NAN,
+        mass_g: f64::NAN,
+        k_n_per_m: f64::NAN,
+        friction_coefficient: f64::NAN,
+        damage_force_n: f64::INFINITY,
+        taper: 0.0,
+        grip_length_mm: 10.0,
+        load_coupling: 0.0,
+        stiffening_mm: f64::INFINITY,
+    };
 
     /// Total contact force at a compression, N.
     ///
     /// ```
     /// use deligrasp_core::sim::SimObject;
-    /// let mut o = SimObject::new("o", 40.0, 10.0, 1000.0, 0.5);
+    /// let mut o = SimObject { name: "o".to_string(), width_mm: 40.0, mass_g: 10.0, k_n_per_m: 1000.0, friction_coefficient: 0.5, ..SimObject::PLAIN };
     /// assert!((o.force_for_compression_n(2.0) - 2.0).abs() < 1e-12);
     /// o.stiffening_mm = 2.0;
     /// assert!((o.force_for_compression_n(2.0) - 4.0).abs() < 1e-12);
@@ -106,7 +113,7 @@ impl SimObject {
     ///
     /// ```
     /// use deligrasp_core::sim::SimObject;
-    /// let o = SimObject::new("box", 40.0, 50.0, 1000.0, 0.5); // 1 N/mm
+    /// let o = SimObject { name: "box".to_string(), width_mm: 40.0, mass_g: 50.0, k_n_per_m: 1000.0, friction_coefficient: 0.5, ..SimObject::PLAIN }; // 1 N/mm
     /// // Two equal springs in series share the overlap.
     /// assert!((o.compression_against_spring_mm(1.0, 4.0) - 2.0).abs() < 1e-12);
     /// ```

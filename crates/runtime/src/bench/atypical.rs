@@ -110,13 +110,14 @@ pub fn run(options: &BenchOptions, config: &Config) -> Result<Vec<AtypicalResult
                 let trial = Trial::draw(options.seed, &object, t, &options.randomisation, limits);
                 // Only the mass is the model's: friction and stiffness are the object's own,
                 // so the table isolates what the mass estimate costs.
-                let e = Estimates::new(
+                let e = Estimates {
                     mass_g,
-                    object.friction_coefficient,
-                    object.measured_k_n_per_m,
-                    trial.perceived_width_mm,
-                    2.0,
-                );
+                    friction_coefficient: object.friction_coefficient,
+                    k_n_per_m: object.measured_k_n_per_m,
+                    width_mm: trial.perceived_width_mm,
+                    dx_mm: 2.0,
+                    ..Estimates::PICK
+                };
                 let params = GraspParams::from_estimates(&e, &config.gripper, &config.plan)?;
                 let mut sim = SimGripper::new(trial.object.clone(), config.sim, trial.sim_seed);
                 let paper_dg = ControllerConfig {

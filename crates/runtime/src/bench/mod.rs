@@ -162,13 +162,14 @@ pub fn run_trial(
             };
             let constants =
                 improvements.constants(&paper_constants, config.controller.lift.accel_m_per_s2);
-            let e = Estimates::new(
-                r.mass_g,
-                r.friction_coefficient,
-                r.k_n_per_m,
+            let e = Estimates {
+                mass_g: r.mass_g,
+                friction_coefficient: r.friction_coefficient,
+                k_n_per_m: r.k_n_per_m,
                 width_mm,
-                r.dx_mm,
-            );
+                dx_mm: r.dx_mm,
+                ..Estimates::PICK
+            };
             let params = GraspParams::from_estimates(&e, &config.gripper, &constants)?;
             run_adaptive(&mut sim, &params, &strategy.controller(&paper))?
         }

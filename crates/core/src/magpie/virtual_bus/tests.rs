@@ -23,16 +23,32 @@ fn connect(
 }
 
 fn raspberry_plan() -> GraspParams {
-    let e = Estimates::new(5.0, 0.8, 50.0, 20.0, 1.0);
+    let e = Estimates {
+        mass_g: 5.0,
+        friction_coefficient: 0.8,
+        k_n_per_m: 50.0,
+        width_mm: 20.0,
+        dx_mm: 1.0,
+        ..Estimates::PICK
+    };
     GraspParams::from_estimates(&e, &GripperLimits::magpie(), &Default::default()).unwrap()
+}
+
+/// The SimObject several tests share.
+fn box_object() -> SimObject {
+    SimObject {
+        name: "box".to_string(),
+        width_mm: 40.0,
+        mass_g: 50.0,
+        k_n_per_m: 1000.0,
+        friction_coefficient: 0.5,
+        ..SimObject::PLAIN
+    }
 }
 
 #[test]
 fn start_up_configures_both_servos() {
-    let (magpie, shared) = connect(
-        SimObject::new("box", 40.0, 50.0, 1000.0, 0.5),
-        &Calibration::default(),
-    );
+    let (magpie, shared) = connect(box_object(), &Calibration::default());
     assert!(magpie.is_ok());
     let mut vm = lock(&shared);
     for finger in 0..2 {
@@ -48,10 +64,7 @@ fn start_up_configures_both_servos() {
 
 #[test]
 fn commands_and_readings_go_through_the_linkage_and_force_curve() {
-    let (magpie, shared) = connect(
-        SimObject::new("box", 40.0, 50.0, 1000.0, 0.5),
-        &Calibration::default(),
-    );
+    let (magpie, shared) = connect(box_object(), &Calibration::default());
     let mut magpie = magpie.unwrap();
     magpie
         .command(GripperCommand {
@@ -121,11 +134,7 @@ fn drops_and_corrupt_replies_are_retried_and_the_grasp_completes() {
 
 #[test]
 fn a_wrong_model_number_is_reported() {
-    let sim = SimGripper::new(
-        SimObject::new("box", 40.0, 50.0, 1000.0, 0.5),
-        SimConfig::default(),
-        3,
-    );
+    let sim = SimGripper::new(box_object(), SimConfig::default(), 3);
     let (bus, clock, shared) = in_memory(sim, &Calibration::default());
     lock(&shared)
         .motor_mut(1)
@@ -152,11 +161,7 @@ fn missing_motors_are_named() {
         retries: 1,
         ..Default::default()
     };
-    let sim = SimGripper::new(
-        SimObject::new("box", 40.0, 50.0, 1000.0, 0.5),
-        SimConfig::default(),
-        3,
-    );
+    let sim = SimGripper::new(box_object(), SimConfig::default(), 3);
     let (bus, clock, shared) = in_memory(sim, &Calibration::default());
     let err = Magpie::connect(bus, calibration, GripperLimits::magpie(), clock).unwrap_err();
     assert!(
@@ -334,10 +339,7 @@ fn injected_drops_and_corruption_on_one_motor_are_retried() {
 
 #[test]
 fn an_injection_on_a_motor_not_on_the_bus_is_refused() {
-    let (_, shared) = connect(
-        SimObject::new("box", 40.0, 50.0, 1000.0, 0.5),
-        &Calibration::default(),
-    );
+    let (_, shared) = connect(box_object(), &Calibration::default());
     let err = lock(&shared)
         .inject("overload:3".parse().unwrap())
         .unwrap_err();
@@ -349,10 +351,7 @@ fn an_injection_on_a_motor_not_on_the_bus_is_refused() {
 
 #[test]
 fn a_cleared_overload_leaves_the_motor_limp_until_its_torque_limit_is_written() {
-    let (magpie, shared) = connect(
-        SimObject::new("box", 40.0, 50.0, 1000.0, 0.5),
-        &Calibration::default(),
-    );
+    let (magpie, shared) = connect(box_object(), &Calibration::default());
     let mut magpie = magpie.unwrap();
     lock(&shared).inject("overload:2".parse().unwrap()).unwrap();
     assert_eq!(registers(&shared)[1].1, 0, "Torque Limit");
@@ -371,7 +370,7 @@ fn hold_on_fault_keeps_the_fingers_where_they_are() {
         on_fault: SafeAction::Hold,
         ..Default::default()
     };
-    let (magpie, shared) = connect(SimObject::new("box", 40.0, 50.0, 1000.0, 0.5), &calibration);
+    let (magpie, shared) = connect(box_object(), &calibration);
     let mut magpie = magpie.unwrap();
     magpie
         .command(GripperCommand {
@@ -392,10 +391,7 @@ fn hold_on_fault_keeps_the_fingers_where_they_are() {
 
 #[test]
 fn an_unplugged_port_is_a_connection_error_at_once() {
-    let (magpie, shared) = connect(
-        SimObject::new("box", 40.0, 50.0, 1000.0, 0.5),
-        &Calibration::default(),
-    );
+    let (magpie, shared) = connect(box_object(), &Calibration::default());
     let mut magpie = magpie.unwrap();
     let now = lock(&shared).sim().now_s();
     lock(&shared).faults.unplug_at_s = Some(now + 0.05);
@@ -410,10 +406,7 @@ fn an_unplugged_port_is_a_connection_error_at_once() {
 
 #[test]
 fn a_stop_request_ends_the_grasp_and_the_release_still_goes_out() {
-    let (magpie, shared) = connect(
-        SimObject::new("box", 40.0, 50.0, 1000.0, 0.5),
-        &Calibration::default(),
-    );
+    let (magpie, shared) = connect(box_object(), &Calibration::default());
     let stop = crate::stop::StopRequest::new();
     let mut magpie = crate::stop::Stoppable::new(magpie.unwrap(), stop.clone());
     stop.request(GripperError::Interrupted);
@@ -431,11 +424,7 @@ fn a_stop_request_ends_the_grasp_and_the_release_still_goes_out() {
 
 #[test]
 fn stream_serving_handles_split_and_garbled_input() {
-    let sim = SimGripper::new(
-        SimObject::new("box", 40.0, 50.0, 1000.0, 0.5),
-        SimConfig::default(),
-        3,
-    );
+    let sim = SimGripper::new(box_object(), SimConfig::default(), 3);
     let mut vm = VirtualMagpie::new(sim, &Calibration::default());
     let mut buf = [0u8; 16];
     let n = protocol1::ping(&mut buf, 1).unwrap();
@@ -463,7 +452,7 @@ mod fuzz {
         /// and consumes its input.
         #[test]
         fn arbitrary_streams_never_panic(chunks in proptest::collection::vec(proptest::collection::vec(any::<u8>(), 0..40), 0..8)) {
-            let sim = SimGripper::new(SimObject::new("box", 40.0, 50.0, 1000.0, 0.5), SimConfig::default(), 3);
+            let sim = SimGripper::new(box_object(), SimConfig::default(), 3);
             let mut vm = VirtualMagpie::new(sim, &Calibration::default());
             let mut input = Vec::new();
             for chunk in chunks {
@@ -476,7 +465,7 @@ mod fuzz {
         /// Valid instructions with arbitrary parameters never panic the servos.
         #[test]
         fn arbitrary_instructions_never_panic(id in prop_oneof![Just(1u8), Just(2u8), Just(0xFE)], address in any::<u8>(), data in proptest::collection::vec(any::<u8>(), 1..20)) {
-            let sim = SimGripper::new(SimObject::new("box", 40.0, 50.0, 1000.0, 0.5), SimConfig::default(), 3);
+            let sim = SimGripper::new(box_object(), SimConfig::default(), 3);
             let mut vm = VirtualMagpie::new(sim, &Calibration::default());
             let mut buf = [0u8; 64];
             for n in [
