@@ -259,11 +259,11 @@ fn record_perception(recorder: &deligrasp_log::Recorder, points: &[f64], target:
     });
 }
 
-/// Runs the planned grasp on `backend` with the gripper watching `source` (which must
-/// watch the job's stop request too: a clone of it will do), `observer` and the log's recorder both seeing every command,
-/// sample and step; then finishes the log. Warnings (a log that fails under
-/// [`LogFailure::Continue`], messages the writer dropped, a MAGPIE's start-up notes) go
-/// to `warn` as they happen.
+/// Runs the planned grasp on `backend`, the gripper watching `source` (which must watch
+/// the job's stop request too: a clone of it will do), `observer` and the log's recorder
+/// both seeing every command, sample and step; then finishes the log. Warnings (a log
+/// that fails under [`LogFailure::Continue`], messages the writer dropped, a MAGPIE's
+/// start-up notes) go to `warn` as they happen.
 pub fn run<S: StopSource>(
     job: &GraspJob<'_>,
     started: StartedLog,
