@@ -507,4 +507,86 @@ mod tests {
             "{d}"
         );
     }
+
+    /// A gripper on a loaded machine: its clock has run on each time the controller
+    /// looks at it, past the time its last reading was taken, as a wall clock does when
+    /// the controller is late.
+    struct Late {
+        sim: deligrasp_core::sim::SimGripper,
+        lag_s: std::cell::Cell<f64>,
+    }
+
+    impl Gripper for Late {
+        fn command(&mut self, command: GripperCommand) -> Result<(), GripperError> {
+            self.sim.command(command)
+        }
+        fn read_state(&mut self) -> Result<GripperState, GripperError> {
+            self.sim.read_state()
+        }
+        fn now_s(&self) -> f64 {
+            self.lag_s.set(self.lag_s.get() + 0.0007);
+            self.sim.now_s() + self.lag_s.get()
+        }
+        fn wait(&mut self, duration_s: f64) {
+            self.sim.wait(duration_s);
+        }
+        fn begin_lift(&mut self, profile: &LiftProfile) -> Result<bool, GripperError> {
+            self.sim.begin_lift(profile)
+        }
+        fn name(&self) -> String {
+            "late".into()
+        }
+    }
+
+    /// Settling and holding are timed by what was read, so a run recorded on a clock that
+    /// a loaded machine made late replays to the same commands, steps and report.
+    #[test]
+    fn a_run_recorded_on_a_late_clock_replays_the_same() {
+        use deligrasp_core::controller::{run_adaptive_observed, ControllerConfig};
+        use deligrasp_core::params::{Estimates, GraspParams};
+        let raspberry = deligrasp_core::catalog::find("raspberry").unwrap();
+        // Planned from the berry's own properties.
+        let estimates = Estimates {
+            mass_g: raspberry.mass_g,
+            friction_coefficient: raspberry.friction_coefficient,
+            k_n_per_m: raspberry.measured_k_n_per_m,
+            width_mm: raspberry.width_mm,
+            dx_mm: 1.0,
+            ..Estimates::PICK
+        };
+        let params =
+            GraspParams::from_estimates(&estimates, &Default::default(), &Default::default())
+                .unwrap();
+        let config = ControllerConfig::default();
+        let sim =
+            deligrasp_core::sim::SimGripper::new(raspberry.sim_object(), Default::default(), 1);
+        let mut late = Late {
+            sim,
+            lag_s: std::cell::Cell::new(0.0),
+        };
+        let mut recorded = SequencedObserver::default();
+        let report = run_adaptive_observed(&mut late, &params, &config, &mut recorded, "dg");
+        let seen = recorded.seen;
+        assert!(seen.steps.len() > 2, "{} steps", seen.steps.len());
+        let run = Run {
+            // The simulator lifts, as an arm would.
+            metadata: Some(crate::messages::RunMetadata {
+                arm_lifts: true,
+                ..Default::default()
+            }),
+            commands: seen.commands,
+            samples: seen.samples,
+            steps: seen.steps,
+            outcome: Some(crate::messages::OutcomeMessage {
+                report: Some(report.unwrap()),
+                ..Default::default()
+            }),
+            ..Run::default()
+        };
+        let v = verify(&run, |g, o| {
+            run_adaptive_observed(g, &params, &config, o, "dg")
+        });
+        assert_eq!(v.first_difference, None);
+        assert_eq!(v.samples_used, v.samples_recorded);
+    }
 }

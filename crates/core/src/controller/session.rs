@@ -154,11 +154,13 @@ impl<'a, G: Gripper> Session<'a, G> {
         self.gripper.now_s() - self.started_s
     }
 
-    pub fn send(&mut self, phase: Phase, command: GripperCommand) -> Result<(), GripperError> {
+    /// Sends `command`; returns the gripper time it was sent at, as recorded.
+    pub fn send(&mut self, phase: Phase, command: GripperCommand) -> Result<f64, GripperError> {
         self.gripper.command(command)?;
         self.last_command = command;
-        self.observer.command(phase, &command, self.gripper.now_s());
-        Ok(())
+        let sent_s = self.gripper.now_s();
+        self.observer.command(phase, &command, sent_s);
+        Ok(sent_s)
     }
 
     pub fn read(&mut self, phase: Phase) -> Result<GripperState, GripperError> {
@@ -175,20 +177,24 @@ impl<'a, G: Gripper> Session<'a, G> {
         phase: Phase,
         command: GripperCommand,
     ) -> Result<GripperState, GripperError> {
-        self.send(phase, command)?;
-        let sent_s = self.gripper.now_s();
+        // Decisions go by the times recorded (the command's, each reading's), not by the
+        // clock when the controller looks: a replay of the recording then takes them the
+        // same way, however late a loaded machine got to each reading.
+        let sent_s = self.send(phase, command)?;
         let deadline = sent_s + self.config.settle_timeout_s;
         let mut still = 0;
         let mut state = self.read(phase)?;
         loop {
             still = if state.moving { 0 } else { still + 1 };
-            let now_s = self.gripper.now_s();
+            let read_s = state.t_s.max(sent_s);
             // A servo reads as still for a moment after a command, before it starts:
             // stillness counts only once the minimum settle time has passed.
-            if (still >= 2 && now_s - sent_s >= self.config.min_settle_s) || now_s >= deadline {
+            if (still >= 2 && read_s - sent_s >= self.config.min_settle_s) || read_s >= deadline {
                 break;
             }
-            let next_s = state.t_s.max(sent_s) + self.config.poll_period_s;
+            // The next reading one poll period after this one, on the clock as it is now.
+            let next_s = read_s + self.config.poll_period_s;
+            let now_s = self.gripper.now_s();
             if next_s > now_s {
                 self.gripper.wait(next_s - now_s);
             }
@@ -313,7 +319,9 @@ impl<'a, G: Gripper> Session<'a, G> {
         self.lifted = lifted;
         let duration_s = if lifted { lift.duration_s() } else { 0.0 } + hold_s;
         let period_s = 1.0 / self.config.sample_hz;
-        let start_s = self.gripper.now_s();
+        // Timed by the readings, as settling is, so that a replay holds as long.
+        let start_s = end.state.t_s;
+        let mut read_s = start_s;
         let initial_n = end.state.contact_force_n;
         let mut reference_n = initial_n;
         let mut smoothed_n = initial_n;
@@ -321,7 +329,7 @@ impl<'a, G: Gripper> Session<'a, G> {
         let mut responses = 0u32;
         let mut lost = 0u32;
         let mut tick = 0u64;
-        while self.gripper.now_s() - start_s < duration_s {
+        while read_s - start_s < duration_s {
             tick += 1;
             let due_s = start_s + tick as f64 * period_s;
             let now_s = self.gripper.now_s();
@@ -329,6 +337,7 @@ impl<'a, G: Gripper> Session<'a, G> {
                 self.gripper.wait(due_s - now_s);
             }
             let state = self.read(Phase::Hold)?;
+            read_s = state.t_s.max(read_s);
             // The reference is the mean of the first samples of the hold (or after a
             // correction); smoothing keeps load-register noise from reading as slip.
             if window.len() < REFERENCE_SAMPLES {
@@ -404,14 +413,14 @@ impl<'a, G: Gripper> Session<'a, G> {
     /// Sends a correction while holding without waiting to settle (the hold loop keeps
     /// sampling), and records it as a step.
     fn settle_quick(&mut self, phase: Phase, command: GripperCommand) -> Result<(), GripperError> {
-        self.send(phase, command)?;
+        let sent_s = self.send(phase, command)?;
         let (aperture_mm, contact_force_n) = self
             .last_state
             .map_or((f64::NAN, f64::NAN), |s| (s.aperture_mm, s.contact_force_n));
         let step = StepRecord {
             index: self.steps.len() as u32,
             phase,
-            t_s: self.gripper.now_s(),
+            t_s: sent_s,
             command_aperture_mm: command.aperture_mm,
             force_limit_n: command.force_limit_n,
             aperture_mm,
