@@ -2,38 +2,16 @@
 //! [`deligrasp_core::settings`]) spelled as this CLI's flags, where every error and
 //! warning is shown.
 
-/// Setting name -> flag. A setting of another name stays as written.
-const FLAGS: [(&str, &str); 22] = [
-    ("mass_g", "--mass-g"),
-    ("friction_coefficient", "--mu"),
-    ("k_n_per_m", "--k"),
-    ("dx_mm", "--dx-mm"),
-    ("width_mm", "--width-mm"),
-    ("strategy", "--strategy"),
-    ("llm_base_url", "--llm-base-url"),
-    ("model", "--model"),
-    ("api_key_env", "--api-key-env"),
-    ("temperature", "--temperature"),
-    ("json_mode", "--json-mode"),
-    ("max_tokens", "--max-tokens"),
-    ("llm_timeout_s", "--llm-timeout-s"),
-    ("format", "--format"),
-    ("variant", "--variant"),
-    ("samples", "--samples"),
-    ("no_cache", "--no-cache"),
-    ("refresh", "--refresh"),
-    ("log_failure", "--log-failure"),
-    ("baud", "--baud"),
-    ("link", "--link"),
-    ("port", "--port"),
-];
-
-/// The flag of setting `name`.
+/// The flag of setting `name`: its name in kebab case, but for the two estimates whose
+/// flags are short (`--mu`, `--k`); `None` for a word that is not a setting.
 fn flag(name: &str) -> Option<String> {
-    FLAGS
-        .iter()
-        .find(|(setting, _)| *setting == name)
-        .map(|(_, flag)| (*flag).to_string())
+    deligrasp_core::settings::NAMES
+        .contains(&name)
+        .then(|| match name {
+            "friction_coefficient" => "--mu".to_string(),
+            "k_n_per_m" => "--k".to_string(),
+            other => format!("--{}", other.replace('_', "-")),
+        })
 }
 
 /// `message` with the settings it names spelled as flags (`<width_mm>=W`: `--width-mm=W`).
@@ -55,7 +33,8 @@ mod tests {
     #[test]
     fn every_flag_a_message_can_name_is_a_flag_of_some_subcommand() {
         let cli = super::super::Cli::command();
-        for (setting, flag) in FLAGS {
+        for setting in deligrasp_core::settings::NAMES {
+            let flag = flag(setting).unwrap();
             let long = flag.trim_start_matches("--");
             let known = cli.get_subcommands().any(|sub| {
                 sub.get_arguments().any(|a| {
@@ -65,12 +44,6 @@ mod tests {
             });
             assert!(known, "{setting}: {flag} is no flag of deligrasp");
         }
-        let settings: Vec<&str> = FLAGS.iter().map(|(setting, _)| *setting).collect();
-        assert_eq!(
-            settings,
-            deligrasp_core::settings::NAMES,
-            "every setting a message may name has a flag"
-        );
         assert_eq!(
             spelled("give <mass_g>=M <friction_coefficient>=MU <k_n_per_m>=K, not <think>"),
             "give --mass-g=M --mu=MU --k=K, not <think>"

@@ -608,7 +608,10 @@ fn grasp(
         Some(p) => Some(xyz(p)?),
         None => None,
     };
-    let o = options(approach, Some(cfg.gripper.max_aperture_mm), None, 0, 2.0);
+    let o = job::grasp_options(
+        [approach.0, approach.1, approach.2],
+        cfg.gripper.max_aperture_mm,
+    );
     let mut magpie_guard = match magpie {
         Some(m) => {
             let guard = m.get().inner.lock().map_err(|_| {

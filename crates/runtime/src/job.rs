@@ -146,13 +146,6 @@ pub struct StartedLog {
     end: LogEnd,
 }
 
-impl StartedLog {
-    /// The log being written, if there is one.
-    pub fn path(&self) -> Option<&Path> {
-        self.log.as_ref().map(RunLog::path)
-    }
-}
-
 /// How a grasp ended.
 #[derive(Debug)]
 pub struct GraspEnd {
