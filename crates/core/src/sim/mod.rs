@@ -14,8 +14,11 @@
 //! advances the clock by what it would cost on the wire, so simulated grasps take real
 //! time. A seeded RNG makes every run reproducible.
 
+mod carrier;
 mod object;
 pub mod timing;
+
+use carrier::Carrier;
 
 pub use object::SimObject;
 pub use timing::BusTiming;
@@ -201,7 +204,8 @@ pub struct SimGripper {
     goal_mm: f64,
     force_limit_n: f64,
     moving: bool,
-    lift: Option<(LiftProfile, f64)>,
+    /// What carries the fingers once a lift has begun.
+    lift: Option<Carrier>,
     state: ObjectState,
     wall_start: std::time::Instant,
     limits: Option<GripperLimits>,
@@ -386,18 +390,18 @@ impl SimGripper {
     }
 
     fn step_object(&mut self, dt_s: f64, contact_n: f64) {
-        let Some((profile, started_s)) = self.lift else {
+        let Some(carrier) = self.lift else {
             return; // resting on the table: nothing to hold
         };
         if self.state.dropped {
             return;
         }
-        let accel = profile.accel_at(self.t_s - started_s);
+        let accel = carrier.accel_at(self.t_s);
         let mass_kg = self.object.mass_g / 1000.0;
         let needed_n = mass_kg * (GRAVITY_M_PER_S2 + accel);
         let friction_n = self.object.friction_coefficient * contact_n;
         let st = &mut self.state;
-        st.lift_speed_m_per_s = (st.lift_speed_m_per_s + accel * dt_s).max(0.0);
+        st.lift_speed_m_per_s = carrier.next_speed(st.lift_speed_m_per_s, accel, dt_s);
         st.lift_mm += st.lift_speed_m_per_s * dt_s * 1000.0;
         if st.slip_speed_m_per_s <= 0.0 && !slips(friction_n, needed_n) {
             st.slip_speed_m_per_s = 0.0;
@@ -489,14 +493,33 @@ impl SimGripper {
 
     /// Starts the arm's lift now.
     pub fn start_lift(&mut self, profile: &LiftProfile) {
-        self.lift = Some((*profile, self.t_s));
+        self.lift = Some(Carrier::Lift {
+            profile: *profile,
+            started_s: self.t_s,
+        });
+    }
+
+    /// Moves the fingers with an arm outside the simulation: `speed_m_per_s` is its tool's
+    /// vertical speed now (up positive), as the arm reports it, and the object feels the
+    /// acceleration between two reports. The lift begins with the first upward speed
+    /// (until then the object rests on the table) and follows the arm down again; the
+    /// simulation's own lift ([`SimGripper::start_lift`]), once begun, ignores reports.
+    /// A speed that is not a number is ignored.
+    pub fn carry(&mut self, speed_m_per_s: f64) {
+        if !speed_m_per_s.is_finite() {
+            return;
+        }
+        match &mut self.lift {
+            Some(carrier) => carrier.report(speed_m_per_s, self.t_s),
+            None => self.lift = Carrier::arm_from(speed_m_per_s, self.t_s),
+        }
     }
 
     /// The weight the fingers carry now (what the servos feel through the lever arm), N.
     fn carried_load_n(&self) -> f64 {
         match self.lift {
-            Some((profile, started_s)) if !self.state.dropped => {
-                let accel = profile.accel_at(self.t_s - started_s);
+            Some(carrier) if !self.state.dropped => {
+                let accel = carrier.accel_at(self.t_s);
                 let held = self.object.mass_g / 1000.0 * (GRAVITY_M_PER_S2 + accel);
                 let friction = self.object.friction_coefficient * self.true_contact_force_n();
                 held.min(friction).max(0.0)
@@ -806,6 +829,48 @@ mod tests {
         let slipped = lift_with_margin(-1e-3);
         assert!(slipped.slip_mm > 0.0);
         assert!(slips(0.5 * 1.0, 0.1 * (GRAVITY_M_PER_S2 + 1.0)));
+    }
+
+    /// Lifts as [`lift_with_margin`] does, but by an arm outside the simulation that
+    /// reports its tool's speed every 2 ms (an RTDE stream at 500 Hz), then lowers it back.
+    fn arm_lift_with_margin(margin_n: f64) -> (GroundTruth, GroundTruth) {
+        let lift = LiftProfile::default();
+        let needed = 0.1 * (GRAVITY_M_PER_S2 + lift.accel_m_per_s2) / 0.5;
+        let mut sim = SimGripper::new(heavy_50_mm(), quiet(), 0);
+        sim.object.mass_g = 100.0;
+        settle(&mut sim, 0.0, needed + margin_n);
+        let report_s = 0.002;
+        let (mut speed, mut t_s) = (0.0, 0.0);
+        let mut follow = |sim: &mut SimGripper, sign: f64| {
+            for _ in 0..500 {
+                speed += lift.accel_at(t_s) * report_s;
+                t_s += report_s;
+                sim.carry(sign * speed);
+                sim.wait(report_s);
+            }
+            (speed, t_s) = (0.0, 0.0);
+        };
+        sim.carry(0.0); // at rest: no lift yet
+        assert!(sim.lift.is_none());
+        follow(&mut sim, 1.0);
+        let up = sim.ground_truth().unwrap();
+        follow(&mut sim, -1.0);
+        (up, sim.ground_truth().unwrap())
+    }
+
+    #[test]
+    fn an_arm_outside_lifts_the_object_as_the_own_lift_does() {
+        let (held, set_down) = arm_lift_with_margin(1e-3);
+        assert_eq!(held.slip_mm, 0.0);
+        assert!(!held.dropped && !set_down.dropped);
+        let (slipped, _) = arm_lift_with_margin(-1e-2);
+        let own = lift_with_margin(-1e-2);
+        assert!(slipped.slip_mm > 0.0, "{slipped:?}");
+        // The same physics, sampled at the reports' rate: the same slide within 5 %.
+        assert!(
+            (slipped.slip_mm - own.slip_mm).abs() < 0.05 * own.slip_mm,
+            "{slipped:?} vs {own:?}"
+        );
     }
 
     #[test]
