@@ -92,6 +92,70 @@ fn the_pick_lifts_holds_sets_down_and_opens() {
     );
 }
 
+/// The noodles, planned as 191 g with mu 0.4 and k 8000 N/m (so each slip answer adds
+/// 1.6 N), hanging from the arm with a true mu of 0.2: the lift's weight is more than the
+/// planned grip's friction carries.
+fn slipping_pick(respond_to_slip: bool) -> (Option<i32>, serde_json::Value) {
+    let dir = tempfile::tempdir().unwrap();
+    let arm = SimArm::start(if respond_to_slip { 6 } else { 7 });
+    let host = format!("ur:{}", arm.host);
+    let bus = SimBus::start_with(dir.path(), "noodles", &["--arm", &host, "--mu", "0.2"]);
+    let config = dir.path().join("slip.toml");
+    std::fs::write(
+        &config,
+        format!("[controller]\nrespond_to_slip = {respond_to_slip}\n"),
+    )
+    .unwrap();
+    let mut args = grasp_args(&bus, &arm, dir.path(), &dir.path().join("slip.mcap"));
+    args[1] = "noodles".into();
+    let estimates = ["--mass-g", "191", "--mu", "0.4", "--k", "8000"];
+    args.extend(
+        estimates
+            .iter()
+            .chain(&["--width-mm", "90", "--dx-mm", "2"])
+            .map(|a| a.to_string()),
+    );
+    let out = Command::new(BIN)
+        .arg("--config")
+        .arg(&config)
+        .args(args)
+        .output()
+        .unwrap();
+    let doc = serde_json::from_slice(&out.stdout).unwrap_or_default();
+    let servos = read_servo_registers(&bus.path);
+    assert!(servos.iter().all(ServoRegisters::is_released), "{servos:?}");
+    (out.status.code(), doc)
+}
+
+#[test]
+fn slip_during_the_lift_is_answered_and_the_object_held() {
+    let (code, doc) = slipping_pick(true);
+    assert_eq!(
+        (code, doc["outcome"].as_str()),
+        (Some(0), Some("held")),
+        "{doc}"
+    );
+    let report = &doc["report"];
+    assert!(report["slip_events"].as_u64() >= Some(1), "{report}");
+    let phases: Vec<&str> = report["steps"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter_map(|s| s["phase"].as_str())
+        .collect();
+    assert!(phases.contains(&"slip_response"), "{phases:?}");
+    // Squeezed harder than at closing, and still holding at the end of the hold.
+    let (closing, end) = (&report["contact_force_n"], &report["final_contact_force_n"]);
+    assert!(end.as_f64() > closing.as_f64(), "{closing} -> {end}");
+    // Unanswered, the same slip drops the noodles.
+    let (code, doc) = slipping_pick(false);
+    assert_eq!(
+        (code, doc["outcome"].as_str()),
+        (Some(2), Some("slipped")),
+        "{doc}"
+    );
+}
+
 #[test]
 fn a_protective_stop_a_dropped_connection_or_sigterm_mid_lift_leaves_everything_safe() {
     for (tag, fault) in [(2, "protective_stop"), (3, "drop"), (5, "TERM")] {

@@ -6,11 +6,12 @@ use std::sync::mpsc::{self, Receiver};
 use clap::Args;
 use deligrasp_core::catalog;
 use deligrasp_core::magpie::virtual_bus::{Injection, VirtualMagpie};
-use deligrasp_core::sim::SimGripper;
+use deligrasp_core::sim::{SimGripper, SimObject};
 
 use crate::config::Config;
 use crate::sim_bus::{self, PtyServer};
 use crate::Error;
+use deligrasp_runtime::arm::ArmTarget;
 
 /// Arguments of `deligrasp sim-bus`.
 #[derive(Debug, Args)]
@@ -41,6 +42,17 @@ Faults (--inject, repeatable): KIND:ID[xN][@packet=N|@sync_write=N]
          SYNC_WRITE on (one per grasp command, none at start-up, so @sync_write=3 is the
          grasp's third command); default: at once.
   e.g. --inject overload:1@sync_write=3 fails a grasp mid-closing on motor 1.
+
+With --arm, the object hangs from that arm's tool: it rises and falls as the arm's RTDE
+stream reports (without the arm, it stays on the table), and slides out of a grip too weak
+for the lift. --mass-g and --mu change the object's truth, not what a grasp plans with:
+
+  deligrasp sim-arm --host 127.0.0.1
+  deligrasp sim-bus --pty --link /tmp/magpie --object noodles --mu 0.2 --arm ur:127.0.0.1
+  deligrasp grasp noodles --port /tmp/magpie --arm ur:127.0.0.1 --mass-g 191 --mu 0.4 \\
+      --k 8000 --dx-mm 2
+
+(planned for mu 0.4, the noodles slip as they rise; each answer adds 1.6 N, and holds).
 
 With --commands, sim-bus reads commands from stdin, one a line, and answers each with
 one line on stdout, `ok ...` once it has taken effect or `error: ...`:
@@ -84,6 +96,40 @@ pub struct SimBusArgs {
     /// Read commands (inject, clear) from stdin while serving (see below).
     #[arg(long)]
     pub commands: bool,
+
+    /// The arm the gripper hangs from: the object rises and falls with its tool, read
+    /// from its RTDE stream (`deligrasp sim-arm` on loopback), and slips if the grip is
+    /// too weak for the lift [default: no arm; the object stays on the table].
+    #[arg(long, value_name = "ur:HOST")]
+    pub arm: Option<ArmTarget>,
+
+    /// The simulated object's true mass, g [default: the catalog object's], e.g. heavier
+    /// than a grasp's estimate, to make it slip.
+    #[arg(long, value_name = "M", allow_hyphen_values = true)]
+    pub mass_g: Option<f64>,
+
+    /// The simulated object's true friction coefficient [default: the catalog object's],
+    /// e.g. below a grasp's estimate, to make it slip.
+    #[arg(
+        long = "friction-coefficient",
+        visible_alias = "mu",
+        value_name = "MU",
+        allow_hyphen_values = true
+    )]
+    pub mu: Option<f64>,
+}
+
+/// The catalog object `args` names, with the truths they override.
+fn sim_object(args: &SimBusArgs) -> Result<(SimObject, &'static str), Error> {
+    let object = catalog::find(&args.object).ok_or_else(|| Error::UnknownObject {
+        description: args.object.clone(),
+        known: catalog::known_descriptions(),
+    })?;
+    let mut truth = object.sim_object();
+    truth.mass_g = args.mass_g.unwrap_or(truth.mass_g);
+    truth.friction_coefficient = args.mu.unwrap_or(truth.friction_coefficient);
+    truth.validate()?;
+    Ok((truth, &object.name))
 }
 
 fn parse_injection(spec: &str) -> Result<Injection, String> {
@@ -96,11 +142,9 @@ pub fn run(args: &SimBusArgs, config_path: Option<&std::path::Path>) -> Result<u
     let calibration = &model.calibration;
     // The config is checked against the served gripper's limits, as `grasp` does.
     let (config, _) = Config::discover_for(config_path, &model)?;
-    let object = catalog::find(&args.object).ok_or_else(|| Error::UnknownObject {
-        description: args.object.clone(),
-        known: catalog::known_descriptions(),
-    })?;
-    let sim = SimGripper::new(object.sim_object(), config.sim, args.seed);
+    let (truth, name) = sim_object(args)?;
+    let (mass_g, mu) = (truth.mass_g, truth.friction_coefficient);
+    let sim = SimGripper::new(truth, config.sim, args.seed);
     let mut magpie = VirtualMagpie::new(sim, calibration);
     magpie.faults.drop_every = args.drop_every;
     magpie.faults.corrupt_every = args.corrupt_every;
@@ -123,10 +167,20 @@ pub fn run(args: &SimBusArgs, config_path: Option<&std::path::Path>) -> Result<u
         "sim-bus: a simulated MAGPIE (motors {} and {}) holding {} on {} (device {}); Ctrl-C to stop",
         calibration.ids[0],
         calibration.ids[1],
-        object.name,
+        name,
         server.path().display(),
         server.device().display()
     );
+    errln!("sim-bus: the object's truth: {mass_g} g, mu {mu}");
+    let mut arm = match args.arm {
+        Some(ArmTarget::Ur(host)) => {
+            let rtde = std::net::SocketAddr::new(host, deligrasp_ur::rtde::PORT);
+            let follower = sim_bus::ArmFollower::start(rtde)?;
+            errln!("sim-bus: hanging from the arm at {rtde}");
+            Some(follower)
+        }
+        None => None,
+    };
     for injection in &args.inject {
         errln!("sim-bus: fault {injection}");
     }
@@ -134,6 +188,9 @@ pub fn run(args: &SimBusArgs, config_path: Option<&std::path::Path>) -> Result<u
     let mut poll = |magpie: &mut VirtualMagpie| {
         for line in commands.iter().flat_map(Receiver::try_iter) {
             outln!("{}", sim_bus::answer(magpie, &line));
+        }
+        if let Some(speed_m_per_s) = arm.as_mut().and_then(sim_bus::ArmFollower::take) {
+            magpie.sim_mut().carry(speed_m_per_s);
         }
     };
     let answered = server.serve(&mut magpie, &stop, &mut poll)?;

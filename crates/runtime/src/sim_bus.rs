@@ -12,6 +12,10 @@ use serialport::{SerialPort, TTYPort};
 
 use crate::Error;
 
+mod follow;
+
+pub use follow::ArmFollower;
+
 /// How long one read of the pty waits for bytes before the physics is advanced anyway.
 const POLL: Duration = Duration::from_millis(2);
 

@@ -179,7 +179,8 @@ impl AbortReason {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum Outcome {
-    /// Lifted and held without slipping.
+    /// Lifted and held to the end of the hold (any slip answered in time), or held in
+    /// place where nothing lifts.
     Held,
     /// An incomplete grasp (a check) reached its force and opened again.
     Checked,
