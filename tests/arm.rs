@@ -12,6 +12,7 @@ use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 use common::{read_servo_registers, wait_guarded, ServoRegisters, SimArm, SimBus, BIN};
+use deligrasp_core::controller::Phase;
 use deligrasp_log::reader::Run;
 
 /// Reply deadlines generous enough for a loaded test machine; release on a fault.
@@ -79,6 +80,42 @@ fn the_pick_lifts_holds_sets_down_and_opens() {
     // The log replays to the same commands, the set-down's opening among them.
     let run = Run::read_file(&log).unwrap();
     assert!(run.metadata.as_ref().is_some_and(|m| m.arm_lifts));
+    // The arm's path is in the log: up by the lift's 50 mm, back down, each reading a
+    // tool pose on /tf (in metres, in the base frame).
+    let z_mm: Vec<f64> = run.arm.iter().map(|a| a.position_mm[2]).collect();
+    let (first, last) = (z_mm.first().copied(), z_mm.last().copied());
+    let top = z_mm.iter().copied().fold(f64::MIN, f64::max);
+    let start = first.expect("the log has the arm's readings");
+    assert!((top - start - 50.0).abs() < 1.0, "{start} -> {top} mm");
+    assert!(last.is_some_and(|z| (z - start).abs() < 1.0), "{last:?}");
+    // Read with every sample: at rest while closing, moving only while it lifts, holds
+    // and sets down.
+    let moving: Vec<Phase> = run
+        .arm
+        .iter()
+        .filter(|a| a.moving)
+        .map(|a| a.phase)
+        .collect();
+    assert!(
+        !moving.is_empty() && moving.iter().all(|p| *p == Phase::Hold),
+        "{moving:?}"
+    );
+    assert!(run.arm.iter().any(|a| a.phase == Phase::Close));
+    assert_eq!(run.tool_poses.len(), run.arm.len());
+    let pose = &run.tool_poses[0];
+    assert_eq!(
+        (pose.parent_frame_id.as_str(), pose.child_frame_id.as_str()),
+        ("base", "tool")
+    );
+    assert!((pose.translation.z * 1000.0 - start).abs() < 1e-6);
+    let summary = Command::new(BIN).arg("replay").arg(&log).output().unwrap();
+    let summary = String::from_utf8_lossy(&summary.stdout);
+    let rose = summary
+        .split("the tool rose ")
+        .nth(1)
+        .and_then(|rest| rest.split(' ').next())
+        .and_then(|mm| mm.parse::<f64>().ok());
+    assert!(rose.is_some_and(|mm| (mm - 50.0).abs() < 1.0), "{summary}");
     let replay = Command::new(BIN)
         .args(["replay", "--verify"])
         .arg(&log)

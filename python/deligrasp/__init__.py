@@ -413,7 +413,12 @@ class Log:
         commands: Every command: ``t``, ``aperture_mm``, ``force_limit_n``, ``phase``.
         steps: The controller's steps (dicts).
         point_clouds: Perceived point clouds, (N, 3) float arrays in metres.
-        grasp_poses: Grasp poses (``foxglove.FrameTransform`` dicts).
+        grasp_poses: Grasp poses (``foxglove.FrameTransform`` dicts, ``grasp`` in
+            ``camera``).
+        arm: Every reading of the arm carrying the gripper (dicts: ``t_s``, ``phase``,
+            ``position_mm`` in the arm's base frame, ``moving``); empty without an arm.
+        tool_poses: The tool's pose at each of those readings (``foxglove.FrameTransform``
+            dicts, ``tool`` in ``base``, metres).
         truncated: The file ended early; read up to its last complete chunk.
         warnings: What the reader noticed.
     """
@@ -427,6 +432,8 @@ class Log:
     steps: List[Dict[str, Any]]
     point_clouds: List[np.ndarray]
     grasp_poses: List[Dict[str, Any]]
+    arm: List[Dict[str, Any]]
+    tool_poses: List[Dict[str, Any]]
     truncated: bool
     warnings: List[str]
 
@@ -469,6 +476,8 @@ def read_log(path: PathLike) -> Log:
         steps=json.loads(d["steps"]),
         point_clouds=list(d["point_clouds"]),
         grasp_poses=json.loads(d["grasp_poses"]),
+        arm=json.loads(d["arm"]),
+        tool_poses=json.loads(d["tool_poses"]),
         truncated=bool(d["truncated"]),
         warnings=list(d["warnings"]),
     )

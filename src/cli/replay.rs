@@ -156,7 +156,23 @@ fn print_summary(run: &Run, file: &Path) {
         run.last_sample_t_s()
     );
     print_outcome(run);
+    print_arm(run);
     print_health(run);
+}
+
+/// How far the arm carried the tool, where there was one.
+fn print_arm(run: &Run) {
+    let z_mm = run.arm.iter().map(|a| a.position_mm[2]);
+    let (Some(first), Some(last)) = (z_mm.clone().next(), z_mm.clone().next_back()) else {
+        return;
+    };
+    let top = z_mm.fold(first, f64::max);
+    outln!(
+        "arm     {} readings: the tool rose {:.1} mm and ended {:+.1} mm from where it started",
+        run.arm.len(),
+        top - first,
+        last - first
+    );
 }
 
 fn print_metadata(run: &Run) {

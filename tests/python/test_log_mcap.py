@@ -120,7 +120,7 @@ def test_the_cli_and_python_give_the_same_document_and_log(tmp_path, description
 ALL_SCHEMAS = {
     "deligrasp.Plan", "deligrasp.GripperCommand", "deligrasp.SensorSample",
     "deligrasp.ControllerStep", "deligrasp.Outcome", "deligrasp.BusCounters",
-    "deligrasp.ServoError", "foxglove.Log", "foxglove.PointCloud", "foxglove.FrameTransform",
+    "deligrasp.ServoError", "deligrasp.ArmState", "foxglove.Log", "foxglove.PointCloud", "foxglove.FrameTransform",
 }
 
 
@@ -184,7 +184,10 @@ def test_every_message_a_run_writes_validates_against_its_schema(recorded, tmp_p
         names, errors = schema_errors(path)
         assert not errors, f"{path.name}: " + "; ".join(errors)
         seen |= names
-    assert seen >= ALL_SCHEMAS - {"deligrasp.BusCounters", "deligrasp.ServoError"}, seen
+    # The hardware's own messages come from the faulted run below, the arm's from
+    # test_python_arm.py.
+    hardware = {"deligrasp.BusCounters", "deligrasp.ServoError", "deligrasp.ArmState"}
+    assert seen >= ALL_SCHEMAS - hardware, seen
 
 
 @pytest.mark.skipif(

@@ -11,6 +11,7 @@ import pytest
 
 import deligrasp
 from conftest import read_servo, sim_bus
+from test_log_mcap import schema_errors
 
 pytestmark = pytest.mark.skipif(
     not os.path.isfile(os.environ.get("DELIGRASP_BIN", "")) or sys.platform == "win32",
@@ -78,6 +79,16 @@ def test_a_python_arm_lifts_and_sets_the_object_down(tmp_path):
         (up, speed, accel), (down, _, _) = arm.moves
         assert (up, down, speed, accel) == ((0.0, 0.0, 50.0), (0.0, 0.0, -50.0), 100.0, 1.0)
         assert arm.z_mm() == pytest.approx(0.0)
+        # The arm's path is logged, each reading with the tool's pose on /tf, and every
+        # message validates against its channel's schema.
+        log = deligrasp.read_log(r.log_path)
+        z = [a["position_mm"][2] for a in log.arm]
+        assert max(z) == pytest.approx(50.0, abs=1.0) and z[0] == z[-1] == pytest.approx(0.0)
+        assert [p["translation"]["z"] * 1000 for p in log.tool_poses] == pytest.approx(z)
+        assert {p["child_frame_id"] for p in log.tool_poses} == {"tool"}
+        seen, errors = schema_errors(r.log_path)
+        assert not errors, "; ".join(errors)
+        assert "deligrasp.ArmState" in seen
         # The log replays to the same commands, the set-down's opening among them.
         replay = subprocess.run(
             [os.environ["DELIGRASP_BIN"], "replay", "--verify", r.log_path],

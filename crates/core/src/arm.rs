@@ -70,6 +70,16 @@ pub struct ArmState {
     pub moving: bool,
 }
 
+/// What the arm reported, and when on the gripper's clock: the tool's path through a
+/// lift, for the run log.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ArmSample {
+    /// Gripper clock when the arm was read, s.
+    pub t_s: f64,
+    /// The arm then.
+    pub state: ArmState,
+}
+
 /// An arm that can move the gripper in straight lines and report faults.
 ///
 /// Every method reports a fault (a protective stop, a lost connection) as an error:
@@ -114,6 +124,8 @@ pub struct Mounted<G, A> {
     gripper: G,
     arm: A,
     lift: Option<LiftProfile>,
+    /// What the arm reported since [`Gripper::take_arm_samples`] was last called.
+    samples: Vec<ArmSample>,
 }
 
 impl<G: Gripper, A: Arm> Mounted<G, A> {
@@ -123,7 +135,18 @@ impl<G: Gripper, A: Arm> Mounted<G, A> {
             gripper,
             arm,
             lift: None,
+            samples: Vec::new(),
         }
+    }
+
+    /// The arm now, kept for the log.
+    fn arm_state(&mut self) -> Result<ArmState, GripperError> {
+        let state = self.arm.state()?;
+        self.samples.push(ArmSample {
+            t_s: self.gripper.now_s(),
+            state,
+        });
+        Ok(state)
     }
 
     /// The arm.
@@ -139,7 +162,7 @@ impl<G: Gripper, A: Arm> Mounted<G, A> {
     /// Waits, on the gripper's clock, until the arm is at rest, at most `limit_s`.
     fn wait_still(&mut self, limit_s: f64) -> Result<(), GripperError> {
         let start_s = self.gripper.now_s();
-        while self.arm.state()?.moving {
+        while self.arm_state()?.moving {
             if self.gripper.now_s() - start_s > limit_s {
                 return Err(GripperError::Arm {
                     device: self.arm.name(),
@@ -160,7 +183,7 @@ impl<G: Gripper, A: Arm> Gripper for Mounted<G, A> {
     /// The gripper's state, after checking the arm: an arm fault mid-lift ends the grasp.
     fn read_state(&mut self) -> Result<GripperState, GripperError> {
         let state = self.gripper.read_state()?;
-        self.arm.state()?;
+        self.arm_state()?;
         Ok(state)
     }
 
@@ -192,6 +215,10 @@ impl<G: Gripper, A: Arm> Gripper for Mounted<G, A> {
 
     fn ground_truth(&self) -> Option<GroundTruth> {
         self.gripper.ground_truth()
+    }
+
+    fn take_arm_samples(&mut self) -> Vec<ArmSample> {
+        std::mem::take(&mut self.samples)
     }
 
     fn name(&self) -> String {

@@ -202,6 +202,12 @@ pub trait Gripper {
         None
     }
 
+    /// What the arm carrying the gripper reported since the last call, oldest first;
+    /// none without an arm.
+    fn take_arm_samples(&mut self) -> Vec<crate::arm::ArmSample> {
+        Vec::new()
+    }
+
     /// A short name for messages and logs (`sim`, `magpie:/dev/ttyUSB0`).
     fn name(&self) -> String;
 
@@ -233,6 +239,9 @@ impl<G: Gripper + ?Sized> Gripper for &mut G {
     }
     fn ground_truth(&self) -> Option<GroundTruth> {
         (**self).ground_truth()
+    }
+    fn take_arm_samples(&mut self) -> Vec<crate::arm::ArmSample> {
+        (**self).take_arm_samples()
     }
     fn name(&self) -> String {
         (**self).name()

@@ -207,6 +207,9 @@ impl<G: Gripper, S: StopSource> Gripper for Stoppable<G, S> {
     fn ground_truth(&self) -> Option<GroundTruth> {
         self.gripper.ground_truth()
     }
+    fn take_arm_samples(&mut self) -> Vec<crate::arm::ArmSample> {
+        self.gripper.take_arm_samples()
+    }
     fn name(&self) -> String {
         self.gripper.name()
     }

@@ -7,6 +7,7 @@
 
 use std::collections::BTreeMap;
 
+use deligrasp_core::arm::ArmSample;
 use deligrasp_core::controller::{GraspReport, Phase};
 use deligrasp_core::dynamixel::bus::BusCounters;
 use deligrasp_core::params::{Estimates, GraspParams};
@@ -36,9 +37,19 @@ pub mod topics {
     pub const LOG: &str = "/log";
     /// [`PointCloud`](super::PointCloud) (`foxglove.PointCloud`): the object's points.
     pub const POINTS: &str = "/perception/points";
-    /// [`FrameTransform`](super::FrameTransform) (`foxglove.FrameTransform`): grasp pose.
-    pub const GRASP_POSE: &str = "/tf";
+    /// [`FrameTransform`](super::FrameTransform) (`foxglove.FrameTransform`): the grasp
+    /// pose (`grasp` in `camera`) and, on an arm, the tool's path (`tool` in `base`).
+    pub const TF: &str = "/tf";
+    /// [`ArmMessage`](super::ArmMessage): every reading of the arm (on an arm only).
+    pub const ARM: &str = "/arm/state";
 }
+
+/// The child frame of the grasp pose on [`topics::TF`].
+pub const GRASP_FRAME: &str = "grasp";
+/// The child frame of the tool's pose on [`topics::TF`], in [`BASE_FRAME`].
+pub const TOOL_FRAME: &str = "tool";
+/// The arm's base frame (z up), the parent of [`TOOL_FRAME`].
+pub const BASE_FRAME: &str = "base";
 
 /// Who produced the estimates, when an LLM planner was asked.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
@@ -108,6 +119,49 @@ impl CommandMessage {
             phase,
             aperture_mm: command.aperture_mm,
             force_limit_n: command.force_limit_n,
+        }
+    }
+}
+
+/// One reading of the arm carrying the gripper.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct ArmMessage {
+    /// Gripper clock when the arm was read, s.
+    pub t_s: f64,
+    /// Which part of the grasp.
+    pub phase: Phase,
+    /// Tool position in the arm's base frame (z up): x, y, z, mm.
+    pub position_mm: [f64; 3],
+    /// Whether a move was under way.
+    pub moving: bool,
+}
+
+impl ArmMessage {
+    /// A message for `sample` read in `phase`.
+    pub fn new(phase: Phase, sample: &ArmSample) -> Self {
+        Self {
+            t_s: sample.t_s,
+            phase,
+            position_mm: sample.state.position_mm,
+            moving: sample.state.moving,
+        }
+    }
+
+    /// The tool's pose at `timestamp` as Foxglove draws it (its orientation is not
+    /// followed: a lift only translates it).
+    pub fn tool_pose(&self, timestamp: Time) -> FrameTransform {
+        let [x, y, z] = self.position_mm.map(|mm| mm / 1000.0);
+        FrameTransform {
+            timestamp,
+            parent_frame_id: BASE_FRAME.into(),
+            child_frame_id: TOOL_FRAME.into(),
+            translation: Vector3 { x, y, z },
+            rotation: Quaternion {
+                x: 0.0,
+                y: 0.0,
+                z: 0.0,
+                w: 1.0,
+            },
         }
     }
 }

@@ -20,6 +20,7 @@
 //! assert_eq!(run.steps, report.steps);
 //! ```
 
+use deligrasp_core::arm::ArmSample;
 use deligrasp_core::controller::{Observer, Phase, StepRecord};
 use deligrasp_core::{GripperCommand, GripperState};
 
@@ -47,6 +48,9 @@ impl Observer for RecordingObserver<'_> {
     }
     fn step(&mut self, step: &StepRecord) {
         self.recorder.step(step);
+    }
+    fn arm(&mut self, phase: Phase, sample: &ArmSample) {
+        self.recorder.arm(phase, sample);
     }
 }
 
@@ -76,6 +80,10 @@ impl Observer for Tee<'_> {
         self.a.step(step);
         self.b.step(step);
     }
+    fn arm(&mut self, phase: Phase, sample: &ArmSample) {
+        self.a.arm(phase, sample);
+        self.b.arm(phase, sample);
+    }
 }
 
 /// Keeps everything in memory (for verification and tests).
@@ -87,6 +95,8 @@ pub struct MemoryObserver {
     pub samples: Vec<crate::messages::SampleMessage>,
     /// Every step.
     pub steps: Vec<StepRecord>,
+    /// Every reading of the arm.
+    pub arm: Vec<crate::messages::ArmMessage>,
 }
 
 impl Observer for MemoryObserver {
@@ -100,5 +110,9 @@ impl Observer for MemoryObserver {
     }
     fn step(&mut self, step: &StepRecord) {
         self.steps.push(*step);
+    }
+    fn arm(&mut self, phase: Phase, sample: &ArmSample) {
+        self.arm
+            .push(crate::messages::ArmMessage::new(phase, sample));
     }
 }

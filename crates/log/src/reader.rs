@@ -45,8 +45,9 @@ use crate::fields::Record;
 use crate::framing::{self, MAGIC};
 use crate::integrity::{CrcStatus, Integrity};
 use crate::messages::{
-    BusCountersMessage, CommandMessage, FrameTransform, Log, OutcomeMessage, PlanMessage,
-    PointCloud, RunMetadata, SampleMessage, ServoErrorMessage, RECORDER_METADATA, RUN_METADATA,
+    ArmMessage, BusCountersMessage, CommandMessage, FrameTransform, Log, OutcomeMessage,
+    PlanMessage, PointCloud, RunMetadata, SampleMessage, ServoErrorMessage, RECORDER_METADATA,
+    RUN_METADATA, TOOL_FRAME,
 };
 use crate::recorder::RecorderStats;
 use crate::schema;
@@ -91,8 +92,12 @@ pub struct Run {
     pub logs: Vec<Log>,
     /// Point clouds.
     pub point_clouds: Vec<PointCloud>,
-    /// Grasp poses.
+    /// Grasp poses (`grasp` in `camera` on `/tf`).
     pub grasp_poses: Vec<FrameTransform>,
+    /// The tool's poses (`tool` in `base` on `/tf`), one per reading of the arm.
+    pub tool_poses: Vec<FrameTransform>,
+    /// Every reading of the arm.
+    pub arm: Vec<ArmMessage>,
     /// Attachments.
     pub attachments: Vec<Attachment>,
     /// Messages on topics this reader does not know.
@@ -224,7 +229,14 @@ impl Run {
             schema::SERVO_ERROR => self.servo_errors.push(decode(data)?),
             schema::LOG => self.logs.push(decode(data)?),
             schema::POINT_CLOUD => self.point_clouds.push(decode(data)?),
-            schema::FRAME_TRANSFORM => self.grasp_poses.push(decode(data)?),
+            schema::FRAME_TRANSFORM => {
+                let transform: FrameTransform = decode(data)?;
+                match transform.child_frame_id.as_str() {
+                    TOOL_FRAME => self.tool_poses.push(transform),
+                    _ => self.grasp_poses.push(transform),
+                }
+            }
+            schema::ARM => self.arm.push(decode(data)?),
             _ => self.other_messages += 1,
         }
         Ok(())

@@ -33,6 +33,7 @@ use std::sync::{Arc, OnceLock};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
+use deligrasp_core::arm::ArmSample;
 use deligrasp_core::controller::{Phase, StepRecord};
 use deligrasp_core::stop::StopRequest;
 use deligrasp_core::{GripperCommand, GripperError, GripperState};
@@ -40,8 +41,8 @@ use serde::Serialize;
 
 use crate::error::LogError;
 use crate::messages::{
-    topics, BusCountersMessage, CommandMessage, FrameTransform, Log, LogLevel, OutcomeMessage,
-    PlanMessage, PointCloud, RunMetadata, SampleMessage, ServoErrorMessage, Time,
+    topics, ArmMessage, BusCountersMessage, CommandMessage, FrameTransform, Log, LogLevel,
+    OutcomeMessage, PlanMessage, PointCloud, RunMetadata, SampleMessage, ServoErrorMessage, Time,
     LLM_RESPONSE_ATTACHMENT, PROMPT_ATTACHMENT, RECORDER_METADATA, RUN_METADATA,
 };
 use crate::schema;
@@ -372,11 +373,12 @@ enum Channel {
     ServoError,
     Log,
     Points,
-    GraspPose,
+    Transform,
+    Arm,
 }
 
 impl Channel {
-    const COUNT: usize = 10;
+    const COUNT: usize = 11;
 
     fn topic_and_schema(self) -> (&'static str, &'static str) {
         match self {
@@ -389,7 +391,8 @@ impl Channel {
             Self::ServoError => (topics::SERVO_ERROR, schema::SERVO_ERROR),
             Self::Log => (topics::LOG, schema::LOG),
             Self::Points => (topics::POINTS, schema::POINT_CLOUD),
-            Self::GraspPose => (topics::GRASP_POSE, schema::FRAME_TRANSFORM),
+            Self::Transform => (topics::TF, schema::FRAME_TRANSFORM),
+            Self::Arm => (topics::ARM, schema::ARM),
         }
     }
 }
@@ -599,7 +602,16 @@ impl Recorder {
 
     /// The grasp pose as `foxglove.FrameTransform`.
     pub fn grasp_pose(&self, transform: &FrameTransform) {
-        self.put_json(Channel::GraspPose, None, transform, true);
+        self.put_json(Channel::Transform, None, transform, true);
+    }
+
+    /// A reading of the arm in `phase`, and the tool's pose then on `/tf`. Never blocks.
+    pub fn arm(&self, phase: Phase, sample: &ArmSample) {
+        let message = ArmMessage::new(phase, sample);
+        let timestamp = Time::from_unix_ns(self.log_time_ns(Some(sample.t_s)));
+        self.put_json(Channel::Arm, Some(sample.t_s), &message, false);
+        let pose = message.tool_pose(timestamp);
+        self.put_json(Channel::Transform, Some(sample.t_s), &pose, false);
     }
 
     /// The run's metadata record (`deligrasp.run`); secrets are redacted.

@@ -238,6 +238,9 @@ impl Observer for SequencedObserver {
         self.samples_before_step.push(self.seen.samples.len());
         self.seen.step(step);
     }
+    fn arm(&mut self, phase: Phase, sample: &deligrasp_core::arm::ArmSample) {
+        self.seen.arm(phase, sample);
+    }
 }
 
 impl SequencedObserver {

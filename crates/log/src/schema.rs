@@ -17,8 +17,8 @@ use schemars::JsonSchema;
 use serde_json::Value;
 
 use crate::messages::{
-    BusCountersMessage, CommandMessage, FrameTransform, Log, OutcomeMessage, PlanMessage,
-    PointCloud, SampleMessage, ServoErrorMessage,
+    ArmMessage, BusCountersMessage, CommandMessage, FrameTransform, Log, OutcomeMessage,
+    PlanMessage, PointCloud, SampleMessage, ServoErrorMessage,
 };
 use deligrasp_core::controller::StepRecord;
 
@@ -36,6 +36,8 @@ pub const OUTCOME: &str = "deligrasp.Outcome";
 pub const BUS_COUNTERS: &str = "deligrasp.BusCounters";
 /// Schema name of [`ServoErrorMessage`](crate::messages::ServoErrorMessage).
 pub const SERVO_ERROR: &str = "deligrasp.ServoError";
+/// Schema name of [`ArmMessage`](crate::messages::ArmMessage).
+pub const ARM: &str = "deligrasp.ArmState";
 /// Foxglove's text log schema.
 pub const LOG: &str = "foxglove.Log";
 /// Foxglove's point cloud schema.
@@ -44,7 +46,7 @@ pub const POINT_CLOUD: &str = "foxglove.PointCloud";
 pub const FRAME_TRANSFORM: &str = "foxglove.FrameTransform";
 
 /// Every schema name this crate writes.
-pub const ALL: [&str; 10] = [
+pub const ALL: [&str; 11] = [
     PLAN,
     COMMAND,
     SAMPLE,
@@ -52,6 +54,7 @@ pub const ALL: [&str; 10] = [
     OUTCOME,
     BUS_COUNTERS,
     SERVO_ERROR,
+    ARM,
     LOG,
     POINT_CLOUD,
     FRAME_TRANSFORM,
@@ -67,6 +70,7 @@ pub fn schema(name: &str) -> Option<Value> {
         OUTCOME => derived::<OutcomeMessage>,
         BUS_COUNTERS => derived::<BusCountersMessage>,
         SERVO_ERROR => derived::<ServoErrorMessage>,
+        ARM => derived::<ArmMessage>,
         LOG => derived::<Log>,
         POINT_CLOUD => derived::<PointCloud>,
         FRAME_TRANSFORM => derived::<FrameTransform>,

@@ -834,6 +834,8 @@ fn read_log<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Bound<'py, PyDict>>
     out.set_item("commands", commands_dict(py, &run.commands)?)?;
     out.set_item("point_clouds", point_clouds(py, &run.point_clouds)?)?;
     out.set_item("grasp_poses", to_json(&run.grasp_poses).map_err(json_err)?)?;
+    out.set_item("tool_poses", to_json(&run.tool_poses).map_err(json_err)?)?;
+    out.set_item("arm", to_json(&run.arm).map_err(json_err)?)?;
     Ok(out)
 }
 

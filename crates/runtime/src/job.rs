@@ -257,7 +257,7 @@ fn record_perception(recorder: &deligrasp_log::Recorder, points: &[f64], target:
     recorder.grasp_pose(&FrameTransform {
         timestamp: now,
         parent_frame_id: "camera".into(),
-        child_frame_id: "grasp".into(),
+        child_frame_id: deligrasp_log::messages::GRASP_FRAME.into(),
         translation: Vector3 {
             x: target.position[0],
             y: target.position[1],
@@ -531,6 +531,10 @@ impl Observer for Recording<'_, '_> {
     fn step(&mut self, step: &StepRecord) {
         self.watch();
         self.recording.step(step);
+    }
+    fn arm(&mut self, phase: Phase, sample: &deligrasp_core::arm::ArmSample) {
+        self.watch();
+        self.recording.arm(phase, sample);
     }
 }
 

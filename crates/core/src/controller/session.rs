@@ -5,6 +5,7 @@ use serde::{Deserialize, Serialize};
 
 use super::stiffness;
 use super::{AbortReason, ControllerConfig, GraspReport, Outcome, Timings};
+use crate::arm::ArmSample;
 use crate::gripper::{Gripper, GripperCommand, GripperError, GripperState, LiftProfile};
 use crate::limits::GripperLimits;
 
@@ -24,7 +25,7 @@ pub enum Phase {
     Approach,
     /// Stepping closed until the contact force is reached.
     Close,
-    /// Lifting and holding.
+    /// Lifting, holding and setting down.
     Hold,
     /// A correction after slip was detected.
     SlipResponse,
@@ -59,6 +60,8 @@ pub trait Observer {
     fn sample(&mut self, _phase: Phase, _state: &GripperState) {}
     /// A step completed.
     fn step(&mut self, _step: &StepRecord) {}
+    /// The arm carrying the gripper was read (a gripper on an arm only).
+    fn arm(&mut self, _phase: Phase, _sample: &ArmSample) {}
 }
 
 /// An observer that ignores everything.
@@ -308,10 +311,22 @@ impl<'a, G: Gripper> Session<'a, G> {
     }
 
     pub fn read(&mut self, phase: Phase) -> Result<GripperState, GripperError> {
-        let state = self.gripper.read_state()?;
-        self.observer.sample(phase, &state);
+        let read = self.gripper.read_state();
+        if let Ok(state) = &read {
+            self.observer.sample(phase, state);
+        }
+        // The arm's last report before a fault is logged too.
+        self.pass_arm_samples(phase);
+        let state = read?;
         self.last_state = Some(state);
         Ok(state)
+    }
+
+    /// Hands what the arm reported since the last time to the observer.
+    fn pass_arm_samples(&mut self, phase: Phase) {
+        for sample in self.gripper.take_arm_samples() {
+            self.observer.arm(phase, &sample);
+        }
     }
 
     /// Sends a command and polls until the fingers have stopped (two still readings in a
@@ -541,7 +556,13 @@ impl<'a, G: Gripper> Session<'a, G> {
     /// After a lift and hold: sets the object down if the gripper's arm can, then opens to
     /// where closing started. The report keeps the hold's last reading.
     pub fn set_down(&mut self) -> Result<(), GripperError> {
-        if !self.lifted || !self.gripper.set_down()? {
+        if !self.lifted {
+            return Ok(());
+        }
+        let set_down = self.gripper.set_down();
+        // The way down is logged as the hold's end, however it went.
+        self.pass_arm_samples(Phase::Hold);
+        if !set_down? {
             return Ok(());
         }
         self.held_state = self.last_state;
