@@ -73,6 +73,36 @@ impl LiftProfile {
         }
     }
 
+    /// How far the arm has moved `t_s` seconds into the lift, mm: the height once it is
+    /// at rest.
+    ///
+    /// ```
+    /// use deligrasp_core::LiftProfile;
+    /// let lift = LiftProfile::default(); // 50 mm at 100 mm/s, 1 m/s²: 0.6 s
+    /// assert_eq!(lift.travelled_mm_at(0.0), 0.0);
+    /// assert!((lift.travelled_mm_at(0.1) - 5.0).abs() < 1e-9); // half a ramp: a t² / 2
+    /// assert!((lift.travelled_mm_at(0.3) - 25.0).abs() < 1e-9);
+    /// assert_eq!(lift.travelled_mm_at(9.0), 50.0);
+    /// ```
+    pub fn travelled_mm_at(&self, t_s: f64) -> f64 {
+        let total_s = self.duration_s();
+        if total_s <= 0.0 || t_s >= total_s {
+            return if total_s > 0.0 { self.height_mm } else { 0.0 };
+        }
+        let t_s = t_s.max(0.0);
+        let a = self.accel_m_per_s2;
+        let ramp_s = (self.speed_mm_per_s / 1000.0 / a).min(total_s / 2.0);
+        let ramp_m = |t: f64| 0.5 * a * t * t;
+        let m = if t_s < ramp_s {
+            ramp_m(t_s)
+        } else if t_s < total_s - ramp_s {
+            ramp_m(ramp_s) + a * ramp_s * (t_s - ramp_s)
+        } else {
+            self.height_mm / 1000.0 - ramp_m(total_s - t_s)
+        };
+        m * 1000.0
+    }
+
     /// The arm's upward acceleration `t_s` seconds into the lift, m/s².
     pub fn accel_at(&self, t_s: f64) -> f64 {
         let total_s = self.duration_s();

@@ -13,10 +13,13 @@ const MAX_ACCEL_M_PER_S2: f64 = 20.0;
 /// The fingers' vertical motion once a lift has begun.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(super) enum Carrier {
-    /// The simulation's own lift, begun at `started_s`.
+    /// A move along `profile` begun at `started_s`: the simulation's own lift
+    /// (`vertical` 1: straight up) or the simulated arm's (`vertical` the share of the
+    /// path that is upward, -1 for straight down).
     Lift {
         profile: LiftProfile,
         started_s: f64,
+        vertical: f64,
     },
     /// An arm's tool at its last reported speed (up positive), accelerating as it did
     /// between its last two reports.
@@ -36,6 +39,37 @@ impl Carrier {
             accel_m_per_s2: 0.0,
             reported_s: t_s,
         })
+    }
+
+    /// An arm come to rest at `t_s`, holding the object where it is.
+    pub(super) fn at_rest(t_s: f64) -> Self {
+        Self::Arm {
+            speed_m_per_s: 0.0,
+            accel_m_per_s2: 0.0,
+            reported_s: t_s,
+        }
+    }
+
+    /// Whether this motion picks an object up off the table (one at rest on it stays
+    /// there for any other).
+    pub(super) fn lifts(&self) -> bool {
+        match *self {
+            Self::Lift { vertical, .. } => vertical > 0.0,
+            Self::Arm { speed_m_per_s, .. } => speed_m_per_s > AT_REST_M_PER_S,
+        }
+    }
+
+    /// Whether this is a move that sets the object down, and it has ended or brought the
+    /// object (at `height_mm` above the table) back onto it.
+    pub(super) fn has_set_down(&self, t_s: f64, height_mm: f64) -> bool {
+        match *self {
+            Self::Lift {
+                profile,
+                started_s,
+                vertical,
+            } => vertical < 0.0 && (height_mm <= 0.0 || t_s - started_s >= profile.duration_s()),
+            Self::Arm { .. } => false,
+        }
     }
 
     /// Takes an arm's next report; the simulation's own lift ignores it.
@@ -59,7 +93,11 @@ impl Carrier {
     /// The upward acceleration at `t_s`, m/s².
     pub(super) fn accel_at(&self, t_s: f64) -> f64 {
         match *self {
-            Self::Lift { profile, started_s } => profile.accel_at(t_s - started_s),
+            Self::Lift {
+                profile,
+                started_s,
+                vertical,
+            } => vertical * profile.accel_at(t_s - started_s),
             Self::Arm { accel_m_per_s2, .. } => accel_m_per_s2,
         }
     }
@@ -67,8 +105,9 @@ impl Carrier {
     /// The upward speed after a tick of `dt_s` at `accel`, from `speed` before it, m/s.
     pub(super) fn next_speed(&self, speed: f64, accel: f64, dt_s: f64) -> f64 {
         match *self {
-            // The profile only rises: rounding never turns it downward.
-            Self::Lift { .. } => (speed + accel * dt_s).max(0.0),
+            // A move keeps its direction: rounding never turns it back.
+            Self::Lift { vertical, .. } if vertical >= 0.0 => (speed + accel * dt_s).max(0.0),
+            Self::Lift { .. } => (speed + accel * dt_s).min(0.0),
             Self::Arm { speed_m_per_s, .. } => speed_m_per_s,
         }
     }
@@ -100,9 +139,17 @@ mod tests {
         let mut lift = Carrier::Lift {
             profile,
             started_s: 2.0,
+            vertical: 1.0,
         };
         lift.report(1.0, 2.01);
         assert_eq!(lift.accel_at(2.01), profile.accel_at(0.01));
         assert_eq!(lift.next_speed(0.0, -1.0, 0.001), 0.0);
+        let down = Carrier::Lift {
+            profile,
+            started_s: 2.0,
+            vertical: -1.0,
+        };
+        assert_eq!(down.accel_at(2.01), -profile.accel_at(0.01));
+        assert_eq!(down.next_speed(0.0, 1.0, 0.001), 0.0);
     }
 }

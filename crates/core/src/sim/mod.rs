@@ -14,12 +14,14 @@
 //! advances the clock by what it would cost on the wire, so simulated grasps take real
 //! time. A seeded RNG makes every run reproducible.
 
+mod arm;
 mod carrier;
 mod object;
 pub mod timing;
 
 use carrier::Carrier;
 
+pub use arm::SimArm;
 pub use object::SimObject;
 pub use timing::BusTiming;
 
@@ -206,6 +208,8 @@ pub struct SimGripper {
     moving: bool,
     /// What carries the fingers once a lift has begun.
     lift: Option<Carrier>,
+    /// The simulated arm carrying the gripper, if it is mounted on one.
+    arm: Option<SimArm>,
     state: ObjectState,
     wall_start: std::time::Instant,
     limits: Option<GripperLimits>,
@@ -230,6 +234,7 @@ impl SimGripper {
             force_limit_n: 4.0,
             moving: false,
             lift: None,
+            arm: None,
             state: ObjectState {
                 slip_mm: 0.0,
                 slip_speed_m_per_s: 0.0,
@@ -282,6 +287,7 @@ impl SimGripper {
         if dt_s.is_nan() || dt_s <= 0.0 {
             return;
         }
+        self.follow_arm();
         let tick_s = 1.0 / self.config.tick_hz;
         self.pending_s += dt_s;
         // The bound keeps a huge wait from looping forever on a tiny tick.
@@ -290,6 +296,9 @@ impl SimGripper {
             self.step(tick_s);
         }
         self.pending_s -= ticks as f64 * tick_s;
+        if let Some(arm) = &self.arm {
+            arm.set_now(self.t_s);
+        }
         if self.config.realtime {
             let due = std::time::Duration::from_secs_f64(self.t_s.max(0.0));
             if let Some(rest) = due.checked_sub(self.wall_start.elapsed()) {
@@ -396,6 +405,10 @@ impl SimGripper {
         if self.state.dropped {
             return;
         }
+        if carrier.has_set_down(self.t_s, self.state.lift_mm - self.state.slip_mm) {
+            self.lift = None; // back on the table, as it slid in the hold
+            return;
+        }
         let accel = carrier.accel_at(self.t_s);
         let mass_kg = self.object.mass_g / 1000.0;
         let needed_n = mass_kg * (GRAVITY_M_PER_S2 + accel);
@@ -413,7 +426,7 @@ impl SimGripper {
         // The table: an object cannot slide lower than where it rested. Resting there,
         // it moves against the fingers at their own speed.
         if st.slip_mm > st.lift_mm {
-            st.slip_mm = st.lift_mm;
+            st.slip_mm = st.lift_mm.max(0.0);
             st.slip_speed_m_per_s = st.lift_speed_m_per_s;
         }
         if contact_n <= 0.0 || st.slip_mm >= self.object.grip_length_mm {
@@ -496,7 +509,28 @@ impl SimGripper {
         self.lift = Some(Carrier::Lift {
             profile: *profile,
             started_s: self.t_s,
+            vertical: 1.0,
         });
+    }
+
+    /// Hangs the gripper from a simulated arm and returns it: the arm's moves carry the
+    /// fingers and the object between them (mount it with
+    /// [`Mounted`](crate::arm::Mounted) to lift, hold and set down through it).
+    pub fn mount(&mut self) -> SimArm {
+        let arm = SimArm::new(self.t_s);
+        self.arm = Some(arm.clone());
+        arm
+    }
+
+    /// Takes up what the simulated arm did since the last step: a move that lifts the
+    /// object off the table, or any change once it is lifted.
+    fn follow_arm(&mut self) {
+        let Some(news) = self.arm.as_ref().and_then(SimArm::take_news) else {
+            return;
+        };
+        if news.lifts() || self.lift.is_some() {
+            self.lift = Some(news);
+        }
     }
 
     /// Moves the fingers with an arm outside the simulation: `speed_m_per_s` is its tool's
@@ -871,6 +905,54 @@ mod tests {
             (slipped.slip_mm - own.slip_mm).abs() < 0.05 * own.slip_mm,
             "{slipped:?} vs {own:?}"
         );
+    }
+
+    #[test]
+    fn the_simulated_arm_lifts_as_the_own_lift_does_and_sets_the_object_down() {
+        use crate::arm::{Arm, ArmMove, Mounted};
+        for margin_n in [1e-3, -1e-2] {
+            let lift = LiftProfile::default();
+            let needed = 0.1 * (GRAVITY_M_PER_S2 + lift.accel_m_per_s2) / 0.5;
+            let mut sim = SimGripper::new(heavy_50_mm(), quiet(), 0);
+            sim.object.mass_g = 100.0;
+            settle(&mut sim, 0.0, needed + margin_n);
+            let mut own = sim.clone();
+            own.begin_lift(&lift).unwrap();
+            own.wait(1.0);
+            let arm = sim.mount();
+            let mut mounted = Mounted::new(sim, arm);
+            assert!(mounted.begin_lift(&lift).unwrap());
+            mounted.wait(1.0);
+            assert_eq!(mounted.ground_truth(), own.ground_truth(), "{margin_n} N");
+            let top = mounted.arm().state().unwrap();
+            assert!((top.position_mm[2] - 50.0).abs() < 1e-9 && !top.moving);
+            // Down again and open: the object stays where it was put, as it slid.
+            assert!(mounted.set_down().unwrap());
+            assert!(mounted.arm().state().unwrap().position_mm[2].abs() < 1e-9);
+            mounted
+                .command(GripperCommand {
+                    aperture_mm: 60.0,
+                    force_limit_n: 1.0,
+                })
+                .unwrap();
+            mounted.wait(1.0);
+            let truth = mounted.ground_truth().unwrap();
+            assert!(!truth.dropped, "{margin_n} N: {truth:?}");
+            // Braking at the bottom pushes it into the fingers as starting the lift did.
+            let slid_up = own.ground_truth().unwrap().slip_mm;
+            assert!(truth.slip_mm >= slid_up && (slid_up == 0.0) == (truth.slip_mm == 0.0));
+        }
+        // A move past what a simulation can do is refused, naming the arm.
+        let mut arm = SimGripper::new(heavy_50_mm(), quiet(), 0).mount();
+        let bad = ArmMove {
+            speed_mm_per_s: 0.0,
+            ..ArmMove::up(&LiftProfile::default())
+        };
+        assert!(arm
+            .start_move(&bad)
+            .unwrap_err()
+            .to_string()
+            .contains("sim arm"));
     }
 
     #[test]
