@@ -225,6 +225,8 @@ fn close_once<G: Gripper>(
         aperture_mm: limits.clamp_aperture_mm(aperture_mm),
         force_limit_n: limits.clamp_force_n(force_limit_n),
     };
+    // No approach came first: a set-down opens the fingers all the way.
+    session.open_after_set_down_to(limits.max_aperture_mm);
     let state = session.settle(Phase::Close, command)?;
     session.mark_closed();
     Ok(ClosingEnd {

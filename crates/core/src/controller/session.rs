@@ -377,6 +377,12 @@ impl<'a, G: Gripper> Session<'a, G> {
         }
     }
 
+    /// Where the fingers open to after a set-down, when closing did not start from an
+    /// approach (a single move to close): `aperture_mm`.
+    pub fn open_after_set_down_to(&mut self, aperture_mm: f64) {
+        self.approach_mm = aperture_mm;
+    }
+
     /// Marks the end of the closing phase for the timings.
     pub fn mark_closed(&mut self) {
         self.closed_s = self.gripper.now_s();
