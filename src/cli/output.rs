@@ -159,10 +159,19 @@ pub fn print_bus(counters: &BusCounters, faults: &[ServoFault]) {
 /// Prints the outcome and its numbers.
 pub fn print_report(r: &GraspReport) {
     let verdict = match r.outcome {
-        Outcome::Held if r.lifted && r.slip_events > 0 => {
-            "HELD: lifted and held, the slip it felt answered".to_string()
-        }
-        Outcome::Held if r.lifted => "HELD: lifted and held without slipping".to_string(),
+        Outcome::Held if r.lifted => format!(
+            "HELD: {}{}",
+            if r.set_down {
+                "lifted, held and set down"
+            } else {
+                "lifted and held"
+            },
+            if r.slip_events > 0 {
+                ", the slip it felt answered"
+            } else {
+                " without slipping"
+            }
+        ),
         Outcome::Held => "HELD: holding in place with contact (no arm to lift)".to_string(),
         Outcome::Checked => "CHECKED: contact force reached, gripper opened again".to_string(),
         Outcome::Slipped => "SLIPPED: the object slid out of the fingers".to_string(),

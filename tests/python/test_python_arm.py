@@ -126,7 +126,7 @@ def test_an_arm_that_hangs_past_its_deadline_ends_the_grasp_safely(tmp_path):
 
 
 def test_arms_are_checked_before_anything_moves(tmp_path):
-    with pytest.raises(ValueError, match="the simulated gripper lifts by itself"):
+    with pytest.raises(ValueError, match="the simulated gripper hangs from a simulated arm"):
         deligrasp.grasp("raspberry", arm=TimedArm(), log=False)
     with sim_bus(tmp_path) as port:
         with pytest.raises(TypeError, match="has no start_move"):

@@ -3,8 +3,9 @@
 //! reading (so an arm fault ends the grasp as a gripper fault would) and sets the object
 //! down again after the hold.
 //!
-//! A gripper on no arm holds in place; the simulator lifts by itself (its physics knows
-//! the lift's acceleration).
+//! A gripper on no arm holds in place. The simulator's gripper hangs from a simulated arm
+//! ([`SimGripper::mount`](crate::sim::SimGripper::mount)) and goes through the same
+//! `Mounted` (a bare `SimGripper` still lifts by itself, which the benchmark uses).
 //!
 //! ```
 //! use deligrasp_core::arm::{Arm, ArmMove, ArmState, Mounted};

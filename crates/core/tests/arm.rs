@@ -110,6 +110,6 @@ fn without_an_arm_nothing_is_set_down() {
     let report = run_adaptive(&mut sim, &params, &ControllerConfig::default()).unwrap();
     assert!(
         report.lifted && !report.set_down,
-        "the simulator lifts by itself, and holds"
+        "a bare simulator lifts by itself, and holds"
     );
 }

@@ -644,8 +644,8 @@ fn grasp(
     }
 }
 
-/// The arm `grasp()` was given, if any: only a Magpie is lifted by one (the simulator
-/// lifts by itself).
+/// The arm `grasp()` was given, if any: only a Magpie is lifted by one (the simulated
+/// gripper hangs from a simulated arm of its own).
 fn python_arm(
     arm: Option<&Bound<'_, PyAny>>,
     timeout_s: f64,
@@ -656,7 +656,7 @@ fn python_arm(
     };
     if !on_magpie {
         return Err(PyValueError::new_err(
-            "arm: the simulated gripper lifts by itself; an arm lifts a deligrasp.Magpie",
+            "arm: the simulated gripper hangs from a simulated arm of its own; an arm lifts a deligrasp.Magpie",
         ));
     }
     if !(timeout_s.is_finite() && timeout_s > 0.0 && timeout_s <= 60.0) {

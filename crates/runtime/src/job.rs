@@ -134,8 +134,8 @@ pub struct GraspJob<'a> {
     pub perceived: Option<&'a Perceived>,
     /// Stops the grasp: a signal, or a log that fails under [`LogFailure::Stop`].
     pub stop: &'a StopRequest,
-    /// The arm that lifts the gripper (a real MAGPIE's only; the simulator lifts by
-    /// itself); `None` holds in place.
+    /// The arm that lifts the gripper (a real MAGPIE's only; the simulated one hangs
+    /// from a simulated arm); `None` holds in place.
     pub arm: Option<ArmTarget>,
 }
 
@@ -182,7 +182,7 @@ fn context<'a>(
         gripper: backend,
         seed,
         gripper_start_s: 0.0,
-        // The simulator lifts by itself; a real gripper only on an arm.
+        // The simulated gripper hangs from its simulated arm; a real one only on an arm.
         arm_lifts: seed.is_some() || arm,
     }
 }
@@ -342,7 +342,8 @@ fn grasp_on<S: StopSource>(
         return (Ok(refused), None, None);
     }
     if job.arm.is_some() && !hardware {
-        let hint = "the simulated gripper lifts by itself; an arm lifts the real one (<port>)";
+        let hint =
+            "the simulated gripper hangs from a simulated arm; an arm lifts the real one (<port>)";
         let refused = Error::Invalid {
             field: "<arm>",
             hint: hint.into(),
@@ -367,8 +368,10 @@ fn grasp_on<S: StopSource>(
     let arm = connected.as_mut().map(|a| a as &mut dyn Arm);
     match backend {
         Backend::Sim { seed } => {
-            let sim = pipeline::sim_gripper(planned, config, seed);
-            let mut sim = Stoppable::new(sim, source);
+            // On the simulated arm: lifted, held and set down as on a real one.
+            let mut sim = pipeline::sim_gripper(planned, config, seed);
+            let arm = sim.mount();
+            let mut sim = Stoppable::new(Mounted::new(sim, arm), source);
             (
                 pipeline::run(planned, &mut sim, config, observer),
                 None,

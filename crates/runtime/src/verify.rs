@@ -107,7 +107,20 @@ fn resimulate(
     let extent = Extent::of(run);
     let mut seen = SequencedObserver::default();
     let mut sim = deligrasp_core::sim::SimGripper::new(object, config.sim, seed);
-    let result = rerun(run, &config, &mut sim, &mut seen);
+    // On the simulated arm, unless the run was recorded before the simulator set
+    // objects down (its report says so).
+    let recorded_without_set_down = run
+        .outcome
+        .as_ref()
+        .and_then(|o| o.report.as_ref())
+        .is_some_and(|r| r.lifted && !r.set_down);
+    let result = if recorded_without_set_down {
+        rerun(run, &config, &mut sim, &mut seen)
+    } else {
+        let arm = sim.mount();
+        let mut mounted = deligrasp_core::arm::Mounted::new(sim, arm);
+        rerun(run, &config, &mut mounted, &mut seen)
+    };
     let difference = replan_difference(run, &config)
         .or_else(|| seen.command_difference(&run.commands, extent))
         .or_else(|| {
