@@ -116,13 +116,45 @@ def test_an_arm_that_hangs_past_its_deadline_ends_the_grasp_safely(tmp_path):
             deligrasp.grasp("raspberry", gripper=deligrasp.Magpie(port), arm=arm, arm_timeout_s=0.5, log=False)
         assert not arm.returned, "the grasp waited for the hung call"
         assert_released(port)
-        # The hung call ends on its own thread; let it, before the interpreter may exit
-        # (a thread still inside Python at interpreter exit aborts it).
+        # The grasp did not wait for it, but the hung call still ends on its thread.
         deadline = time.monotonic() + 5.0
         while not arm.returned and time.monotonic() < deadline:
             time.sleep(0.05)
         assert arm.returned
         time.sleep(0.1)
+
+
+def test_the_interpreter_exits_cleanly_past_a_call_that_never_returns(tmp_path):
+    # The hung call keeps its (daemon) thread; exiting must neither wait for it nor abort.
+    code = f"""
+import subprocess, sys, time
+import deligrasp
+
+class Stuck:
+    moving = False
+    def start_move(self, delta_mm, speed_mm_per_s, accel_m_per_s2):
+        self.moving = True
+    def state(self):
+        if self.moving:
+            time.sleep(120)  # far past the deadline and the interpreter's exit
+        return (0.0, 0.0, 0.0), False
+    def stop(self):
+        pass
+
+bus = subprocess.Popen([{os.environ["DELIGRASP_BIN"]!r}, "sim-bus", "--pty"], stdout=subprocess.PIPE, text=True)
+port = bus.stdout.readline().strip()
+try:
+    deligrasp.grasp("raspberry", gripper=deligrasp.Magpie(port), arm=Stuck(), arm_timeout_s=0.3, log=False)
+except deligrasp.GripperError as e:
+    print("ended:", e)
+finally:
+    bus.kill()
+    bus.wait()
+"""
+    # Waiting for the hung call would take two minutes: the timeout says it did.
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, (out.returncode, out.stderr[-2000:])
+    assert "ended:" in out.stdout and "did not return within 300ms" in out.stdout, out.stdout
 
 
 def test_arms_are_checked_before_anything_moves(tmp_path):

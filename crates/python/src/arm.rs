@@ -7,16 +7,37 @@
 //!   still moves;
 //! - `stop()`: bring the arm to rest.
 //!
-//! Each call runs on a thread of its own and must return within the deadline: an
-//! exception (with its traceback) or a call that hangs past it ends the grasp as an arm
-//! fault, and the gripper is left safe.
+//! Each call runs on a Python daemon thread of its own and must return within the
+//! deadline: an exception (with its traceback) or a call that hangs past it ends the grasp
+//! as an arm fault, and the gripper is left safe. A call that never returns keeps its
+//! thread, and the interpreter still exits as with any daemon thread.
 
-use std::sync::mpsc::{self, Receiver, RecvTimeoutError, Sender};
 use std::time::Duration;
 
 use deligrasp_core::arm::{Arm, ArmMove, ArmState};
 use deligrasp_core::GripperError;
 use pyo3::prelude::*;
+use pyo3::types::PyTuple;
+
+/// The thread the calls run on, in Python: a call still hanging when the interpreter
+/// exits is left to Python, as any daemon thread is (a thread of ours, or Rust frames on
+/// this one, coming back into a finalising interpreter would abort the process).
+const WORKER: &std::ffi::CStr = c"
+import threading, traceback
+
+def start(arm, calls, answers):
+    def serve():
+        while True:
+            call = calls.get()
+            if call is None:
+                return
+            name, args = call
+            try:
+                answers.put((True, getattr(arm, name)(*args)))
+            except BaseException:
+                answers.put((False, traceback.format_exc()))
+    threading.Thread(target=serve, name='deligrasp-python-arm', daemon=True).start()
+";
 
 /// What the grasp asks of the arm.
 enum Call {
@@ -33,15 +54,29 @@ impl Call {
             Self::Stop => "stop()",
         }
     }
+
+    /// The method's name and arguments, for the worker.
+    fn to_python<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
+        match self {
+            Self::StartMove(m) => {
+                let [x, y, z] = m.delta_mm;
+                let args = ((x, y, z), m.speed_mm_per_s, m.accel_m_per_s2).into_pyobject(py)?;
+                ("start_move", args).into_pyobject(py)
+            }
+            Self::State => ("state", PyTuple::empty(py)).into_pyobject(py),
+            Self::Stop => ("stop", PyTuple::empty(py)).into_pyobject(py),
+        }
+    }
 }
 
 /// A Python arm behind core's [`Arm`].
 pub struct PyArm {
-    calls: Sender<Call>,
-    answers: Receiver<Result<Option<ArmState>, String>>,
+    /// `queue.Queue`s to the worker and back.
+    calls: Py<PyAny>,
+    answers: Py<PyAny>,
     name: String,
     deadline: Duration,
-    /// A call that never returned: the thread is still in it.
+    /// A call that never returned: the worker is still in it.
     stuck: Option<&'static str>,
 }
 
@@ -56,24 +91,20 @@ impl PyArm {
                 )));
             }
         }
+        let py = object.py();
         let name = format!("python:{}", object.get_type().name()?);
-        let object: Py<PyAny> = object.clone().unbind();
-        let (calls, inbox) = mpsc::channel::<Call>();
-        let (outbox, answers) = mpsc::channel();
-        std::thread::Builder::new()
-            .name("deligrasp-python-arm".into())
-            .spawn(move || {
-                for call in inbox {
-                    let answer = Python::attach(|py| answer(py, object.bind(py), &call));
-                    if outbox.send(answer).is_err() {
-                        break;
-                    }
-                }
-            })
-            .map_err(|e| pyo3::exceptions::PyOSError::new_err(format!("arm: {e}")))?;
+        let queue = py.import("queue")?.getattr("Queue")?;
+        let (calls, answers) = (queue.call0()?, queue.call0()?);
+        let worker = PyModule::from_code(
+            py,
+            WORKER,
+            c"deligrasp_arm_worker.py",
+            c"deligrasp_arm_worker",
+        )?;
+        worker.getattr("start")?.call1((object, &calls, &answers))?;
         Ok(Self {
-            calls,
-            answers,
+            calls: calls.unbind(),
+            answers: answers.unbind(),
             name,
             deadline,
             stuck: None,
@@ -85,29 +116,66 @@ impl PyArm {
         if let Some(stuck) = self.stuck {
             return Err(self.fault(format!("{stuck} never returned; not calling {method}")));
         }
-        self.calls
-            .send(call)
-            .map_err(|_| self.fault(format!("{method}: the arm's thread is gone")))?;
-        match self.answers.recv_timeout(self.deadline) {
-            Ok(Ok(state)) => Ok(state),
-            Ok(Err(traceback)) => Err(self.fault(format!("{method} raised:\n{traceback}"))),
-            Err(RecvTimeoutError::Timeout) => {
+        let answer = Python::attach(|py| self.ask(py, &call));
+        match answer {
+            Ok(Some(Ok(state))) => Ok(state),
+            Ok(Some(Err(traceback))) => Err(self.fault(format!("{method} raised:\n{traceback}"))),
+            Ok(None) => {
                 self.stuck = Some(method);
                 Err(self.fault(format!(
                     "{method} did not return within {:?}",
                     self.deadline
                 )))
             }
-            Err(RecvTimeoutError::Disconnected) => {
-                Err(self.fault(format!("{method}: the arm's thread is gone")))
-            }
+            Err(e) => Err(self.fault(format!("{method}: {e}"))),
         }
+    }
+
+    /// Hands `call` to the worker and waits for its answer at most the deadline: `None`
+    /// when it did not come; the traceback of what the arm raised, or of an answer that
+    /// is not what the method returns.
+    fn ask(
+        &self,
+        py: Python<'_>,
+        call: &Call,
+    ) -> PyResult<Option<Result<Option<ArmState>, String>>> {
+        self.calls
+            .bind(py)
+            .call_method1("put", (call.to_python(py)?,))?;
+        let waited = self
+            .answers
+            .bind(py)
+            .call_method1("get", (true, self.deadline.as_secs_f64()));
+        let answer = match waited {
+            Ok(answer) => answer,
+            Err(e) if e.is_instance(py, &py.import("queue")?.getattr("Empty")?) => return Ok(None),
+            Err(e) => return Err(e),
+        };
+        let (returned, value): (bool, Bound<'_, PyAny>) = answer.extract()?;
+        if !returned {
+            return Ok(Some(Err(value.extract::<String>()?.trim_end().to_string())));
+        }
+        Ok(Some(match call {
+            Call::State => read_state(&value).map(Some).map_err(|e| traceback(py, &e)),
+            _ => Ok(None),
+        }))
     }
 
     fn fault(&self, detail: String) -> GripperError {
         GripperError::Arm {
             device: self.name.clone(),
             detail,
+        }
+    }
+}
+
+impl Drop for PyArm {
+    /// Ends the worker, unless it is stuck in a call (then it stays, a daemon thread).
+    fn drop(&mut self) {
+        if self.stuck.is_none() {
+            Python::attach(|py| {
+                let _ = self.calls.bind(py).call_method1("put", (py.None(),));
+            });
         }
     }
 }
@@ -129,27 +197,6 @@ impl Arm for PyArm {
     fn name(&self) -> String {
         self.name.clone()
     }
-}
-
-/// Makes one call on the Python object; an exception comes back as its traceback.
-fn answer(py: Python<'_>, arm: &Bound<'_, PyAny>, call: &Call) -> Result<Option<ArmState>, String> {
-    let result = match call {
-        Call::StartMove(m) => arm
-            .call_method1(
-                "start_move",
-                (
-                    (m.delta_mm[0], m.delta_mm[1], m.delta_mm[2]),
-                    m.speed_mm_per_s,
-                    m.accel_m_per_s2,
-                ),
-            )
-            .map(|_| None),
-        Call::Stop => arm.call_method0("stop").map(|_| None),
-        Call::State => arm
-            .call_method0("state")
-            .and_then(|s| read_state(&s).map(Some)),
-    };
-    result.map_err(|e| traceback(py, &e))
 }
 
 /// `(position_mm, moving)`, its position three finite numbers.
