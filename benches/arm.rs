@@ -8,7 +8,7 @@ use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use deligrasp_core::arm::Mounted;
 use deligrasp_core::sim::{SimConfig, SimGripper};
 use deligrasp_core::{catalog, Gripper, GripperCommand};
-use deligrasp_runtime::arm::{ArmConfig, ArmTarget, UrLift};
+use deligrasp_runtime::arm::{ArmConfig, UrLift};
 use deligrasp_ur::virtual_controller::{VirtualConfig, VirtualController};
 
 /// The simulated MAGPIE holding a raspberry.
@@ -37,7 +37,7 @@ fn readings(c: &mut Criterion) {
     };
     let controller = VirtualController::serve((host, deligrasp_ur::rtde::PORT), config)
         .expect("loopback is free for the bench");
-    let arm = UrLift::connect(ArmTarget::Ur(host), &ArmConfig::default())
+    let arm = UrLift::connect(host, &ArmConfig::default())
         .expect("the virtual arm is ready");
     let mut mounted = Mounted::new(holding(), arm);
     group.bench_function("sim on a UR arm streaming at 125 Hz", |b| {

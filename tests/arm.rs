@@ -276,3 +276,51 @@ fn a_lift_past_the_arm_limits_is_refused_before_anything_moves() {
     };
     assert!(servos.iter().all(untouched), "{servos:?}");
 }
+
+#[test]
+fn on_the_simulated_arm_a_real_gripper_goes_through_the_whole_pick() {
+    let dir = tempfile::tempdir().unwrap();
+    let bus = SimBus::start(dir.path(), "raspberry");
+    let log = dir.path().join("bench.mcap");
+    let calibration = calibration(dir.path());
+    let out = Command::new(BIN)
+        .args(["grasp", "raspberry", "--json", "--hold-s", "0.3"])
+        .args([
+            "--port",
+            &bus.path,
+            "--arm",
+            "sim",
+            "--calibration",
+            &calibration,
+        ])
+        .arg("--log")
+        .arg(&log)
+        .output()
+        .unwrap();
+    let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap_or_default();
+    assert_eq!(out.status.code(), Some(0), "{doc}");
+    let report = &doc["report"];
+    assert_eq!(
+        (report["lifted"].as_bool(), report["set_down"].as_bool()),
+        (Some(true), Some(true))
+    );
+    let servos = read_servo_registers(&bus.path);
+    assert!(servos.iter().all(ServoRegisters::is_released), "{servos:?}");
+    let run = Run::read_file(&log).unwrap();
+    let top = run
+        .arm
+        .iter()
+        .map(|a| a.position_mm[2])
+        .fold(f64::MIN, f64::max);
+    assert!((top - 50.0).abs() < 1e-6, "{top}");
+    // sim-bus has nothing to follow in a simulated arm.
+    let refused = Command::new(BIN)
+        .args(["sim-bus", "--pty", "--arm", "sim"])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&refused.stderr);
+    assert!(
+        refused.status.code() == Some(1) && stderr.contains("--arm"),
+        "{stderr}"
+    );
+}

@@ -179,6 +179,14 @@ pub fn run(args: &SimBusArgs, config_path: Option<&std::path::Path>) -> Result<u
             errln!("sim-bus: hanging from the arm at {rtde}");
             Some(follower)
         }
+        Some(ArmTarget::Sim) => {
+            return Err(Error::Invalid {
+                field: "--arm",
+                hint: "sim-bus follows an arm's RTDE stream: give ur:HOST (`deligrasp sim-arm` \
+                       serves one on loopback)"
+                    .into(),
+            })
+        }
         None => None,
     };
     for injection in &args.inject {

@@ -44,7 +44,7 @@ pub fn spell(message: &str, words: impl Fn(&str) -> Option<String>) -> String {
 
 /// Every setting a message may name. Other bracketed words (`<redacted>`, `<think>`)
 /// are text, not settings.
-pub const NAMES: [&str; 22] = [
+pub const NAMES: [&str; 23] = [
     "mass_g",
     "friction_coefficient",
     "k_n_per_m",
@@ -67,6 +67,7 @@ pub const NAMES: [&str; 22] = [
     "baud",
     "link",
     "port",
+    "arm",
 ];
 
 /// The setting's name itself, as Python and the config spell it; `None` for a word

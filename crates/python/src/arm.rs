@@ -247,14 +247,17 @@ impl UrArm {
     #[pyo3(signature = (host, config=None))]
     fn new(py: Python<'_>, host: &str, config: Option<std::path::PathBuf>) -> PyResult<Self> {
         use deligrasp_runtime::arm::{ArmTarget, UrLift};
-        let target: ArmTarget = format!("ur:{host}")
-            .parse()
-            .map_err(|e: String| pyo3::exceptions::PyValueError::new_err(format!("host: {e}")))?;
+        let target = format!("ur:{host}").parse::<ArmTarget>();
+        let Ok(ArmTarget::Ur(ip)) = target else {
+            return Err(pyo3::exceptions::PyValueError::new_err(format!(
+                "host: {host:?} is not an IP address (e.g. 192.168.1.10)"
+            )));
+        };
         let model = deligrasp_runtime::gripper_model::GripperModel::magpie();
         let (cfg, _) = deligrasp_runtime::config::Config::discover_for(config.as_deref(), &model)
             .map_err(crate::to_py)?;
         let lift = py
-            .detach(move || UrLift::connect(target, &cfg.arm))
+            .detach(move || UrLift::connect(ip, &cfg.arm))
             .map_err(|e| crate::to_py(deligrasp_runtime::Error::Gripper(e)))?;
         Ok(Self {
             inner: std::sync::Mutex::new(lift),

@@ -15,18 +15,26 @@ pub enum ArmTarget {
     /// A Universal Robots arm (CB3 or e-Series) at this address: RTDE on 30004, the lift
     /// program sent to 30002 (`deligrasp sim-arm` serves both on loopback).
     Ur(IpAddr),
+    /// A simulated arm: the simulated gripper's own (its default), or, for a real
+    /// gripper, one that moves nothing, so the whole pick runs on the bench.
+    Sim,
 }
 
 impl std::str::FromStr for ArmTarget {
     type Err = String;
 
-    /// `ur:HOST`, HOST an IP address.
+    /// `ur:HOST`, HOST an IP address, or `sim`.
     fn from_str(s: &str) -> Result<Self, String> {
+        if s == "sim" {
+            return Ok(Self::Sim);
+        }
         match s.split_once(':') {
             Some(("ur", host)) => host.parse().map(Self::Ur).map_err(|_| {
                 format!("{host:?} is not an IP address (expected ur:HOST, e.g. ur:192.168.1.10)")
             }),
-            _ => Err(format!("{s:?}: expected ur:HOST, e.g. ur:192.168.1.10")),
+            _ => Err(format!(
+                "{s:?}: expected ur:HOST (e.g. ur:192.168.1.10) or sim"
+            )),
         }
     }
 }
@@ -35,6 +43,7 @@ impl std::fmt::Display for ArmTarget {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             Self::Ur(host) => write!(f, "ur:{host}"),
+            Self::Sim => f.write_str("sim"),
         }
     }
 }
@@ -137,6 +146,18 @@ fn within(checks: [(&'static str, f64, f64, &str); 3], why: &str) -> Result<(), 
     Ok(())
 }
 
+/// Connects to the arm `target` names, within `config`'s limits (a simulated arm needs
+/// no connecting).
+///
+/// # Errors
+/// As [`UrLift::connect`].
+pub fn connect(target: ArmTarget, config: &ArmConfig) -> Result<Box<dyn Arm + Send>, GripperError> {
+    Ok(match target {
+        ArmTarget::Ur(host) => Box::new(UrLift::connect(host, config)?),
+        ArmTarget::Sim => Box::new(deligrasp_core::sim::SimArm::on_wall_clock()),
+    })
+}
+
 /// A Universal Robots arm behind core's [`Arm`].
 pub struct UrLift {
     arm: UrArm,
@@ -150,9 +171,8 @@ impl UrLift {
     /// # Errors
     /// The arm cannot be reached or is not ready (a protective stop, no program running),
     /// as [`GripperError::Arm`] naming it.
-    pub fn connect(target: ArmTarget, config: &ArmConfig) -> Result<Self, GripperError> {
-        let ArmTarget::Ur(host) = target;
-        let name = target.to_string();
+    pub fn connect(host: IpAddr, config: &ArmConfig) -> Result<Self, GripperError> {
+        let name = ArmTarget::Ur(host).to_string();
         let ur = UrArmConfig {
             limits: config.limits(),
             ..UrArmConfig::default()
@@ -214,6 +234,8 @@ mod tests {
             "ur:127.0.0.1".parse::<ArmTarget>(),
             Ok(ArmTarget::Ur([127, 0, 0, 1].into()))
         );
+        assert_eq!("sim".parse::<ArmTarget>(), Ok(ArmTarget::Sim));
+        assert_eq!(ArmTarget::Sim.to_string(), "sim");
         assert!("ur:robot.local"
             .parse::<ArmTarget>()
             .unwrap_err()

@@ -6,7 +6,7 @@
 //! The caller plans first ([`crate::pipeline::plan`]), then [`start_log`] and [`run`]
 //! (or [`execute`], both at once): the CLI prints the plan between the two.
 
-use crate::arm::{ArmTarget, UrLift};
+use crate::arm::ArmTarget;
 use deligrasp_core::arm::{Arm, Mounted};
 use std::path::{Path, PathBuf};
 
@@ -341,9 +341,9 @@ fn grasp_on<S: StopSource>(
         // Nothing may move: do not even open the port.
         return (Ok(refused), None, None);
     }
-    if job.arm.is_some() && !hardware {
-        let hint =
-            "the simulated gripper hangs from a simulated arm; an arm lifts the real one (<port>)";
+    if matches!(job.arm, Some(ArmTarget::Ur(_))) && !hardware {
+        let hint = "the simulated gripper hangs from a simulated arm (sim, its default); \
+                    a UR arm lifts the real one (<port>)";
         let refused = Error::Invalid {
             field: "<arm>",
             hint: hint.into(),
@@ -359,13 +359,14 @@ fn grasp_on<S: StopSource>(
     }
     let mut connected = match job
         .arm
-        .map(|target| UrLift::connect(target, &config.arm))
+        .filter(|_| hardware)
+        .map(|target| crate::arm::connect(target, &config.arm))
         .transpose()
     {
         Ok(arm) => arm,
         Err(e) => return (Err(e.into()), None, None),
     };
-    let arm = connected.as_mut().map(|a| a as &mut dyn Arm);
+    let arm = connected.as_mut().map(|a| &mut **a as &mut dyn Arm);
     match backend {
         Backend::Sim { seed } => {
             // On the simulated arm: lifted, held and set down as on a real one.
@@ -455,9 +456,10 @@ fn run_on<G: deligrasp_core::Gripper>(
     }
 }
 
-/// Whether the gripper is carried by an arm: one the job names, or one the caller gave.
+/// Whether the gripper is carried by an arm: one the job names, one the caller gave, or
+/// the simulated gripper's simulated one.
 fn on_arm(job: &GraspJob<'_>, backend: &Backend<'_>) -> bool {
-    job.arm.is_some() || matches!(backend, Backend::MagpieOnArm(..))
+    job.arm.is_some() || matches!(backend, Backend::MagpieOnArm(..) | Backend::Sim { .. })
 }
 
 /// Finishes the log, if there is one, and says how it ended.

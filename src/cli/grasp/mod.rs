@@ -76,11 +76,12 @@ pub struct GraspArgs {
     pub port: Option<String>,
 
     /// The arm that lifts the MAGPIE: ur:HOST, a Universal Robots arm (RTDE on 30004, the
-    /// lift program sent to 30002; `deligrasp sim-arm` serves both). It lifts by
+    /// lift program sent to 30002; `deligrasp sim-arm` serves both), or sim, a simulated
+    /// arm that moves nothing (the whole pick on the bench). It lifts by
     /// [controller.lift], holds, sets the object down and opens, within the [arm] limits;
     /// a protective stop or a lost connection ends the grasp as a fault. Without it the
-    /// MAGPIE holds in place.
-    #[arg(long, value_name = "ur:HOST", requires = "port")]
+    /// MAGPIE holds in place; the simulated gripper always hangs from a simulated arm.
+    #[arg(long, value_name = "ur:HOST|sim")]
     pub arm: Option<deligrasp_runtime::arm::ArmTarget>,
 
     /// Serial speed, baud [default: the calibration's, 1000000].

@@ -36,6 +36,8 @@ pub struct SimArm {
 struct Tool {
     /// The gripper's clock as of its last step, s.
     now_s: f64,
+    /// For an arm on its own: the wall clock's start, which times it instead.
+    wall: Option<std::time::Instant>,
     /// Where the current (or last) move began, mm.
     from_mm: [f64; 3],
     motion: Option<Motion>,
@@ -77,6 +79,7 @@ impl SimArm {
         Self {
             tool: Arc::new(Mutex::new(Tool {
                 now_s,
+                wall: None,
                 from_mm: [0.0; 3],
                 motion: None,
                 news: None,
@@ -84,9 +87,33 @@ impl SimArm {
         }
     }
 
+    /// A simulated arm on its own, timed by the wall clock, for a gripper that is not
+    /// simulated: a real MAGPIE with no arm goes through the whole pick (lift, hold,
+    /// set down, open) while nothing rises (`grasp --port ... --arm sim`).
+    ///
+    /// ```
+    /// use deligrasp_core::arm::{Arm, ArmMove};
+    /// use deligrasp_core::{sim::SimArm, LiftProfile};
+    /// let mut arm = SimArm::on_wall_clock();
+    /// arm.start_move(&ArmMove::up(&LiftProfile::default())).unwrap(); // 0.6 s
+    /// assert!(arm.state().unwrap().moving);
+    /// std::thread::sleep(std::time::Duration::from_millis(700));
+    /// let state = arm.state().unwrap();
+    /// assert!(!state.moving && (state.position_mm[2] - 50.0).abs() < 1e-9);
+    /// ```
+    pub fn on_wall_clock() -> Self {
+        let arm = Self::new(0.0);
+        arm.tool().wall = Some(std::time::Instant::now());
+        arm
+    }
+
     fn tool(&self) -> MutexGuard<'_, Tool> {
         // A tool is plain numbers: one a panicking holder left is still whole.
-        self.tool.lock().unwrap_or_else(|e| e.into_inner())
+        let mut tool = self.tool.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some(start) = tool.wall {
+            tool.now_s = start.elapsed().as_secs_f64();
+        }
+        tool
     }
 
     /// The gripper's clock has reached `now_s`.
