@@ -37,8 +37,7 @@ fn readings(c: &mut Criterion) {
     };
     let controller = VirtualController::serve((host, deligrasp_ur::rtde::PORT), config)
         .expect("loopback is free for the bench");
-    let arm = UrLift::connect(host, &ArmConfig::default())
-        .expect("the virtual arm is ready");
+    let arm = UrLift::connect(host, &ArmConfig::default()).expect("the virtual arm is ready");
     let mut mounted = Mounted::new(holding(), arm);
     group.bench_function("sim on a UR arm streaming at 125 Hz", |b| {
         b.iter(|| black_box(mounted.read_state()))
