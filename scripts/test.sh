@@ -66,6 +66,23 @@ if [[ -f pyproject.toml ]]; then
     # The CLI binary cargo test just built serves a virtual MAGPIE for the serial tests.
     DELIGRASP_BIN="${CARGO_TARGET_DIR:-$PWD/target}/debug/deligrasp" \
         "$venv/bin/python" -m pytest -q tests/python
+
+    # Last: it rebuilds the binary with the feature. The embedded interpreter is this
+    # venv's Python (numpy from the package's dependencies), linked to its libpython.
+    step "embedded-Python perception (--features embed-python)"
+    pyvar() { "$venv/bin/python" -c "import sysconfig; print(sysconfig.get_config_var('$1') or '')"; }
+    libpython="$(pyvar LIBDIR)/$(pyvar LDLIBRARY)"
+    if [[ ! -e "$libpython" ]] && command -v apt-get >/dev/null 2>&1 && [[ $(id -u) == 0 ]]; then
+        echo "installing python3-dev for $libpython"
+        apt-get install -y -qq python3-dev >/dev/null || true
+    fi
+    if [[ -e "$libpython" ]]; then
+        site=$("$venv/bin/python" -c 'import site; print(site.getsitepackages()[0])')
+        PYO3_PYTHON="$venv/bin/python" PYTHONPATH="$site" \
+            cargo test --quiet --locked --features embed-python --test perception_py
+    else
+        echo "note: no $libpython (install python3-dev): the embedded-Python tests are skipped"
+    fi
 fi
 
 step "all tests passed"
