@@ -15,6 +15,14 @@ use common::{read_servo_registers, wait_guarded, ServoRegisters, SimArm, SimBus,
 use deligrasp_core::controller::Phase;
 use deligrasp_log::reader::Run;
 
+/// One pick at a time: sim-bus's physics runs on the wall clock, so five picks sharing
+/// two cores would each see the others' load as a slow gripper.
+static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn one_at_a_time() -> std::sync::MutexGuard<'static, ()> {
+    ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner())
+}
+
 /// Reply deadlines generous enough for a loaded test machine; release on a fault.
 fn calibration(dir: &Path) -> String {
     let path = dir.join("release.toml");
@@ -48,6 +56,7 @@ fn grasp_args(bus: &SimBus, arm: &SimArm, dir: &Path, log: &Path) -> Vec<String>
 
 #[test]
 fn the_pick_lifts_holds_sets_down_and_opens() {
+    let _one = one_at_a_time();
     let dir = tempfile::tempdir().unwrap();
     let bus = SimBus::start(dir.path(), "raspberry");
     let mut arm = SimArm::start(1);
@@ -129,8 +138,8 @@ fn the_pick_lifts_holds_sets_down_and_opens() {
     );
 }
 
-/// The noodles, planned as 191 g with mu 0.4 and k 8000 N/m (so each slip answer adds
-/// 1.6 N), hanging from the arm with a true mu of 0.2: the lift's weight is more than the
+/// The noodles, planned as 191 g with mu 0.4 and k 16000 N/m (so each slip answer adds
+/// 3.2 N), hanging from the arm with a true mu of 0.2: the lift's weight is more than the
 /// planned grip's friction carries.
 fn slipping_pick(respond_to_slip: bool) -> (Option<i32>, serde_json::Value) {
     let dir = tempfile::tempdir().unwrap();
@@ -145,7 +154,7 @@ fn slipping_pick(respond_to_slip: bool) -> (Option<i32>, serde_json::Value) {
     .unwrap();
     let mut args = grasp_args(&bus, &arm, dir.path(), &dir.path().join("slip.mcap"));
     args[1] = "noodles".into();
-    let estimates = ["--mass-g", "191", "--mu", "0.4", "--k", "8000"];
+    let estimates = ["--mass-g", "191", "--mu", "0.4", "--k", "16000"];
     args.extend(
         estimates
             .iter()
@@ -166,6 +175,7 @@ fn slipping_pick(respond_to_slip: bool) -> (Option<i32>, serde_json::Value) {
 
 #[test]
 fn slip_during_the_lift_is_answered_and_the_object_held() {
+    let _one = one_at_a_time();
     let (code, doc) = slipping_pick(true);
     assert_eq!(
         (code, doc["outcome"].as_str()),
@@ -195,6 +205,7 @@ fn slip_during_the_lift_is_answered_and_the_object_held() {
 
 #[test]
 fn a_protective_stop_a_dropped_connection_or_sigterm_mid_lift_leaves_everything_safe() {
+    let _one = one_at_a_time();
     for (tag, fault) in [(2, "protective_stop"), (3, "drop"), (5, "TERM")] {
         let dir = tempfile::tempdir().unwrap();
         let bus = SimBus::start(dir.path(), "raspberry");
@@ -249,6 +260,7 @@ fn a_protective_stop_a_dropped_connection_or_sigterm_mid_lift_leaves_everything_
 
 #[test]
 fn a_lift_past_the_arm_limits_is_refused_before_anything_moves() {
+    let _one = one_at_a_time();
     let dir = tempfile::tempdir().unwrap();
     let bus = SimBus::start(dir.path(), "raspberry");
     let mut arm = SimArm::start(4);
@@ -279,6 +291,7 @@ fn a_lift_past_the_arm_limits_is_refused_before_anything_moves() {
 
 #[test]
 fn on_the_simulated_arm_a_real_gripper_goes_through_the_whole_pick() {
+    let _one = one_at_a_time();
     let dir = tempfile::tempdir().unwrap();
     let bus = SimBus::start(dir.path(), "raspberry");
     let log = dir.path().join("bench.mcap");

@@ -50,9 +50,9 @@ for the lift. --mass-g and --mu change the object's truth, not what a grasp plan
   deligrasp sim-arm --host 127.0.0.1
   deligrasp sim-bus --pty --link /tmp/magpie --object noodles --mu 0.2 --arm ur:127.0.0.1
   deligrasp grasp noodles --port /tmp/magpie --arm ur:127.0.0.1 --mass-g 191 --mu 0.4 \\
-      --k 8000 --dx-mm 2
+      --k 16000 --dx-mm 2
 
-(planned for mu 0.4, the noodles slip as they rise; each answer adds 1.6 N, and holds).
+(planned for mu 0.4, the noodles slip as they rise; each answer adds 3.2 N, and holds).
 
 With --commands, sim-bus reads commands from stdin, one a line, and answers each with
 one line on stdout, `ok ...` once it has taken effect or `error: ...`:
