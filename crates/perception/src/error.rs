@@ -51,16 +51,28 @@ pub enum PerceptionError {
         /// What a valid value looks like.
         expected: String,
     },
+    /// A file that cannot be used: missing or unreadable, truncated (less data than its
+    /// header declares), of the wrong shape or format, holding NaN or infinite values,
+    /// or holding no usable points. The message starts with the file's path.
+    #[error("{path}: {detail}")]
+    File {
+        /// The file, as given.
+        path: String,
+        /// What is wrong with it, and where (`row 12`, `line 14`).
+        detail: String,
+    },
 }
 
 impl PerceptionError {
-    /// The name of the array or field that was wrong.
+    /// The name of the array or field that was wrong (`file` for a file; its path starts
+    /// the message).
     pub fn field(&self) -> &'static str {
         match self {
             Self::Shape { field, .. }
             | Self::NotFinite { field, .. }
             | Self::Empty { field, .. }
             | Self::Invalid { field, .. } => field,
+            Self::File { .. } => "file",
         }
     }
 }

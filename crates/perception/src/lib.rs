@@ -7,7 +7,10 @@
 //! approach direction and its oriented bounding box, whose smaller in-plane extent is the
 //! width the fingers close across ([`grasp_from_points`] -> [`GraspTarget`]); and a
 //! synthetic depth view of a simulated object on a table ([`SyntheticScene`]) so the
-//! simulated pipeline perceives too.
+//! simulated pipeline perceives too. Real data comes from files ([`files`]): PLY, PCD
+//! and `.npy` point clouds, and 16-bit depth PNGs with their intrinsics and an optional
+//! mask; without a mask, [`segment_nearest`] finds the object (the table plane removed,
+//! the nearest cluster kept).
 //!
 //! Units: metres for points and depths, millimetres for widths (`width_mm`), pixels for
 //! intrinsics. Bad input is a [`PerceptionError`] that names the array or field.
@@ -28,14 +31,18 @@
 
 pub mod depth;
 pub mod error;
+pub mod files;
 pub mod filter;
 pub mod grasp;
+pub mod segment;
 pub mod synthetic;
 
 pub use depth::{points_from_depth, DepthImage, Intrinsics};
 pub use error::PerceptionError;
+pub use files::ObjectFiles;
 pub use filter::{remove_statistical_outliers, voxel_downsample};
 pub use grasp::{
     grasp_from_points, grasp_from_xyz, pca_frame, GraspOptions, GraspTarget, PcaFrame, MIN_POINTS,
 };
+pub use segment::{segment_nearest, SegmentOptions};
 pub use synthetic::{perceive_simulated, Shape, SyntheticScene, SyntheticView};
