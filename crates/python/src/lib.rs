@@ -743,10 +743,7 @@ fn run_grasp(
     arm: Option<&mut arm::PyArm>,
 ) -> Result<GraspReturn, Error> {
     let perceived = match points {
-        Some(xyz) => Some(Perceived {
-            target: deligrasp_perception::grasp_from_xyz(xyz, options)?,
-            points: xyz.to_vec(),
-        }),
+        Some(xyz) => Some(Perceived::from_points(xyz.to_vec(), options)?),
         None if magpie.is_none() && call.request.width_mm.is_none() => {
             let r = &call.request;
             Perceived::simulated_view(r.object.as_deref().unwrap_or(&r.description), options)?

@@ -15,7 +15,7 @@ use deligrasp_core::magpie::SafeAction;
 use deligrasp_core::stop::{StopRequest, StopSource, Stoppable};
 use deligrasp_core::{GripperCommand, GripperState};
 use deligrasp_log::RecordingObserver;
-use deligrasp_perception::{GraspOptions, GraspTarget, Shape, SyntheticScene};
+use deligrasp_perception::{GraspOptions, GraspTarget, ObjectFiles, Shape, SyntheticScene};
 use serde::Serialize;
 
 use crate::config::Config;
@@ -50,6 +50,28 @@ pub struct Perceived {
 }
 
 impl Perceived {
+    /// The grasp target of the object's `points` (flat x, y, z, metres), kept with them.
+    ///
+    /// # Errors
+    /// The points cannot be grasped (too few, NaN, ...).
+    pub fn from_points(points: Vec<f64>, options: &GraspOptions) -> Result<Self, Error> {
+        Ok(Self {
+            target: deligrasp_perception::grasp_from_xyz(&points, options)?,
+            points,
+        })
+    }
+
+    /// What perception sees in `files` (a point cloud, or a depth frame with its
+    /// intrinsics and mask): the CLI's `--points`/`--depth` and Python's `points=PATH`/
+    /// `depth=PATH` read them alike.
+    ///
+    /// # Errors
+    /// A file cannot be read or used (the message names it), or its points cannot be
+    /// grasped.
+    pub fn from_files(files: &ObjectFiles, options: &GraspOptions) -> Result<Self, Error> {
+        Self::from_points(files.read()?.as_flattened().to_vec(), options)
+    }
+
     /// The simulated camera's view of catalog object `name` (a simulated grasp without
     /// a width sees the object as a camera would); `None` for an object the catalog does
     /// not know.

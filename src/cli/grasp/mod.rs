@@ -22,6 +22,7 @@ use crate::Error;
 use deligrasp_core::controller::{NoObserver, Observer};
 use deligrasp_core::params::EstimateOverrides;
 use deligrasp_core::stop::StopRequest;
+use deligrasp_perception::ObjectFiles;
 use deligrasp_runtime::llm_settings::{AnswerSettings, LlmSettings};
 
 /// Which gripper executes the grasp.
@@ -169,6 +170,37 @@ pub struct GraspArgs {
     )]
     pub log_failure: String,
 
+    /// Perceive the object from a point cloud file: x, y, z in metres in the camera
+    /// frame (z along the approach), by extension: .ply (ASCII or binary, either byte
+    /// order; the vertex x, y, z as float or double, other properties skipped), .pcd
+    /// (DATA ascii or binary; x, y, z of TYPE F) or .npy (an (N, 3) float32 or float64
+    /// array, C order). Its width across the closing axis plans the grasp (unless
+    /// --width-mm), and the points and the grasp pose go into the run log.
+    #[arg(long, value_name = "FILE", conflicts_with_all = ["depth", "perception"])]
+    pub points: Option<PathBuf>,
+
+    /// Perceive the object from a depth image: a 16-bit grayscale PNG (a RealSense z16
+    /// frame), in units of the --intrinsics file's depth_scale_m (0 = no reading). The
+    /// object is the --mask's pixels, or without one the cluster nearest the image
+    /// centre standing out of the table plane.
+    #[arg(
+        long,
+        value_name = "PNG",
+        requires = "intrinsics",
+        conflicts_with = "perception"
+    )]
+    pub depth: Option<PathBuf>,
+
+    /// The --depth camera, a TOML file: fx, fy, cx, cy in pixels (OpenCV convention) and
+    /// depth_scale_m, metres per depth unit [default 0.001].
+    #[arg(long, value_name = "TOML", requires = "depth")]
+    pub intrinsics: Option<PathBuf>,
+
+    /// The object's pixels in --depth: an 8-bit grayscale PNG of the same size,
+    /// non-zero = object.
+    #[arg(long, value_name = "PNG", requires = "depth")]
+    pub mask: Option<PathBuf>,
+
     /// Measure the object's width with a Python perception function called through the
     /// embedded interpreter: python:MODULE:FUNCTION, called as FUNCTION(description,
     /// depth, intrinsics) on a synthetic depth image of the simulated object (there is
@@ -217,8 +249,14 @@ fn perceive_width(args: &GraspArgs, config: &Config) -> Result<Option<f64>, Erro
     };
     let sim_width_mm = seen.map_or(args.width_mm.unwrap_or(50.0), |o| o.width_mm);
     let target = perception_py::perceive(spec, &args.description, sim_width_mm, &options)?;
+    print_perceived(spec, &target);
+    Ok(Some(target.width_mm))
+}
+
+/// Says on stderr what perception found in `source`.
+fn print_perceived(source: &str, target: &deligrasp_perception::GraspTarget) {
     errln!(
-        "perceive {spec}: {} points, width {:.1} mm{}",
+        "perceive {source}: {} points, width {:.1} mm{}",
         target.point_count,
         target.width_mm,
         if target.feasible {
@@ -227,7 +265,34 @@ fn perceive_width(args: &GraspArgs, config: &Config) -> Result<Option<f64>, Erro
             " (wider than the gripper opens)"
         }
     );
-    Ok(Some(target.width_mm))
+}
+
+/// The files `--points` or `--depth` (with `--intrinsics`, `--mask`) name, if any.
+fn object_files(args: &GraspArgs) -> Option<ObjectFiles> {
+    match (&args.points, &args.depth, &args.intrinsics) {
+        (Some(points), _, _) => Some(ObjectFiles::Points(points.clone())),
+        (None, Some(depth), Some(intrinsics)) => Some(ObjectFiles::Depth {
+            depth: depth.clone(),
+            intrinsics: intrinsics.clone(),
+            mask: args.mask.clone(),
+        }),
+        _ => None,
+    }
+}
+
+/// What perception sees in the `--points` or `--depth` files (read before anything is
+/// planned or moves; a bad file is refused naming it).
+fn perceive_files(args: &GraspArgs, config: &Config) -> Result<Option<Perceived>, Error> {
+    let Some(files) = object_files(args) else {
+        return Ok(None);
+    };
+    let options = job::grasp_options([0.0, 0.0, 1.0], config.gripper.max_aperture_mm);
+    let perceived = Perceived::from_files(&files, &options)?;
+    let source = match &files {
+        ObjectFiles::Points(path) | ObjectFiles::Depth { depth: path, .. } => path.display(),
+    };
+    print_perceived(&source.to_string(), &perceived.target);
+    Ok(Some(perceived))
 }
 
 /// The serial port of a real gripper, or `None` for the simulator.
@@ -253,7 +318,8 @@ struct Job {
     config_file: Option<PathBuf>,
     request: GraspRequest,
     planned: Planned,
-    /// What the simulated camera saw (a simulated grasp given no width).
+    /// What perception saw: in the `--points`/`--depth` files, else the simulated
+    /// camera's view (a simulated grasp given no width).
     perceived: Option<Perceived>,
     /// The real gripper's serial port; `None` for the simulator.
     port: Option<String>,
@@ -277,10 +343,14 @@ impl Job {
         // The flag turns real time on; without it the config file's `[sim] realtime` holds.
         config.sim.realtime |= args.realtime;
         let perceived_width_mm = perceive_width(args, &config)?;
+        let from_files = perceive_files(args, &config)?;
         let request = GraspRequest {
             description: args.description.clone(),
             verb: args.verb.clone(),
-            width_mm: args.width_mm.or(perceived_width_mm),
+            width_mm: args
+                .width_mm
+                .or(perceived_width_mm)
+                .or(from_files.as_ref().map(|p| p.target.width_mm)),
             object: args.object.clone(),
             overrides: EstimateOverrides {
                 mass_g: args.mass_g,
@@ -291,15 +361,18 @@ impl Job {
             strategy: args.strategy,
         };
         let port = hardware_port(args)?.map(str::to_string);
-        // A simulated grasp given no width sees its object as a camera would (recorded
-        // and reported; the catalog's measured width plans it), as Python's does.
-        let perceived = match (&port, request.width_mm) {
-            (None, None) => {
+        // Files perception read are recorded and reported, and plan the grasp unless a
+        // width was given. A simulated grasp given no width sees its object as a camera
+        // would (recorded and reported; the catalog's measured width plans it), as
+        // Python's does.
+        let perceived = match (from_files, &port, request.width_mm) {
+            (Some(seen), _, _) => Some(seen),
+            (None, None, None) => {
                 let options = job::grasp_options([0.0, 0.0, 1.0], config.gripper.max_aperture_mm);
                 let name = request.object.as_deref().unwrap_or(&request.description);
                 Perceived::simulated_view(name, &options)?
             }
-            _ => None,
+            (None, ..) => None,
         };
         let planned = pipeline::plan(&request, &config)?;
         for w in &planned.warnings {
