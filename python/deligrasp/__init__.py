@@ -143,6 +143,9 @@ def grasp(
     spring_constant_n_per_m: Optional[float] = None,
     arm: Optional[Any] = None,
     arm_timeout_s: float = 1.0,
+    depth: Optional[PathLike] = None,
+    intrinsics: Optional[PathLike] = None,
+    mask: Optional[PathLike] = None,
 ) -> GraspResult:
     """Plans and runs one grasp of ``description``, like ``deligrasp grasp``.
 
@@ -151,8 +154,19 @@ def grasp(
         verb: ``"pick"`` lifts and holds; ``"check ..."`` closes to the force and opens.
         gripper: A :class:`SimGripper` (default: simulating the described object) or an
             open :class:`Magpie`.
-        points: The object's points, an ``(N, 3)`` array in metres (camera frame); its
-            width across the closing axis becomes the plan's width.
+        points: The object's points, an ``(N, 3)`` array in metres (camera frame), or
+            the path (``str`` or ``os.PathLike``) of a point-cloud file: ``.ply`` (ASCII
+            or binary; vertex x, y, z float or double), ``.pcd`` (ascii or binary; x, y,
+            z of TYPE F) or ``.npy`` (an ``(N, 3)`` float32/float64 array), read by the
+            same Rust readers as ``deligrasp grasp --points``. Their width across the
+            closing axis becomes the plan's width, and they go into the run log.
+        depth: Instead of ``points``, the path of a 16-bit grayscale depth PNG (a
+            RealSense z16 frame) in units of ``intrinsics``' ``depth_scale_m`` (0 = no
+            reading), as ``--depth``.
+        intrinsics: With ``depth``: the camera's TOML file, ``fx``, ``fy``, ``cx``,
+            ``cy`` in pixels and ``depth_scale_m``, metres per depth unit (default 0.001).
+        mask: With ``depth``: an 8-bit grayscale PNG of its size, non-zero = the object
+            (default: the table plane removed, the cluster nearest the image centre).
         width_mm: The object's width, mm (overrides ``points`` and the catalog).
         log_dir: Directory of the run log (default ``runs``), ``<UTC time>_<object>.mcap``.
         log: Write a run log.
@@ -184,7 +198,8 @@ def grasp(
         A :class:`GraspResult`.
 
     Raises:
-        ValueError: Bad input (unknown object without estimates, bad points), naming it.
+        ValueError: Bad input (unknown object without estimates, bad points, a file
+            that cannot be read or used: the message starts with its path), naming it.
         GripperError: The gripper failed.
         KeyboardInterrupt: Ctrl-C during the grasp (the log is finished first).
 
@@ -194,6 +209,9 @@ def grasp(
         >>> r.held, r.outcome
         (True, 'held')
     """
+    points_file = None
+    if isinstance(points, (str, os.PathLike)):
+        points_file, points = os.fspath(points), None
     pts = None if points is None else _floats(points, "points", 2)
     if spring_constant_n_per_m is not None:
         if k_n_per_m is not None:
@@ -224,6 +242,10 @@ def grasp(
             dx_mm=dx_mm,
             arm=arm,
             arm_timeout_s=arm_timeout_s,
+            points_file=points_file,
+            depth=None if depth is None else os.fspath(depth),
+            intrinsics=None if intrinsics is None else os.fspath(intrinsics),
+            mask=None if mask is None else os.fspath(mask),
         )
     )
     report = doc["report"]

@@ -115,6 +115,10 @@ def grasp(
     dx_mm: Optional[float] = None,
     arm: Optional[Any] = None,
     arm_timeout_s: float = 1.0,
+    points_file: Optional[str] = None,
+    depth: Optional[str] = None,
+    intrinsics: Optional[str] = None,
+    mask: Optional[str] = None,
 ) -> str: ...
 def read_log(path: str) -> Dict[str, Any]: ...
 def catalog() -> str: ...

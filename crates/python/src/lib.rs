@@ -25,6 +25,7 @@ use deligrasp_core::params::EstimateOverrides;
 use deligrasp_core::stop::{StopRequest, StopSource};
 use deligrasp_core::{Gripper, GripperError as CoreGripperError};
 use deligrasp_log::messages::{CommandMessage, PointCloud, SampleMessage};
+use deligrasp_perception::ObjectFiles;
 use deligrasp_perception::{GraspOptions, PerceptionError};
 use deligrasp_runtime::config::Config;
 use deligrasp_runtime::gripper_model::GripperModel;
@@ -556,16 +557,19 @@ impl StopSource for PythonStops {
 /// grasp(description, verb="pick", gripper=None, points=None, width_mm=None,
 /// log_dir=None, log=True, seed=None, config=None, hold_s=None, approach=(0, 0, 1),
 /// strategy="dg", mass_g=None, friction_coefficient=None, k_n_per_m=None,
-/// dx_mm=None, arm=None, arm_timeout_s=1.0) -> str
+/// dx_mm=None, arm=None, arm_timeout_s=1.0, points_file=None, depth=None,
+/// intrinsics=None, mask=None) -> str
 ///
-/// Perceives (points, else the synthetic view of a simulated object), plans and runs one
+/// Perceives (points, a point-cloud file `points_file` (.ply/.pcd/.npy), a depth PNG
+/// `depth` with its `intrinsics` TOML and optional `mask` PNG, read as the CLI's
+/// `--points`/`--depth` read them, else the synthetic view of a simulated object), plans and runs one
 /// grasp like `deligrasp grasp --json`, writing the run log; returns the JSON document.
 /// `arm`: any object with `start_move(delta_mm, speed_mm_per_s, accel_m_per_s2)`,
 /// `state() -> (position_mm, moving)` and `stop()`, which lifts a `Magpie` gripper by
 /// `[controller.lift]` within `[arm]`, then sets the object down (each call must return
 /// within `arm_timeout_s`).
 #[pyfunction]
-#[pyo3(signature = (description, verb="pick", gripper=None, points=None, width_mm=None, log_dir=None, log=true, seed=None, config=None, hold_s=None, approach=(0.0, 0.0, 1.0), strategy="dg", mass_g=None, friction_coefficient=None, k_n_per_m=None, dx_mm=None, arm=None, arm_timeout_s=1.0))]
+#[pyo3(signature = (description, verb="pick", gripper=None, points=None, width_mm=None, log_dir=None, log=true, seed=None, config=None, hold_s=None, approach=(0.0, 0.0, 1.0), strategy="dg", mass_g=None, friction_coefficient=None, k_n_per_m=None, dx_mm=None, arm=None, arm_timeout_s=1.0, points_file=None, depth=None, intrinsics=None, mask=None))]
 #[allow(clippy::too_many_arguments)]
 fn grasp(
     py: Python<'_>,
@@ -587,7 +591,12 @@ fn grasp(
     dx_mm: Option<f64>,
     arm: Option<&Bound<'_, PyAny>>,
     arm_timeout_s: f64,
+    points_file: Option<PathBuf>,
+    depth: Option<PathBuf>,
+    intrinsics: Option<PathBuf>,
+    mask: Option<PathBuf>,
 ) -> PyResult<String> {
+    let files = object_files(points.is_some(), points_file, depth, intrinsics, mask)?;
     let strategy: deligrasp_runtime::strategy::Strategy = parsed(strategy, "strategy")?;
     let (sim, magpie) = gripper_kind(gripper)?;
     let mut arm = python_arm(arm, arm_timeout_s, magpie.is_some())?;
@@ -631,7 +640,11 @@ fn grasp(
         log: log_target(log_dir, log),
         seed,
     };
-    let result = py.detach(move || run_grasp(call, flat, &o, magpie_slot, arm.as_mut()));
+    let seen = Seen {
+        points: flat,
+        files,
+    };
+    let result = py.detach(move || run_grasp(call, seen, &o, magpie_slot, arm.as_mut()));
     let (doc, interrupted, warnings) = result.map_err(to_py)?;
     // What planning and the run noticed, as Python warnings (shown as every message is).
     let warn = py.import("warnings")?;
@@ -642,6 +655,39 @@ fn grasp(
         Some(e) => Err(e),
         None => outgoing_json(&doc),
     }
+}
+
+/// The files `grasp()` perceives from, if any: a point cloud, or a depth image with its
+/// intrinsics (and mask); points given twice, or a depth image without its intrinsics,
+/// are refused.
+fn object_files(
+    has_array: bool,
+    points_file: Option<PathBuf>,
+    depth: Option<PathBuf>,
+    intrinsics: Option<PathBuf>,
+    mask: Option<PathBuf>,
+) -> PyResult<Option<ObjectFiles>> {
+    let refuse = |m: &str| Err(PyValueError::new_err(m.to_string()));
+    let Some(depth) = depth else {
+        if mask.is_some() {
+            return refuse("mask: goes with depth (a mask of its pixels)");
+        }
+        if intrinsics.is_some() {
+            return refuse("intrinsics: goes with depth (the depth image's camera)");
+        }
+        return Ok(points_file.map(ObjectFiles::Points));
+    };
+    if has_array || points_file.is_some() {
+        return refuse("points, depth: give the object's points or a depth image, not both");
+    }
+    let Some(intrinsics) = intrinsics else {
+        return refuse("depth: needs intrinsics, the camera's TOML file");
+    };
+    Ok(Some(ObjectFiles::Depth {
+        depth,
+        intrinsics,
+        mask,
+    }))
 }
 
 /// The arm `grasp()` was given, if any: only a Magpie is lifted by one (the simulated
@@ -728,6 +774,14 @@ struct GraspCall {
     seed: u64,
 }
 
+/// What `grasp()` was given to perceive from: points, or files (at most one of them).
+struct Seen<'a> {
+    /// `(N, 3)` points, metres, flat.
+    points: Option<&'a [f64]>,
+    /// A point cloud or a depth frame, read without the GIL.
+    files: Option<ObjectFiles>,
+}
+
 /// What a grasp returns to Python: the document (or the interruption that ended it)
 /// and the warnings to raise.
 type GraspReturn = (serde_json::Value, Option<PyErr>, Vec<String>);
@@ -737,23 +791,25 @@ type GraspReturn = (serde_json::Value, Option<PyErr>, Vec<String>);
 /// runs without the GIL.
 fn run_grasp(
     mut call: GraspCall,
-    points: Option<&[f64]>,
+    seen: Seen<'_>,
     options: &GraspOptions,
     magpie: Option<&mut Option<SerialMagpie>>,
     arm: Option<&mut arm::PyArm>,
 ) -> Result<GraspReturn, Error> {
-    let perceived = match points {
-        Some(xyz) => Some(Perceived::from_points(xyz.to_vec(), options)?),
-        None if magpie.is_none() && call.request.width_mm.is_none() => {
+    let given = seen.points.is_some() || seen.files.is_some();
+    let perceived = match (seen.points, &seen.files) {
+        (Some(xyz), _) => Some(Perceived::from_points(xyz.to_vec(), options)?),
+        (None, Some(files)) => Some(Perceived::from_files(files, options)?),
+        _ if magpie.is_none() && call.request.width_mm.is_none() => {
             let r = &call.request;
             Perceived::simulated_view(r.object.as_deref().unwrap_or(&r.description), options)?
         }
-        None => None,
+        _ => None,
     };
-    // Points the caller gave set the width; the simulated camera's view is recorded and
-    // reported, but the catalog's measured width plans the grasp (a single view reads
-    // curved objects up to ~1.5 mm narrow).
-    if points.is_some() {
+    // Points the caller gave (or files of them) set the width; the simulated camera's
+    // view is recorded and reported, but the catalog's measured width plans the grasp (a
+    // single view reads curved objects up to ~1.5 mm narrow).
+    if given {
         call.request.width_mm = call
             .request
             .width_mm
