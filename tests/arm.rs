@@ -283,10 +283,10 @@ fn a_lift_past_the_arm_limits_is_refused_before_anything_moves() {
     assert_eq!(arm.z_m_and_moving(), (z0, false));
     // The port was never opened: the servos are as they powered up.
     let servos = read_servo_registers(&bus.path);
-    let untouched = |s: &ServoRegisters| {
-        !s.torque_enabled && s.goal_position_ticks == 512 && s.torque_limit == 1023
-    };
-    assert!(servos.iter().all(untouched), "{servos:?}");
+    assert!(
+        servos.iter().all(ServoRegisters::is_untouched),
+        "{servos:?}"
+    );
 }
 
 #[test]

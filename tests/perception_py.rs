@@ -95,8 +95,8 @@ fn a_function_that_raises_or_finds_nothing_ends_the_run_before_anything_moves() 
     }
     // The port was never opened: the servos are as they powered up.
     let servos = read_servo_registers(&bus.path);
-    let untouched = |s: &ServoRegisters| {
-        !s.torque_enabled && s.goal_position_ticks == 512 && s.torque_limit == 1023
-    };
-    assert!(servos.iter().all(untouched), "{servos:?}");
+    assert!(
+        servos.iter().all(ServoRegisters::is_untouched),
+        "{servos:?}"
+    );
 }

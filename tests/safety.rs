@@ -200,11 +200,6 @@ fn with_log_failure_continue_the_grasp_goes_on_without_a_log() {
 // ---- The serial path: `deligrasp sim-bus` serves two emulated AX-12A, and after each
 // ---- run the test reads their registers back over the pty.
 
-/// As the servos power up: torque off, goal and torque limit at their defaults.
-fn untouched(servo: &ServoRegisters) -> bool {
-    !servo.torque_enabled && servo.goal_position_ticks == 512 && servo.torque_limit == 1023
-}
-
 fn assert_released(bus: &SimBus, what: &str) {
     let servos = read_servo_registers(&bus.path);
     assert!(
@@ -215,7 +210,10 @@ fn assert_released(bus: &SimBus, what: &str) {
 
 fn assert_untouched(bus: &SimBus, what: &str) {
     let servos = read_servo_registers(&bus.path);
-    assert!(servos.iter().all(untouched), "{what}: moved: {servos:?}");
+    assert!(
+        servos.iter().all(ServoRegisters::is_untouched),
+        "{what}: moved: {servos:?}"
+    );
 }
 
 /// A calibration file in `dir`: the MAGPIE's, leaving the gripper as `on_fault` says, with

@@ -168,6 +168,12 @@ impl ServoRegisters {
         self.torque_enabled && self.torque_limit != 0
     }
 
+    /// Whether the servo is as it powered up (nothing has written it): torque off, goal
+    /// and torque limit at their defaults.
+    pub fn is_untouched(&self) -> bool {
+        !self.torque_enabled && self.goal_position_ticks == 512 && self.torque_limit == 1023
+    }
+
     /// Whether this servo holds the default calibration's release command (`on_fault =
     /// "release"`): open to the release aperture at the smallest force, torque on.
     pub fn is_released(&self) -> bool {
