@@ -204,8 +204,8 @@ fn context<'a>(
         gripper: backend,
         seed,
         gripper_start_s: 0.0,
-        // The simulated gripper hangs from its simulated arm; a real one only on an arm.
-        arm_lifts: seed.is_some() || arm,
+        // `on_arm` counts the simulated gripper's simulated arm too.
+        arm_lifts: arm,
     }
 }
 
