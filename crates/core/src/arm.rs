@@ -120,13 +120,18 @@ const MOVE_MARGIN_S: f64 = 5.0;
 /// How often [`Mounted::set_down`] looks at the arm while it moves, s.
 const ARM_POLL_S: f64 = 0.01;
 
+/// Most arm readings [`Mounted`] keeps until they are taken (a set-down polls every
+/// [`ARM_POLL_S`] for well under this; a caller that never takes them keeps the newest).
+const MAX_SAMPLES: usize = 4096;
+
 /// A gripper carried by an arm.
 pub struct Mounted<G, A> {
     gripper: G,
     arm: A,
     lift: Option<LiftProfile>,
-    /// What the arm reported since [`Gripper::take_arm_samples`] was last called.
-    samples: Vec<ArmSample>,
+    /// What the arm reported since [`Gripper::take_arm_samples`] was last called, at
+    /// most [`MAX_SAMPLES`] of the newest.
+    samples: std::collections::VecDeque<ArmSample>,
 }
 
 impl<G: Gripper, A: Arm> Mounted<G, A> {
@@ -136,14 +141,17 @@ impl<G: Gripper, A: Arm> Mounted<G, A> {
             gripper,
             arm,
             lift: None,
-            samples: Vec::new(),
+            samples: std::collections::VecDeque::new(),
         }
     }
 
     /// The arm now, kept for the log.
     fn arm_state(&mut self) -> Result<ArmState, GripperError> {
         let state = self.arm.state()?;
-        self.samples.push(ArmSample {
+        if self.samples.len() == MAX_SAMPLES {
+            self.samples.pop_front();
+        }
+        self.samples.push_back(ArmSample {
             t_s: self.gripper.now_s(),
             state,
         });
@@ -219,7 +227,7 @@ impl<G: Gripper, A: Arm> Gripper for Mounted<G, A> {
     }
 
     fn take_arm_samples(&mut self) -> Vec<ArmSample> {
-        std::mem::take(&mut self.samples)
+        std::mem::take(&mut self.samples).into()
     }
 
     fn name(&self) -> String {

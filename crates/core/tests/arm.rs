@@ -113,3 +113,18 @@ fn without_an_arm_nothing_is_set_down() {
         "a bare simulator lifts by itself, and holds"
     );
 }
+
+#[test]
+fn of_readings_nobody_takes_the_newest_are_kept_within_a_bound() {
+    let (sim, _) = raspberry();
+    let mut mounted = Mounted::new(sim, CountingArm::default());
+    for _ in 0..5000 {
+        mounted.read_state().unwrap();
+    }
+    let samples = mounted.take_arm_samples();
+    assert_eq!(samples.len(), 4096);
+    // The newest kept, in order: the last reading is the last sample.
+    assert!(samples.windows(2).all(|w| w[0].t_s <= w[1].t_s));
+    assert_eq!(samples.last().map(|s| s.t_s), Some(mounted.now_s()));
+    assert!(mounted.take_arm_samples().is_empty());
+}

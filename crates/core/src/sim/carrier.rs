@@ -34,11 +34,12 @@ impl Carrier {
     /// An arm's lift, if its tool moves up at `speed_m_per_s`: before that the object rests
     /// on the table.
     pub(super) fn arm_from(speed_m_per_s: f64, t_s: f64) -> Option<Self> {
-        (speed_m_per_s > AT_REST_M_PER_S).then_some(Self::Arm {
+        let arm = Self::Arm {
             speed_m_per_s,
             accel_m_per_s2: 0.0,
             reported_s: t_s,
-        })
+        };
+        arm.lifts().then_some(arm)
     }
 
     /// An arm come to rest at `t_s`, holding the object where it is.
