@@ -34,10 +34,10 @@ fn calibration(dir: &Path) -> String {
     path.to_str().unwrap().to_string()
 }
 
-fn grasp_args(bus: &SimBus, arm: &SimArm, dir: &Path, log: &Path) -> Vec<String> {
+fn grasp_args(object: &str, bus: &SimBus, arm: &SimArm, dir: &Path, log: &Path) -> Vec<String> {
     [
         "grasp",
-        "raspberry",
+        object,
         "--json",
         "--hold-s",
         "0.3",
@@ -63,7 +63,7 @@ fn the_pick_lifts_holds_sets_down_and_opens() {
     let (z0, _) = arm.z_m_and_moving();
     let log = dir.path().join("pick.mcap");
     let out = Command::new(BIN)
-        .args(grasp_args(&bus, &arm, dir.path(), &log))
+        .args(grasp_args("raspberry", &bus, &arm, dir.path(), &log))
         .output()
         .unwrap();
     let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap_or_default();
@@ -152,8 +152,8 @@ fn slipping_pick(respond_to_slip: bool) -> (Option<i32>, serde_json::Value) {
         format!("[controller]\nrespond_to_slip = {respond_to_slip}\n"),
     )
     .unwrap();
-    let mut args = grasp_args(&bus, &arm, dir.path(), &dir.path().join("slip.mcap"));
-    args[1] = "noodles".into();
+    let log = dir.path().join("slip.mcap");
+    let mut args = grasp_args("noodles", &bus, &arm, dir.path(), &log);
     let estimates = ["--mass-g", "191", "--mu", "0.4", "--k", "16000"];
     args.extend(
         estimates
@@ -213,7 +213,7 @@ fn a_protective_stop_a_dropped_connection_or_sigterm_mid_lift_leaves_everything_
         let (z0, _) = arm.z_m_and_moving();
         let log = dir.path().join("fault.mcap");
         let mut grasp = Command::new(BIN)
-            .args(grasp_args(&bus, &arm, dir.path(), &log))
+            .args(grasp_args("raspberry", &bus, &arm, dir.path(), &log))
             .stdout(Stdio::piped())
             .stderr(Stdio::piped())
             .spawn()
@@ -271,7 +271,7 @@ fn a_lift_past_the_arm_limits_is_refused_before_anything_moves() {
     let out = Command::new(BIN)
         .arg("--config")
         .arg(&config)
-        .args(grasp_args(&bus, &arm, dir.path(), &log))
+        .args(grasp_args("raspberry", &bus, &arm, dir.path(), &log))
         .output()
         .unwrap();
     let stderr = String::from_utf8_lossy(&out.stderr);
