@@ -33,7 +33,17 @@ pub struct GraspOptions {
     pub outlier_neighbors: usize,
     /// Standard deviations above the mean neighbour distance a point may lie.
     pub outlier_std_ratio: f64,
+    /// How far below the object's top the fingertips close, metres: the width is that of
+    /// the part of the object within this depth, which parallel fingers meet (`None`:
+    /// the whole object's footprint).
+    pub closing_depth_m: Option<f64>,
+    /// Drop stray points (a 3-D density filter scaled to the points' own spacing) before
+    /// measuring: a camera's mixed and spurious returns otherwise widen the grasp.
+    pub remove_strays: bool,
 }
+
+/// [`GraspOptions::closing_depth_m`] by default, metres.
+pub const CLOSING_DEPTH_M: f64 = 0.03;
 
 impl Default for GraspOptions {
     fn default() -> Self {
@@ -43,12 +53,15 @@ impl Default for GraspOptions {
             voxel_size_m: None,
             outlier_neighbors: 0,
             outlier_std_ratio: 2.0,
+            closing_depth_m: Some(CLOSING_DEPTH_M),
+            remove_strays: true,
         }
     }
 }
 
-/// Where and how wide to grasp: the centre and axes of the object's oriented bounding
-/// box in the frame across the approach direction.
+/// Where and how wide to grasp: the centre and axes of the oriented bounding box, in the
+/// frame across the approach direction, of the part of the object the fingers close on
+/// (within [`GraspOptions::closing_depth_m`] of its top).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct GraspTarget {
     /// Centre of the bounding box, metres, in the points' frame.
@@ -62,6 +75,11 @@ pub struct GraspTarget {
     /// Extent of the object along the closing axis, mm: the width the fingers must open
     /// past (the smaller in-plane extent).
     pub width_mm: f64,
+    /// About how far `width_mm` may be off, mm: two point spacings (the surface lies
+    /// somewhere between samples) plus how far the outermost points on each side stand
+    /// out from the third outermost (noise and leftover strays at the edges).
+    #[serde(default)]
+    pub width_uncertainty_mm: f64,
     /// Extent along `axes[1]`, mm (the larger in-plane extent).
     pub length_mm: f64,
     /// Extent along the approach, mm.
@@ -150,34 +168,58 @@ pub fn grasp_from_points(
 
 /// The grasp target of an object from its points, given flat (`x0, y0, z0, x1, ...`,
 /// metres; an `(N, 3)` C-contiguous array as is): optional voxel downsampling and outlier
-/// removal, then PCA of the points projected across the approach direction. The closing
-/// axis is the in-plane principal direction with the smaller extent, and `width_mm` the
-/// extent along it (the oriented bounding box in that frame).
+/// removal; strays dropped and the points within the closing depth of the top kept
+/// (see [`GraspOptions`]); then PCA of those points projected across the approach
+/// direction. The closing axis is the in-plane direction of the smaller extent, and
+/// `width_mm` the extent along it (the oriented bounding box in that frame).
 ///
 /// # Errors
 /// [`PerceptionError`] naming `points` (wrong length, fewer than [`MIN_POINTS`], NaN or
 /// infinite values with their row), `approach` (zero or not finite), `max_aperture_mm`,
-/// `voxel_size_m` or `outlier_*`.
+/// `voxel_size_m`, `outlier_*` or `closing_depth_m`.
 pub fn grasp_from_xyz(xyz: &[f64], options: &GraspOptions) -> Result<GraspTarget, PerceptionError> {
     let a = unit_approach(options.approach)?;
     check_above("max_aperture_mm", options.max_aperture_mm, 0.0, true, " mm")?;
+    if let Some(d) = options.closing_depth_m {
+        check_above("closing_depth_m", d, 0.0, true, " m")?;
+    }
     check_points(xyz)?;
     let filtered = filter_points(xyz, options)?;
     let xyz = filtered.as_deref().map_or(xyz, <[[f64; 3]]>::as_flattened);
+    check_min_points(xyz.len() / 3)?;
+    let reach = crate::width::reach(xyz, a, options.closing_depth_m, options.remove_strays);
+    let xyz = &reach.within[..];
     let n = xyz.len() / 3;
     check_min_points(n)?;
     let (c, cov) = centroid_and_covariance(xyz, n);
     let (minor, major) = in_plane_axes(xyz, c, cov, a);
     let axes3 = [minor, major, a];
     let (lo, hi) = extents_along(xyz, c, &axes3);
-    Ok(target_from_box(
-        c,
-        &axes3,
-        lo,
-        hi,
-        n,
-        options.max_aperture_mm,
-    ))
+    let mut target = target_from_box(c, &axes3, lo, hi, n, options.max_aperture_mm);
+    let closing = Vector3::from(target.axes[0]);
+    target.width_uncertainty_mm = (2.0 * reach.spacing_m + edge_spread(xyz, closing)) * 1000.0;
+    Ok(target)
+}
+
+/// How far the outermost point on each side along `x` stands out from the third
+/// outermost, summed over both sides, metres.
+fn edge_spread(xyz: &[f64], x: Vector3<f64>) -> f64 {
+    let (mut hi, mut lo) = ([f64::NEG_INFINITY; 3], [f64::INFINITY; 3]);
+    for p in xyz.chunks_exact(3) {
+        let t = x.dot(&Vector3::new(p[0], p[1], p[2]));
+        if t > hi[2] {
+            hi[2] = t;
+            hi.sort_by(|a, b| b.total_cmp(a));
+        }
+        if t < lo[2] {
+            lo[2] = t;
+            lo.sort_by(f64::total_cmp);
+        }
+    }
+    if xyz.len() / 3 < 3 {
+        return 0.0;
+    }
+    (hi[0] - hi[2]) + (lo[2] - lo[0])
 }
 
 /// The approach direction as a unit vector, refusing one that cannot be normalised.
@@ -262,13 +304,7 @@ fn in_plane_axes(
 ) -> (Vector3<f64>, Vector3<f64>) {
     // An orthonormal basis (b1, b2) of the plane, then the 2x2 covariance there and its
     // major axis in closed form.
-    let helper = if a.x.abs() < 0.9 {
-        Vector3::x()
-    } else {
-        Vector3::y()
-    };
-    let b1 = (helper - a * a.dot(&helper)).normalize();
-    let b2 = a.cross(&b1);
+    let (b1, b2) = crate::width::plane_basis(a);
     let (m11, m12, m22) = (
         b1.dot(&(cov * b1)),
         b1.dot(&(cov * b2)),
@@ -340,6 +376,7 @@ fn target_from_box(
         width_mm,
         length_mm: wy * 1000.0,
         depth_mm: ext[2] * 1000.0,
+        width_uncertainty_mm: 0.0,
         feasible: width_mm <= max_aperture_mm,
         max_aperture_mm,
         point_count,
@@ -353,9 +390,25 @@ pub const ISOTROPIC_RATIO: f64 = 0.5;
 /// Half-width of the search around PCA's minor axis, radians (3 degrees).
 pub const REFINE_RAD: f64 = 3.0 * std::f64::consts::PI / 180.0;
 
+/// Points the coarse scan of [`min_extent_angle`] looks at (a strided sample: the
+/// refinement that follows sees every point that can matter).
+const COARSE_SAMPLE: usize = 8192;
+
+/// The least and greatest projection of `uv` on the direction at angle `t`.
+fn extent_at(uv: &[[f64; 2]], t: f64) -> f64 {
+    let (cs, sn) = (t.cos(), t.sin());
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for q in uv {
+        let v = cs * q[0] + sn * q[1];
+        lo = lo.min(v);
+        hi = hi.max(v);
+    }
+    hi - lo
+}
+
 /// The in-plane angle (from `b1` towards `b2`) along which the points' extent is least:
-/// golden-section search within [`REFINE_RAD`] of `near`, or, without a guess, a
-/// coarse scan in 5 degree steps over half a turn first.
+/// golden-section search within [`REFINE_RAD`] of `near`, or, without a guess, within
+/// a step of the best of a coarse scan in 5 degree steps over half a turn.
 fn min_extent_angle(
     xyz: &[f64],
     c: Vector3<f64>,
@@ -370,57 +423,48 @@ fn min_extent_angle(
             [b1.dot(&d), b2.dot(&d)]
         })
         .collect();
-    if let Some(t) = near {
-        // Within the window a point's projection moves by at most r * REFINE_RAD (r its
-        // distance from the centroid): only points that can reach the extremes matter.
-        let (cs, sn) = (t.cos(), t.sin());
-        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-        for q in &uv {
-            let v = cs * q[0] + sn * q[1];
-            lo = lo.min(v);
-            hi = hi.max(v);
-        }
-        uv.retain(|q| {
-            let v = cs * q[0] + sn * q[1];
-            let slack = (q[0] * q[0] + q[1] * q[1]).sqrt() * REFINE_RAD;
-            v + slack >= hi || v - slack <= lo
-        });
-    }
-    let extent = |t: f64| {
-        let (cs, sn) = (t.cos(), t.sin());
-        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-        for q in &uv {
-            let v = cs * q[0] + sn * q[1];
-            lo = lo.min(v);
-            hi = hi.max(v);
-        }
-        hi - lo
-    };
-    let (mut a, mut b) = match near {
-        Some(t) => (t - REFINE_RAD, t + REFINE_RAD),
+    let (t, half) = match near {
+        Some(t) => (t, REFINE_RAD),
         None => {
             let step = 5f64.to_radians();
+            let stride = uv.len().div_ceil(COARSE_SAMPLE).max(1);
+            let coarse: Vec<[f64; 2]> = uv.iter().step_by(stride).copied().collect();
             let best = (0..36)
                 .map(|i| i as f64 * step)
-                .min_by(|a, b| extent(*a).total_cmp(&extent(*b)))
+                .min_by(|a, b| extent_at(&coarse, *a).total_cmp(&extent_at(&coarse, *b)))
                 .unwrap_or(0.0);
-            (best - step, best + step)
+            (best, step)
         }
     };
+    // Within the window a point's projection moves by at most r * half (r its distance
+    // from the centroid): only points that can reach the extremes matter.
+    let (cs, sn) = (t.cos(), t.sin());
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for q in &uv {
+        let v = cs * q[0] + sn * q[1];
+        lo = lo.min(v);
+        hi = hi.max(v);
+    }
+    uv.retain(|q| {
+        let v = cs * q[0] + sn * q[1];
+        let slack = (q[0] * q[0] + q[1] * q[1]).sqrt() * half;
+        v + slack >= hi || v - slack <= lo
+    });
+    let (mut a, mut b) = (t - half, t + half);
     let g = (5f64.sqrt() - 1.0) / 2.0;
     let (mut x1, mut x2) = (b - g * (b - a), a + g * (b - a));
-    let (mut f1, mut f2) = (extent(x1), extent(x2));
+    let (mut f1, mut f2) = (extent_at(&uv, x1), extent_at(&uv, x2));
     while b - a > 1e-5 {
         if f1 <= f2 {
             b = x2;
             (x2, f2) = (x1, f1);
             x1 = b - g * (b - a);
-            f1 = extent(x1);
+            f1 = extent_at(&uv, x1);
         } else {
             a = x1;
             (x1, f1) = (x2, f2);
             x2 = a + g * (b - a);
-            f2 = extent(x2);
+            f2 = extent_at(&uv, x2);
         }
     }
     (a + b) / 2.0
@@ -557,15 +601,27 @@ mod tests {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(6);
         let mut pts = box_surface(&mut rng, [0.03, 0.05, 0.02], 4000);
         pts.push([0.3, 0.0, 0.0]);
-        let raw = grasp_from_points(&pts, &GraspOptions::default()).unwrap();
+        let plain = GraspOptions {
+            closing_depth_m: None,
+            remove_strays: false,
+            ..Default::default()
+        };
+        let raw = grasp_from_points(&pts, &plain).unwrap();
+        assert!(raw.length_mm > 200.0);
+        // The statistical filter drops it...
         let o = GraspOptions {
             voxel_size_m: Some(0.001),
             outlier_neighbors: 8,
-            ..Default::default()
+            ..plain
         };
         let t = grasp_from_points(&pts, &o).unwrap();
-        assert!(raw.length_mm > 200.0);
         assert!((t.width_mm - 30.0).abs() < 1.0, "{}", t.width_mm);
+        // ... and so does the default stray filter, with no options set.
+        let t = grasp_from_points(&pts, &GraspOptions::default()).unwrap();
+        assert!(
+            (t.width_mm - 30.0).abs() < 1.0 && t.length_mm < 51.0,
+            "{t:?}"
+        );
     }
 
     #[test]

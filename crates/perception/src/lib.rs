@@ -36,13 +36,15 @@ pub mod filter;
 pub mod grasp;
 pub mod segment;
 pub mod synthetic;
+mod width;
 
 pub use depth::{points_from_depth, DepthImage, Intrinsics};
 pub use error::PerceptionError;
 pub use files::ObjectFiles;
 pub use filter::{remove_statistical_outliers, voxel_downsample};
 pub use grasp::{
-    grasp_from_points, grasp_from_xyz, pca_frame, GraspOptions, GraspTarget, PcaFrame, MIN_POINTS,
+    grasp_from_points, grasp_from_xyz, pca_frame, GraspOptions, GraspTarget, PcaFrame,
+    CLOSING_DEPTH_M, MIN_POINTS,
 };
 pub use segment::{segment_nearest, SegmentOptions};
-pub use synthetic::{perceive_simulated, Shape, SyntheticScene, SyntheticView};
+pub use synthetic::{perceive_simulated, CameraNoise, Shape, SyntheticScene, SyntheticView};

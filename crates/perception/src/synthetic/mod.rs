@@ -6,10 +6,15 @@
 //! The object rests on the table under the camera, turned by `yaw_rad` about the
 //! vertical.
 
+mod noise;
+mod shape;
+
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
-use parry3d_f64::query::{Ray, RayCast};
-use parry3d_f64::shape::{Ball, Cuboid, Cylinder};
+use parry3d_f64::query::Ray;
 use serde::{Deserialize, Serialize};
+
+pub use noise::CameraNoise;
+pub use shape::Shape;
 
 use crate::depth::{points_from_depth, DepthImage, Intrinsics};
 use crate::error::{check_above, PerceptionError};
@@ -17,109 +22,6 @@ use crate::grasp::{grasp_from_points, GraspOptions, GraspTarget};
 
 /// Most pixels a synthetic view may have (4096 x 4096): its depth buffer is then 128 MiB.
 pub const MAX_PIXELS: usize = 4096 * 4096;
-
-/// A solid resting on the table. Sizes in metres.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "kind", rename_all = "snake_case")]
-pub enum Shape {
-    /// A box: `size_m` along its own x (the width), y (length) and z (height, vertical).
-    Box {
-        /// Edge lengths x, y, z, metres.
-        size_m: [f64; 3],
-    },
-    /// A cylinder standing on its base (`upright`) or lying along its own x.
-    Cylinder {
-        /// Radius, metres.
-        radius_m: f64,
-        /// Length along its axis, metres.
-        length_m: f64,
-        /// Axis vertical (a cup) or horizontal (a can on its side).
-        upright: bool,
-    },
-    /// A sphere.
-    Sphere {
-        /// Radius, metres.
-        radius_m: f64,
-    },
-}
-
-impl Shape {
-    /// The width a top-down grasp closes across, mm (the smaller horizontal extent).
-    ///
-    /// ```
-    /// use deligrasp_perception::Shape;
-    /// assert_eq!(Shape::Box { size_m: [0.05, 0.03, 0.1] }.width_mm(), 30.0);
-    /// assert_eq!(Shape::Sphere { radius_m: 0.01 }.width_mm(), 20.0);
-    /// ```
-    pub fn width_mm(&self) -> f64 {
-        1000.0
-            * match *self {
-                Shape::Box { size_m } => size_m[0].min(size_m[1]),
-                Shape::Cylinder {
-                    radius_m,
-                    length_m,
-                    upright,
-                } => {
-                    if upright {
-                        2.0 * radius_m
-                    } else {
-                        (2.0 * radius_m).min(length_m)
-                    }
-                }
-                Shape::Sphere { radius_m } => 2.0 * radius_m,
-            }
-    }
-
-    /// Height above the table, metres.
-    pub fn height_m(&self) -> f64 {
-        match *self {
-            Shape::Box { size_m } => size_m[2],
-            Shape::Cylinder {
-                radius_m,
-                length_m,
-                upright,
-            } => {
-                if upright {
-                    length_m
-                } else {
-                    2.0 * radius_m
-                }
-            }
-            Shape::Sphere { radius_m } => 2.0 * radius_m,
-        }
-    }
-
-    /// A plausible shape for a described object `width_mm` wide: cups, cans, bottles,
-    /// mugs and glasses stand as cylinders; boxes, bags, cartons, paper airplanes and
-    /// packs lie as boxes; everything else (fruit, eggs, sponges...) is a sphere.
-    ///
-    /// ```
-    /// use deligrasp_perception::Shape;
-    /// assert!(matches!(Shape::for_object("paper cup filled with water", 60.0),
-    ///     Shape::Cylinder { upright: true, .. }));
-    /// assert!(matches!(Shape::for_object("raspberry", 20.0), Shape::Sphere { .. }));
-    /// ```
-    pub fn for_object(description: &str, width_mm: f64) -> Shape {
-        let d = description.to_ascii_lowercase();
-        let w = width_mm / 1000.0;
-        let has = |words: &[&str]| words.iter().any(|k| d.contains(k));
-        if has(&["cup", "can", "bottle", "mug", "glass", "jar"]) {
-            Shape::Cylinder {
-                radius_m: w / 2.0,
-                length_m: w * 1.4,
-                upright: true,
-            }
-        } else if has(&[
-            "box", "bag", "carton", "airplane", "plane", "pack", "noodle", "chip", "card",
-        ]) {
-            Shape::Box {
-                size_m: [w, w * 1.6, w * 0.6],
-            }
-        } else {
-            Shape::Sphere { radius_m: w / 2.0 }
-        }
-    }
-}
 
 /// What the synthetic camera sees.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -167,23 +69,13 @@ impl SyntheticScene {
             Translation3::new(0.0, 0.0, self.camera_height_m),
             UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI),
         );
-        // Shape-local axes to object axes: parry's cylinders run along local y.
-        let base = match self.shape {
-            Shape::Cylinder { upright: true, .. } => {
-                UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::FRAC_PI_2)
-            }
-            Shape::Cylinder { upright: false, .. } => {
-                UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::FRAC_PI_2)
-            }
-            _ => UnitQuaternion::identity(),
-        };
         let world_from_object = Isometry3::from_parts(
             Translation3::new(
                 self.offset_m[0],
                 self.offset_m[1],
                 self.shape.height_m() / 2.0,
             ),
-            UnitQuaternion::from_axis_angle(&Vector3::z_axis(), self.yaw_rad) * base,
+            UnitQuaternion::from_axis_angle(&Vector3::z_axis(), self.yaw_rad),
         );
         world_from_camera.inverse() * world_from_object
     }
@@ -207,16 +99,7 @@ impl SyntheticScene {
                 expected: format!("at most {MAX_PIXELS} pixels (width x height)"),
             });
         }
-        let sizes: Vec<f64> = match self.shape {
-            Shape::Box { size_m } => size_m.to_vec(),
-            Shape::Cylinder {
-                radius_m, length_m, ..
-            } => vec![radius_m, length_m],
-            Shape::Sphere { radius_m } => vec![radius_m],
-        };
-        for v in sizes {
-            check_above("shape size", v, 0.0, true, " m")?;
-        }
+        self.shape.validate()?;
         if self.shape.height_m() >= self.camera_height_m {
             return Err(PerceptionError::Invalid {
                 field: "camera_height_m",
@@ -244,13 +127,8 @@ impl SyntheticScene {
         let n = self.width * self.height;
         let (mut depth, mut mask) = (vec![self.camera_height_m; n], vec![false; n]);
         // Only pixels inside the object's projected bounding circle can hit it.
-        let r = match self.shape {
-            Shape::Box { size_m } => Vector3::from(size_m).norm() / 2.0,
-            Shape::Cylinder {
-                radius_m, length_m, ..
-            } => (radius_m * radius_m + length_m * length_m / 4.0).sqrt(),
-            Shape::Sphere { radius_m } => radius_m,
-        };
+        let r = self.shape.bounding_radius_m();
+        let solid = self.shape.parts();
         let near = pose.translation.vector.z - r;
         let c = pose.translation.vector;
         let (u0, v0) = k.project([c.x, c.y, c.z]);
@@ -269,17 +147,7 @@ impl SyntheticScene {
             for u in ua..ub {
                 let dir = Vector3::new((u as f64 - k.cx) / k.fx, (v as f64 - k.cy) / k.fy, 1.0);
                 let ray = Ray::new(Point3::origin(), dir);
-                let hit = match self.shape {
-                    Shape::Box { size_m } => {
-                        Cuboid::new(Vector3::from(size_m) / 2.0).cast_ray(&pose, &ray, 10.0, true)
-                    }
-                    Shape::Cylinder {
-                        radius_m, length_m, ..
-                    } => Cylinder::new(length_m / 2.0, radius_m).cast_ray(&pose, &ray, 10.0, true),
-                    Shape::Sphere { radius_m } => {
-                        Ball::new(radius_m).cast_ray(&pose, &ray, 10.0, true)
-                    }
-                };
+                let hit = solid.cast_ray(&pose, &ray, 10.0, true);
                 if let Some(t) = hit {
                     // dir.z = 1, so the time of impact is the depth.
                     if t < self.camera_height_m {
@@ -323,8 +191,9 @@ impl SyntheticView {
 }
 
 /// Perceives a simulated object the way a palm camera would: renders
-/// [`Shape::for_object`] of `description` and `width_mm` under the default camera, and
-/// runs [`grasp_from_points`] on the object's pixels.
+/// [`Shape::for_object`] of `description` and `width_mm` under the default camera with
+/// a depth camera's noise ([`CameraNoise::DEPTH_CAMERA`]), and runs
+/// [`grasp_from_points`] on the object's pixels.
 ///
 /// ```
 /// let t = deligrasp_perception::perceive_simulated("raspberry", 20.0,
@@ -337,7 +206,8 @@ pub fn perceive_simulated(
     options: &GraspOptions,
 ) -> Result<GraspTarget, PerceptionError> {
     check_above("width_mm", width_mm, 0.0, true, " mm")?;
-    let view = SyntheticScene::new(Shape::for_object(description, width_mm)).render()?;
+    let mut view = SyntheticScene::new(Shape::for_object(description, width_mm)).render()?;
+    CameraNoise::DEPTH_CAMERA.apply(&mut view)?;
     grasp_from_points(&view.object_points()?, options)
 }
 
