@@ -55,6 +55,8 @@ def grasp_from_points(
     voxel_size_m: Optional[float] = None,
     outlier_neighbors: int = 0,
     outlier_std_ratio: float = 2.0,
+    closing_depth_m: Optional[float] = 0.03,
+    remove_strays: bool = True,
 ) -> str: ...
 def points_from_depth(
     depth: npt.NDArray[np.float64],
@@ -75,6 +77,7 @@ def synthetic_view(
     fy: float = 600.0,
     cx: Optional[float] = None,
     cy: Optional[float] = None,
+    noise_json: Optional[str] = None,
 ) -> Tuple[npt.NDArray[np.float64], npt.NDArray[np.bool_], Tuple[float, float, float, float]]: ...
 def perceive_simulated(description: str, width_mm: float) -> str: ...
 def plan(

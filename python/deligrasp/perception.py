@@ -85,6 +85,8 @@ class GraspTarget:
 
     Attributes:
         width_mm: Extent along the closing axis, mm: the fingers must open past it.
+        width_uncertainty_mm: About how far ``width_mm`` may be off, mm (two point
+            spacings plus how loosely the outermost points hang together).
         length_mm: Extent along the fingers' faces, mm.
         depth_mm: Extent along the approach, mm.
         position: Centre of the oriented bounding box, metres (the points' frame).
@@ -97,6 +99,7 @@ class GraspTarget:
     """
 
     width_mm: float
+    width_uncertainty_mm: float
     length_mm: float
     depth_mm: float
     position: Tuple[float, float, float]
@@ -110,6 +113,7 @@ class GraspTarget:
     def _from_dict(d: Dict[str, Any]) -> "GraspTarget":
         return GraspTarget(
             width_mm=float(d["width_mm"]),
+            width_uncertainty_mm=float(d.get("width_uncertainty_mm", 0.0)),
             length_mm=float(d["length_mm"]),
             depth_mm=float(d["depth_mm"]),
             position=tuple(float(v) for v in d["position"]),  # type: ignore[arg-type]
@@ -140,13 +144,17 @@ def grasp_from_points(
     voxel_size_m: Optional[float] = None,
     outlier_neighbors: int = 0,
     outlier_std_ratio: float = 2.0,
+    closing_depth_m: Optional[float] = 0.03,
+    remove_strays: bool = True,
 ) -> GraspTarget:
     """The grasp target of an object's points.
 
-    PCA of the points projected across ``approach`` gives the in-plane axes; the closing
-    axis is the one with the smaller extent and ``width_mm`` the extent along it (the
-    oriented bounding box). A C-contiguous float64 array is read in place, without a
-    copy, and the GIL is released while Rust computes.
+    Strays and flying pixels are dropped (points with no neighbours at their own depth)
+    and only the points within ``closing_depth_m`` of the object's top are kept: the
+    part parallel fingers close on. PCA of those projected across ``approach`` gives the
+    in-plane axes; the closing axis is the one with the smaller extent and ``width_mm``
+    the extent along it (the oriented bounding box). A C-contiguous float64 array is
+    read in place, without a copy, and the GIL is released while Rust computes.
 
     Args:
         points: ``(N, 3)`` array, metres, ``N >= 3``, finite.
@@ -155,6 +163,9 @@ def grasp_from_points(
         voxel_size_m: Downsample to voxels of this size first.
         outlier_neighbors: Neighbours of the statistical outlier filter (0: off).
         outlier_std_ratio: Standard deviations a point's neighbour distance may exceed the mean by.
+        closing_depth_m: How far below the top the fingertips close, metres (``None``:
+            the whole object's footprint).
+        remove_strays: Drop stray points and flying pixels first.
 
     Raises:
         ValueError: Wrong shape, NaN/inf (with the row), fewer than 3 points, a zero approach.
@@ -179,6 +190,8 @@ def grasp_from_points(
                 voxel_size_m=voxel_size_m,
                 outlier_neighbors=int(outlier_neighbors),
                 outlier_std_ratio=float(outlier_std_ratio),
+                closing_depth_m=None if closing_depth_m is None else float(closing_depth_m),
+                remove_strays=bool(remove_strays),
             )
         )
     )
@@ -236,18 +249,24 @@ def synthetic_view(
     height: int = 480,
     fx: float = 600.0,
     fy: float = 600.0,
+    noise: Optional[Dict[str, Any]] = None,
 ) -> Tuple[np.ndarray, np.ndarray, Intrinsics]:
     """A ray-cast depth image (metres) of one object on a table, seen from straight above.
 
     Args:
         shape: ``{"kind": "box", "size_m": [x, y, z]}``, ``{"kind": "cylinder",
-            "radius_m": r, "length_m": l, "upright": True}`` or ``{"kind": "sphere",
-            "radius_m": r}``.
+            "radius_m": r, "length_m": l, "upright": True}``, ``{"kind": "sphere",
+            "radius_m": r}``, ``{"kind": "frustum", "bottom_radius_m": rb,
+            "top_radius_m": rt, "height_m": h}``, ``{"kind": "capsule", "radius_m": r,
+            "length_m": l}`` or ``{"kind": "mug", "radius_m": r, "height_m": h,
+            "handle_m": [reach, thickness, height]}``.
         yaw_rad: The object's turn about the vertical.
         offset_m: Where it stands on the table relative to the point under the camera.
         camera_height_m: Camera height above the table.
         width, height: Image size, pixels.
         fx, fy: Focal lengths, pixels (principal point at the image centre).
+        noise: A depth camera's errors: ``{"depth_sigma_m": 0.001, "flying_fraction":
+            0.01, "outlier_fraction": 0.0, "seed": 0}`` (any of the keys; none by default).
 
     Returns:
         ``(depth, mask, intrinsics)``: ``(H, W)`` float64 depths (the table at
@@ -262,6 +281,7 @@ def synthetic_view(
         height=int(height),
         fx=float(fx),
         fy=float(fy),
+        noise_json=None if noise is None else json.dumps(noise),
     )
     return depth, mask, Intrinsics(*k)
 

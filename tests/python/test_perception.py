@@ -25,7 +25,8 @@ def test_cylinders_in_random_in_plane_rotations_within_1_mm(rng):
         length = rng.uniform(2.5 * r, 0.15)
         angle = rng.uniform(-np.pi, np.pi)
         pts = yaw(cylinder_surface(rng, r, length, 20000), angle)
-        t = perception.grasp_from_points(pts)
+        # The whole cylinder's width: fingers reaching 30 mm down meet less of a wide one.
+        t = perception.grasp_from_points(pts, closing_depth_m=None)
         assert abs(t.width_mm - 2000 * r) < 1.0, (t.width_mm, 2000 * r)
         # The closing axis is across the cylinder's axis.
         along = np.array([np.cos(angle), np.sin(angle), 0.0])
@@ -164,3 +165,24 @@ def test_owl_sam_segmenter_needs_transformers_or_says_how_to_install():
             perception.OwlSamSegmenter()
         return
     pytest.skip("transformers is installed: the small random-model test is not written yet")
+
+
+def test_a_noisy_view_of_a_cone_reads_its_width_at_the_closing_depth():
+    # 30 mm down a cone-like frustum 30 mm across at the top and 70 at the base, 80 mm
+    # tall: 45 mm. The footprint (the plain extent of every point) is the base, 70 mm.
+    shape = {"kind": "frustum", "bottom_radius_m": 0.035, "top_radius_m": 0.015, "height_m": 0.08}
+    noise = {"depth_sigma_m": 0.001, "flying_fraction": 0.01, "outlier_fraction": 0.02, "seed": 3}
+    depth, mask, k = perception.synthetic_view(shape, yaw_rad=0.4, noise=noise)
+    pts = perception.points_from_depth(depth, k, mask)
+    t = perception.grasp_from_points(pts)
+    assert abs(t.width_mm - 45.0) < 1.5, t
+    assert 0.0 < t.width_uncertainty_mm < 3.0, t
+    whole = perception.grasp_from_points(pts, closing_depth_m=None, remove_strays=False)
+    assert whole.width_mm > 69.0, whole
+
+
+def test_bad_noise_is_refused_by_name():
+    with pytest.raises(ValueError, match="flying_fraction"):
+        perception.synthetic_view({"kind": "sphere", "radius_m": 0.02}, noise={"flying_fraction": 2.0})
+    with pytest.raises(ValueError, match="noise"):
+        perception.synthetic_view({"kind": "sphere", "radius_m": 0.02}, noise={"sigma": 1.0})

@@ -155,30 +155,15 @@ fn xyz<'a>(points: &'a PyReadonlyArray2<'_, f64>) -> PyResult<&'a [f64]> {
     })
 }
 
-fn options(
-    approach: (f64, f64, f64),
-    max_aperture_mm: Option<f64>,
-    voxel_size_m: Option<f64>,
-    outlier_neighbors: usize,
-    outlier_std_ratio: f64,
-) -> GraspOptions {
-    let d = GraspOptions::default();
-    GraspOptions {
-        approach: [approach.0, approach.1, approach.2],
-        max_aperture_mm: max_aperture_mm.unwrap_or(d.max_aperture_mm),
-        voxel_size_m,
-        outlier_neighbors,
-        outlier_std_ratio,
-    }
-}
-
 /// grasp_from_points(points, approach=(0, 0, 1), max_aperture_mm=None, voxel_size_m=None,
-/// outlier_neighbors=0, outlier_std_ratio=2.0) -> str
+/// outlier_neighbors=0, outlier_std_ratio=2.0, closing_depth_m=0.03, remove_strays=True)
+/// -> str
 ///
 /// The grasp target of an (N, 3) float64 C-contiguous array of points (metres) as JSON.
 /// Reads the array in place and releases the GIL while computing.
 #[pyfunction]
-#[pyo3(signature = (points, approach=(0.0, 0.0, 1.0), max_aperture_mm=None, voxel_size_m=None, outlier_neighbors=0, outlier_std_ratio=2.0))]
+#[pyo3(signature = (points, approach=(0.0, 0.0, 1.0), max_aperture_mm=None, voxel_size_m=None, outlier_neighbors=0, outlier_std_ratio=2.0, closing_depth_m=Some(deligrasp_perception::CLOSING_DEPTH_M), remove_strays=true))]
+#[allow(clippy::too_many_arguments)]
 fn grasp_from_points(
     py: Python<'_>,
     points: PyReadonlyArray2<'_, f64>,
@@ -187,15 +172,20 @@ fn grasp_from_points(
     voxel_size_m: Option<f64>,
     outlier_neighbors: usize,
     outlier_std_ratio: f64,
+    closing_depth_m: Option<f64>,
+    remove_strays: bool,
 ) -> PyResult<String> {
     let flat = xyz(&points)?;
-    let o = options(
-        approach,
-        max_aperture_mm,
+    let d = GraspOptions::default();
+    let o = GraspOptions {
+        approach: [approach.0, approach.1, approach.2],
+        max_aperture_mm: max_aperture_mm.unwrap_or(d.max_aperture_mm),
         voxel_size_m,
         outlier_neighbors,
         outlier_std_ratio,
-    );
+        closing_depth_m,
+        remove_strays,
+    };
     let target = py
         .detach(|| deligrasp_perception::grasp_from_xyz(flat, &o))
         .map_err(perception_err)?;
@@ -253,12 +243,14 @@ fn points_from_depth<'py>(
 type RenderedView<'py> = (Bound<'py, PyAny>, Bound<'py, PyAny>, (f64, f64, f64, f64));
 
 /// synthetic_view(shape_json, yaw_rad=0.0, offset_m=(0, 0), camera_height_m=0.25,
-/// width=640, height=480, fx=600, fy=600, cx=None, cy=None) -> (depth, mask, intrinsics)
+/// width=640, height=480, fx=600, fy=600, cx=None, cy=None, noise_json=None)
+/// -> (depth, mask, intrinsics)
 ///
-/// A ray-cast depth image (metres) of a box, cylinder or sphere on a table seen from
-/// straight above, with the object's mask.
+/// A ray-cast depth image (metres) of one of the simulator's shapes on a table seen
+/// from straight above, with the object's mask, and a depth camera's noise when
+/// `noise_json` (a `CameraNoise`) is given.
 #[pyfunction]
-#[pyo3(signature = (shape_json, yaw_rad=0.0, offset_m=(0.0, 0.0), camera_height_m=0.25, width=640, height=480, fx=600.0, fy=600.0, cx=None, cy=None))]
+#[pyo3(signature = (shape_json, yaw_rad=0.0, offset_m=(0.0, 0.0), camera_height_m=0.25, width=640, height=480, fx=600.0, fy=600.0, cx=None, cy=None, noise_json=None))]
 #[allow(clippy::too_many_arguments)]
 fn synthetic_view<'py>(
     py: Python<'py>,
@@ -272,9 +264,16 @@ fn synthetic_view<'py>(
     fy: f64,
     cx: Option<f64>,
     cy: Option<f64>,
+    noise_json: Option<&str>,
 ) -> PyResult<RenderedView<'py>> {
     let shape: deligrasp_perception::Shape = serde_json::from_str(shape_json)
         .map_err(|e| PyValueError::new_err(format!("shape: {e}")))?;
+    let noise: deligrasp_perception::CameraNoise = match noise_json {
+        Some(text) => {
+            serde_json::from_str(text).map_err(|e| PyValueError::new_err(format!("noise: {e}")))?
+        }
+        None => deligrasp_perception::CameraNoise::NONE,
+    };
     let k = deligrasp_perception::Intrinsics::new(
         fx,
         fy,
@@ -290,7 +289,13 @@ fn synthetic_view<'py>(
         width,
         height,
     };
-    let view = py.detach(|| scene.render()).map_err(perception_err)?;
+    let view = py
+        .detach(|| {
+            let mut view = scene.render()?;
+            noise.apply(&mut view)?;
+            Ok(view)
+        })
+        .map_err(perception_err)?;
     let depth = PyArray1::from_vec(py, view.depth).reshape([height, width])?;
     let mask = PyArray1::from_vec(py, view.mask).reshape([height, width])?;
     Ok((depth.into_any(), mask.into_any(), (k.fx, k.fy, k.cx, k.cy)))

@@ -15,7 +15,9 @@ use deligrasp_core::magpie::SafeAction;
 use deligrasp_core::stop::{StopRequest, StopSource, Stoppable};
 use deligrasp_core::{GripperCommand, GripperState};
 use deligrasp_log::RecordingObserver;
-use deligrasp_perception::{GraspOptions, GraspTarget, ObjectFiles, Shape, SyntheticScene};
+use deligrasp_perception::{
+    CameraNoise, GraspOptions, GraspTarget, ObjectFiles, Shape, SyntheticScene,
+};
 use serde::Serialize;
 
 use crate::config::Config;
@@ -25,14 +27,13 @@ use crate::runlog::{BusMark, LogFailure, LogTarget, RunContext, RunLog};
 use crate::Error;
 
 /// The perception options of a grasp from points: approaching along `approach`, the
-/// gripper opening at most `max_aperture_mm`; no downsampling or outlier filter.
+/// gripper opening at most `max_aperture_mm`; otherwise the defaults (strays dropped,
+/// the width taken within the closing depth; no downsampling or statistical filter).
 pub fn grasp_options(approach: [f64; 3], max_aperture_mm: f64) -> GraspOptions {
     GraspOptions {
         approach,
         max_aperture_mm,
-        voxel_size_m: None,
-        outlier_neighbors: 0,
-        outlier_std_ratio: 2.0,
+        ..GraspOptions::default()
     }
 }
 
@@ -72,9 +73,9 @@ impl Perceived {
         Self::from_points(files.read()?.as_flattened().to_vec(), options)
     }
 
-    /// The simulated camera's view of catalog object `name` (a simulated grasp without
-    /// a width sees the object as a camera would); `None` for an object the catalog does
-    /// not know.
+    /// The simulated camera's view of catalog object `name`, with a depth camera's
+    /// noise ([`CameraNoise::DEPTH_CAMERA`]): a simulated grasp without a width sees the
+    /// object as a camera would. `None` for an object the catalog does not know.
     ///
     /// # Errors
     /// Perception failed on the rendered view.
@@ -82,8 +83,11 @@ impl Perceived {
         let Some(object) = deligrasp_core::catalog::find(name) else {
             return Ok(None);
         };
-        let view =
+        let mut view =
             SyntheticScene::new(Shape::for_object(&object.name, object.width_mm)).render()?;
+        // Seen as a real depth camera would see it, so a simulated grasp plans from the
+        // width the estimator gets under noise.
+        CameraNoise::DEPTH_CAMERA.apply(&mut view)?;
         let points = view.object_points()?;
         let target = deligrasp_perception::grasp_from_points(&points, options)?;
         Ok(Some(Self {
