@@ -95,10 +95,12 @@ def main():
     local = np.stack([rng.uniform(-0.02, 0.02, n), rng.uniform(-0.04, 0.04, n), rng.uniform(0, 0.03, n)], axis=1)
     c, s = np.cos(0.5), np.sin(0.5)
     pts = np.ascontiguousarray(local @ np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]]).T + [0, 0, 0.3])
-    w_rust = perception.grasp_from_points(pts).width_mm
+    # The plain extent, which the numpy code computes (no closing depth, no stray filter).
+    plain = dict(closing_depth_m=None, remove_strays=False)
+    w_rust = perception.grasp_from_points(pts, **plain).width_mm
     w_numpy = grasp_width_numpy(pts)
     assert abs(w_rust - w_numpy) < 1e-3, (w_rust, w_numpy)
-    t_rust = median_time(lambda: perception.grasp_from_points(pts), args.repeat)
+    t_rust = median_time(lambda: perception.grasp_from_points(pts, **plain), args.repeat)
     t_numpy = median_time(lambda: grasp_width_numpy(pts), args.repeat)
     print(f"grasp_from_points, {n} points (width {w_rust:.3f} mm both), median of {args.repeat}:")
     print(f"  rust (deligrasp.perception): {t_rust * 1e3:8.3f} ms")
