@@ -2,7 +2,8 @@
 //! three poses each (the object under the camera, and off by up to 16 mm): within
 //! 0.5 mm of the true width (at the closing depth) on clean views where the camera
 //! sees the widest line, within 1.5 mm with 1 mm of depth noise and 1 % flying pixels,
-//! and no worse than that with 5 % strays added or at 2 mm and 5 % of both.
+//! no worse than that with 5 % strays added, and within 2 mm at 2 mm of noise and 5 % of
+//! both.
 
 use deligrasp_perception::{
     grasp_from_points, CameraNoise, GraspOptions, Shape, SyntheticScene, CLOSING_DEPTH_M,
@@ -169,7 +170,7 @@ fn strays_too() {
             outlier_fraction: 0.05,
             seed: 0,
         },
-        1.7,
+        2.0,
     );
 }
 

@@ -2,7 +2,7 @@
 //! neighbours and the groups of touching cells, with no hashing (array indices only).
 
 /// Most cells a grid may have: larger extents get larger cells.
-const MAX_CELLS: usize = 1 << 18;
+const MAX_CELLS: usize = 1 << 17;
 
 /// Points bucketed by cells of sides `size` (across, across, along the approach): each
 /// cell's points are a run of `order`, so a point's neighbours are in its 3 x 3 x 3
@@ -17,6 +17,8 @@ pub(super) struct Grid {
     order: Vec<u32>,
     /// Where each cell's run starts in `order` (one more entry than cells).
     start: Vec<u32>,
+    /// The cells that hold points, in the order first seen.
+    occupied: Vec<u32>,
 }
 
 /// The 13 of a cell's 26 neighbours that come after it in (x, y, z) order.
@@ -56,10 +58,14 @@ impl Grid {
             cell: Vec::with_capacity(uvw.len()),
             order: vec![0; uvw.len()],
             start: vec![0; dims.iter().product::<usize>() + 1],
+            occupied: Vec::new(),
         };
         for q in uvw {
             let c = grid.index_of(q);
             if c != u32::MAX {
+                if grid.start[c as usize + 1] == 0 {
+                    grid.occupied.push(c);
+                }
                 grid.start[c as usize + 1] += 1;
             }
             grid.cell.push(c);
@@ -67,12 +73,20 @@ impl Grid {
         for k in 1..grid.start.len() {
             grid.start[k] += grid.start[k - 1];
         }
-        let mut fill = grid.start.clone();
-        for (i, &c) in grid.cell.iter().enumerate() {
+        // Filled from each run's end down, so `start` ends where it began.
+        for (i, &c) in grid.cell.iter().enumerate().rev() {
             if c != u32::MAX {
-                grid.order[fill[c as usize] as usize] = i as u32;
-                fill[c as usize] += 1;
+                let end = &mut grid.start[c as usize + 1];
+                *end -= 1;
+                grid.order[*end as usize] = i as u32;
             }
+        }
+        // Each run's end moved down to its start: shift back by one cell.
+        grid.start.rotate_left(1);
+        let total =
+            grid.order.len() as u32 - grid.cell.iter().filter(|c| **c == u32::MAX).count() as u32;
+        if let Some(last) = grid.start.last_mut() {
+            *last = total;
         }
         grid
     }
@@ -81,7 +95,8 @@ impl Grid {
     fn index_of(&self, q: &[f64; 3]) -> u32 {
         let mut at = [0usize; 3];
         for k in 0..3 {
-            let c = ((q[k] - self.lo[k]) / self.size[k]).floor();
+            let c = (q[k] - self.lo[k]) / self.size[k];
+            // Inside the grid c >= 0, where truncation is the floor.
             if !(c >= 0.0 && c < self.dims[k] as f64) {
                 return u32::MAX;
             }
@@ -119,7 +134,7 @@ impl Grid {
     }
 
     /// Whether at least `wanted` other points lie in point `i`'s cell or, short of
-    /// that, within `r` across and `h` along the approach of it.
+    /// that, within `r` across and `h` along the approach of it in the 26 around.
     pub(super) fn has_neighbours(
         &self,
         uvw: &[[f64; 3]],
@@ -132,19 +147,17 @@ impl Grid {
         if own == u32::MAX {
             return false;
         }
-        // A cell is no wider than the reach: its other points are near enough.
-        if self.run(own).len() as u32 > wanted {
+        // Cells are about the reach: the others in a full one are near enough.
+        let mut n = self.run(own).len() as u32 - 1;
+        if n >= wanted {
             return true;
         }
         let q = uvw[i];
         let near = |j: &u32| {
             let p = uvw[*j as usize];
-            *j as usize != i
-                && (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) <= r * r
-                && (p[2] - q[2]).abs() <= h
+            (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) <= r * r && (p[2] - q[2]).abs() <= h
         };
         let at = self.coords(own);
-        let mut n = self.run(own).len() as u32 - 1;
         for d in FORWARD.iter().flat_map(|d| [*d, d.map(|v| -v)]) {
             if let Some(c) = self.step(at, d) {
                 n += self.run(c).iter().filter(|j| near(j)).count() as u32;
@@ -160,6 +173,7 @@ impl Grid {
     /// holding such points): at least `least_share` of them and `least` in all.
     pub(super) fn in_big_groups(&self, keep: &[bool], least: f64, least_share: f64) -> Vec<bool> {
         let cells = self.start.len() - 1;
+        // Points kept per cell, then (at each group's root) per group.
         let mut weight = vec![0u32; cells];
         for (i, &c) in self.cell.iter().enumerate() {
             if keep[i] && c != u32::MAX {
@@ -167,7 +181,7 @@ impl Grid {
             }
         }
         let mut parent: Vec<u32> = (0..cells as u32).collect();
-        for c in (0..cells as u32).filter(|c| weight[*c as usize] > 0) {
+        for &c in self.occupied.iter().filter(|c| weight[**c as usize] > 0) {
             let at = self.coords(c);
             for d in FORWARD {
                 if let Some(o) = self.step(at, d).filter(|o| weight[*o as usize] > 0) {
@@ -179,7 +193,7 @@ impl Grid {
             }
         }
         let mut size = vec![0u32; cells];
-        for c in (0..cells as u32).filter(|c| weight[*c as usize] > 0) {
+        for &c in &self.occupied {
             let r = root(&mut parent, c);
             size[r as usize] += weight[c as usize];
         }

@@ -21,8 +21,8 @@ use grid::Grid;
 
 /// Fewest points the density filter judges; below this every point is kept.
 const MIN_FILTERED: usize = 50;
-/// Points sampled for the spacing and the top.
-const SAMPLE: usize = 16384;
+/// Points sampled for the spacing, the top and the quantiles.
+const SAMPLE: usize = 8192;
 /// Radius across the approach within which a point's neighbours are counted, in point
 /// spacings (about seven neighbours inside a face, three along an edge).
 const NEIGHBOUR_SPACINGS: f64 = 2.0;
@@ -31,6 +31,8 @@ const NEIGHBOUR_SPACINGS: f64 = 2.0;
 const NEIGHBOUR_DEPTH_M: f64 = 0.003;
 /// Fewest other points within that neighbourhood for a point to be kept.
 const MIN_NEIGHBOURS: u32 = 2;
+/// Most of the points the stray filter may drop; past it, every point is kept.
+const MAX_DROPPED_SHARE: f64 = 0.25;
 /// Fewest points in a group of touching cells for the group to be kept...
 const MIN_COMPONENT: f64 = 20.0;
 /// ... or this share of the points, if more.
@@ -63,26 +65,66 @@ pub(crate) fn reach(
     // The spacing and the top come from a sample: a strided one keeps a camera's
     // grid regular, its spacing scaled back by the square root of the share taken.
     let n = xyz.len() / 3;
-    let sampled: Vec<f64> = sample(xyz).flatten().copied().collect();
+    let sampled = sample_of(xyz);
     let sample_spacing_m = spacing(&sampled, b1, b2);
     let spacing_m = sample_spacing_m * ((sampled.len() / 3) as f64 / n as f64).sqrt();
-    let mut within = Cow::Borrowed(xyz);
-    if let Some(d) = closing_depth_m {
-        let limit = top(&sampled, a, b1, b2, sample_spacing_m * TOP_CELL_SPACINGS) + d;
-        let w: Vec<f64> = xyz
-            .chunks_exact(3)
-            .filter(|p| a.dot(&Vector3::new(p[0], p[1], p[2])) <= limit)
-            .flatten()
-            .copied()
-            .collect();
-        if w.len() / 3 >= crate::grasp::MIN_POINTS {
-            within = Cow::Owned(w);
+    if closing_depth_m.is_none() && !remove_strays {
+        return Reach {
+            within: Cow::Borrowed(xyz),
+            spacing_m,
+        };
+    }
+    let limit = match closing_depth_m {
+        Some(d) => top(&sampled, a, b1, b2, sample_spacing_m * TOP_CELL_SPACINGS) + d,
+        None => f64::INFINITY,
+    };
+    // The points within reach, as indices and in the frame (across, across, along).
+    let (mut index, mut uvw) = (Vec::with_capacity(n), Vec::with_capacity(n));
+    for (i, p) in xyz.chunks_exact(3).enumerate() {
+        let w = a.x * p[0] + a.y * p[1] + a.z * p[2];
+        if w <= limit {
+            index.push(i as u32);
+            uvw.push([
+                b1.x * p[0] + b1.y * p[1] + b1.z * p[2],
+                b2.x * p[0] + b2.y * p[1] + b2.z * p[2],
+                w,
+            ]);
         }
     }
-    if remove_strays && within.len() / 3 >= MIN_FILTERED {
-        within = Cow::Owned(drop_sparse(&within, a, b1, b2, spacing_m));
+    if index.len() < crate::grasp::MIN_POINTS {
+        return Reach {
+            within: Cow::Borrowed(xyz),
+            spacing_m,
+        };
     }
-    Reach { within, spacing_m }
+    let keep = if remove_strays && index.len() >= MIN_FILTERED {
+        keep_dense(&uvw, spacing_m)
+    } else {
+        None
+    };
+    let mut within = Vec::with_capacity(3 * index.len());
+    for (k, &i) in index.iter().enumerate() {
+        if keep.as_ref().is_none_or(|keep| keep[k]) {
+            within.extend_from_slice(&xyz[3 * i as usize..3 * i as usize + 3]);
+        }
+    }
+    Reach {
+        within: Cow::Owned(within),
+        spacing_m,
+    }
+}
+
+/// Which points [`drop_sparse`] keeps, at the points' spacing or, where that would drop
+/// more than [`MAX_DROPPED_SHARE`] of them, at twice or four times it: the filter is for
+/// a few percent of strays among a camera's evenly spaced points, and a cloud whose
+/// faces are sampled unevenly (a mesh's, some denser than others) needs a wider reach.
+/// `None`: even the widest drops too many, and every point is kept.
+fn keep_dense(uvw: &[[f64; 3]], spacing_m: f64) -> Option<Vec<bool>> {
+    [1.0, 2.0, 4.0].into_iter().find_map(|scale| {
+        let keep = drop_sparse(uvw, spacing_m * scale);
+        let kept = keep.iter().filter(|k| **k).count();
+        (kept as f64 >= (1.0 - MAX_DROPPED_SHARE) * uvw.len() as f64).then_some(keep)
+    })
 }
 
 /// An orthonormal basis of the plane across the unit vector `a`.
@@ -94,6 +136,15 @@ pub(crate) fn plane_basis(a: Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
     };
     let b1 = (helper - a * a.dot(&helper)).normalize();
     (b1, a.cross(&b1))
+}
+
+/// Every `step`-th point of `xyz` (flat), at most about [`SAMPLE`] of them, flat.
+fn sample_of(xyz: &[f64]) -> Vec<f64> {
+    let mut out = Vec::with_capacity(3 * SAMPLE + 3);
+    for p in sample(xyz) {
+        out.extend_from_slice(p);
+    }
+    out
 }
 
 /// Every `step`-th point, for quantiles: at most about [`SAMPLE`] of them.
@@ -198,37 +249,23 @@ fn pack(u: i64, v: i64) -> u64 {
     ((u as u64) << 32) | (v as u64 & 0xFFFF_FFFF)
 }
 
-/// The points with at least [`MIN_NEIGHBOURS`] others in their cell (of sides
-/// [`NEIGHBOUR_SPACINGS`] point spacings across the approach and [`NEIGHBOUR_DEPTH_M`],
-/// or twice the other side, along it) or, short of that, within that reach of them. A surface has neighbours at its own depth, even one seen edge-on (along
-/// the outline); a stray or a flying pixel, off the surface in depth, has none.
-fn drop_sparse(
-    xyz: &[f64],
-    a: Vector3<f64>,
-    b1: Vector3<f64>,
-    b2: Vector3<f64>,
-    spacing_m: f64,
-) -> Vec<f64> {
+/// Which of the points (in the frame across, across and along the approach) to keep:
+/// those with at least [`MIN_NEIGHBOURS`] others in their cell ([`NEIGHBOUR_SPACINGS`]
+/// point spacings across, [`NEIGHBOUR_DEPTH_M`] or twice the other side along) or,
+/// short of that, within that reach, and in a group of touching cells of at least
+/// [`MIN_COMPONENT`] points or [`MIN_COMPONENT_SHARE`] of them. A surface has
+/// neighbours at its own depth, even one seen edge-on (along the outline); a stray or
+/// a flying pixel, off the surface in depth, has none, and a few strays that happen to
+/// be each other's neighbours make a small group of their own.
+fn drop_sparse(uvw: &[[f64; 3]], spacing_m: f64) -> Vec<bool> {
     let r = spacing_m * NEIGHBOUR_SPACINGS;
     let h = NEIGHBOUR_DEPTH_M.max(2.0 * r);
-    let uvw: Vec<[f64; 3]> = xyz
-        .chunks_exact(3)
-        .map(|p| {
-            let p = Vector3::new(p[0], p[1], p[2]);
-            [b1.dot(&p), b2.dot(&p), a.dot(&p)]
-        })
-        .collect();
-    let (lo, hi) = bulk_bounds(&uvw, [r, r, h]);
-    let grid = Grid::new(&uvw, [r, r, h], lo, hi);
+    let (lo, hi) = bulk_bounds(uvw, [r, r, h]);
+    let grid = Grid::new(uvw, [r, r, h], lo, hi);
     let dense: Vec<bool> = (0..uvw.len())
-        .map(|i| grid.has_neighbours(&uvw, i, r, h, MIN_NEIGHBOURS))
+        .map(|i| grid.has_neighbours(uvw, i, r, h, MIN_NEIGHBOURS))
         .collect();
-    let keep = grid.in_big_groups(&dense, MIN_COMPONENT, MIN_COMPONENT_SHARE);
-    let mut out = Vec::with_capacity(xyz.len());
-    for (p, _) in xyz.chunks_exact(3).zip(&keep).filter(|(_, k)| **k) {
-        out.extend_from_slice(p);
-    }
-    out
+    grid.in_big_groups(&dense, MIN_COMPONENT, MIN_COMPONENT_SHARE)
 }
 
 /// A box around the bulk of the points: their 1-99 % range grown by a tenth on each side
