@@ -38,6 +38,7 @@ __all__ = [
     "grasp_from_points",
     "points_from_depth",
     "synthetic_view",
+    "shape_width_mm",
     "Segmenter",
     "DepthSegmenter",
     "OwlSamSegmenter",
@@ -284,6 +285,24 @@ def synthetic_view(
         noise_json=None if noise is None else json.dumps(noise),
     )
     return depth, mask, Intrinsics(*k)
+
+
+def shape_width_mm(shape: Dict[str, Any], closing_depth_m: Optional[float] = 0.03) -> float:
+    """The true width, mm, of a :func:`synthetic_view` shape that a top-down grasp meets
+    with its fingertips ``closing_depth_m`` below the object's top (the widest part the
+    fingers pass); ``None``: the whole object's smaller horizontal extent.
+
+    Example::
+
+        >>> cone = {"kind": "frustum", "bottom_radius_m": 0.035, "top_radius_m": 0.015, "height_m": 0.08}
+        >>> round(shape_width_mm(cone), 6), round(shape_width_mm(cone, None), 6)
+        (45.0, 70.0)
+    """
+    return float(
+        _native.shape_width_mm(
+            json.dumps(shape), None if closing_depth_m is None else float(closing_depth_m)
+        )
+    )
 
 
 @runtime_checkable

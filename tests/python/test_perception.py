@@ -174,6 +174,8 @@ def test_a_noisy_view_of_a_cone_reads_its_width_at_the_closing_depth():
     noise = {"depth_sigma_m": 0.001, "flying_fraction": 0.01, "outlier_fraction": 0.02, "seed": 3}
     depth, mask, k = perception.synthetic_view(shape, yaw_rad=0.4, noise=noise)
     pts = perception.points_from_depth(depth, k, mask)
+    assert perception.shape_width_mm(shape) == pytest.approx(45.0)
+    assert perception.shape_width_mm(shape, closing_depth_m=None) == pytest.approx(70.0)
     t = perception.grasp_from_points(pts)
     assert abs(t.width_mm - 45.0) < 1.5, t
     assert 0.0 < t.width_uncertainty_mm < 3.0, t

@@ -992,6 +992,21 @@ mod erased {
     }
 }
 
+/// shape_width_mm(shape_json, closing_depth_m=None) -> float
+///
+/// The true width of a simulated shape a top-down grasp meets with its fingertips
+/// `closing_depth_m` below the top (the whole object's when None), mm.
+#[pyfunction]
+#[pyo3(signature = (shape_json, closing_depth_m=None))]
+fn shape_width_mm(shape_json: &str, closing_depth_m: Option<f64>) -> PyResult<f64> {
+    let shape: deligrasp_perception::Shape = serde_json::from_str(shape_json)
+        .map_err(|e| PyValueError::new_err(format!("shape: {e}")))?;
+    Ok(match closing_depth_m {
+        Some(d) => shape.width_at_mm(d),
+        None => shape.width_mm(),
+    })
+}
+
 /// perceive_simulated(description, width_mm) -> str
 ///
 /// The grasp target (JSON) a palm camera would see for a simulated object.
@@ -1030,6 +1045,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(points_from_depth, m)?)?;
     m.add_function(wrap_pyfunction!(synthetic_view, m)?)?;
     m.add_function(wrap_pyfunction!(perceive_simulated, m)?)?;
+    m.add_function(wrap_pyfunction!(shape_width_mm, m)?)?;
     m.add_function(wrap_pyfunction!(plan, m)?)?;
     m.add_function(wrap_pyfunction!(grasp, m)?)?;
     m.add_function(wrap_pyfunction!(read_log, m)?)?;
