@@ -58,6 +58,25 @@ fn width_mm(flags: &[&std::ffi::OsStr]) -> f64 {
     assert_eq!(out.status.code(), Some(0), "{flags:?}: {d}");
     let w = d["target"]["width_mm"].as_f64().expect("target.width_mm");
     assert_eq!(d["plan"]["estimates"]["width_mm"].as_f64(), Some(w), "{d}");
+    // The fingers start two steps and the width's uncertainty wider.
+    let u = d["target"]["width_uncertainty_mm"]
+        .as_f64()
+        .expect("target.width_uncertainty_mm");
+    assert!(u > 0.0, "{d}");
+    assert_eq!(
+        d["plan"]["estimates"]["width_uncertainty_mm"].as_f64(),
+        Some(u),
+        "{d}"
+    );
+    let (start, dx) = (
+        &d["plan"]["params"]["start_aperture_mm"],
+        &d["plan"]["params"]["dx_mm"],
+    );
+    let wanted = w + u + 2.0 * dx.as_f64().expect("dx_mm");
+    assert!(
+        (start.as_f64().expect("start_aperture_mm") - wanted).abs() < 1e-9,
+        "{d}"
+    );
     w
 }
 

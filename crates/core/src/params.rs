@@ -30,6 +30,10 @@ pub struct Estimates {
     pub k_n_per_m: f64,
     /// Perceived object width, where closing starts from, mm.
     pub width_mm: f64,
+    /// How far the perceived width may be off, mm: the fingers start this much wider
+    /// (0 for a width measured or given).
+    #[serde(default)]
+    pub width_uncertainty_mm: f64,
     /// Closing step (and slip closure), mm.
     pub dx_mm: f64,
     /// `true` for a grasp that lifts and holds; `false` for a check that opens again.
@@ -57,6 +61,7 @@ impl Estimates {
         friction_coefficient: f64::NAN,
         k_n_per_m: f64::NAN,
         width_mm: f64::NAN,
+        width_uncertainty_mm: 0.0,
         dx_mm: f64::NAN,
         complete_grasp: true,
         target_force_override_n: None,
@@ -69,6 +74,14 @@ impl Estimates {
         bounds::FRICTION_COEFFICIENT.check("friction_coefficient", self.friction_coefficient)?;
         bounds::K_N_PER_M.check("k_n_per_m", self.k_n_per_m)?;
         validate_geometry(self.width_mm, self.dx_mm, limits)?;
+        check_range(
+            "width_uncertainty_mm",
+            self.width_uncertainty_mm,
+            0.0,
+            false,
+            limits.max_aperture_mm,
+            " mm",
+        )?;
         if let Some(force_n) = self.target_force_override_n {
             bounds::FORCE_N.check("target_force_n", force_n)?;
         }
@@ -363,8 +376,11 @@ impl GraspParams {
         Ok(Self::finish(
             required_force_n,
             raw_df_n,
-            estimates.dx_mm,
-            estimates.width_mm,
+            Geometry {
+                dx_mm: estimates.dx_mm,
+                width_mm: estimates.width_mm,
+                width_uncertainty_mm: estimates.width_uncertainty_mm,
+            },
             estimates.complete_grasp,
             limits,
             constants,
@@ -386,8 +402,11 @@ impl GraspParams {
         Ok(Self::finish(
             direct.f_min_n,
             direct.df_n,
-            direct.dx_mm,
-            direct.width_mm,
+            Geometry {
+                dx_mm: direct.dx_mm,
+                width_mm: direct.width_mm,
+                width_uncertainty_mm: 0.0,
+            },
             direct.complete_grasp,
             limits,
             constants,
@@ -398,8 +417,7 @@ impl GraspParams {
     fn finish(
         required_force_n: f64,
         raw_df_n: f64,
-        dx_mm: f64,
-        width_mm: f64,
+        geometry: Geometry,
         complete_grasp: bool,
         limits: &GripperLimits,
         constants: &PlanConstants,
@@ -444,7 +462,13 @@ impl GraspParams {
         } else {
             raw_df_n
         };
-        let wanted_start_mm = width_mm + 2.0 * dx_mm;
+        let Geometry {
+            dx_mm,
+            width_mm,
+            width_uncertainty_mm,
+        } = geometry;
+        // Two steps of room, and the perceived width's uncertainty on top.
+        let wanted_start_mm = width_mm + width_uncertainty_mm + 2.0 * dx_mm;
         let start_aperture_mm = clamp(
             "start_aperture_mm",
             wanted_start_mm,
@@ -468,6 +492,13 @@ impl GraspParams {
     }
 }
 
+/// The grasp's geometry as [`GraspParams::finish`] fits it to the gripper, mm.
+struct Geometry {
+    dx_mm: f64,
+    width_mm: f64,
+    width_uncertainty_mm: f64,
+}
+
 fn validate_geometry(width_mm: f64, dx_mm: f64, limits: &GripperLimits) -> Result<(), InputError> {
     bounds::width_mm(limits.min_aperture_mm, limits.max_aperture_mm).check("width_mm", width_mm)?;
     bounds::dx_mm(limits.min_dx_mm, limits.max_aperture_mm).check("dx_mm", dx_mm)?;
@@ -477,6 +508,39 @@ fn validate_geometry(width_mm: f64, dx_mm: f64, limits: &GripperLimits) -> Resul
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_start_opens_by_the_width_uncertainty_within_the_gripper() {
+        let cup = Estimates {
+            mass_g: 10.0,
+            friction_coefficient: 0.4,
+            k_n_per_m: 50.0,
+            width_mm: 75.0,
+            dx_mm: 5.0,
+            ..Estimates::PICK
+        };
+        let (limits, constants) = (GripperLimits::default(), PlanConstants::default());
+        let exact = GraspParams::from_estimates(&cup, &limits, &constants).unwrap();
+        assert_eq!(exact.start_aperture_mm, 85.0);
+        let seen = Estimates {
+            width_uncertainty_mm: 1.5,
+            ..cup.clone()
+        };
+        let p = GraspParams::from_estimates(&seen, &limits, &constants).unwrap();
+        assert_eq!((p.start_aperture_mm, p.goal_aperture_mm), (86.5, 75.0));
+        let wide = Estimates {
+            width_uncertainty_mm: 30.0,
+            ..cup.clone()
+        };
+        let p = GraspParams::from_estimates(&wide, &limits, &constants).unwrap();
+        assert_eq!(p.start_aperture_mm, limits.max_aperture_mm);
+        let bad = Estimates {
+            width_uncertainty_mm: -1.0,
+            ..cup
+        };
+        let e = GraspParams::from_estimates(&bad, &limits, &constants).unwrap_err();
+        assert!(e.to_string().contains("width_uncertainty_mm"), "{e}");
+    }
 
     #[test]
     fn a_clamp_logged_under_the_former_field_name_reads_as_the_current_one() {

@@ -212,6 +212,7 @@ pub fn derive_as(
         friction_coefficient: parsed.friction_coefficient,
         k_n_per_m: parsed.k_n_per_m,
         width_mm: parsed.goal_aperture_mm,
+        width_uncertainty_mm: 0.0,
         dx_mm: parsed.dx_mm,
         complete_grasp: parsed.complete_grasp,
         target_force_override_n: stated_force_n,

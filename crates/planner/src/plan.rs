@@ -124,6 +124,7 @@ impl ParsedPlan {
             friction_coefficient: self.friction_coefficient,
             k_n_per_m: self.k_n_per_m,
             width_mm: self.goal_aperture_mm,
+            width_uncertainty_mm: 0.0,
             dx_mm: self.dx_mm,
             complete_grasp: self.complete_grasp,
             target_force_override_n: self.force_deviation.as_ref().and_then(|d| d.force_n),

@@ -631,6 +631,7 @@ fn grasp(
             description: description.to_string(),
             verb: verb.to_string(),
             width_mm,
+            width_uncertainty_mm: None,
             object: sim.and_then(|s| s.object.clone()),
             overrides: EstimateOverrides {
                 mass_g,
@@ -814,11 +815,11 @@ fn run_grasp(
     // Points the caller gave (or files of them) set the width; the simulated camera's
     // view is recorded and reported, but the catalog's measured width plans the grasp (a
     // single view reads curved objects up to ~1.5 mm narrow).
-    if given {
-        call.request.width_mm = call
-            .request
-            .width_mm
-            .or(perceived.as_ref().map(|p| p.target.width_mm));
+    if given && call.request.width_mm.is_none() {
+        // A perceived width opens the fingers by its uncertainty; a given one is exact.
+        call.request.width_mm = perceived.as_ref().map(|p| p.target.width_mm);
+        call.request.width_uncertainty_mm =
+            perceived.as_ref().map(|p| p.target.width_uncertainty_mm);
     }
     let planned = pipeline::plan(&call.request, &call.config)?;
     // A log that can no longer be written stops the grasp, as in the CLI.

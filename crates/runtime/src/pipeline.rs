@@ -27,6 +27,9 @@ pub struct GraspRequest {
     pub verb: String,
     /// Perceived width, mm; defaults to the catalog's width.
     pub width_mm: Option<f64>,
+    /// How far the perceived width may be off, mm (perception's
+    /// `width_uncertainty_mm`): the fingers start that much wider. `None`: 0.
+    pub width_uncertainty_mm: Option<f64>,
     /// Which catalog object to simulate, when it differs from the description.
     pub object: Option<String>,
     /// The user's estimates, each over the planned one.
@@ -42,6 +45,7 @@ impl GraspRequest {
             description: description.to_string(),
             verb: "pick".to_string(),
             width_mm: None,
+            width_uncertainty_mm: None,
             object: None,
             overrides: EstimateOverrides::default(),
             strategy: Strategy::DG,
@@ -180,6 +184,7 @@ fn plan_with(
     let width_mm = grasp_width_mm(request, described.or(simulated), planned)?;
     let estimates = Estimates {
         width_mm,
+        width_uncertainty_mm: request.width_uncertainty_mm.unwrap_or(0.0),
         ..base_estimates(request, planned)?.merge(&request.overrides)
     };
     let catalog_id = described.or(simulated).map(|o| o.id);

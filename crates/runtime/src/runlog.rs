@@ -253,6 +253,7 @@ fn request_json(r: &GraspRequest) -> serde_json::Value {
         "description": r.description,
         "verb": r.verb,
         "width_mm": r.width_mm,
+        "width_uncertainty_mm": r.width_uncertainty_mm,
         "object": r.object,
         "strategy": r.strategy.name(),
     });

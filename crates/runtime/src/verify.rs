@@ -151,6 +151,7 @@ fn replan_difference(run: &Run, config: &Config) -> Option<String> {
         description: s("description")?,
         verb: s("verb")?,
         width_mm: f("width_mm"),
+        width_uncertainty_mm: f("width_uncertainty_mm"),
         object: s("object"),
         overrides: serde_json::from_value(r.clone()).ok()?,
         strategy: s("strategy")?.parse().ok()?,

@@ -237,8 +237,9 @@ pub(crate) fn strategy_parser() -> impl clap::builder::TypedValueParser<Value = 
     clap::builder::PossibleValuesParser::new(values).try_map(|name| name.parse::<Strategy>())
 }
 
-/// The width the `--perception` function measures, if one is given.
-fn perceive_width(args: &GraspArgs, config: &Config) -> Result<Option<f64>, Error> {
+/// The width the `--perception` function measures and its uncertainty, mm, if one is
+/// given.
+fn perceive_width(args: &GraspArgs, config: &Config) -> Result<Option<(f64, f64)>, Error> {
     let Some(spec) = &args.perception else {
         return Ok(None);
     };
@@ -250,7 +251,7 @@ fn perceive_width(args: &GraspArgs, config: &Config) -> Result<Option<f64>, Erro
     let sim_width_mm = seen.map_or(args.width_mm.unwrap_or(50.0), |o| o.width_mm);
     let target = perception_py::perceive(spec, &args.description, sim_width_mm, &options)?;
     print_perceived(spec, &target);
-    Ok(Some(target.width_mm))
+    Ok(Some((target.width_mm, target.width_uncertainty_mm)))
 }
 
 /// Says on stderr what perception found in `source`.
@@ -344,13 +345,18 @@ impl Job {
         config.sim.realtime |= args.realtime;
         let perceived_width_mm = perceive_width(args, &config)?;
         let from_files = perceive_files(args, &config)?;
+        let perceived = perceived_width_mm.or(from_files
+            .as_ref()
+            .map(|p| (p.target.width_mm, p.target.width_uncertainty_mm)));
         let request = GraspRequest {
             description: args.description.clone(),
             verb: args.verb.clone(),
-            width_mm: args
-                .width_mm
-                .or(perceived_width_mm)
-                .or(from_files.as_ref().map(|p| p.target.width_mm)),
+            width_mm: args.width_mm.or(perceived.map(|(w, _)| w)),
+            // A width given is taken as exact; a perceived one opens by its uncertainty.
+            width_uncertainty_mm: match (args.width_mm, perceived) {
+                (None, Some((_, u))) => Some(u),
+                _ => None,
+            },
             object: args.object.clone(),
             overrides: EstimateOverrides {
                 mass_g: args.mass_g,
