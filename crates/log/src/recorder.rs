@@ -71,17 +71,29 @@ pub struct RecorderOptions {
     channel_capacity: usize,
     chunk_size_bytes: u64,
     compression_level: u32,
+    compression_threads: u32,
     start_unix_ns: Option<u64>,
     stop_on_failure: Option<StopRequest>,
 }
+
+/// Messages a grasp logs per second of its run, about: control samples and arm
+/// readings (a simulated raspberry pick logs about 900 over 3.2 s).
+pub const MESSAGES_PER_RUN_S: f64 = 300.0;
+
+/// Fewest messages the channel holds however short the run.
+pub const MIN_CHANNEL_CAPACITY: usize = 4096;
+
+/// Most messages the channel holds however long the run.
+pub const MAX_CHANNEL_CAPACITY: usize = 65_536;
 
 impl Default for RecorderOptions {
     fn default() -> Self {
         Self {
             flush_interval: Duration::from_millis(250),
-            channel_capacity: 65_536,
+            channel_capacity: MIN_CHANNEL_CAPACITY,
             chunk_size_bytes: 512 * 1024,
             compression_level: 3,
+            compression_threads: 0,
             start_unix_ns: None,
             stop_on_failure: None,
         }
@@ -89,8 +101,9 @@ impl Default for RecorderOptions {
 }
 
 impl RecorderOptions {
-    /// The defaults: flush every 250 ms, 65 536 queued messages, 512 KiB chunks, zstd
-    /// level 3, time zero taken when the recorder is created.
+    /// The defaults: flush every 250 ms, 4096 queued messages, 512 KiB chunks, zstd
+    /// level 3 on the writer thread itself, time zero taken when the recorder is
+    /// created.
     pub fn new() -> Self {
         Self::default()
     }
@@ -107,8 +120,42 @@ impl RecorderOptions {
     }
 
     /// How many messages may wait for the writer thread before new ones are dropped.
+    /// The channel's slots are allocated up front: a simulated grasp, which runs far
+    /// faster than real time, spends more on 65,536 of them than on its own work.
     pub fn channel_capacity(mut self, messages: usize) -> Self {
         self.channel_capacity = messages.max(1);
+        self
+    }
+
+    /// The channel sized for a run of about `run_s` seconds: [`MESSAGES_PER_RUN_S`] a
+    /// second, within [`MIN_CHANNEL_CAPACITY`]..=[`MAX_CHANNEL_CAPACITY`], so that a
+    /// simulated run, which logs its whole run in a burst, drops nothing.
+    ///
+    /// ```
+    /// let o = deligrasp_log::RecorderOptions::new().channel_sized_for_run_s(60.0);
+    /// assert_eq!(o.get_channel_capacity(), 18_000);
+    /// let short = deligrasp_log::RecorderOptions::new().channel_sized_for_run_s(3.0);
+    /// assert_eq!(short.get_channel_capacity(), 4096);
+    /// ```
+    pub fn channel_sized_for_run_s(self, run_s: f64) -> Self {
+        let wanted = (run_s.max(0.0) * MESSAGES_PER_RUN_S).ceil();
+        let messages = if wanted.is_finite() {
+            (wanted as usize).clamp(MIN_CHANNEL_CAPACITY, MAX_CHANNEL_CAPACITY)
+        } else {
+            MAX_CHANNEL_CAPACITY
+        };
+        self.channel_capacity(messages)
+    }
+
+    /// The channel capacity set, messages.
+    pub fn get_channel_capacity(&self) -> usize {
+        self.channel_capacity
+    }
+
+    /// Threads zstd compresses on besides the writer's own (0, the default: a grasp's
+    /// log is a few hundred KB, and zstd's workers cost more to start than they save).
+    pub fn compression_threads(mut self, threads: u32) -> Self {
+        self.compression_threads = threads;
         self
     }
 
@@ -159,6 +206,7 @@ impl RecorderOptions {
         let mcap = mcap::WriteOptions::new()
             .compression(Some(mcap::Compression::Zstd))
             .compression_level(self.compression_level)
+            .compression_threads(self.compression_threads)
             .chunk_size(Some(self.chunk_size_bytes))
             // Chunks are built in memory and written whole: the file never holds a
             // chunk header whose length is still to be patched.

@@ -175,15 +175,21 @@ pub struct RunContext<'a> {
     pub arm_lifts: bool,
 }
 
+/// Seconds a grasp spends besides its hold (closing, lift, set-down and opening), as
+/// the recorder's channel is sized: a few, with room.
+const RUN_BESIDES_HOLD_S: f64 = 10.0;
+
 /// The recorder and the file it writes for `target` (`None`: no log), a directory
-/// made first and the file named after the run's `description` and start `now`.
+/// made first and the file named after the run's `description` and start `now`; its
+/// channel sized for a run that holds `hold_s`.
 fn open_recorder(
     target: &LogTarget,
     stop_on_failure: Option<&StopRequest>,
     description: &str,
     now: SystemTime,
+    hold_s: f64,
 ) -> Result<Option<(Recorder, PathBuf)>, Error> {
-    let mut options = RecorderOptions::new();
+    let mut options = RecorderOptions::new().channel_sized_for_run_s(hold_s + RUN_BESIDES_HOLD_S);
     if let Some(stop) = stop_on_failure {
         options = options.stop_on_failure(stop.clone());
     }
@@ -290,8 +296,13 @@ impl RunLog {
         ctx: &RunContext<'_>,
     ) -> Result<Option<Self>, Error> {
         let now = SystemTime::now();
-        let Some((recorder, path)) =
-            open_recorder(target, stop_on_failure, &planned.description, now)?
+        let Some((recorder, path)) = open_recorder(
+            target,
+            stop_on_failure,
+            &planned.description,
+            now,
+            config.controller.hold_s,
+        )?
         else {
             return Ok(None);
         };
