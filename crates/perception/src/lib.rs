@@ -47,4 +47,6 @@ pub use grasp::{
     CLOSING_DEPTH_M, MIN_POINTS,
 };
 pub use segment::{segment_nearest, SegmentOptions};
-pub use synthetic::{perceive_simulated, CameraNoise, Shape, SyntheticScene, SyntheticView};
+pub use synthetic::{
+    perceive_simulated, simulated_camera_points, CameraNoise, Shape, SyntheticScene, SyntheticView,
+};

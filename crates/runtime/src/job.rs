@@ -15,9 +15,7 @@ use deligrasp_core::magpie::SafeAction;
 use deligrasp_core::stop::{StopRequest, StopSource, Stoppable};
 use deligrasp_core::{GripperCommand, GripperState};
 use deligrasp_log::RecordingObserver;
-use deligrasp_perception::{
-    CameraNoise, GraspOptions, GraspTarget, ObjectFiles, Shape, SyntheticScene,
-};
+use deligrasp_perception::{GraspOptions, GraspTarget, ObjectFiles};
 use serde::Serialize;
 
 use crate::config::Config;
@@ -83,12 +81,9 @@ impl Perceived {
         let Some(object) = deligrasp_core::catalog::find(name) else {
             return Ok(None);
         };
-        let mut view =
-            SyntheticScene::new(Shape::for_object(&object.name, object.width_mm)).render()?;
         // Seen as a real depth camera would see it, so a simulated grasp plans from the
         // width the estimator gets under noise.
-        CameraNoise::DEPTH_CAMERA.apply(&mut view)?;
-        let points = view.object_points()?;
+        let points = deligrasp_perception::simulated_camera_points(&object.name, object.width_mm)?;
         let target = deligrasp_perception::grasp_from_points(&points, options)?;
         Ok(Some(Self {
             target,

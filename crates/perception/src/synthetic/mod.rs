@@ -190,10 +190,24 @@ impl SyntheticView {
     }
 }
 
-/// Perceives a simulated object the way a palm camera would: renders
-/// [`Shape::for_object`] of `description` and `width_mm` under the default camera with
-/// a depth camera's noise ([`CameraNoise::DEPTH_CAMERA`]), and runs
-/// [`grasp_from_points`] on the object's pixels.
+/// What the simulated palm camera sees of a described object `width_mm` wide: the
+/// points (camera frame, metres) of [`Shape::for_object`] rendered under the default
+/// camera with a depth camera's noise ([`CameraNoise::DEPTH_CAMERA`]).
+///
+/// # Errors
+/// `width_mm` not a positive finite width, or the view cannot be rendered.
+pub fn simulated_camera_points(
+    description: &str,
+    width_mm: f64,
+) -> Result<Vec<[f64; 3]>, PerceptionError> {
+    check_above("width_mm", width_mm, 0.0, true, " mm")?;
+    let mut view = SyntheticScene::new(Shape::for_object(description, width_mm)).render()?;
+    CameraNoise::DEPTH_CAMERA.apply(&mut view)?;
+    view.object_points()
+}
+
+/// Perceives a simulated object the way a palm camera would: [`grasp_from_points`] on
+/// its [`simulated_camera_points`].
 ///
 /// ```
 /// let t = deligrasp_perception::perceive_simulated("raspberry", 20.0,
@@ -205,10 +219,7 @@ pub fn perceive_simulated(
     width_mm: f64,
     options: &GraspOptions,
 ) -> Result<GraspTarget, PerceptionError> {
-    check_above("width_mm", width_mm, 0.0, true, " mm")?;
-    let mut view = SyntheticScene::new(Shape::for_object(description, width_mm)).render()?;
-    CameraNoise::DEPTH_CAMERA.apply(&mut view)?;
-    grasp_from_points(&view.object_points()?, options)
+    grasp_from_points(&simulated_camera_points(description, width_mm)?, options)
 }
 
 #[cfg(test)]
