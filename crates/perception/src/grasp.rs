@@ -37,8 +37,9 @@ pub struct GraspOptions {
     /// the part of the object within this depth, which parallel fingers meet (`None`:
     /// the whole object's footprint).
     pub closing_depth_m: Option<f64>,
-    /// Drop stray points (a 3-D density filter scaled to the points' own spacing) before
-    /// measuring: a camera's mixed and spurious returns otherwise widen the grasp.
+    /// Drop stray points and flying pixels (points with too few neighbours at their own
+    /// depth, the reach scaled to the points' own spacing) before measuring: a camera's
+    /// mixed and spurious returns otherwise widen the grasp.
     pub remove_strays: bool,
 }
 

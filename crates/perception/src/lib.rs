@@ -3,11 +3,13 @@
 //! From a depth camera to where and how wide to grasp: depth image + pinhole intrinsics
 //! (+ an optional object mask) to points in metres ([`points_from_depth`]); voxel
 //! downsampling and statistical outlier removal ([`voxel_downsample`],
-//! [`remove_statistical_outliers`]); the PCA frame of the object's points across the
-//! approach direction and its oriented bounding box, whose smaller in-plane extent is the
-//! width the fingers close across ([`grasp_from_points`] -> [`GraspTarget`]); and a
-//! synthetic depth view of a simulated object on a table ([`SyntheticScene`]) so the
-//! simulated pipeline perceives too. Real data comes from files ([`files`]): PLY, PCD
+//! [`remove_statistical_outliers`]); the part of the object the fingers close on (the
+//! points within [`GraspOptions::closing_depth_m`] of its top, strays and flying pixels
+//! dropped), its PCA frame across the approach direction and its oriented bounding box,
+//! whose smaller in-plane extent is the width the fingers close across
+//! ([`grasp_from_points`] -> [`GraspTarget`], with the width's uncertainty); and a
+//! synthetic depth view of a simulated object on a table, with a depth camera's noise
+//! ([`SyntheticScene`], [`CameraNoise`]) so the simulated pipeline perceives too. Real data comes from files ([`files`]): PLY, PCD
 //! and `.npy` point clouds, and 16-bit depth PNGs with their intrinsics and an optional
 //! mask; without a mask, [`segment_nearest`] finds the object (the table plane removed,
 //! the nearest cluster kept).

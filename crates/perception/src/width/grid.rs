@@ -73,6 +73,7 @@ impl Grid {
         for k in 1..grid.start.len() {
             grid.start[k] += grid.start[k - 1];
         }
+        let total = grid.start[grid.start.len() - 1];
         // Filled from each run's end down, so `start` ends where it began.
         for (i, &c) in grid.cell.iter().enumerate().rev() {
             if c != u32::MAX {
@@ -83,8 +84,6 @@ impl Grid {
         }
         // Each run's end moved down to its start: shift back by one cell.
         grid.start.rotate_left(1);
-        let total =
-            grid.order.len() as u32 - grid.cell.iter().filter(|c| **c == u32::MAX).count() as u32;
         if let Some(last) = grid.start.last_mut() {
             *last = total;
         }

@@ -24,7 +24,7 @@ const MIN_FILTERED: usize = 50;
 /// Points sampled for the spacing, the top and the quantiles.
 const SAMPLE: usize = 8192;
 /// Radius across the approach within which a point's neighbours are counted, in point
-/// spacings (about seven neighbours inside a face, three along an edge).
+/// spacings (about a dozen neighbours inside a face, half that along an edge).
 const NEIGHBOUR_SPACINGS: f64 = 2.0;
 /// How far along the approach a neighbour may be, metres (a camera's depth noise is
 /// 0.5-2 mm at grasping range).
