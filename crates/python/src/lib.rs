@@ -114,6 +114,12 @@ where
         .map_err(|e: T::Err| PyValueError::new_err(format!("{name}: {e}")))
 }
 
+/// `text` parsed as JSON (a shape, a camera's noise), the error naming the keyword it
+/// came from.
+fn parsed_json<T: serde::de::DeserializeOwned>(text: &str, name: &str) -> PyResult<T> {
+    serde_json::from_str(text).map_err(|e| PyValueError::new_err(format!("{name}: {e}")))
+}
+
 /// A runtime message in the words of the Python API: the settings it names
 /// (`<mass_g>`, see [`deligrasp_core::settings`]) as the keywords they are.
 fn python_words(message: &str) -> String {
@@ -266,12 +272,9 @@ fn synthetic_view<'py>(
     cy: Option<f64>,
     noise_json: Option<&str>,
 ) -> PyResult<RenderedView<'py>> {
-    let shape: deligrasp_perception::Shape = serde_json::from_str(shape_json)
-        .map_err(|e| PyValueError::new_err(format!("shape: {e}")))?;
+    let shape: deligrasp_perception::Shape = parsed_json(shape_json, "shape")?;
     let noise: deligrasp_perception::CameraNoise = match noise_json {
-        Some(text) => {
-            serde_json::from_str(text).map_err(|e| PyValueError::new_err(format!("noise: {e}")))?
-        }
+        Some(text) => parsed_json(text, "noise")?,
         None => deligrasp_perception::CameraNoise::NONE,
     };
     let k = deligrasp_perception::Intrinsics::new(
@@ -1000,8 +1003,7 @@ mod erased {
 #[pyfunction]
 #[pyo3(signature = (shape_json, closing_depth_m=None))]
 fn shape_width_mm(shape_json: &str, closing_depth_m: Option<f64>) -> PyResult<f64> {
-    let shape: deligrasp_perception::Shape = serde_json::from_str(shape_json)
-        .map_err(|e| PyValueError::new_err(format!("shape: {e}")))?;
+    let shape: deligrasp_perception::Shape = parsed_json(shape_json, "shape")?;
     Ok(match closing_depth_m {
         Some(d) => shape.width_at_mm(d),
         None => shape.width_mm(),
