@@ -343,9 +343,9 @@ impl Job {
         }
         // The flag turns real time on; without it the config file's `[sim] realtime` holds.
         config.sim.realtime |= args.realtime;
-        let perceived_width_mm = perceive_width(args, &config)?;
+        let from_function = perceive_width(args, &config)?;
         let from_files = perceive_files(args, &config)?;
-        let perceived = perceived_width_mm.or(from_files
+        let perceived = from_function.or(from_files
             .as_ref()
             .map(|p| (p.target.width_mm, p.target.width_uncertainty_mm)));
         let request = GraspRequest {
