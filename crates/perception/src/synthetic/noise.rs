@@ -97,8 +97,15 @@ impl CameraNoise {
             return Ok(());
         }
         let count = |f: f64| (f * object.len() as f64).round() as usize;
-        add_flying(view, count(self.flying_fraction), &mut rng);
-        add_strays(view, &object, count(self.outlier_fraction), &mut rng);
+        let bounds = PixelBox::around(&object, view.width);
+        add_flying(view, &bounds, count(self.flying_fraction), &mut rng);
+        add_strays(
+            view,
+            &object,
+            &bounds,
+            count(self.outlier_fraction),
+            &mut rng,
+        );
         if self.depth_sigma_m > 0.0 {
             let normal =
                 Normal::new(0.0, self.depth_sigma_m).map_err(|_| PerceptionError::Invalid {
@@ -114,13 +121,50 @@ impl CameraNoise {
     }
 }
 
-/// Up to `n` background pixels beside the object read a depth between the object
-/// neighbour's and their own.
-fn add_flying(view: &mut SyntheticView, n: usize, rng: &mut impl Rng) {
+/// The image rectangle the object's pixels span, inclusive.
+struct PixelBox {
+    u0: usize,
+    u1: usize,
+    v0: usize,
+    v1: usize,
+}
+
+impl PixelBox {
+    /// The rectangle of the pixels `object` (row-major indices, not empty) in an image
+    /// `w` wide.
+    fn around(object: &[usize], w: usize) -> Self {
+        let (mut u0, mut u1, mut v0, mut v1) = (usize::MAX, 0, usize::MAX, 0);
+        for &i in object {
+            let (u, v) = (i % w, i / w);
+            (u0, u1, v0, v1) = (u0.min(u), u1.max(u), v0.min(v), v1.max(v));
+        }
+        Self { u0, u1, v0, v1 }
+    }
+
+    /// The rectangle grown by `grow(width or height)` pixels on each side, kept inside a
+    /// `w` x `h` image.
+    fn grown(&self, w: usize, h: usize, grow: impl Fn(usize) -> usize) -> Self {
+        let (gu, gv) = (grow(self.u1 - self.u0), grow(self.v1 - self.v0));
+        Self {
+            u0: self.u0.saturating_sub(gu),
+            u1: (self.u1 + gu).min(w - 1),
+            v0: self.v0.saturating_sub(gv),
+            v1: (self.v1 + gv).min(h - 1),
+        }
+    }
+}
+
+/// Up to `n` background pixels beside the object (all within a pixel of its rectangle
+/// `bounds`) read a depth between the object neighbour's and their own.
+fn add_flying(view: &mut SyntheticView, bounds: &PixelBox, n: usize, rng: &mut impl Rng) {
+    if n == 0 {
+        return;
+    }
     let (w, h) = (view.width, view.height);
+    let near = bounds.grown(w, h, |_| 1);
     let mut edge: Vec<(usize, usize)> = Vec::new(); // (background pixel, object neighbour)
-    for v in 0..h {
-        for u in 0..w {
+    for v in near.v0..=near.v1 {
+        for u in near.u0..=near.u1 {
             let i = v * w + u;
             if view.mask[i] {
                 continue;
@@ -144,30 +188,26 @@ fn add_flying(view: &mut SyntheticView, n: usize, rng: &mut impl Rng) {
     }
 }
 
-/// `n` pixels in the object's image rectangle grown by half on each side read random
+/// `n` pixels in the object's rectangle `bounds` grown by half on each side read random
 /// depths within the object's depth range grown by its own span on either side.
-fn add_strays(view: &mut SyntheticView, object: &[usize], n: usize, rng: &mut impl Rng) {
+fn add_strays(
+    view: &mut SyntheticView,
+    object: &[usize],
+    bounds: &PixelBox,
+    n: usize,
+    rng: &mut impl Rng,
+) {
     if n == 0 {
         return;
     }
-    let w = view.width;
-    let (mut u0, mut u1, mut v0, mut v1) = (usize::MAX, 0, usize::MAX, 0);
-    let (mut near, mut far) = (f64::INFINITY, 0.0f64);
-    for &i in object {
-        let (u, v) = (i % w, i / w);
-        (u0, u1, v0, v1) = (u0.min(u), u1.max(u), v0.min(v), v1.max(v));
-        near = near.min(view.depth[i]);
-        far = far.max(view.depth[i]);
-    }
-    let grow = |lo: usize, hi: usize, size: usize| {
-        let half = (hi - lo) / 2 + 1;
-        (lo.saturating_sub(half), (hi + half).min(size - 1))
-    };
-    let ((u0, u1), (v0, v1)) = (grow(u0, u1, w), grow(v0, v1, view.height));
+    let (near, far) = object.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &i| {
+        (lo.min(view.depth[i]), hi.max(view.depth[i]))
+    });
+    let area = bounds.grown(view.width, view.height, |size| size / 2 + 1);
     let span = (far - near).max(0.01);
     let (lo, hi) = ((near - span).max(1e-3), far + span);
     for _ in 0..n {
-        let i = rng.gen_range(v0..=v1) * w + rng.gen_range(u0..=u1);
+        let i = rng.gen_range(area.v0..=area.v1) * view.width + rng.gen_range(area.u0..=area.u1);
         view.depth[i] = rng.gen_range(lo..hi);
         view.mask[i] = true;
     }
