@@ -87,7 +87,7 @@ class GraspTarget:
     Attributes:
         width_mm: Extent along the closing axis, mm: the fingers must open past it.
         width_uncertainty_mm: About how far ``width_mm`` may be off, mm (two point
-            spacings plus how loosely the outermost points hang together).
+            spacings plus how far the fitted edges lie from the outermost points).
         length_mm: Extent along the fingers' faces, mm.
         depth_mm: Extent along the approach, mm.
         position: Centre of the oriented bounding box, metres (the points' frame).
@@ -166,7 +166,9 @@ def grasp_from_points(
         outlier_std_ratio: Standard deviations a point's neighbour distance may exceed the mean by.
         closing_depth_m: How far below the top the fingertips close, metres (``None``:
             the whole object's footprint).
-        remove_strays: Drop stray points and flying pixels first.
+        remove_strays: Drop stray points and flying pixels first, and fit each side's
+            edge to the outline of the points (and, on a curved side, to its profile)
+            rather than take the outermost point.
 
     Raises:
         ValueError: Wrong shape, NaN/inf (with the row), fewer than 3 points, a zero approach.

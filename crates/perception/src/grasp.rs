@@ -37,9 +37,12 @@ pub struct GraspOptions {
     /// the part of the object within this depth, which parallel fingers meet (`None`:
     /// the whole object's footprint).
     pub closing_depth_m: Option<f64>,
-    /// Drop stray points and flying pixels (points with too few neighbours at their own
-    /// depth, the reach scaled to the points' own spacing) before measuring: a camera's
-    /// mixed and spurious returns otherwise widen the grasp.
+    /// Measure like a depth camera's points need: drop stray points and flying pixels
+    /// (points with too few neighbours at their own depth, the reach scaled to the points'
+    /// own spacing), then find each side's edge from the outline of the points (a curve
+    /// through the outermost point of each slice along the object) and, where the side is
+    /// a curved surface seen edge-on (a ball, a lying can), from its profile followed
+    /// down below what the camera saw. `false`: the outermost points, as they are.
     pub remove_strays: bool,
 }
 
@@ -74,11 +77,14 @@ pub struct GraspTarget {
     /// `axes[1]` along the fingers' faces, `axes[2]` the approach. Unit vectors.
     pub axes: [[f64; 3]; 3],
     /// Extent of the object along the closing axis, mm: the width the fingers must open
-    /// past (the smaller in-plane extent).
+    /// past (the smaller in-plane extent). With [`GraspOptions::remove_strays`], between
+    /// the edges fitted to the outline and profile of each side; otherwise between the
+    /// outermost points.
     pub width_mm: f64,
     /// About how far `width_mm` may be off, mm: two point spacings (the surface lies
-    /// somewhere between samples) plus how far the outermost points on each side stand
-    /// out from the third outermost (noise and leftover strays at the edges).
+    /// somewhere between samples) plus how far the fitted edges lie from the outermost
+    /// points on each side (noise, a flying pixel, or a surface followed below what the
+    /// camera saw), so that `width_mm + width_uncertainty_mm` clears every point.
     #[serde(default)]
     pub width_uncertainty_mm: f64,
     /// Extent along `axes[1]`, mm (the larger in-plane extent).
@@ -195,32 +201,20 @@ pub fn grasp_from_xyz(xyz: &[f64], options: &GraspOptions) -> Result<GraspTarget
     let (c, cov) = centroid_and_covariance(xyz, n);
     let (minor, major) = in_plane_axes(xyz, c, cov, a);
     let axes3 = [minor, major, a];
-    let (lo, hi) = extents_along(xyz, c, &axes3);
+    let (outer_lo, outer_hi) = extents_along(xyz, c, &axes3);
+    let (mut lo, mut hi) = (outer_lo, outer_hi);
+    if options.remove_strays {
+        let (l, h) = crate::width::edges(xyz, c, &axes3, (lo, hi), reach.spacing_m, reach.bottom_m);
+        lo[..2].copy_from_slice(&l);
+        hi[..2].copy_from_slice(&h);
+    }
     let mut target = target_from_box(c, &axes3, lo, hi, n, options.max_aperture_mm);
-    let closing = Vector3::from(target.axes[0]);
-    target.width_uncertainty_mm = (2.0 * reach.spacing_m + edge_spread(xyz, closing)) * 1000.0;
+    // The edges' disagreement with the outermost points on the closing axis (a noisy
+    // point or a flying pixel beyond an edge; a limb followed below what was seen).
+    let k = usize::from(hi[0] - lo[0] > hi[1] - lo[1]);
+    let disagreement = (outer_hi[k] - hi[k]).abs() + (lo[k] - outer_lo[k]).abs();
+    target.width_uncertainty_mm = (2.0 * reach.spacing_m + disagreement) * 1000.0;
     Ok(target)
-}
-
-/// How far the outermost point on each side along `x` stands out from the third
-/// outermost, summed over both sides, metres.
-fn edge_spread(xyz: &[f64], x: Vector3<f64>) -> f64 {
-    let (mut hi, mut lo) = ([f64::NEG_INFINITY; 3], [f64::INFINITY; 3]);
-    for p in xyz.chunks_exact(3) {
-        let t = x.dot(&Vector3::new(p[0], p[1], p[2]));
-        if t > hi[2] {
-            hi[2] = t;
-            hi.sort_by(|a, b| b.total_cmp(a));
-        }
-        if t < lo[2] {
-            lo[2] = t;
-            lo.sort_by(f64::total_cmp);
-        }
-    }
-    if xyz.len() / 3 < 3 {
-        return 0.0;
-    }
-    (hi[0] - hi[2]) + (lo[2] - lo[0])
 }
 
 /// The approach direction as a unit vector, refusing one that cannot be normalised.
@@ -417,19 +411,16 @@ fn min_extent_angle(
     b2: Vector3<f64>,
     near: Option<f64>,
 ) -> f64 {
-    let mut uv: Vec<[f64; 2]> = xyz
-        .chunks_exact(3)
-        .map(|p| {
-            let d = Vector3::new(p[0] - c.x, p[1] - c.y, p[2] - c.z);
-            [b1.dot(&d), b2.dot(&d)]
-        })
-        .collect();
+    let uv_of = |p: &[f64]| {
+        let d = Vector3::new(p[0] - c.x, p[1] - c.y, p[2] - c.z);
+        [b1.dot(&d), b2.dot(&d)]
+    };
     let (t, half) = match near {
         Some(t) => (t, REFINE_RAD),
         None => {
             let step = 5f64.to_radians();
-            let stride = uv.len().div_ceil(COARSE_SAMPLE).max(1);
-            let coarse: Vec<[f64; 2]> = uv.iter().step_by(stride).copied().collect();
+            let stride = (xyz.len() / 3).div_ceil(COARSE_SAMPLE).max(1);
+            let coarse: Vec<[f64; 2]> = xyz.chunks_exact(3).step_by(stride).map(uv_of).collect();
             let best = (0..36)
                 .map(|i| i as f64 * step)
                 .min_by(|a, b| extent_at(&coarse, *a).total_cmp(&extent_at(&coarse, *b)))
@@ -441,16 +432,21 @@ fn min_extent_angle(
     // from the centroid): only points that can reach the extremes matter.
     let (cs, sn) = (t.cos(), t.sin());
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-    for q in &uv {
+    for p in xyz.chunks_exact(3) {
+        let q = uv_of(p);
         let v = cs * q[0] + sn * q[1];
         lo = lo.min(v);
         hi = hi.max(v);
     }
-    uv.retain(|q| {
-        let v = cs * q[0] + sn * q[1];
-        let slack = (q[0] * q[0] + q[1] * q[1]).sqrt() * half;
-        v + slack >= hi || v - slack <= lo
-    });
+    let uv: Vec<[f64; 2]> = xyz
+        .chunks_exact(3)
+        .map(uv_of)
+        .filter(|q| {
+            let v = cs * q[0] + sn * q[1];
+            let slack = (q[0] * q[0] + q[1] * q[1]).sqrt() * half;
+            v + slack >= hi || v - slack <= lo
+        })
+        .collect();
     let (mut a, mut b) = (t - half, t + half);
     let g = (5f64.sqrt() - 1.0) / 2.0;
     let (mut x1, mut x2) = (b - g * (b - a), a + g * (b - a));

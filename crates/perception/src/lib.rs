@@ -6,10 +6,12 @@
 //! [`remove_statistical_outliers`]); the part of the object the fingers close on (the
 //! points within [`GraspOptions::closing_depth_m`] of its top, strays and flying pixels
 //! dropped), its PCA frame across the approach direction and its oriented bounding box,
-//! whose smaller in-plane extent is the width the fingers close across
-//! ([`grasp_from_points`] -> [`GraspTarget`], with the width's uncertainty); and a
-//! synthetic depth view of a simulated object on a table, with a depth camera's noise
-//! ([`SyntheticScene`], [`CameraNoise`]) so the simulated pipeline perceives too. Real data comes from files ([`files`]): PLY, PCD
+//! whose smaller in-plane extent is the width the fingers close across, each side's edge
+//! fitted to the outline and, on a curved side, to its profile ([`grasp_from_points`] ->
+//! [`GraspTarget`], with the width's uncertainty); and a synthetic depth view of a
+//! simulated object on a table, with a depth camera's noise ([`SyntheticScene`],
+//! [`CameraNoise`]) so the simulated pipeline perceives too. Real data comes from files
+//! ([`files`]): PLY, PCD
 //! and `.npy` point clouds, and 16-bit depth PNGs with their intrinsics and an optional
 //! mask; without a mask, [`segment_nearest`] finds the object (the table plane removed,
 //! the nearest cluster kept).

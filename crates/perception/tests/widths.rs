@@ -1,7 +1,8 @@
 //! The width estimator on the synthetic camera's views of every benchmark shape, at
 //! three poses each (the object under the camera, and off by up to 16 mm): within
-//! 0.5 mm of the true width (at the closing depth) on clean views where the camera
-//! sees the widest line, within 1.5 mm with 1 mm of depth noise and 1 % flying pixels,
+//! 0.5 mm of the true width (at the closing depth) on clean views, a ball's and a lying
+//! can's included (their widest line lies below the outline the camera sees), within
+//! 1.5 mm with 1 mm of depth noise and 1 % flying pixels,
 //! no worse than that with 5 % strays added, and within 2 mm at 2 mm of noise and 5 % of
 //! both.
 
@@ -111,34 +112,14 @@ fn worst_errors(noise: CameraNoise) -> Vec<(&'static str, f64)> {
         .collect()
 }
 
-/// How far short of its true width a clean view of a shape may read, mm, where the
-/// camera cannot see the widest line: a ball's and a lying can's outline, seen from
-/// 0.2 m, lies a few millimetres above their equator (r^2 / distance) and the pixels
-/// sample it half a pixel inside; the far side of the cone faces away from a camera
-/// off its axis below a certain depth.
-fn clean_tolerance_mm(name: &str) -> f64 {
-    match name {
-        "can lying 66" | "ball 50" | "cone 70->30" => 1.2,
-        _ => 0.5,
-    }
-}
-
 fn check(noise: CameraNoise, tolerance_mm: f64) {
     let errors = worst_errors(noise);
     let table: Vec<String> = errors
         .iter()
         .map(|(n, e)| format!("{n}: {e:+.2} mm"))
         .collect();
-    let clean = noise == CameraNoise::NONE;
     assert!(
-        errors.iter().all(|(n, e)| {
-            let tol = if clean {
-                clean_tolerance_mm(n)
-            } else {
-                tolerance_mm
-            };
-            e.abs() <= tol
-        }),
+        errors.iter().all(|(_, e)| e.abs() <= tolerance_mm),
         "{noise:?} within {tolerance_mm} mm:\n{}",
         table.join("\n")
     );

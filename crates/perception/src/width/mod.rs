@@ -1,13 +1,13 @@
 //! The part of an object the fingers close on, robust to a depth camera's errors: the
 //! object's top found from smoothed depths, the points within the closing depth of it
-//! kept, and the sparse points around their outline (strays and flying pixels) dropped.
+//! kept, and the sparse points around their outline (strays and flying pixels) dropped;
+//! then the edges the fingers meet ([`edge`]).
 //!
 //! Why these steps: parallel fingers meet the widest part of the object they pass, so
-//! the width is that of the points within their reach, not of the whole footprint; the
-//! noise along each ray barely moves a point across the approach, so once the sparse
-//! points are gone the outermost points are the width; and the density that tells a
-//! stray is judged across the approach, where a camera samples every surface about
-//! evenly, not in 3-D, where a surface seen edge-on is sparse (the limb of a ball).
+//! the width is that of the points within their reach, not of the whole footprint; and
+//! the density that tells a stray is judged across the approach, where a camera samples
+//! every surface about evenly, not in 3-D, where a surface seen edge-on is sparse (the
+//! limb of a ball).
 
 use std::borrow::Cow;
 use std::collections::HashMap;
@@ -15,7 +15,10 @@ use std::hash::{BuildHasherDefault, Hasher};
 
 use nalgebra::Vector3;
 
+mod edge;
 mod grid;
+
+pub(crate) use edge::edges;
 
 use grid::Grid;
 
@@ -50,6 +53,8 @@ pub(crate) struct Reach<'a> {
     pub within: Cow<'a, [f64]>,
     /// Typical distance between neighbouring points across the approach, metres.
     pub spacing_m: f64,
+    /// The deepest a kept point may be along the approach, metres (infinite: no limit).
+    pub bottom_m: f64,
 }
 
 /// The points of `xyz` (flat) the fingers reach along the unit approach `a`: within
@@ -72,6 +77,7 @@ pub(crate) fn reach(
         return Reach {
             within: Cow::Borrowed(xyz),
             spacing_m,
+            bottom_m: f64::INFINITY,
         };
     }
     let limit = match closing_depth_m {
@@ -95,6 +101,7 @@ pub(crate) fn reach(
         return Reach {
             within: Cow::Borrowed(xyz),
             spacing_m,
+            bottom_m: f64::INFINITY,
         };
     }
     let keep = if remove_strays && index.len() >= MIN_FILTERED {
@@ -111,6 +118,7 @@ pub(crate) fn reach(
     Reach {
         within: Cow::Owned(within),
         spacing_m,
+        bottom_m: limit,
     }
 }
 
