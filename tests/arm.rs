@@ -82,8 +82,8 @@ fn the_pick_lifts_holds_sets_down_and_opens() {
         (Some(true), Some(true))
     );
     // The arm is back where it started, at rest; the fingers let go.
-    let (z, moving) = arm.z_m_and_moving();
-    assert!((z - z0).abs() < 0.001 && !moving, "z {z} vs {z0}");
+    let z = arm.z_m_at_rest(Duration::from_secs(1));
+    assert!(z.is_some_and(|z| (z - z0).abs() < 0.001), "z {z:?} vs {z0}");
     let servos = read_servo_registers(&bus.path);
     assert!(servos.iter().all(ServoRegisters::is_released), "{servos:?}");
     // The log replays to the same commands, the set-down's opening among them.
@@ -243,8 +243,8 @@ fn a_protective_stop_a_dropped_connection_or_sigterm_mid_lift_leaves_everything_
             servos.iter().all(ServoRegisters::is_released),
             "{fault}: {servos:?}"
         );
-        std::thread::sleep(Duration::from_millis(200));
-        assert!(!arm.z_m_and_moving().1, "{fault}: the arm still moves");
+        let at_rest = arm.z_m_at_rest(Duration::from_secs(1));
+        assert!(at_rest.is_some(), "{fault}: the arm still moves");
         let run = Run::read_file(&log).unwrap();
         let outcome = run.outcome.expect("the log has its outcome");
         let ended = match fault {

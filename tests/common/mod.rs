@@ -304,6 +304,24 @@ impl SimArm {
         ];
         (z, speed.iter().any(|v| v.abs() > 1e-6))
     }
+
+    /// The tool's height (m) once the controller reports it at rest, or `None` if it
+    /// still moves after `limit`: the driver counts a tool below 0.1 mm/s as still, and
+    /// the controller's own speed reaches zero some of its cycles after the last command,
+    /// which a loaded machine may not have run yet when the grasp exits.
+    pub fn z_m_at_rest(&mut self, limit: Duration) -> Option<f64> {
+        let deadline = Instant::now() + limit;
+        loop {
+            let (z, moving) = self.z_m_and_moving();
+            if !moving {
+                return Some(z);
+            }
+            if Instant::now() >= deadline {
+                return None;
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+    }
 }
 
 impl Drop for SimArm {
