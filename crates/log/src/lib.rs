@@ -44,6 +44,7 @@ mod chunk;
 pub mod error;
 mod fields;
 mod framing;
+mod handover;
 pub mod integrity;
 pub mod json;
 pub mod messages;

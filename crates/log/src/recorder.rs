@@ -29,6 +29,8 @@ use std::io::{BufWriter, Seek, Write};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::mpsc::{self, RecvTimeoutError, SyncSender, TrySendError};
+
+use crate::handover;
 use std::sync::{Arc, OnceLock};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
@@ -218,7 +220,7 @@ impl RecorderOptions {
                 detail: with_causes(&e),
             })?;
         let start_unix_ns = self.start_unix_ns.unwrap_or_else(unix_now_ns);
-        let (tx, rx) = mpsc::sync_channel(self.channel_capacity);
+        let (tx, rx) = handover::channel(self.channel_capacity);
         let shared = Arc::new(Shared {
             stop_on_failure: self.stop_on_failure,
             ..Shared::default()
@@ -478,7 +480,7 @@ enum Item {
 /// [module docs](self). Finish it with [`Recorder::finish`]; dropping it finishes too.
 #[derive(Debug)]
 pub struct Recorder {
-    tx: Option<SyncSender<Item>>,
+    tx: Option<handover::Sender<Item>>,
     thread: Option<JoinHandle<()>>,
     /// What the writer thread ended with, sent as it ends.
     done: Option<mpsc::Receiver<Result<RecorderStats, LogError>>>,
@@ -557,7 +559,7 @@ impl Recorder {
     }
 
     fn put_json<T: Serialize>(&self, channel: Channel, t_s: Option<f64>, value: &T, wait: bool) {
-        match crate::json::outgoing(value).and_then(|v| serde_json::to_vec(&v)) {
+        match crate::json::outgoing_vec(value) {
             Ok(bytes) => {
                 let item = Item::Message {
                     channel,
@@ -841,7 +843,7 @@ impl<W: Write + Seek> WriterThread<W> {
 
     fn run(
         mut self,
-        rx: mpsc::Receiver<Item>,
+        rx: handover::Receiver<Item>,
         start_unix_ns: u64,
     ) -> Result<RecorderStats, LogError> {
         self.last_log_time_ns = start_unix_ns;

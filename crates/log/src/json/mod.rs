@@ -16,6 +16,8 @@
 //! assert!(back.0.is_infinite() && back.1.is_nan() && back.2 == 1.5);
 //! ```
 
+mod encode;
+
 use serde::de::{self, DeserializeOwned, IntoDeserializer, Visitor};
 use serde::ser::{self, Serialize};
 use serde_json::{Map, Number, Value};
@@ -92,9 +94,23 @@ fn redact_strings(value: &mut Value) {
     }
 }
 
-/// Encodes `value` as compact JSON bytes, non-finite floats as strings.
+/// Encodes `value` as compact JSON bytes, non-finite floats as strings (in one pass, no
+/// tree; object keys in the order the value gives them).
 pub fn to_vec<T: Serialize + ?Sized>(value: &T) -> Result<Vec<u8>, serde_json::Error> {
-    serde_json::to_vec(&to_value(value)?)
+    encode::to_vec(value, false)
+}
+
+/// Encodes `value` as compact JSON bytes to leave the process, as [`outgoing`] does (every
+/// string, keys too, redacted of secrets; non-finite floats as strings), in one pass.
+///
+/// ```
+/// deligrasp_core::secret::register("sk-doc-outgoing-vec-0123456789");
+/// let bytes = deligrasp_log::json::outgoing_vec(&("sk-doc-outgoing-vec-0123456789", f64::NAN))
+///     .unwrap();
+/// assert_eq!(bytes, br#"["<redacted>","NaN"]"#);
+/// ```
+pub fn outgoing_vec<T: Serialize + ?Sized>(value: &T) -> Result<Vec<u8>, serde_json::Error> {
+    encode::to_vec(value, true)
 }
 
 /// Encodes `value` as compact JSON text, non-finite floats as strings.
@@ -119,14 +135,9 @@ pub fn from_slice<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, serde_json::Er
 }
 
 fn float(v: f64) -> Value {
-    if v.is_nan() {
-        Value::String("NaN".into())
-    } else if v == f64::INFINITY {
-        Value::String("Infinity".into())
-    } else if v == f64::NEG_INFINITY {
-        Value::String("-Infinity".into())
-    } else {
-        Number::from_f64(v).map_or(Value::Null, Value::Number)
+    match encode::non_finite_name(v) {
+        Some(name) => Value::String(name.into()),
+        None => Number::from_f64(v).map_or(Value::Null, Value::Number),
     }
 }
 
