@@ -527,6 +527,35 @@ mod tests {
     }
 
     #[test]
+    fn degenerate_clouds_keep_their_outermost_points() {
+        let axes = [Vector3::x(), Vector3::y(), Vector3::z()];
+        let c = Vector3::zeros();
+        // One point repeated, and points on a line along the long axis: nothing to fit,
+        // so every edge is the outermost point, and nothing is NaN.
+        let same: Vec<f64> = [0.01, 0.02, 0.3].repeat(100);
+        let line: Vec<f64> = (0..200)
+            .flat_map(|k| [0.0, k as f64 * 0.0004 - 0.04, 0.3])
+            .collect();
+        for xyz in [same, line] {
+            let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+            for p in xyz.chunks_exact(3) {
+                for k in 0..3 {
+                    lo[k] = lo[k].min(p[k]);
+                    hi[k] = hi[k].max(p[k]);
+                }
+            }
+            let (l, h) = edges(&xyz, c, &axes, (lo, hi), 0.0004, f64::INFINITY);
+            for k in 0..2 {
+                assert!(l[k].is_finite() && h[k].is_finite(), "{l:?} {h:?}");
+                assert!(
+                    l[k] >= lo[k] - 1e-12 && h[k] <= hi[k] + MAX_LIMB_GAIN_M,
+                    "{l:?} {h:?}"
+                );
+            }
+        }
+    }
+
+    #[test]
     fn the_outer_hull_leaves_out_samples_inside_the_profile() {
         let env = [[1.0, 0.0], [1.5, 1.0], [1.2, 2.0], [1.8, 3.0], [1.9, 4.0]];
         let hull = outer_hull(&env);
