@@ -412,8 +412,9 @@ impl Shared {
     }
 }
 
+/// A channel of the log: its topic and schema (the live sink serves the same ones).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
-enum Channel {
+pub(crate) enum Channel {
     Plan,
     Command,
     Sample,
@@ -430,7 +431,7 @@ enum Channel {
 impl Channel {
     const COUNT: usize = 11;
 
-    fn topic_and_schema(self) -> (&'static str, &'static str) {
+    pub(crate) fn topic_and_schema(self) -> (&'static str, &'static str) {
         match self {
             Self::Plan => (topics::PLAN, schema::PLAN),
             Self::Command => (topics::COMMAND, schema::COMMAND),
@@ -447,12 +448,43 @@ impl Channel {
     }
 }
 
-enum Payload {
+/// A message's content before it is encoded: hot messages are encoded on the writer
+/// thread, off the control loop.
+pub(crate) enum Payload {
     Command(CommandMessage),
     Sample(SampleMessage),
     Step(StepRecord),
     /// Already encoded (cold messages, encoded on the caller's thread).
     Json(Vec<u8>),
+}
+
+impl Payload {
+    /// The message's bytes as the log stores them (one encoding for the file and the
+    /// live sink, so both carry the same bytes).
+    pub(crate) fn encode(self) -> Result<Vec<u8>, serde_json::Error> {
+        match self {
+            Self::Command(m) => crate::json::to_vec(&m),
+            Self::Sample(m) => crate::json::to_vec(&m),
+            Self::Step(m) => crate::json::to_vec(&m),
+            Self::Json(bytes) => Ok(bytes),
+        }
+    }
+}
+
+/// A reading of the arm as the log stores it: the reading on `/arm/state` and the
+/// tool's pose on `/tf`, both at gripper time `sample.t_s`; `timestamp` is the pose's
+/// stamp (the reading's log time).
+pub(crate) fn arm_payloads(
+    phase: Phase,
+    sample: &ArmSample,
+    timestamp: Time,
+) -> [(Channel, Result<Vec<u8>, serde_json::Error>); 2] {
+    let message = ArmMessage::new(phase, sample);
+    let pose = message.tool_pose(timestamp);
+    [
+        (Channel::Arm, crate::json::outgoing_vec(&message)),
+        (Channel::Transform, crate::json::outgoing_vec(&pose)),
+    ]
 }
 
 enum Item {
@@ -657,11 +689,19 @@ impl Recorder {
 
     /// A reading of the arm in `phase`, and the tool's pose then on `/tf`. Never blocks.
     pub fn arm(&self, phase: Phase, sample: &ArmSample) {
-        let message = ArmMessage::new(phase, sample);
         let timestamp = Time::from_unix_ns(self.log_time_ns(Some(sample.t_s)));
-        self.put_json(Channel::Arm, Some(sample.t_s), &message, false);
-        let pose = message.tool_pose(timestamp);
-        self.put_json(Channel::Transform, Some(sample.t_s), &pose, false);
+        for (channel, bytes) in arm_payloads(phase, sample, timestamp) {
+            match bytes {
+                Ok(bytes) => self.offer(Item::Message {
+                    channel,
+                    t_s: Some(sample.t_s),
+                    payload: Payload::Json(bytes),
+                }),
+                Err(_) => {
+                    self.shared.dropped.fetch_add(1, Ordering::Relaxed);
+                }
+            }
+        }
     }
 
     /// The run's metadata record (`deligrasp.run`); secrets are redacted.
@@ -792,7 +832,9 @@ impl Drop for Recorder {
     }
 }
 
-fn log_time_ns(start_unix_ns: u64, t_s: Option<f64>) -> Option<u64> {
+/// The log time of a message at gripper time `t_s` (s) in a run whose gripper time zero
+/// was `start_unix_ns`; `None` when `t_s` is no time (the caller uses "now").
+pub(crate) fn log_time_ns(start_unix_ns: u64, t_s: Option<f64>) -> Option<u64> {
     let t_s = t_s.filter(|t| t.is_finite() && *t >= 0.0)?;
     Some(start_unix_ns.saturating_add((t_s * 1e9).round() as u64))
 }
@@ -972,13 +1014,7 @@ impl<W: Write + Seek> WriterThread<W> {
         payload: Payload,
         start_unix_ns: u64,
     ) -> Result<(), mcap::McapError> {
-        let data = match payload {
-            Payload::Command(m) => crate::json::to_vec(&m),
-            Payload::Sample(m) => crate::json::to_vec(&m),
-            Payload::Step(m) => crate::json::to_vec(&m),
-            Payload::Json(bytes) => Ok(bytes),
-        };
-        let data = match data {
+        let data = match payload.encode() {
             Ok(d) => d,
             Err(_) => {
                 self.shared.dropped.fetch_add(1, Ordering::Relaxed);
