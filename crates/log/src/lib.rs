@@ -16,6 +16,8 @@
 //!   corrupt ones are errors that name the file and the record.
 //! - [`RecordingObserver`] and [`Tee`]: plug the recorder into the controller.
 //! - [`replay`]: a gripper that plays a recording back, and [`replay::verify`].
+//! - `live` (feature `live`): the run served to Foxglove while it runs, on the log's
+//!   topics with the log's schemas and bytes.
 //!
 //! ```
 //! use deligrasp_core::controller::{run_adaptive_observed, ControllerConfig};
@@ -47,6 +49,8 @@ mod framing;
 mod handover;
 pub mod integrity;
 pub mod json;
+#[cfg(feature = "live")]
+pub mod live;
 pub mod messages;
 pub mod observer;
 pub mod reader;

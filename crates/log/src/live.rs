@@ -1,0 +1,312 @@
+//! A run served live to Foxglove over its WebSocket protocol (feature `live`).
+//!
+//! [`LiveServer`] serves the controller's commands, samples, steps and arm readings on
+//! the same topics, with the same schema names, schema JSON and message bytes, at the
+//! same log times as the run's MCAP log, so one Foxglove layout shows both. It is one
+//! more observer of the pipeline ([`LiveServer::observer`]), next to the recorder.
+//!
+//! The control loop never waits for a viewer: logging hands the bytes to the foxglove
+//! server's bounded per-client queue, which drops the oldest message when a client falls
+//! behind; with no client subscribed to a topic, nothing is encoded for it at all.
+//!
+//! ```no_run
+//! use std::time::Duration;
+//! use deligrasp_log::live::LiveServer;
+//!
+//! let server = LiveServer::start("127.0.0.1:8765".parse().unwrap()).unwrap();
+//! // Let a viewer started first see the whole run.
+//! server.wait_for_subscriber(Duration::from_secs(10), &|| false);
+//! let mut observer = server.observer(deligrasp_log::recorder::unix_now_ns());
+//! // ... run the grasp with `observer` (teed with the recorder's) ...
+//! server.stop();
+//! ```
+
+use std::net::SocketAddr;
+use std::sync::{Arc, Condvar, Mutex};
+use std::time::{Duration, Instant};
+
+use deligrasp_core::arm::ArmSample;
+use deligrasp_core::controller::{Observer, Phase, StepRecord};
+use deligrasp_core::{GripperCommand, GripperState};
+use foxglove::websocket::{ChannelView, Client, ServerListener};
+use foxglove::{Context, PartialMetadata, RawChannel, Schema, WebSocketServer};
+
+use crate::messages::{CommandMessage, SampleMessage, Time};
+use crate::recorder::{arm_payloads, log_time_ns, unix_now_ns, Channel, Payload};
+use crate::schema;
+
+/// Messages each client may have waiting before the oldest are dropped. A simulated
+/// grasp logs its whole run in a burst far faster than real time (a raspberry pick is
+/// about 900 messages): the foxglove default, 1024, would drop some of a long one.
+pub const CLIENT_BACKLOG: usize = 16_384;
+
+/// Longest [`LiveServer::stop`] lets queued messages reach connected clients: stopping
+/// the foxglove server drops what its queues still hold.
+pub const DRAIN: Duration = Duration::from_millis(300);
+
+/// How often [`LiveServer::wait_for_subscriber`] asks whether to give up.
+const WAIT_POLL: Duration = Duration::from_millis(50);
+
+/// The channels served: those the controller's observer sees.
+const SERVED: [Channel; 5] = [
+    Channel::Command,
+    Channel::Sample,
+    Channel::Step,
+    Channel::Arm,
+    Channel::Transform,
+];
+
+/// Why the live server could not start.
+#[derive(Debug, thiserror::Error)]
+pub enum LiveError {
+    /// The address could not be served on (in use, not this host's, no permission).
+    #[error("cannot serve on {addr}: {detail}")]
+    Bind {
+        /// The address asked for.
+        addr: SocketAddr,
+        /// The operating system's (or the server's) reason.
+        detail: String,
+    },
+    /// A channel could not be set up (a bug: the topics are fixed).
+    #[error("cannot set up the live topic {topic}: {detail}")]
+    Channel {
+        /// The topic.
+        topic: &'static str,
+        /// The server's reason.
+        detail: String,
+    },
+}
+
+/// Whether any client has subscribed to any channel, and a way to wait for it.
+#[derive(Debug, Default)]
+struct Subscribed {
+    yes: Mutex<bool>,
+    changed: Condvar,
+}
+
+impl ServerListener for Subscribed {
+    fn on_subscribe(&self, _client: Client, _channel: ChannelView) {
+        // A poisoned lock only means another thread panicked holding it; the flag
+        // inside is still right.
+        let mut yes = self.yes.lock().unwrap_or_else(|e| e.into_inner());
+        *yes = true;
+        self.changed.notify_all();
+    }
+}
+
+/// A Foxglove WebSocket server serving one run. Stopped by [`LiveServer::stop`], or on
+/// drop, so every way a run ends stops it.
+pub struct LiveServer {
+    handle: Option<foxglove::WebSocketServerHandle>,
+    /// Held for the server's life: the server and the channels only hold it weakly, and
+    /// without it a client is advertised no channel at all.
+    _ctx: Arc<Context>,
+    /// The served channels, indexed as [`SERVED`].
+    channels: Vec<Arc<RawChannel>>,
+    subscribed: Arc<Subscribed>,
+    addr: SocketAddr,
+}
+
+impl std::fmt::Debug for LiveServer {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("LiveServer")
+            .field("addr", &self.addr)
+            .finish_non_exhaustive()
+    }
+}
+
+impl LiveServer {
+    /// Starts serving on `addr` (port 0: any free port; see [`LiveServer::local_addr`]).
+    /// The server runs on its own threads (a tokio runtime the foxglove crate starts).
+    ///
+    /// # Errors
+    /// [`LiveError::Bind`] when `addr` cannot be listened on (a port in use).
+    pub fn start(addr: SocketAddr) -> Result<Self, LiveError> {
+        // A context of its own: nothing else in the process logs to this server.
+        let ctx = Context::new();
+        let mut channels = Vec::with_capacity(SERVED.len());
+        for channel in SERVED {
+            let (topic, name) = channel.topic_and_schema();
+            // The schema exactly as the MCAP log stores it (`schema_json` is the one
+            // source of both).
+            let text = schema::schema_json(name).unwrap_or_default();
+            let raw = ctx
+                .channel_builder(topic)
+                .message_encoding("json")
+                .schema(Schema::new(name, "jsonschema", text.into_bytes()))
+                .build_raw()
+                .map_err(|e| LiveError::Channel {
+                    topic,
+                    detail: e.to_string(),
+                })?;
+            channels.push(raw);
+        }
+        let subscribed = Arc::new(Subscribed::default());
+        let handle = WebSocketServer::new()
+            .name("deligrasp")
+            .bind(addr.ip().to_string(), addr.port())
+            .context(&ctx)
+            .message_backlog_size(CLIENT_BACKLOG)
+            .listener(Arc::clone(&subscribed) as Arc<dyn ServerListener>)
+            .start_blocking()
+            .map_err(|e| LiveError::Bind {
+                addr,
+                detail: crate::recorder::with_causes(&e),
+            })?;
+        let addr = SocketAddr::new(addr.ip(), handle.port());
+        Ok(Self {
+            handle: Some(handle),
+            _ctx: ctx,
+            channels,
+            subscribed,
+            addr,
+        })
+    }
+
+    /// The address served on (with the port chosen when 0 was asked for).
+    pub fn local_addr(&self) -> SocketAddr {
+        self.addr
+    }
+
+    /// Waits until a client has subscribed to a channel, for at most `timeout`, giving
+    /// up early when `give_up` returns `true` (a stop signal); returns whether one has.
+    pub fn wait_for_subscriber(&self, timeout: Duration, give_up: &dyn Fn() -> bool) -> bool {
+        let started = Instant::now();
+        let mut yes = self
+            .subscribed
+            .yes
+            .lock()
+            .unwrap_or_else(|e| e.into_inner());
+        loop {
+            if *yes {
+                return true;
+            }
+            let left = timeout.saturating_sub(started.elapsed());
+            if left.is_zero() || give_up() {
+                return false;
+            }
+            yes = match self
+                .subscribed
+                .changed
+                .wait_timeout(yes, left.min(WAIT_POLL))
+            {
+                Ok((guard, _)) => guard,
+                Err(e) => e.into_inner().0,
+            };
+        }
+    }
+
+    /// An observer that serves what it sees; `start_unix_ns` is the wall-clock time of
+    /// gripper time zero ([`crate::Recorder::start_unix_ns`] of the run's log), so the
+    /// live messages have the log's log times.
+    pub fn observer(&self, start_unix_ns: u64) -> LiveObserver<'_> {
+        LiveObserver {
+            server: self,
+            start_unix_ns,
+        }
+    }
+
+    /// Stops serving: lets what the queues hold reach connected clients (for at most
+    /// [`DRAIN`]), then closes every connection and waits for the server's tasks.
+    pub fn stop(mut self) {
+        self.shut_down();
+    }
+
+    fn shut_down(&mut self) {
+        let Some(handle) = self.handle.take() else {
+            return;
+        };
+        // The queues cannot be asked how full they are: with a client connected, give
+        // them a moment (on loopback a whole run goes out in a few milliseconds).
+        if handle.client_count() > 0 {
+            std::thread::sleep(DRAIN);
+        }
+        handle.stop().wait_blocking();
+    }
+
+    /// Hands the message to the server's queues at `log_time` (ns); encodes it only
+    /// when a client is subscribed to its topic.
+    fn log_at(&self, channel: Channel, log_time: u64, payload: impl FnOnce() -> Payload) {
+        let Some(raw) = SERVED
+            .iter()
+            .position(|c| *c == channel)
+            .and_then(|i| self.channels.get(i))
+        else {
+            return;
+        };
+        if !raw.has_sinks() {
+            return;
+        }
+        // A message that cannot be encoded is not in the log either (the recorder
+        // counts it as dropped): nothing to serve.
+        if let Ok(bytes) = payload().encode() {
+            raw.log_with_meta(
+                &bytes,
+                PartialMetadata {
+                    log_time: Some(log_time),
+                },
+            );
+        }
+    }
+}
+
+impl Drop for LiveServer {
+    fn drop(&mut self) {
+        self.shut_down();
+    }
+}
+
+/// Serves every command, sample, step and arm reading it sees (never blocks).
+#[derive(Debug, Clone, Copy)]
+pub struct LiveObserver<'a> {
+    server: &'a LiveServer,
+    start_unix_ns: u64,
+}
+
+impl LiveObserver<'_> {
+    /// The recorder's log time for gripper time `t_s`.
+    fn log_time(&self, t_s: f64) -> u64 {
+        log_time_ns(self.start_unix_ns, Some(t_s)).unwrap_or_else(unix_now_ns)
+    }
+
+    fn serve(&self, channel: Channel, t_s: f64, payload: impl FnOnce() -> Payload) {
+        let log_time = self.log_time(t_s);
+        self.server.log_at(channel, log_time, payload);
+    }
+}
+
+impl Observer for LiveObserver<'_> {
+    fn command(&mut self, phase: Phase, command: &GripperCommand, t_s: f64) {
+        self.serve(Channel::Command, t_s, || {
+            Payload::Command(CommandMessage::new(phase, command, t_s))
+        });
+    }
+    fn sample(&mut self, phase: Phase, state: &GripperState) {
+        self.serve(Channel::Sample, state.t_s, || {
+            Payload::Sample(SampleMessage::new(phase, state))
+        });
+    }
+    fn step(&mut self, step: &StepRecord) {
+        self.serve(Channel::Step, step.t_s, || Payload::Step(*step));
+    }
+    fn arm(&mut self, phase: Phase, sample: &ArmSample) {
+        let log_time = self.log_time(sample.t_s);
+        // Only encode when someone watches one of the two topics.
+        let watched = [Channel::Arm, Channel::Transform].iter().any(|c| {
+            SERVED
+                .iter()
+                .position(|s| s == c)
+                .and_then(|i| self.server.channels.get(i))
+                .is_some_and(|raw| raw.has_sinks())
+        });
+        if !watched {
+            return;
+        }
+        for (channel, bytes) in arm_payloads(phase, sample, Time::from_unix_ns(log_time)) {
+            if let Ok(bytes) = bytes {
+                self.server
+                    .log_at(channel, log_time, || Payload::Json(bytes));
+            }
+        }
+    }
+}
