@@ -176,6 +176,14 @@ pub struct StartedLog {
     end: LogEnd,
 }
 
+impl StartedLog {
+    /// Wall-clock time of the log's gripper time zero, ns since the Unix epoch (what its
+    /// messages' log times count from); `None` without a log.
+    pub fn start_unix_ns(&self) -> Option<u64> {
+        self.log.as_ref().map(|l| l.recorder().start_unix_ns())
+    }
+}
+
 /// How a grasp ended.
 #[derive(Debug)]
 pub struct GraspEnd {

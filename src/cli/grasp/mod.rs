@@ -4,6 +4,7 @@
 //! ended ([`end`]).
 
 mod end;
+mod live;
 mod log;
 pub mod perception_py;
 
@@ -169,6 +170,42 @@ pub struct GraspArgs {
         value_parser = clap::builder::PossibleValuesParser::new(crate::runlog::LogFailure::NAMES)
     )]
     pub log_failure: String,
+
+    /// Serve the run live to Foxglove (its WebSocket protocol) on ADDR, an IP:PORT
+    /// [default without a value: 127.0.0.1:8765; port 0: any free port]. In Foxglove:
+    /// Open connection, Foxglove WebSocket, ws://ADDR. The topics, schemas and messages
+    /// are the run log's (commands, samples, steps, arm readings), so one layout shows
+    /// both. A viewer never slows the grasp: one that falls behind loses the oldest
+    /// messages. Serve on loopback unless the network is trusted: there is no
+    /// authentication. A port in use refuses the grasp before anything moves (exit 1).
+    #[arg(
+        long,
+        value_name = "ADDR",
+        num_args = 0..=1,
+        require_equals = false,
+        default_missing_value = live::DEFAULT_ADDR,
+        value_parser = live::parse_addr
+    )]
+    pub live: Option<std::net::SocketAddr>,
+
+    /// Before the grasp starts, wait up to S seconds (0 to 86400) for a viewer to
+    /// subscribe to a topic, so one started first sees the whole run [default: do not
+    /// wait]. A stop signal ends the wait and the grasp.
+    #[arg(long, value_name = "S", requires = "live", value_parser = live::parse_seconds)]
+    pub live_wait: Option<f64>,
+
+    /// Keep serving S seconds (0 to 86400) after the grasp ends, the gripper already
+    /// left safe and the log finished [default: 0, the server stops when the grasp
+    /// ends]. A stop signal ends it early.
+    #[arg(
+        long,
+        value_name = "S",
+        default_value_t = 0.0,
+        hide_default_value = true,
+        requires = "live",
+        value_parser = live::parse_seconds
+    )]
+    pub live_linger: f64,
 
     /// Perceive the object from a point cloud file: x, y, z in metres in the camera
     /// frame (z along the approach), by extension: .ply (ASCII or binary, either byte
@@ -444,8 +481,18 @@ pub fn run(args: &GraspArgs, config_path: Option<&Path>) -> Result<u8, Error> {
     }
 }
 
-/// Starts the log, prints the plan, runs the job and reports how it ended.
+/// Starts the live server and the log, prints the plan, runs the job and reports how
+/// it ended; the live server stops on every way out (on drop, where not sooner).
 fn execute(args: &GraspArgs, job: &Job, stop: &StopRequest) -> Result<u8, Error> {
+    let server = match live::start(args) {
+        Ok(server) => server,
+        Err(e) => return Ok(end::refused(args, &e)),
+    };
+    // Before the log starts: its time zero (the live messages' too) is then when the
+    // grasp starts, not when the wait did.
+    if let Some(server) = &server {
+        live::wait(server, args, stop);
+    }
     let target = log::target(args);
     let grasp_job = job.grasp_job(&target, args, stop);
     let backend = job.backend(args);
@@ -470,7 +517,19 @@ fn execute(args: &GraspArgs, job: &Job, stop: &StopRequest) -> Result<u8, Error>
     let seed = backend.seed();
     let (mut printer, mut quiet) = (StepPrinter::default(), NoObserver);
     let observer: &mut dyn Observer = if args.json { &mut quiet } else { &mut printer };
-    let ended = job::run(&grasp_job, started, backend, stop.clone(), observer, &warn);
+    // The live messages' log times count from the log's time zero (now, without a log).
+    let start_unix_ns = started
+        .start_unix_ns()
+        .unwrap_or_else(deligrasp_log::recorder::unix_now_ns);
+    let ended = match &server {
+        Some(server) => {
+            let mut live = server.observer(start_unix_ns);
+            let mut tee = deligrasp_log::Tee::new(observer, &mut live);
+            job::run(&grasp_job, started, backend, stop.clone(), &mut tee, &warn)
+        }
+        None => job::run(&grasp_job, started, backend, stop.clone(), observer, &warn),
+    };
+    live::finish(server, args, stop);
     if let (Some(magpie), false) = (&ended.magpie, args.json) {
         output::print_bus(&magpie.counters(), magpie.servo_faults());
     }
