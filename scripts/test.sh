@@ -22,6 +22,14 @@ cargo fmt --all -- --check
 step "cargo clippy (warnings are errors)"
 cargo clippy --workspace --all-targets --locked -- -D warnings
 
+# tests/live.rs watches a live grasp with a real Foxglove client (Node, @foxglove/ws-protocol).
+if command -v npm >/dev/null 2>&1; then
+    step "npm ci --prefix tests/live (the live test's Foxglove client)"
+    npm ci --prefix tests/live --no-audit --no-fund
+else
+    echo "note: no npm on PATH; tests/live.rs will be skipped, saying so"
+fi
+
 step "cargo test (unit, integration, benches in test mode)"
 cargo test --workspace --all-targets --locked
 
@@ -44,7 +52,7 @@ cargo run --quiet --locked -p deligrasp-ur --example lift >/dev/null
 echo "deligrasp-ur on its own ok"
 # The Python extension builds on the runtime, not on the CLI: none of the CLI's crates.
 cli_only=$(cargo tree --locked -p deligrasp-python -e normal --prefix none |
-    grep -E '^(clap|plotters|ctrlc|signal-hook|indicatif) ' || true)
+    grep -E '^(clap|plotters|ctrlc|signal-hook|indicatif|foxglove) ' || true)
 if [[ -n "$cli_only" ]]; then
     echo "error: the Python extension depends on the CLI's crates:" >&2
     echo "$cli_only" >&2

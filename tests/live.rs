@@ -1,0 +1,229 @@
+//! `deligrasp grasp --live`, watched by a real Foxglove WebSocket client: the npm package
+//! `@foxglove/ws-protocol` over `ws` under Node (tests/live/client.mjs). What the client
+//! receives on `/gripper/state` must be the run's MCAP log: the same messages, byte for
+//! byte, at the same log times, in the same order, under the same schema.
+
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+use deligrasp_log::messages::{topics, SampleMessage};
+use deligrasp_log::Run;
+
+/// Longest the client and the grasp may take together.
+const TIMEOUT: Duration = Duration::from_secs(90);
+
+fn client_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/live")
+}
+
+/// The client's dependencies, installed from the lock if they are missing; `None` (the
+/// test is skipped, saying why) when there is no npm.
+fn npm_ready() -> Option<()> {
+    let dir = client_dir();
+    if dir.join("node_modules/@foxglove/ws-protocol").is_dir()
+        && dir.join("node_modules/ws").is_dir()
+    {
+        return Some(());
+    }
+    if Command::new("npm").arg("--version").output().is_err() {
+        eprintln!("skipped: npm is not on PATH (the live test needs Node and npm)");
+        return None;
+    }
+    let status = Command::new("npm")
+        .args(["ci", "--no-audit", "--no-fund", "--prefix"])
+        .arg(&dir)
+        .status()
+        .unwrap();
+    assert!(status.success(), "npm ci --prefix tests/live failed");
+    Some(())
+}
+
+/// A port nobody listens on now (the OS's pick; a race with other processes is unlikely
+/// on loopback and would show as the grasp refusing the port in use, not as a pass).
+fn free_port() -> u16 {
+    let listener = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    listener.local_addr().unwrap().port()
+}
+
+/// Every `/gripper/state` message of the log at `path`: (log time, bytes, schema name,
+/// schema text), in log order.
+fn logged_samples(path: &Path) -> Vec<(u64, Vec<u8>, String, String)> {
+    let bytes = std::fs::read(path).unwrap();
+    deligrasp_log::mcap::MessageStream::new(&bytes)
+        .unwrap()
+        .map(Result::unwrap)
+        .filter(|m| m.channel.topic == topics::SAMPLE)
+        .map(|m| {
+            let schema = m.channel.schema.as_ref().unwrap();
+            (
+                m.log_time,
+                m.data.to_vec(),
+                schema.name.clone(),
+                String::from_utf8(schema.data.to_vec()).unwrap(),
+            )
+        })
+        .collect()
+}
+
+#[test]
+fn a_foxglove_client_sees_the_run_as_the_log_records_it() {
+    if npm_ready().is_none() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let log = dir.path().join("run.mcap");
+    let port = free_port();
+    let url = format!("ws://127.0.0.1:{port}");
+
+    // The client first: it retries until the server is up, and the grasp waits for it
+    // to subscribe (--live-wait), so it sees the whole run.
+    let mut client = Command::new("node")
+        .arg(client_dir().join("client.mjs"))
+        .args([url.as_str(), topics::SAMPLE, "60"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("node runs");
+    let client_out = client.stdout.take().unwrap();
+    let reader = std::thread::spawn(move || {
+        BufReader::new(client_out)
+            .lines()
+            .map(Result::unwrap)
+            .collect::<Vec<_>>()
+    });
+
+    let grasp = Command::new(env!("CARGO_BIN_EXE_deligrasp"))
+        .args(["grasp", "raspberry", "--live"])
+        .arg(format!("127.0.0.1:{port}"))
+        .args(["--live-wait", "20", "--log"])
+        .arg(&log)
+        .current_dir(dir.path())
+        .output()
+        .unwrap();
+    let grasp_err = String::from_utf8_lossy(&grasp.stderr).into_owned();
+    assert_eq!(grasp.status.code(), Some(0), "{grasp_err}");
+    assert!(
+        !grasp_err.contains("no viewer subscribed"),
+        "the client did not subscribe in time: {grasp_err}"
+    );
+
+    let started = Instant::now();
+    let status = loop {
+        if let Some(status) = client.try_wait().unwrap() {
+            break status;
+        }
+        if started.elapsed() > TIMEOUT {
+            let _ = client.kill();
+            panic!("the client did not end after the server stopped");
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    let lines = reader.join().unwrap();
+    let mut client_err = String::new();
+    if let Some(mut err) = client.stderr.take() {
+        std::io::Read::read_to_string(&mut err, &mut client_err).unwrap();
+    }
+    assert!(status.success(), "client: {client_err}\ngrasp: {grasp_err}");
+
+    let received: Vec<serde_json::Value> = lines
+        .iter()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert!(!received.is_empty(), "no messages: {client_err}");
+
+    // Every sample the log has, in order: decoded, the same values as the log's.
+    let run = Run::read_file(&log).unwrap();
+    let decoded: Vec<SampleMessage> = received
+        .iter()
+        .map(|l| deligrasp_log::json::from_slice(l["raw"].as_str().unwrap().as_bytes()).unwrap())
+        .collect();
+    assert_eq!(decoded.len(), run.samples.len(), "{client_err}");
+    for (i, (live, logged)) in decoded.iter().zip(&run.samples).enumerate() {
+        assert_eq!(live, logged, "sample {i}");
+        assert_eq!(live.t_s, logged.t_s);
+        assert_eq!(live.contact_force_n, logged.contact_force_n);
+        assert_eq!(live.aperture_mm, logged.aperture_mm);
+        assert_eq!(live.phase, logged.phase);
+    }
+
+    // And the very bytes, log times and schema of the log's channel.
+    let logged = logged_samples(&log);
+    assert_eq!(received.len(), logged.len());
+    for (i, (line, (log_time, bytes, _, _))) in received.iter().zip(&logged).enumerate() {
+        assert_eq!(line["topic"], topics::SAMPLE);
+        assert_eq!(
+            line["raw"].as_str().unwrap().as_bytes(),
+            &bytes[..],
+            "message {i}"
+        );
+        assert_eq!(line["logTimeNs"], log_time.to_string(), "message {i}");
+    }
+    let (_, _, schema_name, schema_text) = &logged[0];
+    assert_eq!(received[0]["schemaName"], schema_name.as_str());
+    assert_eq!(received[0]["schemaEncoding"], "jsonschema");
+    assert_eq!(received[0]["encoding"], "json");
+    assert_eq!(received[0]["schema"], schema_text.as_str());
+}
+
+#[test]
+fn a_port_in_use_is_refused_naming_the_flag() {
+    let dir = tempfile::tempdir().unwrap();
+    let taken = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let port = taken.local_addr().unwrap().port();
+    let o = Command::new(env!("CARGO_BIN_EXE_deligrasp"))
+        .args(["grasp", "raspberry", "--live"])
+        .arg(format!("127.0.0.1:{port}"))
+        .current_dir(dir.path())
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("--live") && err.contains("in use"), "{err}");
+    // Refused before the log started: no run log was written.
+    assert!(!dir.path().join("runs").exists(), "{err}");
+}
+
+#[test]
+fn a_bad_address_is_refused_naming_the_flag() {
+    for bad in ["localhost", "127.0.0.1", "1.2.3.4.5:80", "127.0.0.1:99999"] {
+        let o = Command::new(env!("CARGO_BIN_EXE_deligrasp"))
+            .args(["grasp", "raspberry", "--no-log", "--live", bad])
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "{bad}: {err}");
+        assert!(err.contains("--live"), "{bad}: {err}");
+    }
+    let o = Command::new(env!("CARGO_BIN_EXE_deligrasp"))
+        .args([
+            "grasp",
+            "raspberry",
+            "--no-log",
+            "--live-wait",
+            "-1",
+            "--live",
+        ])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("--live-wait"), "{err}");
+}
+
+#[test]
+fn without_a_viewer_the_run_does_not_wait_and_the_server_stops() {
+    let dir = tempfile::tempdir().unwrap();
+    let started = Instant::now();
+    let o = Command::new(env!("CARGO_BIN_EXE_deligrasp"))
+        .args(["grasp", "raspberry", "--no-log", "--live", "127.0.0.1:0"])
+        .current_dir(dir.path())
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(0), "{err}");
+    assert!(err.contains("live    ws://127.0.0.1:"), "{err}");
+    // A simulated raspberry takes well under a second; no wait, no linger.
+    assert!(started.elapsed() < Duration::from_secs(20), "{err}");
+}
