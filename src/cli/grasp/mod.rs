@@ -191,7 +191,13 @@ pub struct GraspArgs {
     /// Before the grasp starts, wait up to S seconds (0 to 86400) for a viewer to
     /// subscribe to a topic, so one started first sees the whole run [default: do not
     /// wait]. A stop signal ends the wait and the grasp.
-    #[arg(long, value_name = "S", requires = "live", value_parser = live::parse_seconds)]
+    #[arg(
+        long,
+        value_name = "S",
+        requires = "live",
+        allow_hyphen_values = true,
+        value_parser = live::parse_seconds
+    )]
     pub live_wait: Option<f64>,
 
     /// Keep serving S seconds (0 to 86400) after the grasp ends, the gripper already
@@ -203,6 +209,7 @@ pub struct GraspArgs {
         default_value_t = 0.0,
         hide_default_value = true,
         requires = "live",
+        allow_hyphen_values = true,
         value_parser = live::parse_seconds
     )]
     pub live_linger: f64,
