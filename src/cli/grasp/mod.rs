@@ -536,9 +536,12 @@ fn execute(args: &GraspArgs, job: &Job, stop: &StopRequest) -> Result<u8, Error>
         }
         None => job::run(&grasp_job, started, backend, stop.clone(), observer, &warn),
     };
-    live::finish(server, args, stop);
     if let (Some(magpie), false) = (&ended.magpie, args.json) {
         output::print_bus(&magpie.counters(), magpie.servo_faults());
     }
-    end::report(args, &grasp_job, (name, seed), ended)
+    // The outcome is told first, then the server lingers (--live-linger) and stops; on
+    // an early return (a report that cannot be printed) it stops as it is dropped.
+    let code = end::report(args, &grasp_job, (name, seed), ended);
+    live::finish(server, args, stop);
+    code
 }
