@@ -310,3 +310,55 @@ impl Observer for LiveObserver<'_> {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn loopback_any_port() -> SocketAddr {
+        SocketAddr::from(([127, 0, 0, 1], 0))
+    }
+
+    #[test]
+    fn a_port_in_use_is_a_bind_error_naming_the_address() {
+        let first = LiveServer::start(loopback_any_port()).unwrap();
+        let taken = first.local_addr();
+        assert_ne!(taken.port(), 0);
+        let err = LiveServer::start(taken).unwrap_err();
+        assert!(matches!(err, LiveError::Bind { .. }), "{err}");
+        assert!(err.to_string().contains(&taken.to_string()), "{err}");
+        first.stop();
+    }
+
+    #[test]
+    fn waiting_without_a_viewer_ends_at_the_timeout_or_when_told_to() {
+        let server = LiveServer::start(loopback_any_port()).unwrap();
+        let started = Instant::now();
+        assert!(!server.wait_for_subscriber(Duration::from_millis(120), &|| false));
+        assert!(started.elapsed() >= Duration::from_millis(120));
+        let started = Instant::now();
+        assert!(!server.wait_for_subscriber(Duration::from_secs(60), &|| true));
+        assert!(started.elapsed() < Duration::from_secs(5));
+    }
+
+    #[test]
+    fn serving_with_nobody_subscribed_encodes_nothing_and_never_blocks() {
+        let server = LiveServer::start(loopback_any_port()).unwrap();
+        let mut observer = server.observer(unix_now_ns());
+        let started = Instant::now();
+        for i in 0..10_000 {
+            let t_s = f64::from(i) * 0.001;
+            observer.command(
+                Phase::Close,
+                &GripperCommand {
+                    aperture_mm: 20.0,
+                    force_limit_n: 0.2,
+                },
+                t_s,
+            );
+        }
+        assert!(started.elapsed() < Duration::from_secs(5));
+        // Dropped, not stopped: the drop stops it.
+        drop(server);
+    }
+}
