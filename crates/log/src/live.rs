@@ -44,6 +44,11 @@ pub const CLIENT_BACKLOG: usize = 16_384;
 /// the foxglove server drops what its queues still hold.
 pub const DRAIN: Duration = Duration::from_millis(300);
 
+/// How long [`LiveServer::wait_for_subscriber`] goes on waiting after the first
+/// subscription: a viewer subscribes to each of its panels' topics in turn, and the
+/// grasp should not start between the first and the last.
+pub const SETTLE: Duration = Duration::from_millis(200);
+
 /// How often [`LiveServer::wait_for_subscriber`] asks whether to give up.
 const WAIT_POLL: Duration = Duration::from_millis(50);
 
@@ -168,8 +173,9 @@ impl LiveServer {
         self.addr
     }
 
-    /// Waits until a client has subscribed to a channel, for at most `timeout`, giving
-    /// up early when `give_up` returns `true` (a stop signal); returns whether one has.
+    /// Waits until a client has subscribed to a channel (and then [`SETTLE`] more, for
+    /// its other subscriptions), for at most `timeout`, giving up early when `give_up`
+    /// returns `true` (a stop signal); returns whether one has.
     pub fn wait_for_subscriber(&self, timeout: Duration, give_up: &dyn Fn() -> bool) -> bool {
         let started = Instant::now();
         let mut yes = self
@@ -179,6 +185,8 @@ impl LiveServer {
             .unwrap_or_else(|e| e.into_inner());
         loop {
             if *yes {
+                drop(yes);
+                std::thread::sleep(SETTLE);
                 return true;
             }
             let left = timeout.saturating_sub(started.elapsed());
