@@ -47,14 +47,14 @@ fn free_port() -> u16 {
     listener.local_addr().unwrap().port()
 }
 
-/// Every `/gripper/state` message of the log at `path`: (log time, bytes, schema name,
-/// schema text), in log order.
-fn logged_samples(path: &Path) -> Vec<(u64, Vec<u8>, String, String)> {
+/// Every message on `topic` of the log at `path`: (log time, bytes, schema name, schema
+/// text), in log order.
+fn logged_messages(path: &Path, topic: &str) -> Vec<(u64, Vec<u8>, String, String)> {
     let bytes = std::fs::read(path).unwrap();
     deligrasp_log::mcap::MessageStream::new(&bytes)
         .unwrap()
         .map(Result::unwrap)
-        .filter(|m| m.channel.topic == topics::SAMPLE)
+        .filter(|m| m.channel.topic == topic)
         .map(|m| {
             let schema = m.channel.schema.as_ref().unwrap();
             (
@@ -67,13 +67,10 @@ fn logged_samples(path: &Path) -> Vec<(u64, Vec<u8>, String, String)> {
         .collect()
 }
 
-#[test]
-fn a_foxglove_client_sees_the_run_as_the_log_records_it() {
-    if npm_ready().is_none() {
-        return;
-    }
-    let dir = tempfile::tempdir().unwrap();
-    let log = dir.path().join("run.mcap");
+/// What a client subscribed to `topics` received of a simulated raspberry grasp that
+/// waited for it: its lines, decoded, and the run's log (in `dir`).
+fn watch_a_grasp(dir: &Path, topics: &str) -> (Vec<serde_json::Value>, PathBuf) {
+    let log = dir.join("run.mcap");
     let port = free_port();
     let url = format!("ws://127.0.0.1:{port}");
 
@@ -81,7 +78,7 @@ fn a_foxglove_client_sees_the_run_as_the_log_records_it() {
     // to subscribe (--live-wait), so it sees the whole run.
     let mut client = Command::new("node")
         .arg(client_dir().join("client.mjs"))
-        .args([url.as_str(), topics::SAMPLE, "60"])
+        .args([url.as_str(), topics, "60"])
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
@@ -99,7 +96,7 @@ fn a_foxglove_client_sees_the_run_as_the_log_records_it() {
         .arg(format!("127.0.0.1:{port}"))
         .args(["--live-wait", "20", "--log"])
         .arg(&log)
-        .current_dir(dir.path())
+        .current_dir(dir)
         .output()
         .unwrap();
     let grasp_err = String::from_utf8_lossy(&grasp.stderr).into_owned();
@@ -126,12 +123,21 @@ fn a_foxglove_client_sees_the_run_as_the_log_records_it() {
         std::io::Read::read_to_string(&mut err, &mut client_err).unwrap();
     }
     assert!(status.success(), "client: {client_err}\ngrasp: {grasp_err}");
-
     let received: Vec<serde_json::Value> = lines
         .iter()
         .map(|l| serde_json::from_str(l).unwrap())
         .collect();
     assert!(!received.is_empty(), "no messages: {client_err}");
+    (received, log)
+}
+
+#[test]
+fn a_foxglove_client_sees_the_run_as_the_log_records_it() {
+    if npm_ready().is_none() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let (received, log) = watch_a_grasp(dir.path(), topics::SAMPLE);
 
     // Every sample the log has, in order: decoded, the same values as the log's.
     let run = Run::read_file(&log).unwrap();
@@ -139,7 +145,7 @@ fn a_foxglove_client_sees_the_run_as_the_log_records_it() {
         .iter()
         .map(|l| deligrasp_log::json::from_slice(l["raw"].as_str().unwrap().as_bytes()).unwrap())
         .collect();
-    assert_eq!(decoded.len(), run.samples.len(), "{client_err}");
+    assert_eq!(decoded.len(), run.samples.len());
     for (i, (live, logged)) in decoded.iter().zip(&run.samples).enumerate() {
         assert_eq!(live, logged, "sample {i}");
         assert_eq!(live.t_s, logged.t_s);
@@ -149,7 +155,7 @@ fn a_foxglove_client_sees_the_run_as_the_log_records_it() {
     }
 
     // And the very bytes, log times and schema of the log's channel.
-    let logged = logged_samples(&log);
+    let logged = logged_messages(&log, topics::SAMPLE);
     assert_eq!(received.len(), logged.len());
     for (i, (line, (log_time, bytes, _, _))) in received.iter().zip(&logged).enumerate() {
         assert_eq!(line["topic"], topics::SAMPLE);
@@ -165,6 +171,47 @@ fn a_foxglove_client_sees_the_run_as_the_log_records_it() {
     assert_eq!(received[0]["schemaEncoding"], "jsonschema");
     assert_eq!(received[0]["encoding"], "json");
     assert_eq!(received[0]["schema"], schema_text.as_str());
+}
+
+#[test]
+fn every_served_topic_is_the_logs_byte_for_byte() {
+    if npm_ready().is_none() {
+        return;
+    }
+    let served = [
+        topics::COMMAND,
+        topics::SAMPLE,
+        topics::STEP,
+        topics::ARM,
+        topics::TF,
+    ];
+    let dir = tempfile::tempdir().unwrap();
+    let (received, log) = watch_a_grasp(dir.path(), &served.join(","));
+    for topic in served {
+        let live: Vec<&serde_json::Value> =
+            received.iter().filter(|l| l["topic"] == topic).collect();
+        let mut logged = logged_messages(&log, topic);
+        // /tf also carries the grasp pose perception found, which the log has and the
+        // live server does not serve (it comes before the grasp, not from the loop).
+        if topic == topics::TF {
+            logged
+                .retain(|(_, bytes, _, _)| !String::from_utf8_lossy(bytes).contains("\"camera\""));
+        }
+        assert!(!logged.is_empty(), "{topic}: nothing logged");
+        assert_eq!(live.len(), logged.len(), "{topic}");
+        for (i, (line, (log_time, bytes, name, schema))) in live.iter().zip(&logged).enumerate() {
+            assert_eq!(
+                line["raw"].as_str().unwrap().as_bytes(),
+                &bytes[..],
+                "{topic} {i}"
+            );
+            assert_eq!(line["logTimeNs"], log_time.to_string(), "{topic} {i}");
+            assert_eq!(line["schemaName"], name.as_str(), "{topic}");
+            if i == 0 {
+                assert_eq!(line["schema"], schema.as_str(), "{topic}");
+            }
+        }
+    }
 }
 
 #[test]

@@ -1,10 +1,10 @@
 // A real Foxglove WebSocket client for tests/live.rs: @foxglove/ws-protocol over `ws`.
 //
-//   node client.mjs URL [TOPIC] [TIMEOUT_S]
+//   node client.mjs URL [TOPICS] [TIMEOUT_S]
 //
-// Connects to URL (retrying until the server is up, or the timeout), subscribes to TOPIC
-// (default /gripper/state, the run's samples) once it is advertised, and prints each
-// message it receives as one line of JSON on stdout:
+// Connects to URL (retrying until the server is up, or the timeout), subscribes to TOPICS
+// (comma-separated; default /gripper/state, the run's samples) as they are advertised,
+// and prints each message it receives as one line of JSON on stdout:
 //   {"topic": ..., "schemaName": ..., "logTimeNs": "...", "raw": "...", "message": {...}}
 // (the first line for a topic also carries its channel's schema, so the test can compare
 // it with the log's). Exits 0 when the server closes the connection after having sent
@@ -15,10 +15,10 @@ const { FoxgloveClient } = wsProtocol;
 import WebSocket from "ws";
 
 const url = process.argv[2];
-const topic = process.argv[3] ?? "/gripper/state";
+const topics = new Set((process.argv[3] ?? "/gripper/state").split(","));
 const timeoutS = Number(process.argv[4] ?? "60");
 if (!url) {
-  console.error("usage: node client.mjs URL [TOPIC] [TIMEOUT_S]");
+  console.error("usage: node client.mjs URL [TOPICS] [TIMEOUT_S]");
   process.exit(2);
 }
 
@@ -56,10 +56,10 @@ function connect() {
   const schemaShown = new Set();
   client.on("advertise", (advertised) => {
     for (const channel of advertised) {
-      if (channel.topic === topic) {
+      if (topics.has(channel.topic)) {
         const subscription = client.subscribe(channel.id);
         channels.set(subscription, channel);
-        console.error(`client: subscribed to ${topic} (channel ${channel.id})`);
+        console.error(`client: subscribed to ${channel.topic} (channel ${channel.id})`);
       }
     }
   });
