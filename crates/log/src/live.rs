@@ -40,8 +40,8 @@ use crate::schema;
 /// about 900 messages): the foxglove default, 1024, would drop some of a long one.
 pub const CLIENT_BACKLOG: usize = 16_384;
 
-/// Longest [`LiveServer::stop`] lets queued messages reach connected clients: stopping
-/// the foxglove server drops what its queues still hold.
+/// How long [`LiveServer::stop`] lets queued messages reach connected clients first:
+/// stopping the foxglove server drops what its queues still hold.
 pub const DRAIN: Duration = Duration::from_millis(300);
 
 /// How long [`LiveServer::wait_for_subscriber`] goes on waiting after the first
@@ -214,8 +214,9 @@ impl LiveServer {
         }
     }
 
-    /// Stops serving: lets what the queues hold reach connected clients (for at most
-    /// [`DRAIN`]), then closes every connection and waits for the server's tasks.
+    /// Stops serving: with a client connected, first waits [`DRAIN`] so that what the
+    /// queues hold reaches it; then closes every connection and waits for the server's
+    /// tasks.
     pub fn stop(mut self) {
         self.shut_down();
     }
