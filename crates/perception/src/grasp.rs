@@ -211,7 +211,7 @@ pub fn grasp_from_xyz(xyz: &[f64], options: &GraspOptions) -> Result<GraspTarget
     let mut target = target_from_box(c, &axes3, lo, hi, n, options.max_aperture_mm);
     // The edges' disagreement with the outermost points on the closing axis (a noisy
     // point or a flying pixel beyond an edge; a limb followed below what was seen).
-    let k = usize::from(hi[0] - lo[0] > hi[1] - lo[1]);
+    let k = closing_axis(&lo, &hi);
     let disagreement = (outer_hi[k] - hi[k]).abs() + (lo[k] - outer_lo[k]).abs();
     target.width_uncertainty_mm = (2.0 * reach.spacing_m + disagreement) * 1000.0;
     Ok(target)
@@ -337,6 +337,13 @@ fn extents_along(xyz: &[f64], c: Vector3<f64>, axes: &[Vector3<f64>; 3]) -> ([f6
     (lo, hi)
 }
 
+/// Which of the two in-plane axes of the box `lo..hi` the fingers close along: the one
+/// with the smaller extent (PCA's minor axis unless the spread and the extent disagree,
+/// as for an L-shaped cloud); the first on a tie.
+fn closing_axis(lo: &[f64; 3], hi: &[f64; 3]) -> usize {
+    usize::from(hi[0] - lo[0] > hi[1] - lo[1])
+}
+
 /// The grasp target of the box spanned by `lo..hi` along `axes` (minor, major,
 /// approach) about `c`.
 fn target_from_box(
@@ -348,9 +355,7 @@ fn target_from_box(
     max_aperture_mm: f64,
 ) -> GraspTarget {
     let ext = [hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]];
-    // The closing axis is the in-plane axis with the smaller extent (PCA's minor axis
-    // unless the spread and the extent disagree, as for an L-shaped cloud).
-    let (x, wx, wy, cx, cy) = if ext[0] <= ext[1] {
+    let (x, wx, wy, cx, cy) = if closing_axis(&lo, &hi) == 0 {
         (axes3[0], ext[0], ext[1], 0, 1)
     } else {
         (axes3[1], ext[1], ext[0], 1, 0)
