@@ -233,14 +233,16 @@ impl LiveServer {
         handle.stop().wait_blocking();
     }
 
+    /// The served channel of `channel`, if it is served.
+    fn raw(&self, channel: Channel) -> Option<&RawChannel> {
+        let i = SERVED.iter().position(|c| *c == channel)?;
+        self.channels.get(i).map(|raw| &**raw)
+    }
+
     /// Hands the message to the server's queues at `log_time` (ns); encodes it only
     /// when a client is subscribed to its topic.
     fn log_at(&self, channel: Channel, log_time: u64, payload: impl FnOnce() -> Payload) {
-        let Some(raw) = SERVED
-            .iter()
-            .position(|c| *c == channel)
-            .and_then(|i| self.channels.get(i))
-        else {
+        let Some(raw) = self.raw(channel) else {
             return;
         };
         if !raw.has_sinks() {
@@ -301,13 +303,9 @@ impl Observer for LiveObserver<'_> {
     fn arm(&mut self, phase: Phase, sample: &ArmSample) {
         let log_time = self.log_time(sample.t_s);
         // Only encode when someone watches one of the two topics.
-        let watched = [Channel::Arm, Channel::Transform].iter().any(|c| {
-            SERVED
-                .iter()
-                .position(|s| s == c)
-                .and_then(|i| self.server.channels.get(i))
-                .is_some_and(|raw| raw.has_sinks())
-        });
+        let watched = [Channel::Arm, Channel::Transform]
+            .into_iter()
+            .any(|c| self.server.raw(c).is_some_and(|raw| raw.has_sinks()));
         if !watched {
             return;
         }

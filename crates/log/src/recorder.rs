@@ -29,8 +29,6 @@ use std::io::{BufWriter, Seek, Write};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::mpsc::{self, RecvTimeoutError, SyncSender, TrySendError};
-
-use crate::handover;
 use std::sync::{Arc, OnceLock};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
@@ -42,6 +40,7 @@ use deligrasp_core::{GripperCommand, GripperError, GripperState};
 use serde::Serialize;
 
 use crate::error::LogError;
+use crate::handover;
 use crate::messages::{
     topics, ArmMessage, BusCountersMessage, CommandMessage, FrameTransform, Log, LogLevel,
     OutcomeMessage, PlanMessage, PointCloud, RunMetadata, SampleMessage, ServoErrorMessage, Time,
@@ -121,9 +120,8 @@ impl RecorderOptions {
         self.flush_interval
     }
 
-    /// How many messages may wait for the writer thread before new ones are dropped.
-    /// The channel's slots are allocated up front: a simulated grasp, which runs far
-    /// faster than real time, spends more on 65,536 of them than on its own work.
+    /// How many messages may wait for the writer thread before new ones are dropped
+    /// (memory is taken as messages wait, not for the whole capacity up front).
     pub fn channel_capacity(mut self, messages: usize) -> Self {
         self.channel_capacity = messages.max(1);
         self
@@ -591,7 +589,19 @@ impl Recorder {
     }
 
     fn put_json<T: Serialize>(&self, channel: Channel, t_s: Option<f64>, value: &T, wait: bool) {
-        match crate::json::outgoing_vec(value) {
+        self.put_encoded(channel, t_s, crate::json::outgoing_vec(value), wait);
+    }
+
+    /// Hands over a message already encoded (waiting for room if `wait`), or counts one
+    /// that could not be encoded as dropped.
+    fn put_encoded(
+        &self,
+        channel: Channel,
+        t_s: Option<f64>,
+        bytes: Result<Vec<u8>, serde_json::Error>,
+        wait: bool,
+    ) {
+        match bytes {
             Ok(bytes) => {
                 let item = Item::Message {
                     channel,
@@ -691,16 +701,7 @@ impl Recorder {
     pub fn arm(&self, phase: Phase, sample: &ArmSample) {
         let timestamp = Time::from_unix_ns(self.log_time_ns(Some(sample.t_s)));
         for (channel, bytes) in arm_payloads(phase, sample, timestamp) {
-            match bytes {
-                Ok(bytes) => self.offer(Item::Message {
-                    channel,
-                    t_s: Some(sample.t_s),
-                    payload: Payload::Json(bytes),
-                }),
-                Err(_) => {
-                    self.shared.dropped.fetch_add(1, Ordering::Relaxed);
-                }
-            }
+            self.put_encoded(channel, Some(sample.t_s), bytes, false);
         }
     }
 
