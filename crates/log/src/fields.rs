@@ -119,15 +119,19 @@ pub(crate) enum Record<'a> {
     Schema {
         id: u16,
         name: &'a str,
+        encoding: &'a str,
+        data: &'a [u8],
     },
     Channel {
         id: u16,
         schema_id: u16,
         topic: &'a str,
+        message_encoding: &'a str,
     },
     Message {
         channel_id: u16,
         sequence: u32,
+        log_time_ns: u64,
         data: &'a [u8],
     },
     Metadata {
@@ -191,20 +195,24 @@ pub(crate) fn parse(opcode: u8, body: &[u8]) -> Result<Record<'_>, String> {
         op::SCHEMA => Record::Schema {
             id: f.u16("the schema id")?,
             name: f.string("the schema name")?,
+            encoding: f.string("the schema encoding")?,
+            data: f.bytes_u32("the schema data")?,
         },
         op::CHANNEL => Record::Channel {
             id: f.u16("the channel id")?,
             schema_id: f.u16("the schema id")?,
             topic: f.string("the topic")?,
+            message_encoding: f.string("the message encoding")?,
         },
         op::MESSAGE => {
             let channel_id = f.u16("the channel id")?;
             let sequence = f.u32("the sequence number")?;
-            f.u64("the log time")?;
+            let log_time_ns = f.u64("the log time")?;
             f.u64("the publish time")?;
             Record::Message {
                 channel_id,
                 sequence,
+                log_time_ns,
                 data: f.rest(),
             }
         }

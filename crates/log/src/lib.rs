@@ -16,8 +16,9 @@
 //!   corrupt ones are errors that name the file and the record.
 //! - [`RecordingObserver`] and [`Tee`]: plug the recorder into the controller.
 //! - [`replay`]: a gripper that plays a recording back, and [`replay::verify`].
+//! - [`Recording`]: a log's channels and undecoded messages, to serve them again.
 //! - `live` (feature `live`): the run served to Foxglove while it runs, on the log's
-//!   topics with the log's schemas and bytes.
+//!   topics with the log's schemas and bytes, or a recorded run played back.
 //!
 //! ```
 //! use deligrasp_core::controller::{run_adaptive_observed, ControllerConfig};
@@ -55,6 +56,7 @@ pub mod messages;
 pub mod observer;
 pub mod reader;
 pub mod recorder;
+pub mod recording;
 mod redact;
 pub mod replay;
 pub mod schema;
@@ -62,8 +64,9 @@ pub mod schema;
 pub use error::LogError;
 pub use integrity::{CrcStatus, Integrity};
 pub use observer::{MemoryObserver, RecordingObserver, Tee};
-pub use reader::{Attachment, Run};
+pub use reader::{read_log_file, Attachment, Run};
 pub use recorder::{Recorder, RecorderOptions, RecorderStats};
+pub use recording::{RecordedChannel, RecordedMessage, Recording};
 
 /// The `mcap` crate this one writes with (for tools that edit files directly).
 pub use mcap;

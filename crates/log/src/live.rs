@@ -3,7 +3,10 @@
 //! [`LiveServer`] serves the controller's commands, samples, steps and arm readings on
 //! the same topics, with the same schema names, schema JSON and message bytes, at the
 //! same log times as the run's MCAP log, so one Foxglove layout shows both. It is one
-//! more observer of the pipeline ([`LiveServer::observer`]), next to the recorder.
+//! more observer of the pipeline ([`LiveServer::observer`]), next to the recorder. A
+//! recorded run is served again by [`LiveServer::for_recording`] and
+//! [`LiveServer::play`]: every channel of the log, each message at its recorded log time,
+//! paced as it was recorded (or faster, or slower).
 //!
 //! The control loop never waits for a viewer: logging hands the bytes to the foxglove
 //! server's bounded per-client queue, which drops the oldest message when a client falls
@@ -33,6 +36,7 @@ use foxglove::{Context, PartialMetadata, RawChannel, Schema, WebSocketServer};
 
 use crate::messages::{CommandMessage, SampleMessage, Time};
 use crate::recorder::{arm_payloads, log_time_ns, unix_now_ns, Channel, Payload};
+use crate::recording::Recording;
 use crate::schema;
 
 /// Messages each client may have waiting before the oldest are dropped. A simulated
@@ -49,8 +53,14 @@ pub const DRAIN: Duration = Duration::from_millis(300);
 /// grasp should not start between the first and the last.
 pub const SETTLE: Duration = Duration::from_millis(200);
 
-/// How often [`LiveServer::wait_for_subscriber`] asks whether to give up.
+/// How often a wait ([`LiveServer::wait_for_subscriber`], [`sleep_unless`]) asks
+/// whether to give up.
 const WAIT_POLL: Duration = Duration::from_millis(50);
+
+/// Fastest and slowest a recording may be played ([`LiveServer::play`]): 1000 times
+/// faster plays a minute's run in 60 ms; a thousandth of the speed is already a
+/// still picture.
+pub const SPEEDS: std::ops::RangeInclusive<f64> = 0.001..=1000.0;
 
 /// The channels served: those the controller's observer sees.
 const SERVED: [Channel; 5] = [
@@ -72,11 +82,12 @@ pub enum LiveError {
         /// The operating system's (or the server's) reason.
         detail: String,
     },
-    /// A channel could not be set up (a bug: the topics are fixed).
+    /// A channel could not be set up (a recording with two channels on one topic; for
+    /// a live run, a bug: its topics are fixed).
     #[error("cannot set up the live topic {topic}: {detail}")]
     Channel {
         /// The topic.
-        topic: &'static str,
+        topic: String,
         /// The server's reason.
         detail: String,
     },
@@ -106,7 +117,7 @@ pub struct LiveServer {
     /// Held for the server's life: the server and the channels only hold it weakly, and
     /// without it a client is advertised no channel at all.
     _ctx: Arc<Context>,
-    /// The served channels, indexed as [`SERVED`].
+    /// The served channels: [`SERVED`]'s, or a recording's in its order.
     channels: Vec<Arc<RawChannel>>,
     subscribed: Arc<Subscribed>,
     addr: SocketAddr,
@@ -127,18 +138,50 @@ impl LiveServer {
     /// # Errors
     /// [`LiveError::Bind`] when `addr` cannot be listened on (a port in use).
     pub fn start(addr: SocketAddr) -> Result<Self, LiveError> {
-        // A context of its own: nothing else in the process logs to this server.
-        let ctx = Context::new();
-        let mut channels = Vec::with_capacity(SERVED.len());
-        for channel in SERVED {
+        let specs = SERVED.iter().map(|channel| {
             let (topic, name) = channel.topic_and_schema();
             // The schema exactly as the MCAP log stores it (`schema_json` is the one
             // source of both).
             let text = schema::schema_json(name).unwrap_or_default();
+            let schema = Schema::new(name, "jsonschema", text.into_bytes());
+            (topic.to_string(), "json".to_string(), Some(schema))
+        });
+        Self::serve(addr, specs)
+    }
+
+    /// Starts serving every channel of `recording` on `addr`, with its topics, schemas
+    /// and encodings, for [`LiveServer::play`].
+    ///
+    /// # Errors
+    /// [`LiveError::Bind`] as for [`LiveServer::start`]; [`LiveError::Channel`] when the
+    /// recording has two channels on one topic.
+    pub fn for_recording(addr: SocketAddr, recording: &Recording) -> Result<Self, LiveError> {
+        let specs = recording.channels.iter().map(|c| {
+            let schema = (!c.schema_name.is_empty()).then(|| {
+                Schema::new(
+                    c.schema_name.clone(),
+                    c.schema_encoding.clone(),
+                    c.schema_data.clone(),
+                )
+            });
+            (c.topic.clone(), c.message_encoding.clone(), schema)
+        });
+        Self::serve(addr, specs)
+    }
+
+    /// Starts a server on `addr` for channels of (topic, message encoding, schema).
+    fn serve(
+        addr: SocketAddr,
+        specs: impl Iterator<Item = (String, String, Option<Schema>)>,
+    ) -> Result<Self, LiveError> {
+        // A context of its own: nothing else in the process logs to this server.
+        let ctx = Context::new();
+        let mut channels = Vec::new();
+        for (topic, encoding, schema) in specs {
             let raw = ctx
-                .channel_builder(topic)
-                .message_encoding("json")
-                .schema(Schema::new(name, "jsonschema", text.into_bytes()))
+                .channel_builder(topic.as_str())
+                .message_encoding(encoding)
+                .schema(schema)
                 .build_raw()
                 .map_err(|e| LiveError::Channel {
                     topic,
@@ -235,8 +278,52 @@ impl LiveServer {
 
     /// The served channel of `channel`, if it is served.
     fn raw(&self, channel: Channel) -> Option<&RawChannel> {
-        let i = SERVED.iter().position(|c| *c == channel)?;
-        self.channels.get(i).map(|raw| &**raw)
+        let (topic, _) = channel.topic_and_schema();
+        self.channels
+            .iter()
+            .find(|raw| raw.topic() == topic)
+            .map(|raw| &**raw)
+    }
+
+    /// Plays `recording` (this server's, from [`LiveServer::for_recording`]) to its
+    /// subscribers: every message at its recorded log time and with its bytes, in
+    /// log-time order, `speed` times as fast as it was recorded (clamped to [`SPEEDS`]);
+    /// gives up early when `give_up` returns `true` (a stop signal). Messages of
+    /// channels nobody subscribes to are passed over.
+    pub fn play(&self, recording: &Recording, speed: f64, give_up: &dyn Fn() -> bool) -> Played {
+        let speed = if speed.is_nan() {
+            1.0
+        } else {
+            speed.clamp(*SPEEDS.start(), *SPEEDS.end())
+        };
+        let started = Instant::now();
+        let order = recording.in_log_time_order();
+        let first_ns = order
+            .first()
+            .map_or(0, |&i| recording.messages[i].log_time_ns);
+        let mut played = Played::default();
+        for i in order {
+            let message = &recording.messages[i];
+            let due =
+                Duration::from_secs_f64((message.log_time_ns - first_ns) as f64 * 1e-9 / speed);
+            if !sleep_unless(due.saturating_sub(started.elapsed()), give_up) {
+                played.stopped = true;
+                break;
+            }
+            let Some(raw) = self.channels.get(message.channel) else {
+                continue;
+            };
+            if raw.has_sinks() {
+                raw.log_with_meta(
+                    &message.data,
+                    PartialMetadata {
+                        log_time: Some(message.log_time_ns),
+                    },
+                );
+                played.messages_sent += 1;
+            }
+        }
+        played
     }
 
     /// Hands the message to the server's queues at `log_time` (ns); encodes it only
@@ -258,6 +345,31 @@ impl LiveServer {
                 },
             );
         }
+    }
+}
+
+/// How [`LiveServer::play`] ended.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Played {
+    /// Messages handed to subscribers (each once, however many subscribe).
+    pub messages_sent: usize,
+    /// The playback gave up before the end (a stop signal).
+    pub stopped: bool,
+}
+
+/// Sleeps for `duration`, looking every 50 ms whether to give up; returns `false` if it
+/// gave up (at once when `give_up` already says so), `true` if it slept the whole time.
+pub fn sleep_unless(duration: Duration, give_up: &dyn Fn() -> bool) -> bool {
+    let deadline = Instant::now() + duration;
+    loop {
+        if give_up() {
+            return false;
+        }
+        let left = deadline.saturating_duration_since(Instant::now());
+        if left.is_zero() {
+            return true;
+        }
+        std::thread::sleep(left.min(WAIT_POLL));
     }
 }
 
@@ -345,6 +457,66 @@ mod tests {
         assert!(started.elapsed() >= Duration::from_millis(120));
         let started = Instant::now();
         assert!(!server.wait_for_subscriber(Duration::from_secs(60), &|| true));
+        assert!(started.elapsed() < Duration::from_secs(5));
+    }
+
+    fn a_small_recording() -> Recording {
+        let (_dir, path) = crate::recording::tests::a_small_log();
+        let bytes = std::fs::read(&path).unwrap();
+        Recording::from_bytes(&bytes, &path).unwrap()
+    }
+
+    #[test]
+    fn a_recording_is_served_on_its_own_channels_and_paced_by_its_log_times() {
+        let recording = a_small_recording();
+        let server = LiveServer::for_recording(loopback_any_port(), &recording).unwrap();
+        let topics: Vec<&str> = server.channels.iter().map(|raw| raw.topic()).collect();
+        let recorded: Vec<&str> = recording
+            .channels
+            .iter()
+            .map(|c| c.topic.as_str())
+            .collect();
+        assert_eq!(topics, recorded);
+        // 0.5 s of log time, ten times as fast: at least 50 ms; nobody subscribed, so
+        // nothing is sent.
+        let started = Instant::now();
+        let played = server.play(&recording, 10.0, &|| false);
+        assert!(
+            started.elapsed() >= Duration::from_millis(50),
+            "{:?}",
+            started.elapsed()
+        );
+        assert!(started.elapsed() < Duration::from_secs(5));
+        assert_eq!(
+            played,
+            Played {
+                messages_sent: 0,
+                stopped: false
+            }
+        );
+        server.stop();
+    }
+
+    #[test]
+    fn a_stop_ends_a_playback_at_once() {
+        let recording = a_small_recording();
+        let server = LiveServer::for_recording(loopback_any_port(), &recording).unwrap();
+        // At a thousandth of the speed the playback would take over 8 minutes.
+        let started = Instant::now();
+        let played = server.play(&recording, 0.001, &|| {
+            started.elapsed() > Duration::from_millis(100)
+        });
+        assert!(played.stopped);
+        assert!(started.elapsed() < Duration::from_secs(5));
+    }
+
+    #[test]
+    fn sleeping_unless_told_otherwise_sleeps_or_gives_up() {
+        let started = Instant::now();
+        assert!(sleep_unless(Duration::from_millis(80), &|| false));
+        assert!(started.elapsed() >= Duration::from_millis(80));
+        let started = Instant::now();
+        assert!(!sleep_unless(Duration::from_secs(60), &|| true));
         assert!(started.elapsed() < Duration::from_secs(5));
     }
 

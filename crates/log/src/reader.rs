@@ -115,29 +115,7 @@ impl Run {
     /// [`Run::from_bytes`]. What is not an MCAP file (`/dev/zero`) is refused after its
     /// first 8 bytes.
     pub fn read_file(path: &Path) -> Result<Self, LogError> {
-        let io = |source| LogError::Io {
-            path: path.to_path_buf(),
-            action: "reading the log",
-            source,
-        };
-        let too_large = || LogError::TooLarge {
-            path: path.to_path_buf(),
-            limit: size_text(MAX_LOG_FILE_BYTES),
-        };
-        let mut file = std::fs::File::open(path).map_err(io)?;
-        let len = file.metadata().map_err(io)?.len();
-        if len > MAX_LOG_FILE_BYTES {
-            return Err(too_large());
-        }
-        let mut bytes = Vec::with_capacity(len as usize);
-        (&mut file)
-            .take(MAGIC.len() as u64)
-            .read_to_end(&mut bytes)
-            .map_err(io)?;
-        if bytes == MAGIC && !read_capped(&mut file, &mut bytes, MAX_LOG_FILE_BYTES).map_err(io)? {
-            return Err(too_large());
-        }
-        Self::from_bytes(&bytes, path)
+        Self::from_bytes(&read_log_file(path)?, path)
     }
 
     /// Parses a run log from `bytes`; `source` names it in errors and warnings.
@@ -180,13 +158,14 @@ impl Run {
         channels: &mut HashMap<u16, (String, String)>,
     ) -> Result<(), String> {
         match record {
-            Record::Schema { id, name } => {
+            Record::Schema { id, name, .. } => {
                 schemas.insert(id, name.to_string());
             }
             Record::Channel {
                 id,
                 schema_id,
                 topic,
+                ..
             } => {
                 let schema = schemas.get(&schema_id).cloned().unwrap_or_default();
                 channels.insert(id, (topic.to_string(), schema));
@@ -195,6 +174,7 @@ impl Run {
                 channel_id,
                 sequence,
                 data,
+                ..
             } => {
                 let Some((topic, schema)) = channels.get(&channel_id) else {
                     return Err(format!(
@@ -289,6 +269,35 @@ impl Run {
             .filter(|t| t.is_finite())
             .fold(0.0, f64::max)
     }
+}
+
+/// The bytes of the log at `path` (at most [`MAX_LOG_FILE_BYTES`], 1 GiB), for
+/// [`Run::from_bytes`] or [`crate::Recording::from_bytes`]. What is not an MCAP file
+/// (`/dev/zero`) is refused after its first 8 bytes.
+pub fn read_log_file(path: &Path) -> Result<Vec<u8>, LogError> {
+    let io = |source| LogError::Io {
+        path: path.to_path_buf(),
+        action: "reading the log",
+        source,
+    };
+    let too_large = || LogError::TooLarge {
+        path: path.to_path_buf(),
+        limit: size_text(MAX_LOG_FILE_BYTES),
+    };
+    let mut file = std::fs::File::open(path).map_err(io)?;
+    let len = file.metadata().map_err(io)?.len();
+    if len > MAX_LOG_FILE_BYTES {
+        return Err(too_large());
+    }
+    let mut bytes = Vec::with_capacity(len as usize);
+    (&mut file)
+        .take(MAGIC.len() as u64)
+        .read_to_end(&mut bytes)
+        .map_err(io)?;
+    if bytes == MAGIC && !read_capped(&mut file, &mut bytes, MAX_LOG_FILE_BYTES).map_err(io)? {
+        return Err(too_large());
+    }
+    Ok(bytes)
 }
 
 /// The warning for a file cut short, if it was.
