@@ -1,7 +1,8 @@
-//! `deligrasp grasp --live`, watched by a real Foxglove WebSocket client: the npm package
-//! `@foxglove/ws-protocol` over `ws` under Node (tests/live/client.mjs). What the client
-//! receives on `/gripper/state` must be the run's MCAP log: the same messages, byte for
-//! byte, at the same log times, in the same order, under the same schema.
+//! `deligrasp grasp --live` and `deligrasp replay --live`, watched by a real Foxglove
+//! WebSocket client: the npm package `@foxglove/ws-protocol` over `ws` under Node
+//! (tests/live/client.mjs). What the client receives must be the run's MCAP log: the
+//! same messages, byte for byte, at the same log times, in the same order, under the same
+//! schema.
 
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
@@ -67,12 +68,58 @@ fn logged_messages(path: &Path, topic: &str) -> Vec<(u64, Vec<u8>, String, Strin
         .collect()
 }
 
+/// Asserts that what the client received on `topic` is `logged`, message by message:
+/// the bytes, the log times, the schema name (and the schema, sent with the first).
+fn assert_same_messages(
+    topic: &str,
+    received: &[serde_json::Value],
+    logged: &[(u64, Vec<u8>, String, String)],
+) {
+    let live: Vec<&serde_json::Value> = received.iter().filter(|l| l["topic"] == topic).collect();
+    assert_eq!(live.len(), logged.len(), "{topic}");
+    for (i, (line, (log_time, bytes, name, schema))) in live.iter().zip(logged).enumerate() {
+        assert_eq!(
+            line["raw"].as_str().unwrap().as_bytes(),
+            &bytes[..],
+            "{topic} {i}"
+        );
+        assert_eq!(line["logTimeNs"], log_time.to_string(), "{topic} {i}");
+        assert_eq!(line["schemaName"], name.as_str(), "{topic}");
+        if i == 0 {
+            assert_eq!(line["schema"], schema.as_str(), "{topic}");
+        }
+    }
+}
+
 /// What a client subscribed to `topics` received of a simulated raspberry grasp that
 /// waited for it: its lines, decoded, and the run's log (in `dir`).
 fn watch_a_grasp(dir: &Path, topics: &str) -> (Vec<serde_json::Value>, PathBuf) {
     let log = dir.join("run.mcap");
+    let received = watch(topics, |addr| {
+        Command::new(env!("CARGO_BIN_EXE_deligrasp"))
+            .args([
+                "grasp",
+                "raspberry",
+                "--live",
+                addr,
+                "--live-wait",
+                "20",
+                "--log",
+            ])
+            .arg(&log)
+            .current_dir(dir)
+            .output()
+            .unwrap()
+    });
+    (received, log)
+}
+
+/// What a client subscribed to `topics` received while `serve` (given the address to
+/// serve on) ran a command that served and waited for it: its lines, decoded.
+fn watch(topics: &str, serve: impl FnOnce(&str) -> std::process::Output) -> Vec<serde_json::Value> {
     let port = free_port();
-    let url = format!("ws://127.0.0.1:{port}");
+    let addr = format!("127.0.0.1:{port}");
+    let url = format!("ws://{addr}");
 
     // The client first: it retries until the server is up, and the grasp waits for it
     // to subscribe (--live-wait), so it sees the whole run.
@@ -91,16 +138,9 @@ fn watch_a_grasp(dir: &Path, topics: &str) -> (Vec<serde_json::Value>, PathBuf) 
             .collect::<Vec<_>>()
     });
 
-    let grasp = Command::new(env!("CARGO_BIN_EXE_deligrasp"))
-        .args(["grasp", "raspberry", "--live"])
-        .arg(format!("127.0.0.1:{port}"))
-        .args(["--live-wait", "20", "--log"])
-        .arg(&log)
-        .current_dir(dir)
-        .output()
-        .unwrap();
-    let grasp_err = String::from_utf8_lossy(&grasp.stderr).into_owned();
-    assert_eq!(grasp.status.code(), Some(0), "{grasp_err}");
+    let served = serve(&addr);
+    let grasp_err = String::from_utf8_lossy(&served.stderr).into_owned();
+    assert_eq!(served.status.code(), Some(0), "{grasp_err}");
     assert!(
         !grasp_err.contains("no viewer subscribed"),
         "the client did not subscribe in time: {grasp_err}"
@@ -128,7 +168,7 @@ fn watch_a_grasp(dir: &Path, topics: &str) -> (Vec<serde_json::Value>, PathBuf) 
         .map(|l| serde_json::from_str(l).unwrap())
         .collect();
     assert!(!received.is_empty(), "no messages: {client_err}");
-    (received, log)
+    received
 }
 
 #[test]
@@ -188,8 +228,6 @@ fn every_served_topic_is_the_logs_byte_for_byte() {
     let dir = tempfile::tempdir().unwrap();
     let (received, log) = watch_a_grasp(dir.path(), &served.join(","));
     for topic in served {
-        let live: Vec<&serde_json::Value> =
-            received.iter().filter(|l| l["topic"] == topic).collect();
         let mut logged = logged_messages(&log, topic);
         // /tf also carries the grasp pose perception found, which the log has and the
         // live server does not serve (it comes before the grasp, not from the loop).
@@ -198,19 +236,97 @@ fn every_served_topic_is_the_logs_byte_for_byte() {
                 .retain(|(_, bytes, _, _)| !String::from_utf8_lossy(bytes).contains("\"camera\""));
         }
         assert!(!logged.is_empty(), "{topic}: nothing logged");
-        assert_eq!(live.len(), logged.len(), "{topic}");
-        for (i, (line, (log_time, bytes, name, schema))) in live.iter().zip(&logged).enumerate() {
-            assert_eq!(
-                line["raw"].as_str().unwrap().as_bytes(),
-                &bytes[..],
-                "{topic} {i}"
-            );
-            assert_eq!(line["logTimeNs"], log_time.to_string(), "{topic} {i}");
-            assert_eq!(line["schemaName"], name.as_str(), "{topic}");
-            if i == 0 {
-                assert_eq!(line["schema"], schema.as_str(), "{topic}");
-            }
-        }
+        assert_same_messages(topic, &received, &logged);
+    }
+}
+
+#[test]
+fn a_replayed_log_reaches_a_foxglove_client_as_it_was_recorded() {
+    if npm_ready().is_none() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let log = dir.path().join("run.mcap");
+    let grasp = Command::new(env!("CARGO_BIN_EXE_deligrasp"))
+        .args(["grasp", "raspberry", "--json", "--log"])
+        .arg(&log)
+        .arg("--points")
+        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/box.ply"))
+        .output()
+        .unwrap();
+    assert!(
+        grasp.status.success(),
+        "{}",
+        String::from_utf8_lossy(&grasp.stderr)
+    );
+    let bytes = std::fs::read(&log).unwrap();
+    let mut topics: Vec<String> = deligrasp_log::mcap::MessageStream::new(&bytes)
+        .unwrap()
+        .map(|m| m.unwrap().channel.topic.clone())
+        .collect();
+    topics.sort();
+    topics.dedup();
+    // The run's plan, points, poses and outcome as well as what the loop logged.
+    for topic in [
+        topics::PLAN,
+        topics::POINTS,
+        topics::OUTCOME,
+        topics::SAMPLE,
+    ] {
+        assert!(
+            topics.iter().any(|t| t == topic),
+            "{topic} not in {topics:?}"
+        );
+    }
+
+    // Twenty times as fast as recorded: the whole run in a fraction of a second.
+    let started = Instant::now();
+    let received = watch(&topics.join(","), |addr| {
+        Command::new(env!("CARGO_BIN_EXE_deligrasp"))
+            .arg("replay")
+            .arg(&log)
+            .args(["--live", addr, "--live-wait", "20", "--speed", "20"])
+            .output()
+            .unwrap()
+    });
+    assert!(started.elapsed() < TIMEOUT);
+
+    // Every topic, every message: its bytes, log time and schema as the log has them,
+    // in log-time order (as any MCAP player plays them: the grasp pose perception found
+    // is written before the first tool pose but stamped after it).
+    for topic in &topics {
+        let mut logged = logged_messages(&log, topic);
+        logged.sort_by_key(|(log_time, ..)| *log_time);
+        assert_same_messages(topic, &received, &logged);
+    }
+
+    // And decoded, the samples are the log's, field by field.
+    let run = Run::read_file(&log).unwrap();
+    let decoded: Vec<SampleMessage> = received
+        .iter()
+        .filter(|l| l["topic"] == topics::SAMPLE)
+        .map(|l| deligrasp_log::json::from_slice(l["raw"].as_str().unwrap().as_bytes()).unwrap())
+        .collect();
+    assert_eq!(decoded, run.samples);
+}
+
+#[test]
+fn replay_live_refuses_a_bad_speed_naming_the_flag() {
+    for bad in ["0", "-1", "NaN", "inf", "1001", "fast"] {
+        let o = Command::new(env!("CARGO_BIN_EXE_deligrasp"))
+            .args([
+                "replay",
+                "no-such.mcap",
+                "--live",
+                "127.0.0.1:0",
+                "--speed",
+                bad,
+            ])
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "{bad}: {err}");
+        assert!(err.contains("--speed"), "{bad}: {err}");
     }
 }
 

@@ -1,25 +1,72 @@
-//! `grasp --live`: the run served to Foxglove while it runs ([`deligrasp_log::live`]):
-//! the flags' parsers, starting the server before anything is logged or moves, waiting
-//! for a viewer before the grasp, and lingering after it.
+//! `--live`, `--live-wait`, `--live-linger` (on `grasp` and `replay`): a run served to
+//! Foxglove ([`deligrasp_log::live`]): the flags, starting the server before anything is
+//! logged, moves or plays, waiting for a viewer first, and lingering after.
 
 use std::net::SocketAddr;
 use std::time::Duration;
 
-use deligrasp_core::stop::StopRequest;
-use deligrasp_log::live::LiveServer;
+use clap::Args;
+use deligrasp_log::live::{sleep_unless, LiveError, LiveServer};
 
-use super::GraspArgs;
 use crate::Error;
 
 /// Where `--live` given without a value serves: loopback only, Foxglove's usual port.
-pub(super) const DEFAULT_ADDR: &str = "127.0.0.1:8765";
+pub const DEFAULT_ADDR: &str = "127.0.0.1:8765";
 
 /// Longest `--live-wait` and `--live-linger` accept, s (a day: anything longer is a
 /// typo, and `Duration` cannot hold every f64).
 const MAX_SECONDS: f64 = 86_400.0;
 
+/// The live view's flags, the same on every command that serves one.
+#[derive(Debug, Clone, Args)]
+pub struct LiveArgs {
+    /// Serve the run live to Foxglove (its WebSocket protocol) on ADDR, an IP:PORT
+    /// [default without a value: 127.0.0.1:8765; port 0: any free port]. In Foxglove:
+    /// Open connection, Foxglove WebSocket, ws://ADDR. The topics, schemas, messages
+    /// and log times are the run log's, so one layout (foxglove/deligrasp.json) shows
+    /// both. A viewer never slows the run: one that falls behind loses the oldest
+    /// messages. Serve on loopback unless the network is trusted: there is no
+    /// authentication. A port in use is refused before anything moves (exit 1).
+    #[arg(
+        long = "live",
+        id = "live",
+        value_name = "ADDR",
+        num_args = 0..=1,
+        require_equals = false,
+        default_missing_value = DEFAULT_ADDR,
+        value_parser = parse_addr
+    )]
+    pub addr: Option<SocketAddr>,
+
+    /// Before the run starts, wait up to S seconds (0 to 86400) for a viewer to
+    /// subscribe to a topic, so one started first sees the whole run [default: do not
+    /// wait]. A stop signal ends the wait and the run.
+    #[arg(
+        long,
+        value_name = "S",
+        requires = "live",
+        allow_hyphen_values = true,
+        value_parser = parse_seconds
+    )]
+    pub live_wait: Option<f64>,
+
+    /// Keep serving S seconds (0 to 86400) after the run ends (for a grasp: the gripper
+    /// already left safe and the log finished) [default: 0, the server stops when the
+    /// run ends]. A stop signal ends it early.
+    #[arg(
+        long,
+        value_name = "S",
+        default_value_t = 0.0,
+        hide_default_value = true,
+        requires = "live",
+        allow_hyphen_values = true,
+        value_parser = parse_seconds
+    )]
+    pub live_linger: f64,
+}
+
 /// `--live ADDR`: an IP address and a port.
-pub(super) fn parse_addr(text: &str) -> Result<SocketAddr, String> {
+fn parse_addr(text: &str) -> Result<SocketAddr, String> {
     text.parse().map_err(|_| {
         format!(
             "{text:?} is not IP:PORT (e.g. {DEFAULT_ADDR}, or [::1]:8765; port 0: any free port)"
@@ -28,7 +75,7 @@ pub(super) fn parse_addr(text: &str) -> Result<SocketAddr, String> {
 }
 
 /// `--live-wait S`, `--live-linger S`: seconds, finite, 0 to a day.
-pub(super) fn parse_seconds(text: &str) -> Result<f64, String> {
+fn parse_seconds(text: &str) -> Result<f64, String> {
     match text.parse::<f64>() {
         Ok(s) if s.is_finite() && (0.0..=MAX_SECONDS).contains(&s) => Ok(s),
         _ => Err(format!(
@@ -37,49 +84,46 @@ pub(super) fn parse_seconds(text: &str) -> Result<f64, String> {
     }
 }
 
-/// Starts the server `--live` asks for (before the log starts, so a port in use refuses
-/// the grasp with nothing written and nothing moved); `None` without `--live`.
-pub(super) fn start(args: &GraspArgs) -> Result<Option<LiveServer>, Error> {
-    let Some(addr) = args.live else {
-        return Ok(None);
-    };
-    let server = LiveServer::start(addr).map_err(|e| Error::Invalid {
-        field: "--live",
-        hint: format!("{e}; give another IP:PORT (port 0: any free one)"),
-    })?;
-    let shown = server.local_addr();
-    errln!("live    ws://{shown} (Foxglove: Open connection, Foxglove WebSocket)");
-    Ok(Some(server))
-}
-
-/// `--live-wait`: before the grasp, waits for a viewer to subscribe (a stop signal ends
-/// the wait, and the grasp then ends at once as interrupted).
-pub(super) fn wait(server: &LiveServer, args: &GraspArgs, stop: &StopRequest) {
-    let Some(seconds) = args.live_wait else {
-        return;
-    };
-    errln!("live    waiting up to {seconds} s for a viewer to subscribe");
-    let timeout = Duration::from_secs_f64(seconds);
-    if !server.wait_for_subscriber(timeout, &|| stop.is_requested()) && !stop.is_requested() {
-        errln!("live    no viewer subscribed within {seconds} s; starting the grasp");
+impl LiveArgs {
+    /// Starts the server `--live` asks for with `start` (before the log starts, so a
+    /// port in use refuses the run with nothing written and nothing moved) and says
+    /// where; `None` without `--live`.
+    pub fn start(
+        &self,
+        start: impl FnOnce(SocketAddr) -> Result<LiveServer, LiveError>,
+    ) -> Result<Option<LiveServer>, Error> {
+        let Some(addr) = self.addr else {
+            return Ok(None);
+        };
+        let server = start(addr).map_err(|e| Error::Invalid {
+            field: "--live",
+            hint: format!("{e}; give another IP:PORT (port 0: any free one)"),
+        })?;
+        let shown = server.local_addr();
+        errln!("live    ws://{shown} (Foxglove: Open connection, Foxglove WebSocket)");
+        Ok(Some(server))
     }
-}
 
-/// `--live-linger`: after the grasp (the gripper already left safe and the log
-/// finished), keeps serving, unless a stop signal came; then stops the server.
-pub(super) fn finish(server: Option<LiveServer>, args: &GraspArgs, stop: &StopRequest) {
-    let Some(server) = server else { return };
-    if args.live_linger > 0.0 && !stop.is_requested() {
-        // Waiting for a subscriber that never comes is a way to sleep that a stop
-        // signal can cut short; one that already came returns at once, so poll.
-        let deadline = std::time::Instant::now() + Duration::from_secs_f64(args.live_linger);
-        while !stop.is_requested() {
-            let left = deadline.saturating_duration_since(std::time::Instant::now());
-            if left.is_zero() {
-                break;
-            }
-            std::thread::sleep(left.min(Duration::from_millis(50)));
+    /// `--live-wait`: before the run, waits for a viewer to subscribe (`stopped`, a stop
+    /// signal, ends the wait, and the run then ends at once as interrupted).
+    pub fn wait(&self, server: &LiveServer, stopped: &dyn Fn() -> bool) {
+        let Some(seconds) = self.live_wait else {
+            return;
+        };
+        errln!("live    waiting up to {seconds} s for a viewer to subscribe");
+        let timeout = Duration::from_secs_f64(seconds);
+        if !server.wait_for_subscriber(timeout, stopped) && !stopped() {
+            errln!("live    no viewer subscribed within {seconds} s; starting");
         }
     }
-    server.stop();
+
+    /// `--live-linger`: after the run, keeps serving (unless `stopped`), then stops the
+    /// server.
+    pub fn finish(&self, server: Option<LiveServer>, stopped: &dyn Fn() -> bool) {
+        let Some(server) = server else { return };
+        if self.live_linger > 0.0 {
+            sleep_unless(Duration::from_secs_f64(self.live_linger), stopped);
+        }
+        server.stop();
+    }
 }

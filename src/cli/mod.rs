@@ -32,6 +32,7 @@ macro_rules! errln {
 mod bench;
 pub(crate) mod flags;
 mod grasp;
+mod live;
 mod objects;
 mod output;
 mod plan;

@@ -4,11 +4,13 @@ use std::path::{Path, PathBuf};
 
 use clap::Args;
 use deligrasp_core::controller::{GraspReport, Phase};
+use deligrasp_log::live::{LiveServer, SPEEDS};
 use deligrasp_log::replay::Verification;
-use deligrasp_log::Run;
+use deligrasp_log::{Recording, Run};
 use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 
+use super::live::LiveArgs;
 use crate::verify::verify_run;
 use crate::Error;
 
@@ -19,6 +21,7 @@ Examples:
   deligrasp replay runs/20250101T120000.000Z_raspberry.mcap
   deligrasp replay run.mcap --plot run.svg --verify
   deligrasp replay run.mcap --json
+  deligrasp replay run.mcap --live --live-wait 30 --speed 0.5
 
 Reading a log checks it: every CRC it has (the data section's in DataEnd, each chunk's,
 each attachment's, the summary's in the footer; a CRC of 0 means the writer did not
@@ -38,7 +41,12 @@ model). It never asks an LLM, whatever the recorded config names. A run that was
 interrupted (killed, cut short, stopped by Ctrl-C: no outcome recorded, or one that says
 so) is compared up to where its recording ends, and the output says so (\"same up to
 t = 2.24 s, where the recording ends (the run was interrupted)\"); a finished run that
-differs is DIFFERENT.")]
+differs is DIFFERENT.
+
+--live serves the log to Foxglove once the summary is printed: every channel with its
+schema, every message with its recorded bytes and log time, in log-time order, paced as
+it was recorded (--speed X: X times as fast). A viewer sees what it would see watching
+`grasp --live` of the same run. A stop signal ends the playback (exit 1).")]
 pub struct ReplayArgs {
     /// The run log (MCAP) to read.
     pub file: PathBuf,
@@ -53,12 +61,40 @@ pub struct ReplayArgs {
     /// samples and compare.
     #[arg(long)]
     pub verify: bool,
+    #[command(flatten)]
+    pub live: LiveArgs,
+    /// With --live: play X times as fast as the run was recorded (0.001 to 1000)
+    /// [default: 1, the recorded pace].
+    #[arg(
+        long,
+        value_name = "X",
+        default_value_t = 1.0,
+        hide_default_value = true,
+        requires = "live",
+        allow_hyphen_values = true,
+        value_parser = parse_speed
+    )]
+    pub speed: f64,
+}
+
+/// `--speed X`: a finite factor within [`SPEEDS`].
+fn parse_speed(text: &str) -> Result<f64, String> {
+    match text.parse::<f64>() {
+        Ok(x) if SPEEDS.contains(&x) => Ok(x),
+        _ => Err(format!(
+            "{text:?} is not a speed from {} to {} (1: as recorded)",
+            SPEEDS.start(),
+            SPEEDS.end()
+        )),
+    }
 }
 
 /// Reads, summarises, plots and verifies; returns the exit code.
 pub fn run(args: &ReplayArgs) -> Result<u8, Error> {
     // The reader's message starts with the file.
-    let run = Run::read_file(&args.file).map_err(|e| Error::Log(e.to_string()))?;
+    let log_error = |e: deligrasp_log::LogError| Error::Log(e.to_string());
+    let bytes = deligrasp_log::read_log_file(&args.file).map_err(log_error)?;
+    let run = Run::from_bytes(&bytes, &args.file).map_err(log_error)?;
     for w in &run.warnings {
         errln!("warning: {w}");
     }
@@ -116,11 +152,55 @@ pub fn run(args: &ReplayArgs) -> Result<u8, Error> {
             print_check(name, v);
         }
     }
-    Ok(if passed {
+    let played = match args.live.addr {
+        Some(_) => {
+            let recording = Recording::from_bytes(&bytes, &args.file).map_err(log_error)?;
+            play(args, &recording)?
+        }
+        None => true,
+    };
+    Ok(if passed && played {
         super::EXIT_OK
     } else {
         super::EXIT_ERROR
     })
+}
+
+/// `--live`: serves `recording` to Foxglove, paced by `--speed`; `false` when a stop
+/// signal cut it short.
+fn play(args: &ReplayArgs, recording: &Recording) -> Result<bool, Error> {
+    let stop = crate::interrupt::stop_request();
+    let stopped = || stop.is_requested();
+    let Some(server) = args
+        .live
+        .start(|addr| LiveServer::for_recording(addr, recording))?
+    else {
+        return Ok(true);
+    };
+    args.live.wait(&server, &stopped);
+    let span_s = recording.span_ns() as f64 * 1e-9;
+    errln!(
+        "live    playing {} messages on {} topics, {:.2} s of log time at {}x",
+        recording.messages.len(),
+        recording.channels.len(),
+        span_s,
+        args.speed
+    );
+    let played = server.play(recording, args.speed, &stopped);
+    errln!(
+        "live    {} messages sent to subscribers{}",
+        played.messages_sent,
+        if played.stopped {
+            format!(
+                "; stopped by {}",
+                crate::interrupt::received().unwrap_or("a stop signal")
+            )
+        } else {
+            String::new()
+        }
+    );
+    args.live.finish(Some(server), &stopped);
+    Ok(!played.stopped)
 }
 
 fn print_check(name: &str, v: &Verification) {

@@ -4,7 +4,6 @@
 //! ended ([`end`]).
 
 mod end;
-mod live;
 mod log;
 pub mod perception_py;
 
@@ -12,6 +11,7 @@ use std::path::{Path, PathBuf};
 
 use clap::{Args, ValueEnum};
 
+use super::live::LiveArgs;
 use super::output::{self, StepPrinter};
 use crate::config::Config;
 use crate::gripper_model::GripperModel;
@@ -23,6 +23,7 @@ use crate::Error;
 use deligrasp_core::controller::{NoObserver, Observer};
 use deligrasp_core::params::EstimateOverrides;
 use deligrasp_core::stop::StopRequest;
+use deligrasp_log::live::LiveServer;
 use deligrasp_perception::ObjectFiles;
 use deligrasp_runtime::llm_settings::{AnswerSettings, LlmSettings};
 
@@ -171,48 +172,8 @@ pub struct GraspArgs {
     )]
     pub log_failure: String,
 
-    /// Serve the run live to Foxglove (its WebSocket protocol) on ADDR, an IP:PORT
-    /// [default without a value: 127.0.0.1:8765; port 0: any free port]. In Foxglove:
-    /// Open connection, Foxglove WebSocket, ws://ADDR. The topics, schemas and messages
-    /// are the run log's (commands, samples, steps, arm readings), so one layout shows
-    /// both. A viewer never slows the grasp: one that falls behind loses the oldest
-    /// messages. Serve on loopback unless the network is trusted: there is no
-    /// authentication. A port in use refuses the grasp before anything moves (exit 1).
-    #[arg(
-        long,
-        value_name = "ADDR",
-        num_args = 0..=1,
-        require_equals = false,
-        default_missing_value = live::DEFAULT_ADDR,
-        value_parser = live::parse_addr
-    )]
-    pub live: Option<std::net::SocketAddr>,
-
-    /// Before the grasp starts, wait up to S seconds (0 to 86400) for a viewer to
-    /// subscribe to a topic, so one started first sees the whole run [default: do not
-    /// wait]. A stop signal ends the wait and the grasp.
-    #[arg(
-        long,
-        value_name = "S",
-        requires = "live",
-        allow_hyphen_values = true,
-        value_parser = live::parse_seconds
-    )]
-    pub live_wait: Option<f64>,
-
-    /// Keep serving S seconds (0 to 86400) after the grasp ends, the gripper already
-    /// left safe and the log finished [default: 0, the server stops when the grasp
-    /// ends]. A stop signal ends it early.
-    #[arg(
-        long,
-        value_name = "S",
-        default_value_t = 0.0,
-        hide_default_value = true,
-        requires = "live",
-        allow_hyphen_values = true,
-        value_parser = live::parse_seconds
-    )]
-    pub live_linger: f64,
+    #[command(flatten)]
+    pub live: LiveArgs,
 
     /// Perceive the object from a point cloud file: x, y, z in metres in the camera
     /// frame (z along the approach), by extension: .ply (ASCII or binary, either byte
@@ -491,14 +452,14 @@ pub fn run(args: &GraspArgs, config_path: Option<&Path>) -> Result<u8, Error> {
 /// Starts the live server and the log, prints the plan, runs the job and reports how
 /// it ended; the live server stops on every way out (on drop, where not sooner).
 fn execute(args: &GraspArgs, job: &Job, stop: &StopRequest) -> Result<u8, Error> {
-    let server = match live::start(args) {
+    let server = match args.live.start(LiveServer::start) {
         Ok(server) => server,
         Err(e) => return Ok(end::refused(args, &e)),
     };
     // Before the log starts: its time zero (the live messages' too) is then when the
     // grasp starts, not when the wait did.
     if let Some(server) = &server {
-        live::wait(server, args, stop);
+        args.live.wait(server, &|| stop.is_requested());
     }
     let target = log::target(args);
     let grasp_job = job.grasp_job(&target, args, stop);
@@ -542,6 +503,6 @@ fn execute(args: &GraspArgs, job: &Job, stop: &StopRequest) -> Result<u8, Error>
     // The outcome is told first, then the server lingers (--live-linger) and stops; on
     // an early return (a report that cannot be printed) it stops as it is dropped.
     let code = end::report(args, &grasp_job, (name, seed), ended);
-    live::finish(server, args, stop);
+    args.live.finish(server, &|| stop.is_requested());
     code
 }
