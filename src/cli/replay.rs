@@ -467,7 +467,17 @@ fn draw_over_time<DB: DrawingBackend>(
     ) * 1.1;
     let a_max = finite_max(samples.iter().map(|s| s.aperture_mm), 1.0) * 1.05;
     let mut chart = over_time_chart(run, area, text, (t_max, f_max, a_max))?;
-    draw_over_time_series(&mut chart, run, text)
+    draw_over_time_series(&mut chart, run, text)?;
+    draw_events(&mut chart, run, text, f_max)?;
+    if text {
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .draw()
+            .map_err(|e| e.to_string())?;
+    }
+    Ok(())
 }
 
 /// The over-time chart's frame: caption, mesh and both axes (without text when no
@@ -551,12 +561,73 @@ fn draw_over_time_series<'a, DB: DrawingBackend + 'a>(
         .map_err(e)?;
     if text {
         aperture.label("aperture_mm").legend(legend_line(BLUE));
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .draw()
-            .map_err(e)?;
+    }
+    Ok(())
+}
+
+/// A phase as the log spells it (`slip_response`), so the plot and Foxglove's State
+/// Transitions name it alike.
+fn phase_name(phase: Phase) -> String {
+    serde_json::to_value(phase)
+        .ok()
+        .and_then(|v| v.as_str().map(String::from))
+        .unwrap_or_default()
+}
+
+/// Where the sampled phase changes: the time and the new phase's name.
+fn phase_changes(run: &Run) -> Vec<(f64, String)> {
+    let mut changes = Vec::new();
+    let mut last = None;
+    for s in run.samples.iter().filter(|s| s.t_s.is_finite()) {
+        if last != Some(s.phase) {
+            last = Some(s.phase);
+            changes.push((s.t_s, phase_name(s.phase)));
+        }
+    }
+    changes
+}
+
+/// When the controller answered slip: each slip-response command's time and the force
+/// limit it raised to.
+fn slip_responses(run: &Run) -> Vec<(f64, f64)> {
+    let slips = run
+        .commands
+        .iter()
+        .filter(|c| c.phase == Phase::SlipResponse);
+    finite_points(slips.map(|c| (c.t_s, c.force_limit_n))).collect()
+}
+
+/// Each phase change as a dashed vertical named by the new phase, and each slip response
+/// as a triangle on the force limit: what Figure 5 of the paper marks.
+fn draw_events<'a, DB: DrawingBackend + 'a>(
+    chart: &mut OverTimeChart<'a, DB>,
+    run: &Run,
+    text: bool,
+    f_max: f64,
+) -> Result<(), String> {
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    let grey = RGBColor(110, 110, 110);
+    for (t, name) in phase_changes(run) {
+        let line = DashedLineSeries::new([(t, 0.0), (t, f_max)], 5, 4, grey.stroke_width(1));
+        chart.draw_series(line).map_err(e)?;
+        if text {
+            let font = ("sans-serif", 14).into_font().color(&grey);
+            let label = Text::new(format!(" {name}"), (t, f_max), font);
+            chart.draw_series(std::iter::once(label)).map_err(e)?;
+        }
+    }
+    let slips = slip_responses(run);
+    let marks = chart
+        .draw_series(
+            slips
+                .iter()
+                .map(|&p| TriangleMarker::new(p, 8, MAGENTA.filled())),
+        )
+        .map_err(e)?;
+    if text && !slips.is_empty() {
+        marks
+            .label("slip response (command)")
+            .legend(|(x, y)| TriangleMarker::new((x + 10, y), 6, MAGENTA.filled()));
     }
     Ok(())
 }
