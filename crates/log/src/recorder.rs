@@ -93,7 +93,7 @@ impl Default for RecorderOptions {
             flush_interval: Duration::from_millis(250),
             channel_capacity: MIN_CHANNEL_CAPACITY,
             chunk_size_bytes: 512 * 1024,
-            compression_level: 3,
+            compression_level: 1,
             compression_threads: 0,
             start_unix_ns: None,
             stop_on_failure: None,
@@ -103,7 +103,8 @@ impl Default for RecorderOptions {
 
 impl RecorderOptions {
     /// The defaults: flush every 250 ms, 4096 queued messages, 512 KiB chunks, zstd
-    /// level 3 on the writer thread itself, time zero taken when the recorder is
+    /// level 1 on the writer thread itself (a raspberry pick's log is 1 % larger than at
+    /// level 3, for less CPU: BENCHMARKS.md), time zero taken when the recorder is
     /// created.
     pub fn new() -> Self {
         Self::default()
@@ -165,7 +166,7 @@ impl RecorderOptions {
         self
     }
 
-    /// zstd compression level (1 fastest .. 19 smallest).
+    /// zstd compression level (1 fastest, the default, .. 19 smallest).
     pub fn compression_level(mut self, level: u32) -> Self {
         self.compression_level = level.clamp(1, 19);
         self
@@ -886,7 +887,7 @@ impl<W: Write + Seek> WriterThread<W> {
 
     fn run(
         mut self,
-        rx: handover::Receiver<Item>,
+        mut rx: handover::Receiver<Item>,
         start_unix_ns: u64,
     ) -> Result<RecorderStats, LogError> {
         self.last_log_time_ns = start_unix_ns;
