@@ -68,6 +68,18 @@ fn logged_messages(path: &Path, topic: &str) -> Vec<(u64, Vec<u8>, String, Strin
         .collect()
 }
 
+/// Every topic of the log at `path` that has a message, sorted.
+fn logged_topics(path: &Path) -> Vec<String> {
+    let bytes = std::fs::read(path).unwrap();
+    let mut topics: Vec<String> = deligrasp_log::mcap::MessageStream::new(&bytes)
+        .unwrap()
+        .map(|m| m.unwrap().channel.topic.clone())
+        .collect();
+    topics.sort();
+    topics.dedup();
+    topics
+}
+
 /// Asserts that what the client received on `topic` is `logged`, message by message:
 /// the bytes, the log times, the schema name (and the schema, sent with the first).
 fn assert_same_messages(
@@ -218,23 +230,28 @@ fn every_served_topic_is_the_logs_byte_for_byte() {
     if npm_ready().is_none() {
         return;
     }
+    // Every topic a simulated pick logs: the loop's (commands, samples, steps, the
+    // arm, the tool's poses) and what the recorder encodes itself (the plan, the
+    // outcome, /log, the points and the grasp pose perception found).
     let served = [
+        topics::PLAN,
         topics::COMMAND,
         topics::SAMPLE,
         topics::STEP,
-        topics::ARM,
+        topics::OUTCOME,
+        topics::LOG,
+        topics::POINTS,
         topics::TF,
+        topics::ARM,
     ];
     let dir = tempfile::tempdir().unwrap();
     let (received, log) = watch_a_grasp(dir.path(), &served.join(","));
+    let in_log = logged_topics(&log);
+    let mut expected: Vec<String> = served.iter().map(|t| t.to_string()).collect();
+    expected.sort();
+    assert_eq!(in_log, expected, "the topics a pick logs");
     for topic in served {
-        let mut logged = logged_messages(&log, topic);
-        // /tf also carries the grasp pose perception found, which the log has and the
-        // live server does not serve (it comes before the grasp, not from the loop).
-        if topic == topics::TF {
-            logged
-                .retain(|(_, bytes, _, _)| !String::from_utf8_lossy(bytes).contains("\"camera\""));
-        }
+        let logged = logged_messages(&log, topic);
         assert!(!logged.is_empty(), "{topic}: nothing logged");
         assert_same_messages(topic, &received, &logged);
     }
@@ -259,13 +276,7 @@ fn a_replayed_log_reaches_a_foxglove_client_as_it_was_recorded() {
         "{}",
         String::from_utf8_lossy(&grasp.stderr)
     );
-    let bytes = std::fs::read(&log).unwrap();
-    let mut topics: Vec<String> = deligrasp_log::mcap::MessageStream::new(&bytes)
-        .unwrap()
-        .map(|m| m.unwrap().channel.topic.clone())
-        .collect();
-    topics.sort();
-    topics.dedup();
+    let topics = logged_topics(&log);
     // The run's plan, points, poses and outcome as well as what the loop logged.
     for topic in [
         topics::PLAN,

@@ -24,7 +24,8 @@ pub struct LiveArgs {
     /// [default without a value: 127.0.0.1:8765; port 0: any free port]. In Foxglove:
     /// Open connection, Foxglove WebSocket, ws://ADDR. The topics, schemas, messages
     /// and log times are the run log's, so one layout (foxglove/deligrasp.json) shows
-    /// both. A viewer never slows the run: one that falls behind loses the oldest
+    /// both (a grasp with --no-log serves only its loop's: commands, samples, steps,
+    /// the arm). A viewer never slows the run: one that falls behind loses the oldest
     /// messages. Serve on loopback unless the network is trusted: there is no
     /// authentication. A port in use is refused before anything moves (exit 1).
     #[arg(

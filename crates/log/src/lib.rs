@@ -65,7 +65,7 @@ pub use error::LogError;
 pub use integrity::{CrcStatus, Integrity};
 pub use observer::{MemoryObserver, RecordingObserver, Tee};
 pub use reader::{read_log_file, Attachment, Run};
-pub use recorder::{Recorder, RecorderOptions, RecorderStats};
+pub use recorder::{Mirror, Recorder, RecorderOptions, RecorderStats};
 pub use recording::{RecordedChannel, RecordedMessage, Recording};
 
 /// The `mcap` crate this one writes with (for tools that edit files directly).

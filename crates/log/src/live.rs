@@ -1,9 +1,11 @@
 //! A run served live to Foxglove over its WebSocket protocol (feature `live`).
 //!
-//! [`LiveServer`] serves the controller's commands, samples, steps and arm readings on
-//! the same topics, with the same schema names, schema JSON and message bytes, at the
-//! same log times as the run's MCAP log, so one Foxglove layout shows both. It is one
-//! more observer of the pipeline ([`LiveServer::observer`]), next to the recorder. A
+//! [`LiveServer`] serves a run on the same topics, with the same schema names, schema
+//! JSON and message bytes, at the same log times as its MCAP log, so one Foxglove layout
+//! shows both: the controller's commands, samples, steps and arm readings as one more
+//! observer of the pipeline ([`LiveServer::observer`]), next to the recorder, and what
+//! the recorder encodes itself (the plan, the outcome, `/log`, perception) through the
+//! recorder's mirror ([`LiveServer::mirror`]). A
 //! recorded run is served again by [`LiveServer::for_recording`] and
 //! [`LiveServer::play`]: every channel of the log, each message at its recorded log time,
 //! paced as it was recorded (or faster, or slower).
@@ -35,7 +37,7 @@ use foxglove::websocket::{ChannelView, Client, ServerListener};
 use foxglove::{Context, PartialMetadata, RawChannel, Schema, WebSocketServer};
 
 use crate::messages::{CommandMessage, SampleMessage, Time};
-use crate::recorder::{arm_payloads, log_time_ns, unix_now_ns, Channel, Payload};
+use crate::recorder::{arm_payloads, log_time_ns, unix_now_ns, Channel, Mirror, Payload};
 use crate::recording::Recording;
 use crate::schema;
 
@@ -62,13 +64,21 @@ const WAIT_POLL: Duration = Duration::from_millis(50);
 /// still picture.
 pub const SPEEDS: std::ops::RangeInclusive<f64> = 0.001..=1000.0;
 
-/// The channels served: those the controller's observer sees.
-const SERVED: [Channel; 5] = [
+/// The channels served: every channel of the log. The controller's observer
+/// ([`LiveServer::observer`]) serves commands, samples, steps and arm readings; the
+/// recorder's [`Mirror`] ([`LiveServer::mirror`]) the rest.
+const SERVED: [Channel; 11] = [
+    Channel::Plan,
     Channel::Command,
     Channel::Sample,
     Channel::Step,
-    Channel::Arm,
+    Channel::Outcome,
+    Channel::BusCounters,
+    Channel::ServoError,
+    Channel::Log,
+    Channel::Points,
     Channel::Transform,
+    Channel::Arm,
 ];
 
 /// Why the live server could not start.
@@ -255,6 +265,25 @@ impl LiveServer {
             server: self,
             start_unix_ns,
         }
+    }
+
+    /// A mirror for the run's recorder ([`crate::RecorderOptions::mirror`]) that serves
+    /// what the recorder encodes itself (the plan, the outcome, `/log`, perception, bus
+    /// reports) with the log's bytes and log times. It holds the channels, not the
+    /// server: once the server stops, what it is handed goes nowhere.
+    pub fn mirror(&self) -> Mirror {
+        let channels = self.channels.clone();
+        Mirror::new(move |topic, log_time, bytes| {
+            let served = channels.iter().find(|raw| raw.topic() == topic);
+            if let Some(raw) = served.filter(|raw| raw.has_sinks()) {
+                raw.log_with_meta(
+                    bytes,
+                    PartialMetadata {
+                        log_time: Some(log_time),
+                    },
+                );
+            }
+        })
     }
 
     /// Stops serving: with a client connected, first waits [`DRAIN`] so that what the

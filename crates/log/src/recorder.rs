@@ -68,6 +68,7 @@ const FINISH_TIMEOUT: Duration = Duration::from_secs(10);
 /// ```
 #[derive(Debug, Clone)]
 pub struct RecorderOptions {
+    mirror: Option<Mirror>,
     flush_interval: Duration,
     channel_capacity: usize,
     chunk_size_bytes: u64,
@@ -90,6 +91,7 @@ pub const MAX_CHANNEL_CAPACITY: usize = 65_536;
 impl Default for RecorderOptions {
     fn default() -> Self {
         Self {
+            mirror: None,
             flush_interval: Duration::from_millis(250),
             channel_capacity: MIN_CHANNEL_CAPACITY,
             chunk_size_bytes: 512 * 1024,
@@ -108,6 +110,13 @@ impl RecorderOptions {
     /// created.
     pub fn new() -> Self {
         Self::default()
+    }
+
+    /// Also hand every message encoded on the caller's thread to `mirror` (see
+    /// [`Mirror`]).
+    pub fn mirror(mut self, mirror: Mirror) -> Self {
+        self.mirror = Some(mirror);
+        self
     }
 
     /// Longest time data may wait in an unfinished chunk (what a crash can lose).
@@ -247,7 +256,49 @@ impl RecorderOptions {
             shared,
             path,
             start_unix_ns,
+            mirror: self.mirror,
         })
+    }
+}
+
+/// Where a recorder also hands the messages it encodes on the caller's thread: the plan,
+/// the outcome, `/log`, perception's points and grasp pose, bus reports (not commands,
+/// samples, steps or arm readings: those come from the controller's observer, which a
+/// live view watches itself). It is called with the topic, the log time (ns since the
+/// Unix epoch) and the bytes, exactly as the log stores them, before the message is
+/// handed to the writer; it must not block.
+///
+/// ```
+/// use std::sync::{Arc, Mutex};
+/// use deligrasp_log::recorder::Mirror;
+/// let seen = Arc::new(Mutex::new(Vec::new()));
+/// let sink = Arc::clone(&seen);
+/// let mirror = Mirror::new(move |topic, _log_time_ns, bytes| {
+///     sink.lock().unwrap().push((topic.to_string(), bytes.len()));
+/// });
+/// let dir = tempfile::tempdir().unwrap();
+/// let recorder = deligrasp_log::RecorderOptions::new().mirror(mirror)
+///     .create(&dir.path().join("run.mcap")).unwrap();
+/// recorder.log(deligrasp_log::messages::LogLevel::Info, "hello", Some(0.5));
+/// recorder.finish().unwrap();
+/// assert_eq!(seen.lock().unwrap()[0].0, "/log");
+/// ```
+#[derive(Clone)]
+pub struct Mirror(Arc<MirrorFn>);
+
+/// What a [`Mirror`] calls: topic, log time (ns), bytes.
+type MirrorFn = dyn Fn(&str, u64, &[u8]) + Send + Sync;
+
+impl Mirror {
+    /// A mirror that calls `f(topic, log_time_ns, bytes)`.
+    pub fn new(f: impl Fn(&str, u64, &[u8]) + Send + Sync + 'static) -> Self {
+        Self(Arc::new(f))
+    }
+}
+
+impl std::fmt::Debug for Mirror {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("Mirror(..)")
     }
 }
 
@@ -518,6 +569,7 @@ pub struct Recorder {
     shared: Arc<Shared>,
     path: PathBuf,
     start_unix_ns: u64,
+    mirror: Option<Mirror>,
 }
 
 impl Recorder {
@@ -590,7 +642,17 @@ impl Recorder {
     }
 
     fn put_json<T: Serialize>(&self, channel: Channel, t_s: Option<f64>, value: &T, wait: bool) {
-        self.put_encoded(channel, t_s, crate::json::outgoing_vec(value), wait);
+        let bytes = crate::json::outgoing_vec(value);
+        let mut t_s = t_s;
+        if let (Some(mirror), Ok(bytes)) = (&self.mirror, &bytes) {
+            // Without a gripper time the message is stamped now, here, so that the
+            // mirror and the log carry the same log time.
+            let t = t_s
+                .unwrap_or_else(|| unix_now_ns().saturating_sub(self.start_unix_ns) as f64 * 1e-9);
+            t_s = Some(t);
+            (mirror.0)(channel.topic_and_schema().0, self.log_time_ns(t_s), bytes);
+        }
+        self.put_encoded(channel, t_s, bytes, wait);
     }
 
     /// Hands over a message already encoded (waiting for room if `wait`), or counts one
@@ -1088,6 +1150,54 @@ mod tests {
         fn seek(&mut self, _pos: io::SeekFrom) -> io::Result<u64> {
             Ok(0)
         }
+    }
+
+    #[test]
+    fn the_mirror_sees_each_cold_message_with_the_logs_bytes_and_log_time() {
+        type Seen = Vec<(String, u64, Vec<u8>)>;
+        let seen: Arc<std::sync::Mutex<Seen>> = Arc::default();
+        let sink = Arc::clone(&seen);
+        let mirror = Mirror::new(move |topic, log_time, bytes| {
+            let mut seen = sink.lock().unwrap();
+            seen.push((topic.to_string(), log_time, bytes.to_vec()));
+        });
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("run.mcap");
+        let recorder = RecorderOptions::new().mirror(mirror).create(&path).unwrap();
+        recorder.log(LogLevel::Info, "at a gripper time", Some(0.25));
+        // No gripper time: stamped once, for the mirror and the log alike.
+        let cloud = PointCloud::from_xyz(
+            Time::from_unix_ns(unix_now_ns()),
+            "camera",
+            &[[0.0, 0.0, 0.3]],
+        );
+        recorder.point_cloud(&cloud);
+        // The loop's messages are the observer's to serve, not the mirror's.
+        recorder.sample(
+            Phase::Close,
+            &GripperState {
+                t_s: 0.5,
+                aperture_mm: 20.0,
+                finger_force_n: [0.1, 0.1],
+                contact_force_n: 0.2,
+                force_limit_n: 0.3,
+                moving: false,
+            },
+        );
+        recorder.finish().unwrap();
+        let bytes = std::fs::read(&path).unwrap();
+        let recording = crate::Recording::from_bytes(&bytes, &path).unwrap();
+        let logged: Seen = recording
+            .messages
+            .iter()
+            .map(|m| {
+                let topic = recording.channels[m.channel].topic.clone();
+                (topic, m.log_time_ns, m.data.clone())
+            })
+            .filter(|(topic, ..)| topic != topics::SAMPLE)
+            .collect();
+        assert_eq!(recording.messages.len(), 3);
+        assert_eq!(*seen.lock().unwrap(), logged);
     }
 
     #[test]

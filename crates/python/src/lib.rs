@@ -837,6 +837,7 @@ fn run_grasp(
         perceived: perceived.as_ref(),
         stop: &stop,
         arm: None,
+        mirror: None,
     };
     let backend = match magpie {
         None => Backend::Sim { seed: call.seed },

@@ -158,6 +158,9 @@ pub struct GraspJob<'a> {
     /// The arm that lifts the gripper (a real MAGPIE's only; the simulated one hangs
     /// from a simulated arm); `None` holds in place.
     pub arm: Option<ArmTarget>,
+    /// Where the run's recorder also hands the plan, the outcome, `/log` and what
+    /// perception saw, as it logs them (a live view; see [`deligrasp_log::Mirror`]).
+    pub mirror: Option<&'a deligrasp_log::Mirror>,
 }
 
 /// How a run's log ended: its path, or why there is none.
@@ -213,6 +216,7 @@ fn context<'a>(
         gripper_start_s: 0.0,
         // `on_arm` counts the simulated gripper's simulated arm too.
         arm_lifts: arm,
+        mirror: job.mirror,
     }
 }
 

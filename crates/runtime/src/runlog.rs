@@ -14,7 +14,7 @@ use deligrasp_core::controller::GraspReport;
 use deligrasp_core::stop::StopRequest;
 use deligrasp_core::Gripper;
 use deligrasp_log::messages::{LogLevel, OutcomeMessage, PlanMessage, RunMetadata};
-use deligrasp_log::{LogError, Recorder, RecorderOptions, RecordingObserver};
+use deligrasp_log::{LogError, Mirror, Recorder, RecorderOptions, RecordingObserver};
 
 use crate::config::Config;
 use crate::pipeline::{GraspRequest, Planned};
@@ -173,6 +173,8 @@ pub struct RunContext<'a> {
     pub gripper_start_s: f64,
     /// Whether an arm lifts the gripper (`Gripper::begin_lift` returns `true`).
     pub arm_lifts: bool,
+    /// Where the recorder also hands what it encodes itself (a live view).
+    pub mirror: Option<&'a Mirror>,
 }
 
 /// Seconds a grasp spends besides its hold (closing, lift, set-down and opening), as
@@ -185,6 +187,7 @@ const RUN_BESIDES_HOLD_S: f64 = 10.0;
 fn open_recorder(
     target: &LogTarget,
     stop_on_failure: Option<&StopRequest>,
+    mirror: Option<&Mirror>,
     description: &str,
     now: SystemTime,
     hold_s: f64,
@@ -192,6 +195,9 @@ fn open_recorder(
     let mut options = RecorderOptions::new().channel_sized_for_run_s(hold_s + RUN_BESIDES_HOLD_S);
     if let Some(stop) = stop_on_failure {
         options = options.stop_on_failure(stop.clone());
+    }
+    if let Some(mirror) = mirror {
+        options = options.mirror(mirror.clone());
     }
     match target {
         LogTarget::Off => Ok(None),
@@ -299,6 +305,7 @@ impl RunLog {
         let Some((recorder, path)) = open_recorder(
             target,
             stop_on_failure,
+            ctx.mirror,
             &planned.description,
             now,
             config.controller.hold_s,

@@ -423,6 +423,7 @@ impl Job {
             perceived: self.perceived.as_ref(),
             stop,
             arm: args.arm,
+            mirror: None,
         }
     }
 
@@ -462,7 +463,11 @@ fn execute(args: &GraspArgs, job: &Job, stop: &StopRequest) -> Result<u8, Error>
         args.live.wait(server, &|| stop.is_requested());
     }
     let target = log::target(args);
-    let grasp_job = job.grasp_job(&target, args, stop);
+    let mut grasp_job = job.grasp_job(&target, args, stop);
+    // What the recorder encodes itself (the plan, the outcome, perception, /log) is
+    // served as it is logged; the controller's observer serves the rest.
+    let mirror = server.as_ref().map(LiveServer::mirror);
+    grasp_job.mirror = mirror.as_ref();
     let backend = job.backend(args);
     let warn = |w: String| errln!("warning: {w}");
     let started = match job::start_log(&grasp_job, &backend, &warn) {
