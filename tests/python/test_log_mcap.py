@@ -124,40 +124,93 @@ ALL_SCHEMAS = {
 }
 
 
-def schema_errors(path):
-    """Each message of the log at `path` checked against the JSON Schema its channel
-    declares: the schema names seen, and the first few violations."""
+# The strings a non-finite number is written as, where a schema declares a number.
+NON_FINITE = ["NaN", "Infinity", "-Infinity"]
+# The keywords whose values are subschemas (a map of them, one, or a list of them).
+SUBSCHEMA_MAPS, SUBSCHEMAS, SUBSCHEMA_LISTS = {"properties"}, {"items", "additionalProperties"}, {
+    "anyOf", "oneOf", "allOf", "prefixItems"
+}
+
+
+def with_documented_forms(schema):
+    """A `deligrasp.*` schema widened by exactly the two forms its description documents,
+    which Foxglove's parser leaves no way to declare: a number may be one of the
+    NON_FINITE strings, a field marked "nullable" may be null. Nothing else changes."""
+    if not isinstance(schema, dict):
+        return schema
+    out = dict(schema)
+    for key, value in schema.items():
+        if key in SUBSCHEMA_MAPS:
+            out[key] = {name: with_documented_forms(s) for name, s in value.items()}
+        elif key in SUBSCHEMAS:
+            out[key] = with_documented_forms(value)
+        elif key in SUBSCHEMA_LISTS:
+            out[key] = [with_documented_forms(s) for s in value]
+    if out.get("type") == "number":
+        out = {"anyOf": [out, {"enum": NON_FINITE}]}
+    if schema.get("nullable") is True:
+        out = {"anyOf": [out, {"type": "null"}]}
+    return out
+
+
+def validators(schema):
+    """The validator of a channel's schema as its description reads (`deligrasp.*`:
+    with_documented_forms; Foxglove's own: as written), and of the schema as written."""
     validator_for = pytest.importorskip(
         "jsonschema", reason="the jsonschema package is not installed (pip install jsonschema)"
     ).Draft202012Validator
+    document = json.loads(schema.data)
+    validator_for.check_schema(document)
+    read = with_documented_forms(document) if schema.name.startswith("deligrasp.") else document
+    return validator_for(read), validator_for(document)
+
+
+def schema_errors(path):
+    """Each message of the log at `path` checked against the JSON Schema its channel
+    declares, read with its documented forms: the schema names seen, and the first few
+    violations."""
+    seen, errors, _ = checked(path)
+    return seen, errors
+
+
+def checked(path):
+    """schema_errors, and how many messages needed a documented form."""
     with open(path, "rb") as f:
         reader = mcap_reader.make_reader(f, validate_crcs=True)
-        validators, seen, errors = {}, set(), []
+        checks, seen, errors, documented = {}, set(), [], 0
         for schema, channel, message in reader.iter_messages():
-            if schema.id not in validators:
-                document = json.loads(schema.data)
-                validator_for.check_schema(document)
-                validators[schema.id] = validator_for(document)
+            if schema.id not in checks:
+                checks[schema.id] = validators(schema)
+            read, as_written = checks[schema.id]
             seen.add(schema.name)
-            for error in validators[schema.id].iter_errors(json.loads(message.data)):
+            value = json.loads(message.data)
+            for error in read.iter_errors(value):
                 errors.append(f"{channel.topic} ({schema.name}) at {list(error.absolute_path)}: {error.message}")
-    return seen, errors[:5]
+            documented += not as_written.is_valid(value)
+    return seen, errors[:5], documented
 
 
 def test_the_schemas_refuse_what_a_run_never_writes(recorded):
     # The validation above means something only if the schemas can fail: a force that is
-    # a word, a sample without its time, a phase that does not exist.
-    validator_for = pytest.importorskip("jsonschema", reason="pip install jsonschema").Draft202012Validator
+    # a word, a sample without its time, a phase that does not exist, a null where no
+    # field is nullable; and the documented forms are the only widening.
     with open(recorded, "rb") as f:
         reader = mcap_reader.make_reader(f)
         schema, _, message = next(reader.iter_messages(topics=["/gripper/state"]))
-    validator = validator_for(json.loads(schema.data))
+        plan_schema, _, plan = next(reader.iter_messages(topics=["/deligrasp/plan"]))
+    validator, as_written = validators(schema)
     sample = json.loads(message.data)
-    assert validator.is_valid(sample)
+    assert validator.is_valid(sample) and as_written.is_valid(sample)
     assert validator.is_valid(dict(sample, contact_force_n="NaN"))
+    assert not as_written.is_valid(dict(sample, contact_force_n="NaN"))
     assert not validator.is_valid(dict(sample, contact_force_n="heavy"))
+    assert not validator.is_valid(dict(sample, contact_force_n=None))
     assert not validator.is_valid(dict(sample, phase="wobble"))
     assert not validator.is_valid({k: v for k, v in sample.items() if k != "t_s"})
+    plan_validator, _ = validators(plan_schema)
+    plan = json.loads(plan.data)
+    assert plan_validator.is_valid(dict(plan, catalog_id=None))
+    assert not plan_validator.is_valid(dict(plan, catalog_id="NaN"))
 
 
 def run_cli(args, tmp_path, name):
@@ -179,11 +232,14 @@ def test_every_message_a_run_writes_validates_against_its_schema(recorded, tmp_p
         run_cli(["avocado", "--verb", "check ripeness"], tmp_path, "check"),
         run_cli(["mandarin", "--width-mm", "48", "--strategy", "in_motion_0_5n"], tmp_path, "baseline"),
     ]
-    seen = set()
+    seen, documented = set(), {}
     for path in runs:
-        names, errors = schema_errors(path)
+        names, errors, documented[path.stem] = checked(path)
         assert not errors, f"{path.name}: " + "; ".join(errors)
         seen |= names
+    # Real runs carry the documented forms (null where no LLM was asked, the refused
+    # grasp's "NaN" final aperture), which their schemas as written refuse.
+    assert all(documented.values()), documented
     # The hardware's own messages come from the faulted run below, the arm's from
     # test_python_arm.py.
     hardware = {"deligrasp.BusCounters", "deligrasp.ServoError", "deligrasp.ArmState"}

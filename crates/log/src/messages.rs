@@ -185,11 +185,14 @@ pub struct SampleMessage {
     pub moving: bool,
     /// Present position register of each finger's servo (left, right), ticks; real
     /// gripper only.
+    // Left out when unknown, never `null`: the schema says just what is written.
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schemars(with = "[u16; 2]")]
     pub position_ticks: Option<[u16; 2]>,
     /// Present load register of each finger's servo (left, right), signed ticks; real
     /// gripper only.
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schemars(with = "[i16; 2]")]
     pub load_ticks: Option<[i16; 2]>,
 }
 

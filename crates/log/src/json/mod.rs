@@ -1,6 +1,6 @@
 //! JSON that keeps every `f64`: non-finite numbers travel as the strings `"NaN"`,
-//! `"Infinity"` and `"-Infinity"` (the protobuf JSON mapping's spelling, which Foxglove
-//! shows as text).
+//! `"Infinity"` and `"-Infinity"` (the protobuf JSON mapping's spelling, which Foxglove's
+//! Raw Message panel shows as text; [`crate::schema`] says what its plots make of them).
 //!
 //! `serde_json` writes non-finite floats as `null` and then refuses to read them back
 //! into an `f64`; our types use them on purpose (an object that is never damaged has
