@@ -48,21 +48,21 @@ use crate::messages::{
 };
 use deligrasp_core::controller::StepRecord;
 
-/// Schema name of [`PlanMessage`](crate::messages::PlanMessage).
+/// Schema name of [`PlanMessage`].
 pub const PLAN: &str = "deligrasp.Plan";
-/// Schema name of [`CommandMessage`](crate::messages::CommandMessage).
+/// Schema name of [`CommandMessage`].
 pub const COMMAND: &str = "deligrasp.GripperCommand";
-/// Schema name of [`SampleMessage`](crate::messages::SampleMessage).
+/// Schema name of [`SampleMessage`].
 pub const SAMPLE: &str = "deligrasp.SensorSample";
 /// Schema name of `deligrasp_core::controller::StepRecord`.
 pub const STEP: &str = "deligrasp.ControllerStep";
-/// Schema name of [`OutcomeMessage`](crate::messages::OutcomeMessage).
+/// Schema name of [`OutcomeMessage`].
 pub const OUTCOME: &str = "deligrasp.Outcome";
-/// Schema name of [`BusCountersMessage`](crate::messages::BusCountersMessage).
+/// Schema name of [`BusCountersMessage`].
 pub const BUS_COUNTERS: &str = "deligrasp.BusCounters";
-/// Schema name of [`ServoErrorMessage`](crate::messages::ServoErrorMessage).
+/// Schema name of [`ServoErrorMessage`].
 pub const SERVO_ERROR: &str = "deligrasp.ServoError";
-/// Schema name of [`ArmMessage`](crate::messages::ArmMessage).
+/// Schema name of [`ArmMessage`].
 pub const ARM: &str = "deligrasp.ArmState";
 /// Foxglove's text log schema.
 pub const LOG: &str = "foxglove.Log";
