@@ -15,9 +15,9 @@
 //! every client. Group `live raspberry pick, real time` paces the simulator at wall-clock
 //! speed, as the bus paces the real loop, for `no clients` and `3 clients + 1 stuck`: the
 //! simulator sleeps to each step's deadline, so a grasp takes its simulated time unless
-//! the loop falls behind (skipped with `--test`: a grasp takes seconds). Each case also
-//! prints how the loop's thread spent the time (on a core, waiting for one, asleep) and
-//! what its clients received.
+//! the loop falls behind (skipped when criterion only checks the benches, as `cargo test`
+//! runs them: a grasp takes seconds). Each case also prints how the loop's thread spent
+//! the time (on a core, waiting for one, asleep) and what its clients received.
 //!
 //! The clients are threads of this process: they and the server's tokio threads compete
 //! with the control loop for the same cores, where a viewer on another machine would not.
@@ -398,10 +398,10 @@ fn faster_than_real_time(c: &mut Criterion) {
 }
 
 /// The simulator paced at wall-clock speed, as the bus paces the real loop: the loop's
-/// rate with the clients served at the run's own message rate. Skipped with `--test`
-/// (the test suite's run), whose grasps would each take seconds.
+/// rate with the clients served at the run's own message rate. Skipped when criterion only
+/// checks that the benches work (the test suite's run): its grasps take seconds each.
 fn real_time(c: &mut Criterion) {
-    if std::env::args().any(|a| a == "--test") {
+    if checking_only() {
         return;
     }
     let (fast, paced) = (Pick::plan(false), Pick::plan(true));
@@ -422,6 +422,13 @@ fn real_time(c: &mut Criterion) {
     group.finish();
     drop(readers);
     server.stop();
+}
+
+/// Whether criterion runs each bench once to check that it works rather than to time it:
+/// without `--bench` (how `cargo test` runs a bench) or with `--test`.
+fn checking_only() -> bool {
+    let has = |flag: &str| std::env::args().any(|a| a == flag);
+    !has("--bench") || has("--test")
 }
 
 /// A live server on loopback, on a port of its own.
