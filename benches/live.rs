@@ -1,7 +1,9 @@
 //! The control loop's rate with the run served live to Foxglove (issue 23): the time of a
 //! whole simulated raspberry pick (`deligrasp grasp raspberry`'s plan on the simulated
-//! MAGPIE hanging from the simulated arm) with a [`LiveServer`] observer attached, side by
-//! side in one group as clients join:
+//! MAGPIE hanging from the simulated arm) with a [`LiveServer`] observer attached (the
+//! observer alone: what the recorder mirrors to the server, the plan, the outcome, `/log`,
+//! is sent before and after the loop, not from it), side by side in one group as clients
+//! join:
 //!
 //! - `no clients`: the server runs and nobody is connected;
 //! - `1 client`, `3 clients`: WebSocket clients on loopback that subscribe to every
@@ -152,8 +154,8 @@ fn timed_out(e: &tungstenite::Error) -> bool {
 
 /// A Foxglove client on loopback, subscribed to every channel the server advertises
 /// (subscription `i` to the `i`-th); `recv_buffer` caps its socket's receive buffer.
-/// Returns the socket, reads timing out after [`POLL`], and the number of channels.
-fn subscribed_client(addr: SocketAddr, recv_buffer: Option<usize>) -> (Socket, usize) {
+/// Its reads time out after [`POLL`].
+fn subscribed_client(addr: SocketAddr, recv_buffer: Option<usize>) -> Socket {
     use socket2::{Domain, Socket, Type};
     let socket = Socket::new(Domain::IPV4, Type::STREAM, None).unwrap();
     if let Some(bytes) = recv_buffer {
@@ -190,22 +192,20 @@ fn subscribed_client(addr: SocketAddr, recv_buffer: Option<usize>) -> (Socket, u
     let subscribe = serde_json::json!({"op": "subscribe", "subscriptions": subscriptions});
     ws.send(Message::text(subscribe.to_string())).unwrap();
     ws.get_ref().set_read_timeout(Some(POLL)).unwrap();
-    (ws, channels.len())
+    ws
 }
 
-/// A client that keeps reading, on a thread of its own, counting the messages of each
-/// subscription.
+/// A client that keeps reading, on a thread of its own, counting the messages it receives.
 struct Reader {
-    received: Arc<Vec<AtomicU64>>,
+    received: Arc<AtomicU64>,
     stop: Arc<AtomicBool>,
     thread: Option<JoinHandle<()>>,
 }
 
 impl Reader {
     fn connect(addr: SocketAddr) -> Self {
-        let (mut ws, channels) = subscribed_client(addr, None);
-        let received: Arc<Vec<AtomicU64>> =
-            Arc::new((0..channels).map(|_| AtomicU64::new(0)).collect());
+        let mut ws = subscribed_client(addr, None);
+        let received = Arc::new(AtomicU64::new(0));
         let stop = Arc::new(AtomicBool::new(false));
         let thread = {
             let (received, stop) = (Arc::clone(&received), Arc::clone(&stop));
@@ -216,8 +216,7 @@ impl Reader {
                     while !stop.load(Ordering::Relaxed) {
                         match ws.read() {
                             Ok(Message::Binary(data)) if data.first() == Some(&MESSAGE_DATA) => {
-                                let id = u32::from_le_bytes(data[1..5].try_into().unwrap());
-                                received[id as usize].fetch_add(1, Ordering::Relaxed);
+                                received.fetch_add(1, Ordering::Relaxed);
                             }
                             Ok(_) => {}
                             Err(e) if timed_out(&e) => {}
@@ -234,16 +233,9 @@ impl Reader {
         }
     }
 
-    /// Messages received so far, per subscription.
-    fn received(&self) -> Vec<u64> {
-        self.received
-            .iter()
-            .map(|n| n.load(Ordering::Relaxed))
-            .collect()
-    }
-
+    /// Messages received so far.
     fn total(&self) -> u64 {
-        self.received().iter().sum()
+        self.received.load(Ordering::Relaxed)
     }
 }
 
@@ -271,20 +263,25 @@ fn caught_up(readers: &[Reader]) {
     }
 }
 
-/// Connects `n` more reading clients and checks, with one grasp, that each receives every
-/// channel.
+/// Connects `n` more reading clients and checks that each receives every message of a
+/// grasp (the observer's topics; the server's others carry what the recorder encodes).
 fn join(readers: &mut Vec<Reader>, n: usize, server: &LiveServer, pick: &Pick) {
     readers.extend((0..n).map(|_| Reader::connect(server.local_addr())));
     // The subscriptions reach the server asynchronously: grasp until they all have.
     let mut grasps = 0;
     loop {
-        pick.served(server);
+        let before: Vec<u64> = readers.iter().map(Reader::total).collect();
+        let served = pick.served(server);
         caught_up(readers);
-        if readers.iter().all(|r| r.received().iter().all(|&n| n > 0)) {
+        if readers
+            .iter()
+            .zip(&before)
+            .all(|(r, b)| r.total() - b == served)
+        {
             return;
         }
         grasps += 1;
-        assert!(grasps < 100, "a client never received every channel");
+        assert!(grasps < 100, "a client never received a whole grasp");
     }
 }
 
@@ -296,7 +293,7 @@ struct Stuck {
 
 impl Stuck {
     fn connect(addr: SocketAddr) -> Self {
-        let (ws, _) = subscribed_client(addr, Some(STUCK_RECV_BUFFER));
+        let ws = subscribed_client(addr, Some(STUCK_RECV_BUFFER));
         Self {
             ws,
             peek: vec![0; PEEK],
