@@ -253,12 +253,13 @@ impl Drop for Reader {
 /// so that one case's backlog is not read during the next.
 fn caught_up(readers: &[Reader]) {
     let mut before: Vec<u64> = readers.iter().map(Reader::total).collect();
-    loop {
+    // Three quiet spells in a row, not one: a reader starved of a core by a flood can
+    // pause that long with messages still queued for it.
+    let mut quiet = 0;
+    while quiet < 3 {
         std::thread::sleep(SETTLE);
         let now: Vec<u64> = readers.iter().map(Reader::total).collect();
-        if now == before {
-            return;
-        }
+        quiet = if now == before { quiet + 1 } else { 0 };
         before = now;
     }
 }
