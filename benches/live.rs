@@ -496,6 +496,10 @@ fn measure(
             elapsed
         })
     });
+    if grasps == 0 {
+        // Filtered out on the command line: nothing was measured.
+        return 0;
+    }
     let per_grasp = |d: Duration| d.as_secs_f64() * 1e6 / grasps as f64;
     println!(
         "{case}: the control loop's thread, per grasp over {grasps} grasps: {:.1} us of \
@@ -514,8 +518,10 @@ fn measure(
             .map(|(r, before)| (r.total() - before).to_string())
             .collect();
         println!(
-            "{case}: {served} messages served; the reading clients received {}",
-            received.join(", ")
+            "{case}: {served} messages served; the reading clients received {}; the \
+             forwarder dropped {} so far",
+            received.join(", "),
+            server.dropped_messages()
         );
     }
     served

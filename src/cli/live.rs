@@ -122,6 +122,10 @@ impl LiveArgs {
     /// server.
     pub fn finish(&self, server: Option<LiveServer>, stopped: &dyn Fn() -> bool) {
         let Some(server) = server else { return };
+        let dropped = server.dropped_messages();
+        if dropped > 0 {
+            errln!("live    {dropped} messages dropped: the live server fell behind the run");
+        }
         if self.live_linger > 0.0 {
             sleep_unless(Duration::from_secs_f64(self.live_linger), stopped);
         }

@@ -31,7 +31,7 @@ struct Queue<T> {
 }
 
 struct State<T> {
-    items: Vec<T>,
+    items: VecDeque<T>,
     /// The sender is gone: once the items are taken, the receiver is disconnected.
     closed: bool,
     /// The receiver is gone: sending fails.
@@ -50,7 +50,7 @@ impl<T> Queue<T> {
 pub(crate) fn channel<T>(capacity: usize) -> (Sender<T>, Receiver<T>) {
     let queue = Arc::new(Queue {
         state: Mutex::new(State {
-            items: Vec::new(),
+            items: VecDeque::new(),
             closed: false,
             deaf: false,
         }),
@@ -93,7 +93,7 @@ impl<T> Sender<T> {
             return Err(SendError(item));
         }
         self.queue.queued.fetch_add(1, Ordering::AcqRel);
-        state.items.push(item);
+        state.items.push_back(item);
         drop(state);
         self.queue.ready.notify_one();
         Ok(())
@@ -114,7 +114,7 @@ impl<T> Sender<T> {
             self.queue.queued.fetch_sub(1, Ordering::AcqRel);
             return Err(TrySendError::Disconnected(item));
         }
-        state.items.push(item);
+        state.items.push_back(item);
         let wake = state.items.len() >= WAKE_BATCH;
         drop(state);
         if wake {
@@ -166,7 +166,8 @@ impl<T> Receiver<T> {
                 Err(e) => e.into_inner().0,
             };
         }
-        self.taken.extend(state.items.drain(..));
+        // `taken` is empty: swapping hands the batch over and keeps both allocations.
+        std::mem::swap(&mut self.taken, &mut state.items);
         Ok(())
     }
 }

@@ -10,9 +10,13 @@
 //! [`LiveServer::play`]: every channel of the log, each message at its recorded log time,
 //! paced as it was recorded (or faster, or slower).
 //!
-//! The control loop never waits for a viewer: logging hands the bytes to the foxglove
-//! server's bounded per-client queue, which drops the oldest message when a client falls
-//! behind; with no client subscribed to a topic, nothing is encoded for it at all.
+//! The control loop never waits for a viewer, nor does a viewer's work on its thread:
+//! the observer only checks that someone subscribes and hands the message, unencoded, to
+//! the server's forwarder thread (through the recorder's batching hand-over, at most
+//! [`CLIENT_BACKLOG`] waiting, the newest dropped and counted beyond that); the forwarder
+//! encodes it and logs it to foxglove, whose bounded per-client queue drops the oldest
+//! message when a client falls behind. With no client subscribed to a topic, nothing is
+//! encoded for it at all.
 //!
 //! ```no_run
 //! use std::time::Duration;
@@ -27,7 +31,10 @@
 //! ```
 
 use std::net::SocketAddr;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::mpsc::RecvTimeoutError;
 use std::sync::{Arc, Condvar, Mutex};
+use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 use deligrasp_core::arm::ArmSample;
@@ -36,6 +43,7 @@ use deligrasp_core::{GripperCommand, GripperState};
 use foxglove::websocket::{ChannelView, Client, ServerListener};
 use foxglove::{Context, PartialMetadata, RawChannel, Schema, WebSocketServer};
 
+use crate::handover;
 use crate::messages::{CommandMessage, SampleMessage, Time};
 use crate::recorder::{arm_payloads, log_time_ns, unix_now_ns, Channel, Mirror, Payload};
 use crate::recording::Recording;
@@ -54,6 +62,10 @@ pub const DRAIN: Duration = Duration::from_millis(300);
 /// subscription: a viewer subscribes to each of its panels' topics in turn, and the
 /// grasp should not start between the first and the last.
 pub const SETTLE: Duration = Duration::from_millis(200);
+
+/// Longest a message waits for the forwarder short of a batch: the live view's added
+/// delay.
+const FORWARD_WAIT: Duration = Duration::from_millis(10);
 
 /// How often a wait ([`LiveServer::wait_for_subscriber`], [`sleep_unless`]) asks
 /// whether to give up.
@@ -123,6 +135,11 @@ impl ServerListener for Subscribed {
 /// A Foxglove WebSocket server serving one run. Stopped by [`LiveServer::stop`], or on
 /// drop, so every way a run ends stops it.
 pub struct LiveServer {
+    /// To the forwarder thread (dropped first when the server stops).
+    tx: Option<handover::Sender<Forward>>,
+    forwarder: Option<JoinHandle<()>>,
+    /// Messages the forwarder had no room for.
+    dropped: AtomicU64,
     handle: Option<foxglove::WebSocketServerHandle>,
     /// Held for the server's life: the server and the channels only hold it weakly, and
     /// without it a client is advertised no channel at all.
@@ -212,7 +229,19 @@ impl LiveServer {
                 detail: crate::recorder::with_causes(&e),
             })?;
         let addr = SocketAddr::new(addr.ip(), handle.port());
+        let (tx, rx) = handover::channel(CLIENT_BACKLOG);
+        let forwarded = channels.clone();
+        let forwarder = std::thread::Builder::new()
+            .name("deligrasp-live".into())
+            .spawn(move || forward(rx, &forwarded))
+            .map_err(|e| LiveError::Bind {
+                addr,
+                detail: format!("cannot start the live forwarder thread: {e}"),
+            })?;
         Ok(Self {
+            tx: Some(tx),
+            forwarder: Some(forwarder),
+            dropped: AtomicU64::new(0),
             handle: Some(handle),
             _ctx: ctx,
             channels,
@@ -293,7 +322,18 @@ impl LiveServer {
         self.shut_down();
     }
 
+    /// Messages of the run the forwarder had no room for (it fell [`CLIENT_BACKLOG`]
+    /// behind), so no client got them.
+    pub fn dropped_messages(&self) -> u64 {
+        self.dropped.load(Ordering::Relaxed)
+    }
+
     fn shut_down(&mut self) {
+        // The forwarder serves what it was handed, then ends.
+        drop(self.tx.take());
+        if let Some(forwarder) = self.forwarder.take() {
+            let _ = forwarder.join();
+        }
         let Some(handle) = self.handle.take() else {
             return;
         };
@@ -307,11 +347,7 @@ impl LiveServer {
 
     /// The served channel of `channel`, if it is served.
     fn raw(&self, channel: Channel) -> Option<&RawChannel> {
-        let (topic, _) = channel.topic_and_schema();
-        self.channels
-            .iter()
-            .find(|raw| raw.topic() == topic)
-            .map(|raw| &**raw)
+        served(&self.channels, channel)
     }
 
     /// Plays `recording` (this server's, from [`LiveServer::for_recording`]) to its
@@ -355,24 +391,85 @@ impl LiveServer {
         played
     }
 
-    /// Hands the message to the server's queues at `log_time` (ns); encodes it only
-    /// when a client is subscribed to its topic.
-    fn log_at(&self, channel: Channel, log_time: u64, payload: impl FnOnce() -> Payload) {
-        let Some(raw) = self.raw(channel) else {
-            return;
-        };
-        if !raw.has_sinks() {
-            return;
+    /// Whether a client subscribes to `channel`.
+    fn watched(&self, channel: Channel) -> bool {
+        self.raw(channel).is_some_and(RawChannel::has_sinks)
+    }
+
+    /// Hands `item` to the forwarder, never waiting; when it is [`CLIENT_BACKLOG`]
+    /// behind (starved of a core), `item` is dropped and counted: refusing costs the
+    /// loop one atomic add, where making room for it (dropping the oldest, as each
+    /// client's queue does) would cost it the queue's lock and a free per message,
+    /// more than doubling its cost when flooded (BENCHMARKS.md).
+    fn hand_over(&self, item: Forward) {
+        let refused = self.tx.as_ref().map(|tx| tx.try_send(item));
+        if let Some(Err(std::sync::mpsc::TrySendError::Full(_))) = refused {
+            self.dropped.fetch_add(1, Ordering::Relaxed);
         }
-        // A message that cannot be encoded is not in the log either (the recorder
-        // counts it as dropped): nothing to serve.
-        if let Ok(bytes) = payload().encode() {
-            raw.log_with_meta(
-                &bytes,
-                PartialMetadata {
-                    log_time: Some(log_time),
-                },
-            );
+    }
+}
+
+/// The served channel of `channel` among `channels`, if it is served.
+fn served(channels: &[Arc<RawChannel>], channel: Channel) -> Option<&RawChannel> {
+    let (topic, _) = channel.topic_and_schema();
+    channels
+        .iter()
+        .find(|raw| raw.topic() == topic)
+        .map(|raw| &**raw)
+}
+
+/// What the control loop hands the forwarder, unencoded.
+enum Forward {
+    Message {
+        channel: Channel,
+        log_time: u64,
+        payload: Payload,
+    },
+    Arm {
+        phase: Phase,
+        sample: ArmSample,
+        log_time: u64,
+    },
+}
+
+/// The forwarder thread: encodes what it is handed and logs it to foxglove's queues,
+/// until the server drops its sender.
+fn forward(mut rx: handover::Receiver<Forward>, channels: &[Arc<RawChannel>]) {
+    let log = |channel: Channel, log_time: u64, bytes: &[u8]| {
+        if let Some(raw) = served(channels, channel) {
+            let meta = PartialMetadata {
+                log_time: Some(log_time),
+            };
+            raw.log_with_meta(bytes, meta);
+        }
+    };
+    loop {
+        match rx.recv_timeout(FORWARD_WAIT) {
+            // A message that cannot be encoded is not in the log either (the recorder
+            // counts it as dropped): nothing to serve.
+            Ok(Forward::Message {
+                channel,
+                log_time,
+                payload,
+            }) => {
+                if let Ok(bytes) = payload.encode() {
+                    log(channel, log_time, &bytes);
+                }
+            }
+            Ok(Forward::Arm {
+                phase,
+                sample,
+                log_time,
+            }) => {
+                let stamp = Time::from_unix_ns(log_time);
+                for (channel, bytes) in arm_payloads(phase, &sample, stamp) {
+                    if let Ok(bytes) = bytes {
+                        log(channel, log_time, &bytes);
+                    }
+                }
+            }
+            Err(RecvTimeoutError::Timeout) => {}
+            Err(RecvTimeoutError::Disconnected) => return,
         }
     }
 }
@@ -421,9 +518,15 @@ impl LiveObserver<'_> {
         log_time_ns(self.start_unix_ns, Some(t_s)).unwrap_or_else(unix_now_ns)
     }
 
+    /// Hands the message to the forwarder if a client subscribes to its topic.
     fn serve(&self, channel: Channel, t_s: f64, payload: impl FnOnce() -> Payload) {
-        let log_time = self.log_time(t_s);
-        self.server.log_at(channel, log_time, payload);
+        if self.server.watched(channel) {
+            self.server.hand_over(Forward::Message {
+                channel,
+                log_time: self.log_time(t_s),
+                payload: payload(),
+            });
+        }
     }
 }
 
@@ -442,19 +545,16 @@ impl Observer for LiveObserver<'_> {
         self.serve(Channel::Step, step.t_s, || Payload::Step(*step));
     }
     fn arm(&mut self, phase: Phase, sample: &ArmSample) {
-        let log_time = self.log_time(sample.t_s);
-        // Only encode when someone watches one of the two topics.
-        let watched = [Channel::Arm, Channel::Transform]
+        // Only when someone watches one of the two topics.
+        if [Channel::Arm, Channel::Transform]
             .into_iter()
-            .any(|c| self.server.raw(c).is_some_and(|raw| raw.has_sinks()));
-        if !watched {
-            return;
-        }
-        for (channel, bytes) in arm_payloads(phase, sample, Time::from_unix_ns(log_time)) {
-            if let Ok(bytes) = bytes {
-                self.server
-                    .log_at(channel, log_time, || Payload::Json(bytes));
-            }
+            .any(|c| self.server.watched(c))
+        {
+            self.server.hand_over(Forward::Arm {
+                phase,
+                sample: *sample,
+                log_time: self.log_time(sample.t_s),
+            });
         }
     }
 }
