@@ -15,11 +15,12 @@ pub fn state(i: u64) -> GripperState {
     }
 }
 
-/// Rounds of an interleaved side-by-side timing: `full` for a measurement, one when the
-/// test suite runs the bench (`cargo test --benches` passes `--test`) only to check it
-/// works.
+/// Rounds of an interleaved side-by-side timing: `full` for a measurement (`cargo bench`
+/// passes `--bench`), one when the bench only checks that it works (`cargo test` runs it
+/// with no arguments, `cargo bench -- --test` with `--test`).
 pub fn rounds(full: u32) -> u32 {
-    if std::env::args().any(|a| a == "--test") {
+    let has = |flag: &str| std::env::args().any(|a| a == flag);
+    if !has("--bench") || has("--test") {
         1
     } else {
         full
