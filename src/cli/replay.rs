@@ -53,8 +53,8 @@ pub struct ReplayArgs {
     /// Print one JSON object instead of text.
     #[arg(long)]
     pub json: bool,
-    /// Plot contact force and aperture over time, and force against compression, to
-    /// OUT.svg or OUT.png.
+    /// Plot contact force, force limit and aperture over time (phase changes dashed,
+    /// slip responses marked), and force against compression, to OUT.svg or OUT.png.
     #[arg(long, value_name = "OUT")]
     pub plot: Option<PathBuf>,
     /// Say what the file's CRCs showed, then re-run the controller on the recorded
