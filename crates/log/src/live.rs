@@ -145,7 +145,7 @@ pub struct LiveServer {
     /// without it a client is advertised no channel at all.
     _ctx: Arc<Context>,
     /// The served channels: [`SERVED`]'s, or a recording's in its order.
-    channels: Vec<Arc<RawChannel>>,
+    served: Served,
     subscribed: Arc<Subscribed>,
     addr: SocketAddr,
 }
@@ -229,8 +229,9 @@ impl LiveServer {
                 detail: crate::recorder::with_causes(&e),
             })?;
         let addr = SocketAddr::new(addr.ip(), handle.port());
+        let served = Served::new(channels);
         let (tx, rx) = handover::channel(CLIENT_BACKLOG);
-        let forwarded = channels.clone();
+        let forwarded = served.clone();
         let forwarder = std::thread::Builder::new()
             .name("deligrasp-live".into())
             .spawn(move || forward(rx, &forwarded))
@@ -244,7 +245,7 @@ impl LiveServer {
             dropped: AtomicU64::new(0),
             handle: Some(handle),
             _ctx: ctx,
-            channels,
+            served,
             subscribed,
             addr,
         })
@@ -301,16 +302,10 @@ impl LiveServer {
     /// reports) with the log's bytes and log times. It holds the channels, not the
     /// server: once the server stops, what it is handed goes nowhere.
     pub fn mirror(&self) -> Mirror {
-        let channels = self.channels.clone();
+        let served = self.served.clone();
         Mirror::new(move |topic, log_time, bytes| {
-            let served = channels.iter().find(|raw| raw.topic() == topic);
-            if let Some(raw) = served.filter(|raw| raw.has_sinks()) {
-                raw.log_with_meta(
-                    bytes,
-                    PartialMetadata {
-                        log_time: Some(log_time),
-                    },
-                );
+            if let Some(raw) = served.topic(topic).filter(|raw| raw.has_sinks()) {
+                log_at(raw, log_time, bytes);
             }
         })
     }
@@ -345,11 +340,6 @@ impl LiveServer {
         handle.stop().wait_blocking();
     }
 
-    /// The served channel of `channel`, if it is served.
-    fn raw(&self, channel: Channel) -> Option<&RawChannel> {
-        served(&self.channels, channel)
-    }
-
     /// Plays `recording` (this server's, from [`LiveServer::for_recording`]) to its
     /// subscribers: every message at its recorded log time and with its bytes, in
     /// log-time order, `speed` times as fast as it was recorded (clamped to [`SPEEDS`]);
@@ -375,16 +365,11 @@ impl LiveServer {
                 played.stopped = true;
                 break;
             }
-            let Some(raw) = self.channels.get(message.channel) else {
+            let Some(raw) = self.served.channels.get(message.channel) else {
                 continue;
             };
             if raw.has_sinks() {
-                raw.log_with_meta(
-                    &message.data,
-                    PartialMetadata {
-                        log_time: Some(message.log_time_ns),
-                    },
-                );
+                log_at(raw, message.log_time_ns, &message.data);
                 played.messages_sent += 1;
             }
         }
@@ -393,7 +378,9 @@ impl LiveServer {
 
     /// Whether a client subscribes to `channel`.
     fn watched(&self, channel: Channel) -> bool {
-        self.raw(channel).is_some_and(RawChannel::has_sinks)
+        self.served
+            .channel(channel)
+            .is_some_and(RawChannel::has_sinks)
     }
 
     /// Hands `item` to the forwarder, never waiting; when it is [`CLIENT_BACKLOG`]
@@ -409,13 +396,51 @@ impl LiveServer {
     }
 }
 
-/// The served channel of `channel` among `channels`, if it is served.
-fn served(channels: &[Arc<RawChannel>], channel: Channel) -> Option<&RawChannel> {
-    let (topic, _) = channel.topic_and_schema();
-    channels
-        .iter()
-        .find(|raw| raw.topic() == topic)
-        .map(|raw| &**raw)
+/// The served channels, and where each log channel is among them: looked up by topic
+/// once, so that the loop's check per message is an index, not a search.
+#[derive(Clone)]
+struct Served {
+    channels: Vec<Arc<RawChannel>>,
+    /// By `Channel as usize`: its index in `channels`, if served.
+    by_channel: [Option<usize>; Channel::COUNT],
+}
+
+impl Served {
+    fn new(channels: Vec<Arc<RawChannel>>) -> Self {
+        let mut by_channel = [None; Channel::COUNT];
+        for channel in SERVED {
+            let (topic, _) = channel.topic_and_schema();
+            by_channel[channel as usize] = channels.iter().position(|raw| raw.topic() == topic);
+        }
+        Self {
+            channels,
+            by_channel,
+        }
+    }
+
+    /// The served channel of `channel`, if it is served.
+    fn channel(&self, channel: Channel) -> Option<&RawChannel> {
+        let i = self.by_channel[channel as usize]?;
+        self.channels.get(i).map(|raw| &**raw)
+    }
+
+    /// The served channel on `topic`, if any.
+    fn topic(&self, topic: &str) -> Option<&RawChannel> {
+        self.channels
+            .iter()
+            .find(|raw| raw.topic() == topic)
+            .map(|raw| &**raw)
+    }
+}
+
+/// Hands `bytes` to `raw`'s subscribers at `log_time` (ns since the Unix epoch).
+fn log_at(raw: &RawChannel, log_time: u64, bytes: &[u8]) {
+    raw.log_with_meta(
+        bytes,
+        PartialMetadata {
+            log_time: Some(log_time),
+        },
+    );
 }
 
 /// What the control loop hands the forwarder, unencoded.
@@ -434,13 +459,10 @@ enum Forward {
 
 /// The forwarder thread: encodes what it is handed and logs it to foxglove's queues,
 /// until the server drops its sender.
-fn forward(mut rx: handover::Receiver<Forward>, channels: &[Arc<RawChannel>]) {
+fn forward(mut rx: handover::Receiver<Forward>, served: &Served) {
     let log = |channel: Channel, log_time: u64, bytes: &[u8]| {
-        if let Some(raw) = served(channels, channel) {
-            let meta = PartialMetadata {
-                log_time: Some(log_time),
-            };
-            raw.log_with_meta(bytes, meta);
+        if let Some(raw) = served.channel(channel) {
+            log_at(raw, log_time, bytes);
         }
     };
     loop {
@@ -599,7 +621,12 @@ mod tests {
     fn a_recording_is_served_on_its_own_channels_and_paced_by_its_log_times() {
         let recording = a_small_recording();
         let server = LiveServer::for_recording(loopback_any_port(), &recording).unwrap();
-        let topics: Vec<&str> = server.channels.iter().map(|raw| raw.topic()).collect();
+        let topics: Vec<&str> = server
+            .served
+            .channels
+            .iter()
+            .map(|raw| raw.topic())
+            .collect();
         let recorded: Vec<&str> = recording
             .channels
             .iter()

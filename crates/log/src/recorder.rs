@@ -479,7 +479,7 @@ pub(crate) enum Channel {
 }
 
 impl Channel {
-    const COUNT: usize = 11;
+    pub(crate) const COUNT: usize = 11;
 
     pub(crate) fn topic_and_schema(self) -> (&'static str, &'static str) {
         match self {
