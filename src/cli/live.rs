@@ -75,14 +75,15 @@ fn parse_addr(text: &str) -> Result<SocketAddr, String> {
     })
 }
 
-/// `--live-wait S`, `--live-linger S`: seconds, finite, 0 to a day.
+/// `--live-wait S`, `--live-linger S`: seconds, 0 to a day.
 fn parse_seconds(text: &str) -> Result<f64, String> {
-    match text.parse::<f64>() {
-        Ok(s) if s.is_finite() && (0.0..=MAX_SECONDS).contains(&s) => Ok(s),
-        _ => Err(format!(
-            "{text:?} is not a number of seconds from 0 to {MAX_SECONDS}"
-        )),
-    }
+    number_within(text, &(0.0..=MAX_SECONDS))
+        .ok_or_else(|| format!("{text:?} is not a number of seconds from 0 to {MAX_SECONDS}"))
+}
+
+/// `text` as a number within `range` (finite `range`: NaN and infinities are outside).
+pub(super) fn number_within(text: &str, range: &std::ops::RangeInclusive<f64>) -> Option<f64> {
+    text.parse::<f64>().ok().filter(|x| range.contains(x))
 }
 
 impl LiveArgs {

@@ -77,16 +77,15 @@ pub struct ReplayArgs {
     pub speed: f64,
 }
 
-/// `--speed X`: a finite factor within [`SPEEDS`].
+/// `--speed X`: a factor within [`SPEEDS`].
 fn parse_speed(text: &str) -> Result<f64, String> {
-    match text.parse::<f64>() {
-        Ok(x) if SPEEDS.contains(&x) => Ok(x),
-        _ => Err(format!(
+    super::live::number_within(text, &SPEEDS).ok_or_else(|| {
+        format!(
             "{text:?} is not a speed from {} to {} (1: as recorded)",
             SPEEDS.start(),
             SPEEDS.end()
-        )),
-    }
+        )
+    })
 }
 
 /// Reads, summarises, plots and verifies; returns the exit code.
