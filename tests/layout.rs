@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::OnceLock;
 
-use deligrasp_log::{mcap, Run};
+use deligrasp_log::Run;
 use serde_json::Value;
 
 const LAYOUT: &str = include_str!("../foxglove/deligrasp.json");

@@ -52,7 +52,7 @@ fn free_port() -> u16 {
 /// text), in log order.
 fn logged_messages(path: &Path, topic: &str) -> Vec<(u64, Vec<u8>, String, String)> {
     let bytes = std::fs::read(path).unwrap();
-    deligrasp_log::mcap::MessageStream::new(&bytes)
+    mcap::MessageStream::new(&bytes)
         .unwrap()
         .map(Result::unwrap)
         .filter(|m| m.channel.topic == topic)
@@ -71,7 +71,7 @@ fn logged_messages(path: &Path, topic: &str) -> Vec<(u64, Vec<u8>, String, Strin
 /// Every topic of the log at `path` that has a message, sorted.
 fn logged_topics(path: &Path) -> Vec<String> {
     let bytes = std::fs::read(path).unwrap();
-    let mut topics: Vec<String> = deligrasp_log::mcap::MessageStream::new(&bytes)
+    let mut topics: Vec<String> = mcap::MessageStream::new(&bytes)
         .unwrap()
         .map(|m| m.unwrap().channel.topic.clone())
         .collect();

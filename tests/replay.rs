@@ -6,7 +6,6 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::time::Duration;
 
-use deligrasp_log::mcap;
 use deligrasp_log::messages::SampleMessage;
 use deligrasp_log::Run;
 

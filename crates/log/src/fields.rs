@@ -160,8 +160,14 @@ pub(crate) mod op {
     pub const CHANNEL: u8 = 0x04;
     pub const MESSAGE: u8 = 0x05;
     pub const CHUNK: u8 = 0x06;
+    pub const MESSAGE_INDEX: u8 = 0x07;
+    pub const CHUNK_INDEX: u8 = 0x08;
     pub const ATTACHMENT: u8 = 0x09;
+    pub const ATTACHMENT_INDEX: u8 = 0x0A;
+    pub const STATISTICS: u8 = 0x0B;
     pub const METADATA: u8 = 0x0C;
+    pub const METADATA_INDEX: u8 = 0x0D;
+    pub const SUMMARY_OFFSET: u8 = 0x0E;
     pub const DATA_END: u8 = 0x0F;
 }
 
@@ -174,14 +180,14 @@ pub(crate) fn kind(opcode: u8) -> &'static str {
         op::CHANNEL => "channel",
         op::MESSAGE => "message",
         op::CHUNK => "chunk",
-        0x07 => "message index",
-        0x08 => "chunk index",
+        op::MESSAGE_INDEX => "message index",
+        op::CHUNK_INDEX => "chunk index",
         op::ATTACHMENT => "attachment",
-        0x0A => "attachment index",
-        0x0B => "statistics",
+        op::ATTACHMENT_INDEX => "attachment index",
+        op::STATISTICS => "statistics",
         op::METADATA => "metadata",
-        0x0D => "metadata index",
-        0x0E => "summary offset",
+        op::METADATA_INDEX => "metadata index",
+        op::SUMMARY_OFFSET => "summary offset",
         op::DATA_END => "data end",
         _ => "unknown",
     }

@@ -144,9 +144,14 @@ impl<T> Receiver<T> {
         if self.taken.is_empty() {
             self.take_batch(timeout)?;
         }
-        let item = self.taken.pop_front().ok_or(RecvTimeoutError::Timeout)?;
+        self.next_taken().ok_or(RecvTimeoutError::Timeout)
+    }
+
+    /// The next item of the batch already taken, if any: no lock, no wait, no clock.
+    pub(crate) fn next_taken(&mut self) -> Option<T> {
+        let item = self.taken.pop_front()?;
         self.queue.queued.fetch_sub(1, Ordering::AcqRel);
-        Ok(item)
+        Some(item)
     }
 
     /// Takes every waiting item, waiting at most `timeout` for there to be any.

@@ -5,7 +5,9 @@
 //!
 //! - [`Recorder`] (configured by [`RecorderOptions`]): a writer thread fed by a bounded
 //!   channel, so logging never blocks the control loop; zstd chunks, finished at least
-//!   every 250 ms so a crash loses at most that much; a clean finish on drop.
+//!   every 250 ms so a crash loses at most that much; a clean finish on drop. It writes
+//!   with the crate's own MCAP writer ([`writer`]: each message encoded straight into the
+//!   chunk, each chunk compressed in one call, every CRC and index filled in).
 //! - [`messages`] and [`schema`]: the typed messages, JSON with a JSON Schema named
 //!   `deligrasp.<Type>`, and Foxglove's `foxglove.Log`, `foxglove.PointCloud` and
 //!   `foxglove.FrameTransform` for what Foxglove draws; [`messages::RunMetadata`] for
@@ -57,9 +59,11 @@ pub mod observer;
 pub mod reader;
 pub mod recorder;
 pub mod recording;
+mod records;
 mod redact;
 pub mod replay;
 pub mod schema;
+pub mod writer;
 
 pub use error::LogError;
 pub use integrity::{CrcStatus, Integrity};
@@ -67,6 +71,3 @@ pub use observer::{MemoryObserver, RecordingObserver, Tee};
 pub use reader::{read_log_file, Attachment, Run};
 pub use recorder::{Mirror, Recorder, RecorderOptions, RecorderStats};
 pub use recording::{RecordedChannel, RecordedMessage, Recording};
-
-/// The `mcap` crate this one writes with (for tools that edit files directly).
-pub use mcap;

@@ -170,7 +170,7 @@ impl LiveServer {
             // The schema exactly as the MCAP log stores it (`schema_json` is the one
             // source of both).
             let text = schema::schema_json(name).unwrap_or_default();
-            let schema = Schema::new(name, "jsonschema", text.into_bytes());
+            let schema = Schema::new(name, "jsonschema", text.as_bytes().to_vec());
             (topic.to_string(), "json".to_string(), Some(schema))
         });
         Self::serve(addr, specs)
@@ -226,7 +226,7 @@ impl LiveServer {
             .start_blocking()
             .map_err(|e| LiveError::Bind {
                 addr,
-                detail: crate::recorder::with_causes(&e),
+                detail: with_causes(&e),
             })?;
         let addr = SocketAddr::new(addr.ip(), handle.port());
         let served = Served::new(channels);
@@ -484,8 +484,8 @@ fn forward(mut rx: handover::Receiver<Forward>, served: &Served) {
                 log_time,
             }) => {
                 let stamp = Time::from_unix_ns(log_time);
-                for (channel, bytes) in arm_payloads(phase, &sample, stamp) {
-                    if let Ok(bytes) = bytes {
+                for (channel, payload) in arm_payloads(phase, &sample, stamp) {
+                    if let Ok(bytes) = payload.encode() {
                         log(channel, log_time, &bytes);
                     }
                 }
@@ -579,6 +579,22 @@ impl Observer for LiveObserver<'_> {
             });
         }
     }
+}
+
+/// An error and its causes, outermost first: a library's outer error ("failed to bind")
+/// often says nothing until its source ("Address already in use") is added.
+fn with_causes(e: &dyn std::error::Error) -> String {
+    let mut text = e.to_string();
+    let mut cause = e.source();
+    while let Some(c) = cause {
+        let more = c.to_string();
+        if !text.ends_with(&more) {
+            text.push_str(": ");
+            text.push_str(&more);
+        }
+        cause = c.source();
+    }
+    text
 }
 
 #[cfg(test)]

@@ -25,7 +25,7 @@
 
 use std::collections::BTreeMap;
 use std::fs::{File, OpenOptions};
-use std::io::{BufWriter, Seek, Write};
+use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::mpsc::{self, RecvTimeoutError, SyncSender, TrySendError};
@@ -46,7 +46,9 @@ use crate::messages::{
     OutcomeMessage, PlanMessage, PointCloud, RunMetadata, SampleMessage, ServoErrorMessage, Time,
     LLM_RESPONSE_ATTACHMENT, PROMPT_ATTACHMENT, RECORDER_METADATA, RUN_METADATA,
 };
+use crate::records::{Attachment, MessageHeader};
 use crate::schema;
+use crate::writer::{McapWriter, WriterOptions};
 
 /// Longest a cold message (plan, outcome, attachment) waits for room in the channel.
 const PUT_TIMEOUT: Duration = Duration::from_secs(2);
@@ -57,7 +59,7 @@ const SYNC_TIMEOUT: Duration = Duration::from_secs(5);
 /// Longest [`Recorder::finish`] waits for the writer thread to write the summary and end.
 const FINISH_TIMEOUT: Duration = Duration::from_secs(10);
 
-/// How a [`Recorder`] writes: an options builder, like `mcap::WriteOptions`.
+/// How a [`Recorder`] writes: an options builder, as the mcap crate's `WriteOptions` is.
 ///
 /// ```
 /// use std::time::Duration;
@@ -73,7 +75,6 @@ pub struct RecorderOptions {
     channel_capacity: usize,
     chunk_size_bytes: u64,
     compression_level: u32,
-    compression_threads: u32,
     start_unix_ns: Option<u64>,
     stop_on_failure: Option<StopRequest>,
 }
@@ -96,7 +97,6 @@ impl Default for RecorderOptions {
             channel_capacity: MIN_CHANNEL_CAPACITY,
             chunk_size_bytes: 512 * 1024,
             compression_level: 1,
-            compression_threads: 0,
             start_unix_ns: None,
             stop_on_failure: None,
         }
@@ -104,10 +104,10 @@ impl Default for RecorderOptions {
 }
 
 impl RecorderOptions {
-    /// The defaults: flush every 250 ms, 4096 queued messages, 512 KiB chunks, zstd
-    /// level 1 on the writer thread itself (a raspberry pick's log is 1 % larger than at
-    /// level 3, for less CPU: BENCHMARKS.md), time zero taken when the recorder is
-    /// created.
+    /// The defaults: flush every 250 ms, 4096 queued messages, 512 KiB chunks, each
+    /// compressed in one call at zstd level 1 on the writer thread (a raspberry pick's
+    /// log is 1 % larger than at level 3, for less CPU: BENCHMARKS.md), time zero taken
+    /// when the recorder is created.
     pub fn new() -> Self {
         Self::default()
     }
@@ -162,13 +162,6 @@ impl RecorderOptions {
         self.channel_capacity
     }
 
-    /// Threads zstd compresses on besides the writer's own (0, the default: a grasp's
-    /// log is a few hundred KB, and zstd's workers cost more to start than they save).
-    pub fn compression_threads(mut self, threads: u32) -> Self {
-        self.compression_threads = threads;
-        self
-    }
-
     /// Target uncompressed chunk size, bytes (a chunk is also finished at every flush).
     pub fn chunk_size_bytes(mut self, bytes: u64) -> Self {
         self.chunk_size_bytes = bytes.max(1024);
@@ -202,31 +195,26 @@ impl RecorderOptions {
     /// written to as a stream instead (a pipe to another process, `/dev/null`).
     pub fn create(self, path: &Path) -> Result<Recorder, LogError> {
         let file = create_new_or_stream(path)?;
-        let writer = Positioned::new(BufWriter::with_capacity(64 * 1024, file));
-        self.create_writer(writer, path)
+        self.create_writer(BufWriter::with_capacity(64 * 1024, file), path)
     }
 
-    /// Starts recording into `writer`; `name` names it in errors.
-    pub fn create_writer<W: Write + Seek + Send + 'static>(
+    /// Starts recording into `writer`, front to back (it need not seek); `name` names it
+    /// in errors.
+    pub fn create_writer<W: Write + Send + 'static>(
         self,
         writer: W,
         name: &Path,
     ) -> Result<Recorder, LogError> {
         let path = name.to_path_buf();
-        let mcap = mcap::WriteOptions::new()
-            .compression(Some(mcap::Compression::Zstd))
-            .compression_level(self.compression_level)
-            .compression_threads(self.compression_threads)
-            .chunk_size(Some(self.chunk_size_bytes))
-            // Chunks are built in memory and written whole: the file never holds a
-            // chunk header whose length is still to be patched.
-            .disable_seeking(true)
-            .library(format!("deligrasp-log {}", env!("CARGO_PKG_VERSION")))
-            .create(writer)
-            .map_err(|e| LogError::Write {
-                path: path.clone(),
-                detail: with_causes(&e),
-            })?;
+        let options = WriterOptions {
+            chunk_size_bytes: usize::try_from(self.chunk_size_bytes).unwrap_or(usize::MAX),
+            compression_level: i32::try_from(self.compression_level).unwrap_or(1),
+            ..WriterOptions::default()
+        };
+        let mcap = McapWriter::new(writer, options).map_err(|e| LogError::Write {
+            path: path.clone(),
+            detail: e.to_string(),
+        })?;
         let start_unix_ns = self.start_unix_ns.unwrap_or_else(unix_now_ns);
         let (tx, rx) = handover::channel(self.channel_capacity);
         let shared = Arc::new(Shared {
@@ -344,44 +332,6 @@ fn create_new_or_stream(path: &Path) -> Result<File, LogError> {
     }
 }
 
-/// A writer that counts what it has written, so it can say where it is without asking
-/// the file: the MCAP writer asks for its position but, with seeking disabled, never
-/// moves, and a FIFO or a device cannot answer (`Illegal seek`).
-struct Positioned<W> {
-    inner: W,
-    position: u64,
-}
-
-impl<W> Positioned<W> {
-    fn new(inner: W) -> Self {
-        Self { inner, position: 0 }
-    }
-}
-
-impl<W: Write> Write for Positioned<W> {
-    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
-        let n = self.inner.write(buf)?;
-        self.position += n as u64;
-        Ok(n)
-    }
-    fn flush(&mut self) -> std::io::Result<()> {
-        self.inner.flush()
-    }
-}
-
-impl<W> Seek for Positioned<W> {
-    fn seek(&mut self, to: std::io::SeekFrom) -> std::io::Result<u64> {
-        match to {
-            std::io::SeekFrom::Current(0) => Ok(self.position),
-            std::io::SeekFrom::Start(at) if at == self.position => Ok(at),
-            _ => Err(std::io::Error::new(
-                std::io::ErrorKind::Unsupported,
-                "a run log is written front to back",
-            )),
-        }
-    }
-}
-
 /// Opens an existing FIFO or device for writing. A FIFO nobody reads is refused at once
 /// (opening it would wait for a reader forever); once open, it is written to blocking.
 #[cfg(unix)]
@@ -424,22 +374,6 @@ fn is_stream(kind: &std::fs::FileType) -> bool {
 #[cfg(not(unix))]
 fn is_stream(_kind: &std::fs::FileType) -> bool {
     false
-}
-
-/// An error and its causes, outermost first: the mcap crate's "I/O error from writing"
-/// says nothing until its source, "No space left on device (os error 28)", is added.
-pub(crate) fn with_causes(e: &dyn std::error::Error) -> String {
-    let mut text = e.to_string();
-    let mut cause = e.source();
-    while let Some(c) = cause {
-        let more = c.to_string();
-        if !text.ends_with(&more) {
-            text.push_str(": ");
-            text.push_str(&more);
-        }
-        cause = c.source();
-    }
-    text
 }
 
 #[derive(Debug, Default)]
@@ -504,19 +438,41 @@ pub(crate) enum Payload {
     Command(CommandMessage),
     Sample(SampleMessage),
     Step(StepRecord),
+    Arm(ArmMessage),
+    /// The tool's pose of an arm reading, stamped with the reading's log time.
+    ToolPose(ArmMessage, Time),
     /// Already encoded (cold messages, encoded on the caller's thread).
     Json(Vec<u8>),
 }
 
 impl Payload {
-    /// The message's bytes as the log stores them (one encoding for the file and the
-    /// live sink, so both carry the same bytes).
+    /// Appends the message's bytes as the log stores them to `out` (one encoding for
+    /// the file and the live sink, so both carry the same bytes).
+    pub(crate) fn append_to(&self, out: &mut Vec<u8>) -> Result<(), serde_json::Error> {
+        match self {
+            Self::Command(m) => crate::json::append(out, m),
+            Self::Sample(m) => crate::json::append(out, m),
+            Self::Step(m) => crate::json::append(out, m),
+            Self::Arm(m) => crate::json::append_outgoing(out, m),
+            Self::ToolPose(m, stamp) => crate::json::append_outgoing(out, &m.tool_pose(*stamp)),
+            Self::Json(bytes) => {
+                out.extend_from_slice(bytes);
+                Ok(())
+            }
+        }
+    }
+
+    /// The message's bytes as the log stores them (for the live sink, which serves
+    /// each message on its own).
+    #[cfg(feature = "live")]
     pub(crate) fn encode(self) -> Result<Vec<u8>, serde_json::Error> {
         match self {
-            Self::Command(m) => crate::json::to_vec(&m),
-            Self::Sample(m) => crate::json::to_vec(&m),
-            Self::Step(m) => crate::json::to_vec(&m),
             Self::Json(bytes) => Ok(bytes),
+            other => {
+                let mut out = Vec::with_capacity(256);
+                other.append_to(&mut out)?;
+                Ok(out)
+            }
         }
     }
 }
@@ -528,12 +484,11 @@ pub(crate) fn arm_payloads(
     phase: Phase,
     sample: &ArmSample,
     timestamp: Time,
-) -> [(Channel, Result<Vec<u8>, serde_json::Error>); 2] {
+) -> [(Channel, Payload); 2] {
     let message = ArmMessage::new(phase, sample);
-    let pose = message.tool_pose(timestamp);
     [
-        (Channel::Arm, crate::json::outgoing_vec(&message)),
-        (Channel::Transform, crate::json::outgoing_vec(&pose)),
+        (Channel::Arm, Payload::Arm(message)),
+        (Channel::Transform, Payload::ToolPose(message, timestamp)),
     ]
 }
 
@@ -763,8 +718,12 @@ impl Recorder {
     /// A reading of the arm in `phase`, and the tool's pose then on `/tf`. Never blocks.
     pub fn arm(&self, phase: Phase, sample: &ArmSample) {
         let timestamp = Time::from_unix_ns(self.log_time_ns(Some(sample.t_s)));
-        for (channel, bytes) in arm_payloads(phase, sample, timestamp) {
-            self.put_encoded(channel, Some(sample.t_s), bytes, false);
+        for (channel, payload) in arm_payloads(phase, sample, timestamp) {
+            self.offer(Item::Message {
+                channel,
+                t_s: Some(sample.t_s),
+                payload,
+            });
         }
     }
 
@@ -903,8 +862,8 @@ pub(crate) fn log_time_ns(start_unix_ns: u64, t_s: Option<f64>) -> Option<u64> {
     Some(start_unix_ns.saturating_add((t_s * 1e9).round() as u64))
 }
 
-struct WriterThread<W: Write + Seek> {
-    mcap: mcap::Writer<W>,
+struct WriterThread<W: Write> {
+    mcap: McapWriter<W>,
     path: PathBuf,
     interval: Duration,
     shared: Arc<Shared>,
@@ -916,8 +875,8 @@ struct WriterThread<W: Write + Seek> {
     dirty: bool,
 }
 
-impl<W: Write + Seek> WriterThread<W> {
-    fn new(mcap: mcap::Writer<W>, path: PathBuf, interval: Duration, shared: Arc<Shared>) -> Self {
+impl<W: Write> WriterThread<W> {
+    fn new(mcap: McapWriter<W>, path: PathBuf, interval: Duration, shared: Arc<Shared>) -> Self {
         Self {
             mcap,
             path,
@@ -932,13 +891,9 @@ impl<W: Write + Seek> WriterThread<W> {
         }
     }
 
-    fn fail(&mut self, e: mcap::McapError) {
+    fn fail(&mut self, e: std::io::Error) {
         if self.error.is_none() {
-            let detail = match &e {
-                // Its own words add nothing to the operating system's.
-                mcap::McapError::Io(io) => io.to_string(),
-                other => with_causes(other),
-            };
+            let detail = e.to_string();
             self.shared.failed(&detail);
             self.error = Some(LogError::Write {
                 path: self.path.clone(),
@@ -955,47 +910,35 @@ impl<W: Write + Seek> WriterThread<W> {
         self.last_log_time_ns = start_unix_ns;
         let mut last_flush = Instant::now();
         loop {
-            let wait = self.interval.saturating_sub(last_flush.elapsed());
-            let item = match rx.recv_timeout(wait) {
-                Ok(item) => Some(item),
-                Err(RecvTimeoutError::Timeout) => None,
-                Err(RecvTimeoutError::Disconnected) => break,
+            // The flush deadline is checked between batches, not per item: a batch is
+            // written in well under a millisecond, and reading the clock for each of a
+            // run's thousand messages was a twentieth of this thread's time.
+            let item = match rx.next_taken() {
+                Some(item) => item,
+                None => {
+                    if self.dirty && last_flush.elapsed() >= self.interval {
+                        self.flush(&mut last_flush);
+                    }
+                    let wait = self.interval.saturating_sub(last_flush.elapsed());
+                    match rx.recv_timeout(wait) {
+                        Ok(item) => item,
+                        Err(RecvTimeoutError::Timeout) => continue,
+                        Err(RecvTimeoutError::Disconnected) => break,
+                    }
+                }
             };
             match item {
-                Some(Item::Flush) => self.flush(&mut last_flush),
-                Some(Item::Sync(ack)) => {
+                Item::Flush => self.flush(&mut last_flush),
+                Item::Sync(ack) => {
                     self.flush(&mut last_flush);
                     let _ = ack.send(());
                 }
-                Some(item) => self.write(item, start_unix_ns),
-                None => {}
-            }
-            if self.dirty && last_flush.elapsed() >= self.interval {
-                self.flush(&mut last_flush);
+                item => self.write(item, start_unix_ns),
             }
         }
         self.stats.dropped_messages = self.shared.dropped.load(Ordering::Relaxed);
         if self.error.is_none() {
-            let stats = self.stats;
-            let map = BTreeMap::from([
-                (
-                    "messages_written".to_string(),
-                    stats.messages_written.to_string(),
-                ),
-                (
-                    "dropped_messages".to_string(),
-                    stats.dropped_messages.to_string(),
-                ),
-            ]);
-            if let Err(e) = self.mcap.write_metadata(&mcap::records::Metadata {
-                name: RECORDER_METADATA.to_string(),
-                metadata: map,
-            }) {
-                self.fail(e);
-            }
-        }
-        if self.error.is_none() {
-            if let Err(e) = self.mcap.finish() {
+            if let Err(e) = self.finish() {
                 self.fail(e);
             }
         }
@@ -1003,6 +946,23 @@ impl<W: Write + Seek> WriterThread<W> {
             Some(e) => Err(e),
             None => Ok(self.stats),
         }
+    }
+
+    /// The recorder's own metadata record, then the summary.
+    fn finish(&mut self) -> std::io::Result<()> {
+        let stats = self.stats;
+        let map = BTreeMap::from([
+            (
+                "messages_written".to_string(),
+                stats.messages_written.to_string(),
+            ),
+            (
+                "dropped_messages".to_string(),
+                stats.dropped_messages.to_string(),
+            ),
+        ]);
+        self.mcap.metadata(RECORDER_METADATA, &map)?;
+        self.mcap.finish()
     }
 
     fn flush(&mut self, last_flush: &mut Instant) {
@@ -1017,18 +977,16 @@ impl<W: Write + Seek> WriterThread<W> {
         }
     }
 
-    fn channel_id(&mut self, channel: Channel) -> Result<u16, mcap::McapError> {
+    fn channel_id(&mut self, channel: Channel) -> u16 {
         if let Some(id) = self.channel_ids[channel as usize] {
-            return Ok(id);
+            return id;
         }
         let (topic, name) = channel.topic_and_schema();
         let text = schema::schema_json(name).unwrap_or_default();
-        let schema_id = self.mcap.add_schema(name, "jsonschema", text.as_bytes())?;
-        let id = self
-            .mcap
-            .add_channel(schema_id, topic, "json", &BTreeMap::new())?;
+        let schema_id = self.mcap.add_schema(name, "jsonschema", text.as_bytes());
+        let id = self.mcap.add_channel(schema_id, topic, "json");
         self.channel_ids[channel as usize] = Some(id);
-        Ok(id)
+        id
     }
 
     fn write(&mut self, item: Item, start_unix_ns: u64) {
@@ -1044,25 +1002,19 @@ impl<W: Write + Seek> WriterThread<W> {
                 channel,
                 t_s,
                 payload,
-            } => self.write_message(channel, t_s, payload, start_unix_ns),
-            Item::Metadata { name, map } => self.mcap.write_metadata(&mcap::records::Metadata {
-                name,
-                metadata: map,
-            }),
+            } => self.write_message(channel, t_s, &payload, start_unix_ns),
+            Item::Metadata { name, map } => self.mcap.metadata(&name, &map),
             Item::Attachment {
                 name,
                 media_type,
                 data,
-            } => {
-                let now = unix_now_ns();
-                self.mcap.attach(&mcap::Attachment {
-                    log_time: self.last_log_time_ns,
-                    create_time: now,
-                    name,
-                    media_type,
-                    data: std::borrow::Cow::Owned(data),
-                })
-            }
+            } => self.mcap.attachment(&Attachment {
+                log_time_ns: self.last_log_time_ns,
+                create_time_ns: unix_now_ns(),
+                name: &name,
+                media_type: &media_type,
+                data: &data,
+            }),
             Item::Flush | Item::Sync(_) => Ok(()),
         };
         self.dirty = true;
@@ -1071,36 +1023,34 @@ impl<W: Write + Seek> WriterThread<W> {
         }
     }
 
+    /// Encodes `payload` straight into the open chunk; one that cannot be encoded is
+    /// counted as dropped.
     fn write_message(
         &mut self,
         channel: Channel,
         t_s: Option<f64>,
-        payload: Payload,
+        payload: &Payload,
         start_unix_ns: u64,
-    ) -> Result<(), mcap::McapError> {
-        let data = match payload.encode() {
-            Ok(d) => d,
-            Err(_) => {
-                self.shared.dropped.fetch_add(1, Ordering::Relaxed);
-                return Ok(());
-            }
-        };
-        let log_time = log_time_ns(start_unix_ns, t_s)
+    ) -> std::io::Result<()> {
+        let log_time_ns = log_time_ns(start_unix_ns, t_s)
             .unwrap_or_else(|| unix_now_ns().max(self.last_log_time_ns));
-        self.last_log_time_ns = self.last_log_time_ns.max(log_time);
-        let channel_id = self.channel_id(channel)?;
-        let sequence = &mut self.sequences[channel as usize];
-        *sequence = sequence.wrapping_add(1);
-        self.mcap.write_to_known_channel(
-            &mcap::records::MessageHeader {
-                channel_id,
-                sequence: *sequence,
-                log_time,
-                publish_time: log_time,
-            },
-            &data,
-        )?;
-        self.stats.messages_written += 1;
+        self.last_log_time_ns = self.last_log_time_ns.max(log_time_ns);
+        let channel_id = self.channel_id(channel);
+        let sequence = self.sequences[channel as usize].wrapping_add(1);
+        let header = MessageHeader {
+            channel_id,
+            sequence,
+            log_time_ns,
+        };
+        if self
+            .mcap
+            .message(&header, |out| payload.append_to(out).is_ok())?
+        {
+            self.sequences[channel as usize] = sequence;
+            self.stats.messages_written += 1;
+        } else {
+            self.shared.dropped.fetch_add(1, Ordering::Relaxed);
+        }
         Ok(())
     }
 }
@@ -1111,7 +1061,7 @@ mod tests {
     use std::io::{self, Cursor};
 
     /// A file system that is full: every write fails as a full disk does.
-    struct FullDisk(Cursor<Vec<u8>>);
+    struct FullDisk;
 
     impl Write for FullDisk {
         fn write(&mut self, _buf: &[u8]) -> io::Result<usize> {
@@ -1119,12 +1069,6 @@ mod tests {
         }
         fn flush(&mut self) -> io::Result<()> {
             Ok(())
-        }
-    }
-
-    impl Seek for FullDisk {
-        fn seek(&mut self, pos: io::SeekFrom) -> io::Result<u64> {
-            self.0.seek(pos)
         }
     }
 
@@ -1143,12 +1087,6 @@ mod tests {
         }
         fn flush(&mut self) -> io::Result<()> {
             Ok(())
-        }
-    }
-
-    impl Seek for FillsUp {
-        fn seek(&mut self, _pos: io::SeekFrom) -> io::Result<u64> {
-            Ok(0)
         }
     }
 
@@ -1202,8 +1140,7 @@ mod tests {
 
     #[test]
     fn a_full_disk_at_the_start_names_the_os_error() {
-        let recorder = RecorderOptions::new()
-            .create_writer(FullDisk(Cursor::new(Vec::new())), Path::new("full.mcap"));
+        let recorder = RecorderOptions::new().create_writer(FullDisk, Path::new("full.mcap"));
         // The header goes out when the writer is created, or at the latest at the end.
         let err = match recorder {
             Ok(r) => {

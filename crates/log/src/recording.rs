@@ -218,7 +218,7 @@ pub(crate) mod tests {
         assert_eq!(command.message_encoding, "json");
         assert_eq!(command.schema_encoding, "jsonschema");
         let schema = crate::schema::schema_json(&command.schema_name).unwrap();
-        assert_eq!(command.schema_data, schema.into_bytes());
+        assert_eq!(command.schema_data, schema.as_bytes());
         // Each channel once, though the summary repeats them.
         let mut topics: Vec<_> = recording.channels.iter().map(|c| &c.topic).collect();
         topics.sort();

@@ -12,11 +12,20 @@ pub(super) fn to_vec<T: Serialize + ?Sized>(
     redact: bool,
 ) -> Result<Vec<u8>, serde_json::Error> {
     let mut out = Vec::with_capacity(256);
-    value.serialize(Encoder {
-        inner: &mut serde_json::Serializer::new(&mut out),
-        redact,
-    })?;
+    append(&mut out, value, redact)?;
     Ok(out)
+}
+
+/// As [`to_vec`], appending to `out`.
+pub(super) fn append<T: Serialize + ?Sized>(
+    out: &mut Vec<u8>,
+    value: &T,
+    redact: bool,
+) -> Result<(), serde_json::Error> {
+    value.serialize(Encoder {
+        inner: &mut serde_json::Serializer::new(out),
+        redact,
+    })
 }
 
 /// The spelling of a non-finite float (the protobuf JSON mapping's).

@@ -100,6 +100,24 @@ pub fn to_vec<T: Serialize + ?Sized>(value: &T) -> Result<Vec<u8>, serde_json::E
     encode::to_vec(value, false)
 }
 
+/// Appends `value` to `out` as compact JSON, as [`to_vec`] does. On an error `out` may
+/// hold part of it.
+pub(crate) fn append<T: Serialize + ?Sized>(
+    out: &mut Vec<u8>,
+    value: &T,
+) -> Result<(), serde_json::Error> {
+    encode::append(out, value, false)
+}
+
+/// Appends `value` to `out` as compact JSON to leave the process, as
+/// [`outgoing_vec`] does. On an error `out` may hold part of it.
+pub(crate) fn append_outgoing<T: Serialize + ?Sized>(
+    out: &mut Vec<u8>,
+    value: &T,
+) -> Result<(), serde_json::Error> {
+    encode::append(out, value, true)
+}
+
 /// Encodes `value` as compact JSON bytes to leave the process, as [`outgoing`] does (every
 /// string, keys too, redacted of secrets; non-finite floats as strings), in one pass.
 ///
