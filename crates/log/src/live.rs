@@ -170,7 +170,7 @@ impl LiveServer {
             // The schema exactly as the MCAP log stores it (`schema_json` is the one
             // source of both).
             let text = schema::schema_json(name).unwrap_or_default();
-            let schema = Schema::new(name, "jsonschema", text.as_bytes().to_vec());
+            let schema = Schema::new(name, "jsonschema", text.as_bytes());
             (topic.to_string(), "json".to_string(), Some(schema))
         });
         Self::serve(addr, specs)

@@ -296,15 +296,86 @@ fn append_description(m: &mut Map<String, Value>, text: &str) {
     m.insert("description".into(), Value::String(joined));
 }
 
-/// [`schema`] as compact JSON text, as stored in the MCAP schema record.
-pub fn schema_json(name: &str) -> Option<String> {
-    schema(name).map(|v| v.to_string())
+/// [`schema`] as compact JSON text, as stored in the MCAP schema record, or `None` for
+/// a name this crate does not write.
+///
+/// The texts are kept in `crates/log/schemas/`, one file per name, rather than derived
+/// when a log starts: deriving all eleven took about half a millisecond, a quarter of
+/// the writer thread's time for a simulated pick. A test checks that every file is what
+/// [`schema`] derives from the types now (and rewrites them when
+/// `DELIGRASP_BLESS_SCHEMAS=1` is set), so they cannot drift.
+pub fn schema_json(name: &str) -> Option<&'static str> {
+    STORED
+        .iter()
+        .find(|(stored, _)| *stored == name)
+        .map(|(_, text)| text.trim_end())
 }
+
+/// Each schema's text, as [`schema_json`] gives it (the files end in a newline).
+const STORED: [(&str, &str); 11] = [
+    (PLAN, include_str!("../schemas/deligrasp.Plan.json")),
+    (
+        COMMAND,
+        include_str!("../schemas/deligrasp.GripperCommand.json"),
+    ),
+    (
+        SAMPLE,
+        include_str!("../schemas/deligrasp.SensorSample.json"),
+    ),
+    (
+        STEP,
+        include_str!("../schemas/deligrasp.ControllerStep.json"),
+    ),
+    (OUTCOME, include_str!("../schemas/deligrasp.Outcome.json")),
+    (
+        BUS_COUNTERS,
+        include_str!("../schemas/deligrasp.BusCounters.json"),
+    ),
+    (
+        SERVO_ERROR,
+        include_str!("../schemas/deligrasp.ServoError.json"),
+    ),
+    (ARM, include_str!("../schemas/deligrasp.ArmState.json")),
+    (LOG, include_str!("../schemas/foxglove.Log.json")),
+    (
+        POINT_CLOUD,
+        include_str!("../schemas/foxglove.PointCloud.json"),
+    ),
+    (
+        FRAME_TRANSFORM,
+        include_str!("../schemas/foxglove.FrameTransform.json"),
+    ),
+];
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use serde_json::json;
+
+    #[test]
+    fn every_stored_schema_is_the_one_derived_from_the_types() {
+        let bless = std::env::var_os("DELIGRASP_BLESS_SCHEMAS").is_some();
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("schemas");
+        let mut stale = Vec::new();
+        for name in ALL {
+            let derived = schema(name).unwrap().to_string();
+            if bless {
+                std::fs::write(dir.join(format!("{name}.json")), format!("{derived}\n")).unwrap();
+            } else if schema_json(name) != Some(derived.as_str()) {
+                stale.push(name);
+            }
+        }
+        assert!(
+            stale.is_empty(),
+            "crates/log/schemas/ is out of date for {stale:?}: run \
+             `DELIGRASP_BLESS_SCHEMAS=1 cargo test -p deligrasp-log --lib schema` and commit"
+        );
+        assert_eq!(
+            STORED.map(|(name, _)| name),
+            ALL,
+            "one stored text per name, in order"
+        );
+    }
 
     /// Every place `schema` leaves what Foxglove's `parseJsonSchema` (Foxglove Studio 1.48,
     /// `packages/mcap-support/src/parseJsonSchema.ts`; Lichtblick's is the same) turns into
