@@ -9,7 +9,10 @@
 //! into one vector under a lock; the sender wakes the writer only when [`WAKE_BATCH`]
 //! items wait or for a control item (a flush, a sync, the end), and the writer takes the
 //! whole vector at once. Between batches the writer wakes on its own deadline (the
-//! recorder's flush interval), so nothing waits longer than that.
+//! recorder's flush interval), so nothing waits longer than that. A wake is sent only to
+//! a writer that is waiting (std's condvar makes a futex call for every notify, waiter
+//! or not: while the writer worked through a burst, every message past the batch size
+//! paid one, a third of what logging cost the control loop).
 
 use std::collections::VecDeque;
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -36,6 +39,15 @@ struct State<T> {
     closed: bool,
     /// The receiver is gone: sending fails.
     deaf: bool,
+    /// The receiver waits on `ready` and no wake has been sent since.
+    waiting: bool,
+}
+
+impl<T> State<T> {
+    /// Whether to wake the receiver now (at most once per wait).
+    fn take_wake(&mut self) -> bool {
+        std::mem::take(&mut self.waiting)
+    }
 }
 
 impl<T> Queue<T> {
@@ -53,6 +65,7 @@ pub(crate) fn channel<T>(capacity: usize) -> (Sender<T>, Receiver<T>) {
             items: VecDeque::new(),
             closed: false,
             deaf: false,
+            waiting: false,
         }),
         ready: Condvar::new(),
         queued: AtomicUsize::new(0),
@@ -94,8 +107,11 @@ impl<T> Sender<T> {
         }
         self.queue.queued.fetch_add(1, Ordering::AcqRel);
         state.items.push_back(item);
+        let wake = state.take_wake();
         drop(state);
-        self.queue.ready.notify_one();
+        if wake {
+            self.queue.ready.notify_one();
+        }
         Ok(())
     }
 
@@ -115,7 +131,7 @@ impl<T> Sender<T> {
             return Err(TrySendError::Disconnected(item));
         }
         state.items.push_back(item);
-        let wake = state.items.len() >= WAKE_BATCH;
+        let wake = state.items.len() >= WAKE_BATCH && state.take_wake();
         drop(state);
         if wake {
             self.queue.ready.notify_one();
@@ -166,10 +182,12 @@ impl<T> Receiver<T> {
             if left.is_zero() {
                 return Err(RecvTimeoutError::Timeout);
             }
+            state.waiting = true;
             state = match self.queue.ready.wait_timeout(state, left) {
                 Ok((guard, _)) => guard,
                 Err(e) => e.into_inner().0,
             };
+            state.waiting = false;
         }
         // `taken` is empty: swapping hands the batch over and keeps both allocations.
         std::mem::swap(&mut self.taken, &mut state.items);
@@ -235,6 +253,38 @@ mod tests {
         for i in 1..WAKE_BATCH {
             assert_eq!(rx.recv_timeout(Duration::ZERO), Ok(i));
         }
+    }
+
+    #[test]
+    fn only_a_waiting_receiver_is_sent_a_wake_and_only_once() {
+        let (tx, mut rx) = channel::<usize>(10 * WAKE_BATCH);
+        // Nobody waits: a burst past the batch size sends no wake at all.
+        for i in 0..3 * WAKE_BATCH {
+            tx.try_send(i).unwrap();
+            assert!(!tx.queue.lock().waiting);
+        }
+        for i in 0..3 * WAKE_BATCH {
+            assert_eq!(rx.recv_timeout(Duration::ZERO), Ok(i));
+        }
+        let receiver = std::thread::spawn(move || {
+            let first = rx.recv_timeout(Duration::from_secs(60));
+            (first, rx)
+        });
+        let started = Instant::now();
+        while !tx.queue.lock().waiting {
+            assert!(
+                started.elapsed() < Duration::from_secs(10),
+                "it never waited"
+            );
+            std::thread::sleep(Duration::from_millis(1));
+        }
+        for i in 0..2 * WAKE_BATCH {
+            tx.try_send(i).unwrap();
+        }
+        // The wake went with the batch-th item; the flag is down until it waits again.
+        assert!(!tx.queue.lock().waiting);
+        let (first, _rx) = receiver.join().unwrap();
+        assert_eq!(first, Ok(0));
     }
 
     #[test]
