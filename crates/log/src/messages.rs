@@ -663,20 +663,27 @@ const B64: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz012
 /// assert_eq!(deligrasp_log::messages::base64_encode(b"hi!?"), "aGkhPw==");
 /// ```
 pub fn base64_encode(bytes: &[u8]) -> String {
-    let mut out = String::with_capacity(bytes.len().div_ceil(3) * 4);
-    for c in bytes.chunks(3) {
-        let n = (u32::from(c[0]) << 16)
-            | (u32::from(*c.get(1).unwrap_or(&0)) << 8)
-            | u32::from(*c.get(2).unwrap_or(&0));
+    // Whole groups of three bytes first, four characters each, into bytes (pushing
+    // chars one at a time into a String cost a point cloud 0.1 ms); then the rest.
+    let mut out = Vec::with_capacity(bytes.len().div_ceil(3) * 4);
+    let groups = bytes.chunks_exact(3);
+    let rest = groups.remainder();
+    for c in groups {
+        let n = (u32::from(c[0]) << 16) | (u32::from(c[1]) << 8) | u32::from(c[2]);
+        out.extend_from_slice(&[18u32, 12, 6, 0].map(|shift| B64[((n >> shift) & 63) as usize]));
+    }
+    if !rest.is_empty() {
+        let n = (u32::from(rest[0]) << 16) | (u32::from(*rest.get(1).unwrap_or(&0)) << 8);
         for (i, shift) in [18u32, 12, 6, 0].iter().enumerate() {
-            if i <= c.len() {
-                out.push(B64[((n >> shift) & 63) as usize] as char);
+            out.push(if i <= rest.len() {
+                B64[((n >> shift) & 63) as usize]
             } else {
-                out.push('=');
-            }
+                b'='
+            });
         }
     }
-    out
+    // Every byte is from the base64 alphabet or `=`: ASCII.
+    String::from_utf8(out).unwrap_or_default()
 }
 
 /// Decodes [`base64_encode`]'s output; `None` if `text` is not base64.
