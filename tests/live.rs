@@ -2,15 +2,17 @@
 //! WebSocket client: the npm package `@foxglove/ws-protocol` over `ws` under Node
 //! (tests/live/client.mjs). What the client receives must be the run's MCAP log: the
 //! same messages, byte for byte, at the same log times, in the same order, under the same
-//! schema.
+//! schema. And `deligrasp sim-bus --live`, whose emulated servos a grasp drives.
+
+mod common;
 
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use deligrasp_log::messages::{topics, SampleMessage};
-use deligrasp_log::Run;
+use deligrasp_log::messages::{topics, EmulatorMessage, SampleMessage};
+use deligrasp_log::{schema, Run};
 
 /// Longest the client and the grasp may take together.
 const TIMEOUT: Duration = Duration::from_secs(90);
@@ -359,6 +361,27 @@ fn a_port_in_use_is_refused_naming_the_flag() {
     assert!(!dir.path().join("runs").exists(), "{err}");
 }
 
+#[cfg(unix)]
+#[test]
+fn sim_bus_refuses_a_port_in_use_before_it_makes_its_link() {
+    let dir = tempfile::tempdir().unwrap();
+    let taken = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let port = taken.local_addr().unwrap().port();
+    let link = dir.path().join("magpie");
+    let o = Command::new(env!("CARGO_BIN_EXE_deligrasp"))
+        .args(["sim-bus", "--pty", "--live"])
+        .arg(format!("127.0.0.1:{port}"))
+        .arg("--link")
+        .arg(&link)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("--live") && err.contains("in use"), "{err}");
+    assert!(o.stdout.is_empty(), "no pty path was printed");
+    assert!(!link.exists() && link.symlink_metadata().is_err(), "{err}");
+}
+
 #[test]
 fn a_bad_address_is_refused_naming_the_flag() {
     for bad in ["localhost", "127.0.0.1", "1.2.3.4.5:80", "127.0.0.1:99999"] {
@@ -400,4 +423,71 @@ fn without_a_viewer_the_run_does_not_wait_and_the_server_stops() {
     assert!(err.contains("live    ws://127.0.0.1:"), "{err}");
     // A simulated raspberry takes well under a second; no wait, no linger.
     assert!(started.elapsed() < Duration::from_secs(20), "{err}");
+}
+
+#[cfg(unix)]
+#[test]
+fn sim_bus_live_shows_the_servos_a_grasp_drives_and_the_berrys_squeeze() {
+    if npm_ready().is_none() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let received = watch(topics::EMULATOR, |addr| {
+        let live = ["--live", addr, "--live-wait", "20"];
+        let bus = common::SimBus::start_with(dir.path(), "raspberry", &live);
+        let grasp = common::grasp(dir.path(), &["raspberry", "--port", &bus.path, "--no-log"]);
+        let out = String::from_utf8_lossy(&grasp.stdout);
+        assert_eq!(grasp.status.code(), Some(0), "{out}{}", bus.stderr());
+        assert!(out.contains("HELD"), "{out}");
+        let stderr = bus.stderr();
+        let status = bus.stop("TERM");
+        std::process::Output {
+            status,
+            stdout: Vec::new(),
+            stderr: stderr.into_bytes(),
+        }
+    });
+    assert_eq!(received[0]["schemaName"], schema::EMULATOR);
+    assert_eq!(
+        received[0]["schema"],
+        schema::schema_json(schema::EMULATOR).unwrap()
+    );
+    let states: Vec<EmulatorMessage> = received
+        .iter()
+        .map(|l| deligrasp_log::json::from_slice(l["raw"].as_str().unwrap().as_bytes()).unwrap())
+        .collect();
+    // Served about 50 times a second through a grasp of a few seconds, in time order.
+    assert!(states.len() > 50, "{} states", states.len());
+    assert!(states.windows(2).all(|w| w[1].t_s > w[0].t_s));
+    assert!(states.iter().all(|s| s.motors.map(|m| m.id) == [1, 2]));
+    // The grasp enabled both motors and drove them: goals and positions moved.
+    assert!(states
+        .iter()
+        .any(|s| s.motors.iter().all(|m| m.torque_enable == 1)));
+    for finger in 0..2 {
+        let goals: Vec<u16> = states
+            .iter()
+            .map(|s| s.motors[finger].goal_position)
+            .collect();
+        let positions: Vec<u16> = states
+            .iter()
+            .map(|s| s.motors[finger].present_position)
+            .collect();
+        let spread = |v: &[u16]| v.iter().max().unwrap() - v.iter().min().unwrap();
+        assert!(
+            spread(&goals) > 10 && spread(&positions) > 10,
+            "finger {finger}"
+        );
+    }
+    // The fingers closed on the berry (its truth: squeezed, the aperture below its
+    // width) and the squeeze showed in the servos' load.
+    let squeezed: Vec<&EmulatorMessage> =
+        states.iter().filter(|s| s.contact_force_n > 0.05).collect();
+    assert!(!squeezed.is_empty(), "no squeeze seen");
+    assert!(squeezed
+        .iter()
+        .all(|s| s.aperture_mm < states[0].aperture_mm));
+    assert!(squeezed
+        .iter()
+        .any(|s| s.motors.iter().all(|m| m.present_load & 0x3FF > 0)));
 }

@@ -26,8 +26,9 @@ pub struct LiveArgs {
     /// and log times are the run log's, so one layout (foxglove/deligrasp.json) shows
     /// both (a grasp with --no-log serves only its loop's: commands, samples, steps,
     /// the arm). A viewer never slows the run: one that falls behind loses the oldest
-    /// messages. Serve on loopback unless the network is trusted: there is no
-    /// authentication. A port in use is refused before anything moves (exit 1).
+    /// messages. (sim-bus serves its emulator's state instead, on /sim/state.) Serve on
+    /// loopback unless the network is trusted: there is no authentication. A port in use
+    /// is refused before anything moves (exit 1).
     #[arg(
         long = "live",
         id = "live",

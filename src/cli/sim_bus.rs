@@ -1,17 +1,24 @@
 //! `deligrasp sim-bus`: the simulated MAGPIE on a pseudo-terminal.
 
 use std::path::PathBuf;
+use std::sync::atomic::Ordering;
 use std::sync::mpsc::{self, Receiver};
+use std::time::{Duration, Instant};
 
 use clap::Args;
 use deligrasp_core::catalog;
 use deligrasp_core::magpie::virtual_bus::{Injection, VirtualMagpie};
 use deligrasp_core::sim::{SimGripper, SimObject};
+use deligrasp_log::live::LiveServer;
 
+use super::live::LiveArgs;
 use crate::config::Config;
 use crate::sim_bus::{self, PtyServer};
 use crate::Error;
 use deligrasp_runtime::arm::ArmTarget;
+
+/// How often `--live` serves the emulator's state (50 a second: smooth plots, a few KB/s).
+const LIVE_PERIOD: Duration = Duration::from_millis(20);
 
 /// Arguments of `deligrasp sim-bus`.
 #[derive(Debug, Args)]
@@ -53,6 +60,15 @@ for the lift. --mass-g and --mu change the object's truth, not what a grasp plan
       --k 16000 --dx-mm 2
 
 (planned for mu 0.4, the noodles slip as they rise; each answer adds 3.2 N, and holds).
+
+With --live, sim-bus also serves what it emulates to Foxglove, 50 times a second, on
+/sim/state (deligrasp.EmulatorState: the true aperture, goal and contact force, and both
+servos' Torque Enable, Goal Position, Torque Limit, Present Position and Present Load
+registers, raw). --live-wait waits for a viewer before the pty's path is printed (so a
+grasp started after that line is watched whole); the server stops with sim-bus, so
+--live-linger has nothing to wait after. Beside a grasp's own --live view (another port):
+
+  deligrasp sim-bus --pty --link /tmp/magpie --live 127.0.0.1:8766
 
 With --commands, sim-bus reads commands from stdin, one a line, and answers each with
 one line on stdout, `ok ...` once it has taken effect or `error: ...`:
@@ -117,6 +133,9 @@ pub struct SimBusArgs {
         allow_hyphen_values = true
     )]
     pub mu: Option<f64>,
+
+    #[command(flatten)]
+    pub live: LiveArgs,
 }
 
 /// The catalog object `args` names, with the truths they override.
@@ -157,6 +176,12 @@ pub fn run(args: &SimBusArgs, config_path: Option<&std::path::Path>) -> Result<u
     // Before the link exists: a stop signal from then on ends `serve`, and the link goes
     // with the server.
     let stop = crate::interrupt::flag();
+    let stopped = || stop.load(Ordering::SeqCst);
+    // Before the pty exists: a port in use refuses the run with nothing made.
+    let live = args.live.start(LiveServer::for_emulator)?;
+    if let Some(live) = &live {
+        args.live.wait(live, &stopped);
+    }
     let mut server = PtyServer::open(args.link.as_deref())?;
     if let Some(link) = &args.link {
         // A second signal ends the process at once, past every Drop: the link goes too.
@@ -193,7 +218,15 @@ pub fn run(args: &SimBusArgs, config_path: Option<&std::path::Path>) -> Result<u
         errln!("sim-bus: fault {injection}");
     }
     let commands = args.commands.then(read_commands);
+    let mut served_at: Option<Instant> = None;
     let mut poll = |magpie: &mut VirtualMagpie| {
+        if let Some(live) = &live {
+            if served_at.is_none_or(|at| at.elapsed() >= LIVE_PERIOD) {
+                served_at = Some(Instant::now());
+                let now_ns = deligrasp_log::recorder::unix_now_ns();
+                live.emulator(&sim_bus::emulator_state(magpie), now_ns);
+            }
+        }
         for line in commands.iter().flat_map(Receiver::try_iter) {
             outln!("{}", sim_bus::answer(magpie, &line));
         }
@@ -201,7 +234,9 @@ pub fn run(args: &SimBusArgs, config_path: Option<&std::path::Path>) -> Result<u
             magpie.sim_mut().carry(speed_m_per_s);
         }
     };
-    let answered = server.serve(&mut magpie, &stop, &mut poll)?;
+    let answered = server.serve(&mut magpie, &stop, &mut poll);
+    args.live.finish(live, &stopped);
+    let answered = answered?;
     errln!("sim-bus: stopped after {answered} replies");
     Ok(super::EXIT_OK)
 }

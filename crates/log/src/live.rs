@@ -44,7 +44,7 @@ use foxglove::websocket::{ChannelView, Client, ServerListener};
 use foxglove::{Context, PartialMetadata, RawChannel, Schema, WebSocketServer};
 
 use crate::handover;
-use crate::messages::{CommandMessage, SampleMessage, Time};
+use crate::messages::{topics, CommandMessage, EmulatorMessage, SampleMessage, Time};
 use crate::recorder::{arm_payloads, log_time_ns, unix_now_ns, Channel, Mirror, Payload};
 use crate::recording::Recording;
 use crate::schema;
@@ -167,13 +167,35 @@ impl LiveServer {
     pub fn start(addr: SocketAddr) -> Result<Self, LiveError> {
         let specs = SERVED.iter().map(|channel| {
             let (topic, name) = channel.topic_and_schema();
-            // The schema exactly as the MCAP log stores it (`schema_json` is the one
-            // source of both).
-            let text = schema::schema_json(name).unwrap_or_default();
-            let schema = Schema::new(name, "jsonschema", text.as_bytes());
-            (topic.to_string(), "json".to_string(), Some(schema))
+            json_spec(topic, name)
         });
         Self::serve(addr, specs)
+    }
+
+    /// Starts serving what `sim-bus` emulates on `addr`: [`topics::EMULATOR`] alone, for
+    /// [`LiveServer::emulator`].
+    ///
+    /// # Errors
+    /// [`LiveError::Bind`] as for [`LiveServer::start`].
+    pub fn for_emulator(addr: SocketAddr) -> Result<Self, LiveError> {
+        Self::serve(
+            addr,
+            std::iter::once(json_spec(topics::EMULATOR, schema::EMULATOR)),
+        )
+    }
+
+    /// Serves `state` at `log_time_ns` (ns since the Unix epoch) on
+    /// [`topics::EMULATOR`], on the caller's thread (a few dozen a second), encoded only
+    /// while a client subscribes. Does nothing on a server that does not serve it.
+    pub fn emulator(&self, state: &EmulatorMessage, log_time_ns: u64) {
+        let Some(raw) = self.served.topic(topics::EMULATOR) else {
+            return;
+        };
+        if raw.has_sinks() {
+            if let Ok(bytes) = crate::json::to_vec(state) {
+                log_at(raw, log_time_ns, &bytes);
+            }
+        }
     }
 
     /// Starts serving every channel of `recording` on `addr`, with its topics, schemas
@@ -431,6 +453,14 @@ impl Served {
             .find(|raw| raw.topic() == topic)
             .map(|raw| &**raw)
     }
+}
+
+/// A JSON channel on `topic` with our schema `name`, exactly as the MCAP log stores it
+/// (`schema_json` is the one source of both).
+fn json_spec(topic: &str, name: &'static str) -> (String, String, Option<Schema>) {
+    let text = schema::schema_json(name).unwrap_or_default();
+    let schema = Schema::new(name, "jsonschema", text.as_bytes());
+    (topic.to_string(), "json".to_string(), Some(schema))
 }
 
 /// Hands `bytes` to `raw`'s subscribers at `log_time` (ns since the Unix epoch).

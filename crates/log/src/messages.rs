@@ -42,6 +42,9 @@ pub mod topics {
     pub const TF: &str = "/tf";
     /// [`ArmMessage`](super::ArmMessage): every reading of the arm (on an arm only).
     pub const ARM: &str = "/arm/state";
+    /// [`EmulatorMessage`](super::EmulatorMessage): what `sim-bus` emulates, served live
+    /// only (`sim-bus --live`; no log has it).
+    pub const EMULATOR: &str = "/sim/state";
 }
 
 /// The child frame of the grasp pose on [`topics::TF`].
@@ -164,6 +167,42 @@ impl ArmMessage {
             },
         }
     }
+}
+
+/// What `deligrasp sim-bus` emulates at one moment: the simulated object's truth and
+/// the registers both emulated AX-12A servos hold, as a client on the bus would read
+/// them (`sim-bus --live` serves it on [`topics::EMULATOR`], about 50 times a second).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
+pub struct EmulatorMessage {
+    /// The simulator's clock, s (from when sim-bus started).
+    pub t_s: f64,
+    /// The true distance between the fingers, mm.
+    pub aperture_mm: f64,
+    /// Where the fingers are driven to, mm.
+    pub goal_aperture_mm: f64,
+    /// The true squeeze on the object, N (0 without contact).
+    pub contact_force_n: f64,
+    /// Whether the fingers are moving.
+    pub moving: bool,
+    /// The two servos, finger 1 then finger 2.
+    pub motors: [EmulatedMotor; 2],
+}
+
+/// One emulated AX-12A's registers, raw, as its control table holds them.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, JsonSchema)]
+pub struct EmulatedMotor {
+    /// The servo's ID on the bus.
+    pub id: u8,
+    /// Torque Enable (24): 1 when the motor drives.
+    pub torque_enable: u16,
+    /// Goal Position (30), ticks (0..1023 over 300 degrees).
+    pub goal_position: u16,
+    /// Torque Limit (34), 0..1023 of the maximum torque (0 after an alarm shutdown).
+    pub torque_limit: u16,
+    /// Present Position (36), ticks.
+    pub present_position: u16,
+    /// Present Load (40), raw: bit 10 the direction, bits 0..9 the magnitude.
+    pub present_load: u16,
 }
 
 /// One sensor sample: what the gripper sensed, plus raw servo readings when known.

@@ -43,8 +43,8 @@ use schemars::JsonSchema;
 use serde_json::{Map, Value};
 
 use crate::messages::{
-    ArmMessage, BusCountersMessage, CommandMessage, FrameTransform, Log, OutcomeMessage,
-    PlanMessage, PointCloud, SampleMessage, ServoErrorMessage,
+    ArmMessage, BusCountersMessage, CommandMessage, EmulatorMessage, FrameTransform, Log,
+    OutcomeMessage, PlanMessage, PointCloud, SampleMessage, ServoErrorMessage,
 };
 use deligrasp_core::controller::StepRecord;
 
@@ -64,6 +64,8 @@ pub const BUS_COUNTERS: &str = "deligrasp.BusCounters";
 pub const SERVO_ERROR: &str = "deligrasp.ServoError";
 /// Schema name of [`ArmMessage`].
 pub const ARM: &str = "deligrasp.ArmState";
+/// Schema name of [`EmulatorMessage`] (`sim-bus --live` only).
+pub const EMULATOR: &str = "deligrasp.EmulatorState";
 /// Foxglove's text log schema.
 pub const LOG: &str = "foxglove.Log";
 /// Foxglove's point cloud schema.
@@ -71,8 +73,8 @@ pub const POINT_CLOUD: &str = "foxglove.PointCloud";
 /// Foxglove's transform schema.
 pub const FRAME_TRANSFORM: &str = "foxglove.FrameTransform";
 
-/// Every schema name this crate writes.
-pub const ALL: [&str; 11] = [
+/// Every schema name this crate writes (to a log, or to a live view).
+pub const ALL: [&str; 12] = [
     PLAN,
     COMMAND,
     SAMPLE,
@@ -81,6 +83,7 @@ pub const ALL: [&str; 11] = [
     BUS_COUNTERS,
     SERVO_ERROR,
     ARM,
+    EMULATOR,
     LOG,
     POINT_CLOUD,
     FRAME_TRANSFORM,
@@ -97,6 +100,7 @@ pub fn schema(name: &str) -> Option<Value> {
         BUS_COUNTERS => derived::<BusCountersMessage>,
         SERVO_ERROR => derived::<ServoErrorMessage>,
         ARM => derived::<ArmMessage>,
+        EMULATOR => derived::<EmulatorMessage>,
         LOG => derived::<Log>,
         POINT_CLOUD => derived::<PointCloud>,
         FRAME_TRANSFORM => derived::<FrameTransform>,
@@ -300,7 +304,7 @@ fn append_description(m: &mut Map<String, Value>, text: &str) {
 /// a name this crate does not write.
 ///
 /// The texts are kept in `crates/log/schemas/`, one file per name, rather than derived
-/// when a log starts: deriving all eleven took about half a millisecond, a quarter of
+/// when a log starts: deriving them all took about half a millisecond, a quarter of
 /// the writer thread's time for a simulated pick. A test checks that every file is what
 /// [`schema`] derives from the types now (and rewrites them when
 /// `DELIGRASP_BLESS_SCHEMAS=1` is set), so they cannot drift.
@@ -312,7 +316,7 @@ pub fn schema_json(name: &str) -> Option<&'static str> {
 }
 
 /// Each schema's text, as [`schema_json`] gives it (the files end in a newline).
-const STORED: [(&str, &str); 11] = [
+const STORED: [(&str, &str); 12] = [
     (PLAN, include_str!("../schemas/deligrasp.Plan.json")),
     (
         COMMAND,
@@ -336,6 +340,10 @@ const STORED: [(&str, &str); 11] = [
         include_str!("../schemas/deligrasp.ServoError.json"),
     ),
     (ARM, include_str!("../schemas/deligrasp.ArmState.json")),
+    (
+        EMULATOR,
+        include_str!("../schemas/deligrasp.EmulatorState.json"),
+    ),
     (LOG, include_str!("../schemas/foxglove.Log.json")),
     (
         POINT_CLOUD,

@@ -7,7 +7,9 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
+use deligrasp_core::dynamixel::ax12;
 use deligrasp_core::magpie::virtual_bus::{Injection, VirtualMagpie};
+use deligrasp_log::messages::{EmulatedMotor, EmulatorMessage};
 use serialport::{SerialPort, TTYPort};
 
 use crate::Error;
@@ -117,6 +119,44 @@ impl PtyServer {
             }
         }
         Ok(answered)
+    }
+}
+
+/// What `magpie` emulates now: the object's truth and both servos' registers, as
+/// `sim-bus --live` serves it.
+///
+/// ```
+/// use deligrasp_core::magpie::{virtual_bus::VirtualMagpie, Calibration};
+/// use deligrasp_core::sim::{SimConfig, SimGripper, SimObject};
+/// let sim = SimGripper::new(SimObject { name: "box".to_string(), width_mm: 40.0, mass_g: 50.0, k_n_per_m: 1000.0, friction_coefficient: 0.5, ..SimObject::PLAIN }, SimConfig::default(), 0);
+/// let mut magpie = VirtualMagpie::new(sim, &Calibration::default());
+/// let state = deligrasp_runtime::sim_bus::emulator_state(&mut magpie);
+/// assert_eq!(state.motors.map(|m| m.id), [1, 2]);
+/// assert_eq!(state.contact_force_n, 0.0);
+/// ```
+pub fn emulator_state(magpie: &mut VirtualMagpie) -> EmulatorMessage {
+    use deligrasp_core::Gripper;
+    let mut motor = |finger: usize| {
+        magpie
+            .motor_mut(finger)
+            .map_or_else(EmulatedMotor::default, |m| EmulatedMotor {
+                id: m.id(),
+                torque_enable: m.get(ax12::TORQUE_ENABLE),
+                goal_position: m.get(ax12::GOAL_POSITION),
+                torque_limit: m.get(ax12::TORQUE_LIMIT),
+                present_position: m.get(ax12::PRESENT_POSITION),
+                present_load: m.get(ax12::PRESENT_LOAD),
+            })
+    };
+    let motors = [motor(0), motor(1)];
+    let sim = magpie.sim();
+    EmulatorMessage {
+        t_s: sim.now_s(),
+        aperture_mm: sim.true_aperture_mm(),
+        goal_aperture_mm: sim.goal_aperture_mm(),
+        contact_force_n: sim.true_contact_force_n(),
+        moving: sim.is_moving(),
+        motors,
     }
 }
 
