@@ -74,8 +74,12 @@ fn write_ours(payloads: &[Vec<u8>]) -> usize {
         ..WriterOptions::default()
     };
     let mut writer = McapWriter::new(Vec::new(), options).expect("writer");
-    let schema = writer.add_schema("deligrasp.Sample", "jsonschema", b"{}");
-    let channel = writer.add_channel(schema, "/gripper/sample", "json");
+    let schema = writer
+        .add_schema("deligrasp.Sample", "jsonschema", b"{}")
+        .expect("schema");
+    let channel = writer
+        .add_channel(schema, "/gripper/sample", "json")
+        .expect("channel");
     for (i, data) in payloads.iter().enumerate() {
         let header = MessageHeader {
             channel_id: channel,

@@ -379,6 +379,8 @@ fn is_stream(_kind: &std::fs::FileType) -> bool {
 #[derive(Debug, Default)]
 struct Shared {
     dropped: AtomicU64,
+    /// Times the writer thread waited for items (it should wait, not spin, when idle).
+    waits: AtomicU64,
     /// Why the file can no longer be written, set once by the writer thread.
     failure: OnceLock<String>,
     stop_on_failure: Option<StopRequest>,
@@ -916,9 +918,13 @@ impl<W: Write> WriterThread<W> {
             let item = match rx.next_taken() {
                 Some(item) => item,
                 None => {
-                    if self.dirty && last_flush.elapsed() >= self.interval {
+                    // Clean or not, the deadline moves on (flush does nothing to a clean
+                    // log but restart the clock): a clean writer past its deadline would
+                    // otherwise wait zero time, over and over, spinning on a core.
+                    if last_flush.elapsed() >= self.interval {
                         self.flush(&mut last_flush);
                     }
+                    self.shared.waits.fetch_add(1, Ordering::Relaxed);
                     let wait = self.interval.saturating_sub(last_flush.elapsed());
                     match rx.recv_timeout(wait) {
                         Ok(item) => item,
@@ -977,16 +983,16 @@ impl<W: Write> WriterThread<W> {
         }
     }
 
-    fn channel_id(&mut self, channel: Channel) -> u16 {
+    fn channel_id(&mut self, channel: Channel) -> std::io::Result<u16> {
         if let Some(id) = self.channel_ids[channel as usize] {
-            return id;
+            return Ok(id);
         }
         let (topic, name) = channel.topic_and_schema();
         let text = schema::schema_json(name).unwrap_or_default();
-        let schema_id = self.mcap.add_schema(name, "jsonschema", text.as_bytes());
-        let id = self.mcap.add_channel(schema_id, topic, "json");
+        let schema_id = self.mcap.add_schema(name, "jsonschema", text.as_bytes())?;
+        let id = self.mcap.add_channel(schema_id, topic, "json")?;
         self.channel_ids[channel as usize] = Some(id);
-        id
+        Ok(id)
     }
 
     fn write(&mut self, item: Item, start_unix_ns: u64) {
@@ -1035,7 +1041,7 @@ impl<W: Write> WriterThread<W> {
         let log_time_ns = log_time_ns(start_unix_ns, t_s)
             .unwrap_or_else(|| unix_now_ns().max(self.last_log_time_ns));
         self.last_log_time_ns = self.last_log_time_ns.max(log_time_ns);
-        let channel_id = self.channel_id(channel);
+        let channel_id = self.channel_id(channel)?;
         let sequence = self.sequences[channel as usize].wrapping_add(1);
         let header = MessageHeader {
             channel_id,
@@ -1072,23 +1078,7 @@ mod tests {
         }
     }
 
-    /// Accepts `room` bytes, then fails like a disk that filled up.
-    struct FillsUp {
-        room: usize,
-    }
-
-    impl Write for FillsUp {
-        fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
-            if buf.len() > self.room {
-                return Err(io::Error::from_raw_os_error(28));
-            }
-            self.room -= buf.len();
-            Ok(buf.len())
-        }
-        fn flush(&mut self) -> io::Result<()> {
-            Ok(())
-        }
-    }
+    use crate::writer::FillsUp;
 
     #[test]
     fn the_mirror_sees_each_cold_message_with_the_logs_bytes_and_log_time() {
@@ -1198,6 +1188,21 @@ mod tests {
             .create_writer(Cursor::new(Vec::new()), Path::new("fine.mcap"))
             .unwrap();
         assert!(ok.sync().is_ok());
+    }
+
+    #[test]
+    fn an_idle_writer_waits_for_its_deadline_and_does_not_spin() {
+        let dir = tempfile::tempdir().unwrap();
+        let options = RecorderOptions::new().flush_interval(Duration::from_millis(50));
+        let recorder = options.create(&dir.path().join("idle.mcap")).unwrap();
+        recorder.log(LogLevel::Info, "then nothing", Some(0.0));
+        recorder.sync().unwrap();
+        std::thread::sleep(Duration::from_millis(600));
+        // About one wait per 50 ms interval; a writer spinning on a zero wait makes
+        // hundreds of thousands in that time.
+        let waits = recorder.shared.waits.load(Ordering::Relaxed);
+        assert!(waits < 100, "{waits} waits in 600 ms");
+        recorder.finish().unwrap();
     }
 
     #[test]

@@ -12,8 +12,8 @@
 //! ```
 //! use deligrasp_log::writer::{McapWriter, MessageHeader, WriterOptions};
 //! let mut w = McapWriter::new(Vec::new(), WriterOptions::default()).unwrap();
-//! let schema = w.add_schema("deligrasp.Note", "jsonschema", br#"{"type":"object"}"#);
-//! let channel = w.add_channel(schema, "/note", "json");
+//! let schema = w.add_schema("deligrasp.Note", "jsonschema", br#"{"type":"object"}"#).unwrap();
+//! let channel = w.add_channel(schema, "/note", "json").unwrap();
 //! let header = MessageHeader { channel_id: channel, sequence: 1, log_time_ns: 5 };
 //! w.message(&header, |out| { out.extend_from_slice(br#"{"text":"hi"}"#); true }).unwrap();
 //! w.finish().unwrap();
@@ -69,7 +69,14 @@ pub struct McapWriter<W: Write> {
     message_counts: Vec<u64>,
     /// Earliest and latest log time of all messages, ns.
     span_ns: Option<(u64, u64)>,
+    /// Why nothing more may be written: a write failed (the file's offsets and CRCs no
+    /// longer match what this writer counted), or the file is finished.
+    closed: Option<&'static str>,
 }
+
+/// Most bytes a chunk's buffer is sized for up front, whatever the chunk size asked:
+/// a bigger chunk grows its buffer as it fills.
+const MAX_CHUNK_RESERVE_BYTES: usize = 1 << 20;
 
 /// The chunk being filled.
 #[derive(Default)]
@@ -99,7 +106,12 @@ impl<W: Write> McapWriter<W> {
             position: 0,
             data_crc: crc32fast::Hasher::new(),
             chunk: OpenChunk {
-                records: Vec::with_capacity(options.chunk_size_bytes + 64 * 1024),
+                records: Vec::with_capacity(
+                    options
+                        .chunk_size_bytes
+                        .min(MAX_CHUNK_RESERVE_BYTES)
+                        .saturating_add(64 * 1024),
+                ),
                 ..OpenChunk::default()
             },
             compressor: None,
@@ -110,6 +122,7 @@ impl<W: Write> McapWriter<W> {
             stats: Statistics::default(),
             message_counts: vec![0],
             span_ns: None,
+            closed: None,
         };
         let mut head = crate::framing::MAGIC.to_vec();
         records::header(&mut head, "", &writer.options.library);
@@ -117,39 +130,55 @@ impl<W: Write> McapWriter<W> {
         Ok(writer)
     }
 
-    /// Writes `bytes` to the data section.
+    /// `Err` once nothing more may be written (see `closed`).
+    fn check_open(&self) -> io::Result<()> {
+        match self.closed {
+            None => Ok(()),
+            Some(why) => Err(io::Error::other(format!(
+                "the MCAP writer is closed: {why}"
+            ))),
+        }
+    }
+
+    /// Writes `bytes` to the data section; a failure closes the writer.
     fn emit(&mut self, bytes: &[u8]) -> io::Result<()> {
-        self.out.write_all(bytes)?;
+        self.check_open()?;
+        if let Err(e) = self.out.write_all(bytes) {
+            self.closed = Some("an earlier write failed");
+            return Err(e);
+        }
         self.data_crc.update(bytes);
         self.position += bytes.len() as u64;
         Ok(())
     }
 
     /// Adds a schema (written into the current chunk, and repeated in the summary);
-    /// returns its id.
-    pub fn add_schema(&mut self, name: &str, encoding: &str, data: &[u8]) -> u16 {
-        self.stats.schema_count = self.stats.schema_count.saturating_add(1);
-        let id = self.stats.schema_count;
+    /// returns its id. `Err` past 65,535 schemas (ids are 16 bits).
+    pub fn add_schema(&mut self, name: &str, encoding: &str, data: &[u8]) -> io::Result<u16> {
+        self.check_open()?;
+        let id = next_id(u32::from(self.stats.schema_count), "schemas")?;
+        self.stats.schema_count = id;
         let at = self.summary.schemas.len();
         records::schema(&mut self.summary.schemas, id, name, encoding, data);
         self.chunk
             .records
             .extend_from_slice(&self.summary.schemas[at..]);
-        id
+        Ok(id)
     }
 
     /// Adds a channel of `schema_id` on `topic` (into the current chunk, and the
-    /// summary); returns its id.
-    pub fn add_channel(&mut self, schema_id: u16, topic: &str, encoding: &str) -> u16 {
-        self.stats.channel_count = self.stats.channel_count.saturating_add(1);
-        let id = u16::try_from(self.stats.channel_count).unwrap_or(u16::MAX);
+    /// summary); returns its id. `Err` past 65,535 channels (ids are 16 bits).
+    pub fn add_channel(&mut self, schema_id: u16, topic: &str, encoding: &str) -> io::Result<u16> {
+        self.check_open()?;
+        let id = next_id(self.stats.channel_count, "channels")?;
+        self.stats.channel_count = u32::from(id);
         let at = self.summary.channels.len();
         records::channel(&mut self.summary.channels, id, schema_id, topic, encoding);
         self.chunk
             .records
             .extend_from_slice(&self.summary.channels[at..]);
         self.message_counts.push(0);
-        id
+        Ok(id)
     }
 
     /// A message whose data `encode` appends to the buffer it is given, straight into
@@ -160,6 +189,7 @@ impl<W: Write> McapWriter<W> {
         header: &MessageHeader,
         encode: impl FnOnce(&mut Vec<u8>) -> bool,
     ) -> io::Result<bool> {
+        self.check_open()?;
         let channel = usize::from(header.channel_id);
         if channel == 0 || channel >= self.message_counts.len() {
             return Err(io::Error::new(
@@ -195,14 +225,16 @@ impl<W: Write> McapWriter<W> {
         records::metadata(&mut buf, name, map);
         let offset = self.position;
         let result = self.emit(&buf);
-        records::metadata_index(
-            &mut self.summary.metadata_indexes,
-            offset,
-            buf.len() as u64,
-            name,
-        );
+        if result.is_ok() {
+            records::metadata_index(
+                &mut self.summary.metadata_indexes,
+                offset,
+                buf.len() as u64,
+                name,
+            );
+            self.stats.metadata_count += 1;
+        }
         self.scratch = buf;
-        self.stats.metadata_count += 1;
         result
     }
 
@@ -225,6 +257,7 @@ impl<W: Write> McapWriter<W> {
     /// Finishes the open chunk, if it holds anything, and flushes `out`: everything
     /// written so far is then readable, should the process die.
     pub fn flush(&mut self) -> io::Result<()> {
+        self.check_open()?;
         self.finish_chunk()?;
         self.out.flush()
     }
@@ -308,13 +341,16 @@ impl<W: Write> McapWriter<W> {
     }
 
     /// Finishes the open chunk, writes DataEnd, the summary, the footer and the magic,
-    /// and flushes: the file is complete.
+    /// and flushes: the file is complete, and the writer closed (a second `finish`, or
+    /// anything else, is an error).
     pub fn finish(&mut self) -> io::Result<()> {
+        self.check_open()?;
         self.finish_chunk()?;
         let mut end = Vec::new();
         records::data_end(&mut end, self.data_crc.clone().finalize());
         self.emit(&end)?;
         let summary = self.summary_and_footer();
+        self.closed = Some("the file is finished");
         self.out.write_all(&summary)?;
         self.position += summary.len() as u64;
         self.out.flush()
@@ -362,11 +398,42 @@ impl<W: Write> McapWriter<W> {
     }
 }
 
+/// The id after `count` ids given out (they start at 1), or `Err` past 16 bits.
+fn next_id(count: u32, what: &str) -> io::Result<u16> {
+    u16::try_from(count + 1).map_err(|_| {
+        io::Error::new(
+            io::ErrorKind::InvalidInput,
+            format!("more than 65,535 {what}: MCAP ids are 16 bits"),
+        )
+    })
+}
+
 /// The span `span` (earliest, latest) widened to take in `t`.
 fn widen(span: Option<(u64, u64)>, t: u64) -> (u64, u64) {
     match span {
         Some((start, end)) => (start.min(t), end.max(t)),
         None => (t, t),
+    }
+}
+
+/// Takes `room` bytes, then fails as a full disk does (for tests here and in the
+/// recorder).
+#[cfg(test)]
+pub(crate) struct FillsUp {
+    pub(crate) room: usize,
+}
+
+#[cfg(test)]
+impl Write for FillsUp {
+    fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
+        if buf.len() > self.room {
+            return Err(io::Error::from_raw_os_error(28));
+        }
+        self.room -= buf.len();
+        Ok(buf.len())
+    }
+    fn flush(&mut self) -> io::Result<()> {
+        Ok(())
     }
 }
 
@@ -391,8 +458,10 @@ mod tests {
         let mut w = McapWriter::new(Vec::new(), small_chunks()).unwrap();
         let mut ids = Vec::new();
         for topic in TOPICS {
-            let schema = w.add_schema(&format!("s{topic}"), "jsonschema", b"{}");
-            ids.push(w.add_channel(schema, topic, "json"));
+            let schema = w
+                .add_schema(&format!("s{topic}"), "jsonschema", b"{}")
+                .unwrap();
+            ids.push(w.add_channel(schema, topic, "json").unwrap());
         }
         for i in 0..60u32 {
             let header = MessageHeader {
@@ -526,6 +595,48 @@ mod tests {
         assert_eq!(summary.stats.unwrap().message_count, 0);
         let integrity = crate::framing::walk(w.out.as_slice(), |_| Ok(())).unwrap();
         assert!(integrity.finished);
+    }
+
+    #[test]
+    fn after_a_failed_write_or_a_finish_nothing_more_is_written() {
+        let mut w = McapWriter::new(FillsUp { room: 200 }, small_chunks()).unwrap();
+        let schema = w.add_schema("s", "jsonschema", b"{}").unwrap();
+        let channel = w.add_channel(schema, "/a", "json").unwrap();
+        let big = BTreeMap::from([("k".to_string(), "v".repeat(400))]);
+        let e = w.metadata("too big", &big).unwrap_err();
+        assert_eq!(e.raw_os_error(), Some(28));
+        // Its offsets would no longer be the file's: every call is refused, saying why.
+        let header = MessageHeader {
+            channel_id: channel,
+            sequence: 1,
+            log_time_ns: 1,
+        };
+        let refused = w.message(&header, |_| true).unwrap_err();
+        assert!(
+            refused.to_string().contains("an earlier write failed"),
+            "{refused}"
+        );
+        assert!(w.flush().is_err() && w.finish().is_err());
+        assert!(w.add_schema("t", "jsonschema", b"{}").is_err());
+        assert_eq!(
+            w.stats.metadata_count, 0,
+            "the failed record is not indexed"
+        );
+
+        let mut w = McapWriter::new(Vec::new(), small_chunks()).unwrap();
+        w.finish().unwrap();
+        let again = w.finish().unwrap_err();
+        assert!(again.to_string().contains("finished"), "{again}");
+    }
+
+    #[test]
+    fn ids_past_sixteen_bits_are_refused_not_repeated() {
+        let mut w = McapWriter::new(Vec::new(), WriterOptions::default()).unwrap();
+        for i in 1..=u16::MAX {
+            assert_eq!(w.add_schema("s", "", b"").unwrap(), i);
+        }
+        let e = w.add_schema("s", "", b"").unwrap_err();
+        assert!(e.to_string().contains("65,535 schemas"), "{e}");
     }
 
     #[test]
