@@ -463,15 +463,15 @@ fn sim_bus_live_shows_the_servos_a_grasp_drives_and_the_berrys_squeeze() {
     // The grasp enabled both motors and drove them: goals and positions moved.
     assert!(states
         .iter()
-        .any(|s| s.motors.iter().all(|m| m.torque_enable == 1)));
+        .any(|s| s.motors.iter().all(|m| m.torque_enabled)));
     for finger in 0..2 {
         let goals: Vec<u16> = states
             .iter()
-            .map(|s| s.motors[finger].goal_position)
+            .map(|s| s.motors[finger].goal_position_ticks)
             .collect();
         let positions: Vec<u16> = states
             .iter()
-            .map(|s| s.motors[finger].present_position)
+            .map(|s| s.motors[finger].present_position_ticks)
             .collect();
         let spread = |v: &[u16]| v.iter().max().unwrap() - v.iter().min().unwrap();
         assert!(
@@ -489,5 +489,5 @@ fn sim_bus_live_shows_the_servos_a_grasp_drives_and_the_berrys_squeeze() {
         .all(|s| s.aperture_mm < states[0].aperture_mm));
     assert!(squeezed
         .iter()
-        .any(|s| s.motors.iter().all(|m| m.present_load & 0x3FF > 0)));
+        .any(|s| s.motors.iter().all(|m| m.present_load_raw & 0x3FF > 0)));
 }

@@ -64,9 +64,11 @@ for the lift. --mass-g and --mu change the object's truth, not what a grasp plan
 With --live, sim-bus also serves what it emulates to Foxglove, 50 times a second, on
 /sim/state (deligrasp.EmulatorState: the true aperture, goal and contact force, and both
 servos' Torque Enable, Goal Position, Torque Limit, Present Position and Present Load
-registers, raw). --live-wait waits for a viewer before the pty's path is printed (so a
-grasp started after that line is watched whole); the server stops with sim-bus, so
---live-linger has nothing to wait after. Beside a grasp's own --live view (another port):
+registers). --live-wait waits for a viewer before the pty's path is printed (so a
+grasp started after that line is watched whole; a stop signal then ends sim-bus before it
+serves). The server stops with sim-bus: a stop signal also cuts --live-linger short, so
+it only keeps a view up after serving ends on an error. Beside a grasp's own --live view
+(another port):
 
   deligrasp sim-bus --pty --link /tmp/magpie --live 127.0.0.1:8766
 
@@ -181,6 +183,12 @@ pub fn run(args: &SimBusArgs, config_path: Option<&std::path::Path>) -> Result<u
     let live = args.live.start(LiveServer::for_emulator)?;
     if let Some(live) = &live {
         args.live.wait(live, &stopped);
+    }
+    if stopped() {
+        // Ended while waiting for a viewer: no pty, no link, no path printed.
+        args.live.finish(live, &stopped);
+        errln!("sim-bus: stopped before serving");
+        return Ok(super::EXIT_OK);
     }
     let mut server = PtyServer::open(args.link.as_deref())?;
     if let Some(link) = &args.link {

@@ -188,21 +188,23 @@ pub struct EmulatorMessage {
     pub motors: [EmulatedMotor; 2],
 }
 
-/// One emulated AX-12A's registers, raw, as its control table holds them.
+/// One emulated AX-12A's registers, as its control table holds them.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, JsonSchema)]
 pub struct EmulatedMotor {
     /// The servo's ID on the bus.
     pub id: u8,
-    /// Torque Enable (24): 1 when the motor drives.
-    pub torque_enable: u16,
+    /// Torque Enable (register 24): the motor drives.
+    pub torque_enabled: bool,
     /// Goal Position (30), ticks (0..1023 over 300 degrees).
-    pub goal_position: u16,
-    /// Torque Limit (34), 0..1023 of the maximum torque (0 after an alarm shutdown).
-    pub torque_limit: u16,
+    pub goal_position_ticks: u16,
+    /// Torque Limit (34), ticks of 1/1023 of the maximum torque (0 after an alarm
+    /// shutdown).
+    pub torque_limit_ticks: u16,
     /// Present Position (36), ticks.
-    pub present_position: u16,
-    /// Present Load (40), raw: bit 10 the direction, bits 0..9 the magnitude.
-    pub present_load: u16,
+    pub present_position_ticks: u16,
+    /// Present Load (40) as the register holds it: bit 10 the direction, bits 0..9 the
+    /// magnitude in ticks of 1/1023 of the maximum torque.
+    pub present_load_raw: u16,
 }
 
 /// One sensor sample: what the gripper sensed, plus raw servo readings when known.

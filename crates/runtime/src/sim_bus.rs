@@ -141,11 +141,11 @@ pub fn emulator_state(magpie: &mut VirtualMagpie) -> EmulatorMessage {
             .motor_mut(finger)
             .map_or_else(EmulatedMotor::default, |m| EmulatedMotor {
                 id: m.id(),
-                torque_enable: m.get(ax12::TORQUE_ENABLE),
-                goal_position: m.get(ax12::GOAL_POSITION),
-                torque_limit: m.get(ax12::TORQUE_LIMIT),
-                present_position: m.get(ax12::PRESENT_POSITION),
-                present_load: m.get(ax12::PRESENT_LOAD),
+                torque_enabled: m.get(ax12::TORQUE_ENABLE) != 0,
+                goal_position_ticks: m.get(ax12::GOAL_POSITION),
+                torque_limit_ticks: m.get(ax12::TORQUE_LIMIT),
+                present_position_ticks: m.get(ax12::PRESENT_POSITION),
+                present_load_raw: m.get(ax12::PRESENT_LOAD),
             })
     };
     let motors = [motor(0), motor(1)];
