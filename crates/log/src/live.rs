@@ -76,22 +76,10 @@ const WAIT_POLL: Duration = Duration::from_millis(50);
 /// still picture.
 pub const SPEEDS: std::ops::RangeInclusive<f64> = 0.001..=1000.0;
 
-/// The channels served: every channel of the log. The controller's observer
-/// ([`LiveServer::observer`]) serves commands, samples, steps and arm readings; the
-/// recorder's [`Mirror`] ([`LiveServer::mirror`]) the rest.
-const SERVED: [Channel; 11] = [
-    Channel::Plan,
-    Channel::Command,
-    Channel::Sample,
-    Channel::Step,
-    Channel::Outcome,
-    Channel::BusCounters,
-    Channel::ServoError,
-    Channel::Log,
-    Channel::Points,
-    Channel::Transform,
-    Channel::Arm,
-];
+/// The channels served: every channel of the log ([`Channel::ALL`]). The controller's
+/// observer ([`LiveServer::observer`]) serves commands, samples, steps and arm readings;
+/// the recorder's [`Mirror`] ([`LiveServer::mirror`]) the rest.
+const SERVED: [Channel; Channel::COUNT] = Channel::ALL;
 
 /// Why the live server could not start.
 #[derive(Debug, thiserror::Error)]

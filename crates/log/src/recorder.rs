@@ -415,7 +415,21 @@ pub(crate) enum Channel {
 }
 
 impl Channel {
-    pub(crate) const COUNT: usize = 11;
+    /// Every channel, in the order the live server advertises them.
+    pub(crate) const ALL: [Channel; 11] = [
+        Self::Plan,
+        Self::Command,
+        Self::Sample,
+        Self::Step,
+        Self::Outcome,
+        Self::BusCounters,
+        Self::ServoError,
+        Self::Log,
+        Self::Points,
+        Self::Transform,
+        Self::Arm,
+    ];
+    pub(crate) const COUNT: usize = Self::ALL.len();
 
     pub(crate) fn topic_and_schema(self) -> (&'static str, &'static str) {
         match self {
