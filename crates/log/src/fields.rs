@@ -152,6 +152,12 @@ pub(crate) struct Attachment<'a> {
     pub crc: (u32, u32),
 }
 
+/// Opcode and length of every record, bytes.
+pub(crate) const HEAD_BYTES: usize = 1 + 8;
+
+/// A footer's fields: summary start, summary offset start, summary CRC, bytes.
+pub(crate) const FOOTER_BODY_BYTES: usize = 8 + 8 + 4;
+
 /// MCAP opcodes (the spec's numbers).
 pub(crate) mod op {
     pub const HEADER: u8 = 0x01;

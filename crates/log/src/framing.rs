@@ -15,17 +15,14 @@
 
 use crate::bounded::{decompressed_budget_bytes, size_text};
 use crate::chunk;
-use crate::fields::{self, kind, op, Fields, Record};
+use crate::fields::{self, kind, op, Fields, Record, FOOTER_BODY_BYTES, HEAD_BYTES};
 use crate::integrity::{CrcStatus, Integrity};
 
 /// The MCAP magic, at both ends of a file.
 pub(crate) const MAGIC: &[u8] = b"\x89MCAP0\r\n";
 
-/// Opcode and length of every record.
-const HEAD_BYTES: usize = 1 + 8;
-
 /// A footer record: its head and three fields.
-const FOOTER_BYTES: usize = HEAD_BYTES + 20;
+const FOOTER_BYTES: usize = HEAD_BYTES + FOOTER_BODY_BYTES;
 
 /// One record in a sequence of them.
 struct Framed<'a> {

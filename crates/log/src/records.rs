@@ -5,10 +5,7 @@
 
 use std::collections::BTreeMap;
 
-use crate::fields::op;
-
-/// Opcode and length of every record, bytes.
-pub(crate) const HEAD_BYTES: usize = 1 + 8;
+use crate::fields::{op, FOOTER_BODY_BYTES, HEAD_BYTES};
 
 /// Starts a record of `opcode` whose length [`end`] fills in; returns where it starts.
 pub(crate) fn begin(buf: &mut Vec<u8>, opcode: u8) -> usize {
@@ -289,7 +286,7 @@ pub(crate) fn data_end(buf: &mut Vec<u8>, data_section_crc: u32) {
 /// appends it.
 pub(crate) fn footer_before_crc(buf: &mut Vec<u8>, summary_start: u64, summary_offset_start: u64) {
     buf.push(op::FOOTER);
-    u64(buf, 8 + 8 + 4);
+    u64(buf, FOOTER_BODY_BYTES as u64);
     u64(buf, summary_start);
     u64(buf, summary_offset_start);
 }
