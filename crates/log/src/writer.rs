@@ -158,11 +158,9 @@ impl<W: Write> McapWriter<W> {
         self.check_open()?;
         let id = next_id(u32::from(self.stats.schema_count), "schemas")?;
         self.stats.schema_count = id;
-        let at = self.summary.schemas.len();
-        records::schema(&mut self.summary.schemas, id, name, encoding, data);
-        self.chunk
-            .records
-            .extend_from_slice(&self.summary.schemas[at..]);
+        declare(&mut self.summary.schemas, &mut self.chunk.records, |buf| {
+            records::schema(buf, id, name, encoding, data)
+        });
         Ok(id)
     }
 
@@ -172,11 +170,9 @@ impl<W: Write> McapWriter<W> {
         self.check_open()?;
         let id = next_id(self.stats.channel_count, "channels")?;
         self.stats.channel_count = u32::from(id);
-        let at = self.summary.channels.len();
-        records::channel(&mut self.summary.channels, id, schema_id, topic, encoding);
-        self.chunk
-            .records
-            .extend_from_slice(&self.summary.channels[at..]);
+        declare(&mut self.summary.channels, &mut self.chunk.records, |buf| {
+            records::channel(buf, id, schema_id, topic, encoding)
+        });
         self.message_counts.push(0);
         Ok(id)
     }
@@ -220,38 +216,32 @@ impl<W: Write> McapWriter<W> {
 
     /// A metadata record (written at once, beside the open chunk).
     pub fn metadata(&mut self, name: &str, map: &BTreeMap<String, String>) -> io::Result<()> {
-        let mut buf = std::mem::take(&mut self.scratch);
-        buf.clear();
-        records::metadata(&mut buf, name, map);
-        let offset = self.position;
-        let result = self.emit(&buf);
-        if result.is_ok() {
-            records::metadata_index(
-                &mut self.summary.metadata_indexes,
-                offset,
-                buf.len() as u64,
-                name,
-            );
-            self.stats.metadata_count += 1;
-        }
-        self.scratch = buf;
-        result
+        let (offset, length) = self.emit_record(|buf| records::metadata(buf, name, map))?;
+        records::metadata_index(&mut self.summary.metadata_indexes, offset, length, name);
+        self.stats.metadata_count += 1;
+        Ok(())
     }
 
     /// An attachment (written at once, beside the open chunk).
     pub fn attachment(&mut self, attachment: &Attachment<'_>) -> io::Result<()> {
-        let mut buf = Vec::with_capacity(attachment.data.len() + 128);
-        records::attachment(&mut buf, attachment);
-        let offset = self.position;
-        self.emit(&buf)?;
-        records::attachment_index(
-            &mut self.summary.attachment_indexes,
-            offset,
-            buf.len() as u64,
-            attachment,
-        );
+        let (offset, length) = self.emit_record(|buf| records::attachment(buf, attachment))?;
+        let indexes = &mut self.summary.attachment_indexes;
+        records::attachment_index(indexes, offset, length, attachment);
         self.stats.attachment_count += 1;
         Ok(())
+    }
+
+    /// Writes the record `encode` makes (in the scratch buffer) to the data section;
+    /// returns where it starts and its length, for its index.
+    fn emit_record(&mut self, encode: impl FnOnce(&mut Vec<u8>)) -> io::Result<(u64, u64)> {
+        let mut buf = std::mem::take(&mut self.scratch);
+        buf.clear();
+        encode(&mut buf);
+        let offset = self.position;
+        let result = self.emit(&buf);
+        let length = buf.len() as u64;
+        self.scratch = buf;
+        result.map(|()| (offset, length))
     }
 
     /// Finishes the open chunk, if it holds anything, and flushes `out`: everything
@@ -396,6 +386,14 @@ impl<W: Write> McapWriter<W> {
         summary.extend_from_slice(crate::framing::MAGIC);
         summary
     }
+}
+
+/// A schema or channel record, which `encode` appends: into the summary's `group`
+/// and, the same bytes, into the open `chunk`, so its messages' readers meet it first.
+fn declare(group: &mut Vec<u8>, chunk: &mut Vec<u8>, encode: impl FnOnce(&mut Vec<u8>)) {
+    let at = group.len();
+    encode(group);
+    chunk.extend_from_slice(&group[at..]);
 }
 
 /// The id after `count` ids given out (they start at 1), or `Err` past 16 bits.
